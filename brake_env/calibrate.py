@@ -1,0 +1,115 @@
+"""Produce the calibration constants in ``brake_env/data/calibration.json``.
+
+* ``gamma_f`` (spec 4): the end-of-life Archard threshold such that a nominal
+  brake, landed on random scenarios of the 32-scenario pool with the reference
+  PID, lasts ``target_nominal_life`` = 303 landings on average (paper 4.2).
+  Iteration gamma_f <- gamma_f 303 / L_mean (the mu_b trend, hence the PID's
+  pressures and the wear per landing, depend on gamma/gamma_f, so the life is
+  only nearly proportional to gamma_f).
+* ``faulty.wear_multiplier`` (spec 4, paper 4.3): the wear-rate factor after
+  the onset (landing 50) such that the faulty brake lasts 154 landings on
+  average: multiplier <- multiplier (L_mean - onset)/(154 - onset).
+
+The faulty mu_b drop (per landing and cap) is an assumed model input kept
+from the existing file (or the defaults below), not fitted here.
+
+Run ``brake-calibrate`` (or ``python -m brake_env.calibrate``); ``--check``
+compares against the shipped file instead of writing it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .lifetime import lifetime_length
+from .wear import DegradationProfile
+
+TARGET_NOMINAL = 303
+TARGET_FAULTY = 154
+ONSET = 50
+DEFAULT_FAULT = {"mu_drop_per_landing": 0.006, "mu_drop_max": 0.06}
+
+
+def _cal_path() -> Path:
+    return Path(str(resources.files("brake_env").joinpath("data/calibration.json")))
+
+
+def calibrate_gamma_f(seeds: list[int], iters: int = 4, gamma_f: float = 1.6e11, verbose: bool = True) -> float:
+    """Iterate gamma_f <- gamma_f * 303 / mean nominal life (see the module docstring)."""
+    for it in range(iters):
+        lives = [lifetime_length("nominal", s, gamma_f=gamma_f) for s in seeds]
+        mean = float(np.mean(lives))
+        new = gamma_f * TARGET_NOMINAL / mean
+        if verbose:
+            print(f"gamma_f iteration {it}: {gamma_f:.6e} (mean life {mean:.1f}) -> {new:.6e}", file=sys.stderr)
+        gamma_f = new
+    return gamma_f
+
+
+def calibrate_fault(seeds: list[int], gamma_f: float, fault: dict, mult: float = 2.5, iters: int = 4, verbose: bool = True) -> float:
+    """Iterate the faulty wear multiplier towards a mean life of 154 landings."""
+    for it in range(iters):
+        prof = DegradationProfile("faulty", ONSET, mult, fault["mu_drop_per_landing"], fault["mu_drop_max"])
+        lives = [lifetime_length("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds]
+        mean = float(np.mean(lives))
+        new = mult * (mean - ONSET) / (TARGET_FAULTY - ONSET)
+        if verbose:
+            print(f"fault multiplier iteration {it}: {mult:.4f} (mean life {mean:.1f}) -> {new:.4f}", file=sys.stderr)
+        mult = new
+    return mult
+
+
+def compute(seeds: list[int], fault: dict | None = None) -> dict:
+    fault = dict(fault or DEFAULT_FAULT)
+    gamma_f = calibrate_gamma_f(seeds)
+    mult = calibrate_fault(seeds, gamma_f, fault)
+    prof = DegradationProfile("faulty", ONSET, mult, fault["mu_drop_per_landing"], fault["mu_drop_max"])
+    nominal = [lifetime_length("nominal", s, gamma_f=gamma_f) for s in seeds]
+    faulty = [lifetime_length("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds]
+    return {
+        "format": "aircraft-brake-gym/calibration",
+        "version": 1,
+        "produced_by": "brake-calibrate (brake_env/calibrate.py)",
+        "seeds": seeds,
+        "target_nominal_life": TARGET_NOMINAL,
+        "target_faulty_life": TARGET_FAULTY,
+        "gamma_f": gamma_f,
+        "faulty": {"onset_landing": ONSET, "wear_multiplier": mult, **fault},
+        "check": {
+            "nominal_life_mean": float(np.mean(nominal)),
+            "nominal_life_std": float(np.std(nominal)),
+            "faulty_life_mean": float(np.mean(faulty)),
+            "faulty_life_std": float(np.std(faulty)),
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-calibrate", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=16, help="number of lifetimes per estimate (seeds 1000..)")
+    ap.add_argument("--out", type=Path, default=None, help="output path (default: the shipped file)")
+    ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
+    args = ap.parse_args(argv)
+    seeds = list(range(1000, 1000 + args.seeds))
+    old = json.loads(_cal_path().read_text())
+    fault = {k: old.get("faulty", {}).get(k, v) for k, v in DEFAULT_FAULT.items()}
+    res = compute(seeds, fault)
+    text = json.dumps(res, indent=2) + "\n"
+    if args.check:
+        rel = abs(res["gamma_f"] / old["gamma_f"] - 1.0)
+        print(f"gamma_f shipped {old['gamma_f']:.6e} recomputed {res['gamma_f']:.6e} (rel {rel:.2e})")
+        return 0 if rel < 1e-9 else 1
+    out = args.out or _cal_path()
+    out.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

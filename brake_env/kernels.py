@@ -1,0 +1,342 @@
+"""Compiled physics kernels of the single-wheel landing model (spec sections 2-4, 6).
+
+The kernels work on flat float64 arrays so that one landing, a Python env
+and a batch of landings all run the same compiled code:
+
+* ``p``: the parameter vector of one landing (layout ``P_*``, packed by
+  :func:`brake_env.model.pack_params`);
+* ``s``: the state vector (layout ``S_*``), physical states followed by the
+  per-landing accumulators and the transport-delay ring buffer;
+* ``noise``: three standard-normal draws per control step (speed, wheel
+  speed, pressure sensors), drawn by the caller's generator.
+
+Model (states x, v_a, omega, z, z_dot, P_b, P_b_dot; input servo current i_b):
+
+* m_eq dv/dt = -F_x - F_drag + F_thrust, F_x = F_z mu(lambda)   (Burckhardt, paper eq. 3)
+* J_w domega/dt = r F_x - T_b, T_b = K_b mu_b P_b                (paper 2.2)
+* m_eq d2z/dt2 = m_eq g - F_lift - F_z, F_z = max(0, k_z z + c_z z_dot), r = r_bar - z
+* P_cmd = P_max g(i_b), delayed by the transport delay, then
+  d2P/dt2 = w_n^2 (P_cmd - P) - 2 zeta w_n dP/dt, P in [0, P_max]
+* d gamma = m_w P_b omega R_eff dt (Archard, paper eq. 8; m_w the fault's wear multiplier)
+
+Integration: semi-implicit Euler at dt = control_period/substeps, with the
+stiff wheel equation linearly implicit (its stabilizing Jacobian part
+-r^2 F_z mu'(lambda)/v_a treated implicitly), which keeps the step stable
+down to the stop speed in every scenario. Slip uses the symmetric extension
+mu(-lambda) = -mu(lambda) so that a wheel spinning faster than free rolling is
+pulled back.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# ---- parameter vector layout -------------------------------------------------
+P_MASS = 0  # equivalent mass m_eq = s m_a, kg
+P_V0 = 1  # touchdown speed, m/s
+P_TH1 = 2
+P_TH2 = 3
+P_TH3 = 4
+P_G = 5
+P_RBAR = 6  # unloaded radius, m
+P_J = 7  # wheel inertia, kg m^2
+P_KZ = 8
+P_CZ = 9
+P_LIFT = 10  # s 0.5 rho S C_L, N s^2/m^2
+P_DRAG = 11  # s 0.5 rho S C_D
+P_THRUST0 = 12  # s T0, N
+P_VT = 13  # thrust fade speed, m/s
+P_IMAX = 14
+P_IDEAD = 15
+P_ISAT = 16
+P_BETA = 17
+P_WN = 18  # rad/s
+P_ZETA = 19
+P_NDELAY = 20  # transport delay in physics steps
+P_PMAX = 21
+P_KB = 22
+P_REFF = 23
+P_MUB = 24  # mu_b level of this landing
+P_SHAPE_A = 25
+P_SHAPE_B = 26
+P_WEARMULT = 27
+P_DT = 28  # physics step, s
+P_NSUB = 29
+P_VSTOP = 30
+P_VLOCK = 31
+P_LAMLOCK = 32
+P_GAMMAF = 33
+P_LAMREF = 34
+P_TMAX = 35
+P_REST = 36  # BCU rolling radius estimate (static loaded radius), m
+P_SIG_V = 37
+P_SIG_W = 38
+P_SIG_P = 39
+P_XRUNWAY = 40
+P_TREF = 41  # reward time scale, s
+P_WWEAR = 42  # reward wear weight
+P_GREF = 43  # reward wear normalization (gamma per nominal landing), Pa m
+P_CLOCK = 44
+P_COVERRUN = 45
+P_GAMMA0 = 46  # gamma of the brake at the start of the landing
+P_VSCALE = 47  # observation speed scale, m/s
+N_PARAMS = 48
+
+# ---- state vector layout -------------------------------------------------------
+S_X = 0
+S_V = 1
+S_W = 2
+S_Z = 3
+S_ZD = 4
+S_P = 5
+S_PD = 6
+S_T = 7
+S_GAMMA = 8  # true gamma increment of this landing (multiplier included)
+S_ENERGY = 9  # true brake energy of this landing, J
+S_SLIP_SQ = 10  # sum of (lambda - lambda_ref)^2 at control instants with v > lock_min_speed
+S_SLIP_N = 11
+S_PEAK_SLIP = 12
+S_STEPS = 13
+S_DIDX = 14  # ring-buffer index
+S_CURRENT = 15  # current applied in the last control step, A
+S_OVERRUN = 16  # 1 once x passed the runway length
+S_TB = 17  # true brake torque at the end of the last control step, N m
+S_MUB = 18  # true mu_b at the end of the last control step
+S_SLIP = 19  # true slip at the end of the last control step
+S_FZ = 20  # vertical load, N
+S_ARCHARD = 21  # healthy-rate Archard increment of this landing (multiplier 1), Pa m
+S_DBUF = 22
+N_DELAY_MAX = 128
+N_STATE = S_DBUF + N_DELAY_MAX
+
+# ---- status codes of a control step -------------------------------------------
+RUNNING = 0
+STOPPED = 1
+LOCKED = 2
+END_OF_LIFE = 3
+TIME_LIMIT = 4
+STATUS_NAMES = ("running", "stopped", "locked", "end_of_life", "time_limit")
+
+# ---- observation layout ----------------------------------------------------------
+OBS_SPEED = 0
+OBS_WHEEL = 1
+OBS_SLIP = 2
+OBS_PRESSURE = 3
+OBS_ACTION = 4
+N_OBS = 5
+OBS_LOW = np.array([0.0, 0.0, -1.0, -0.2, -1.0], dtype=np.float32)
+OBS_HIGH = np.array([1.5, 1.5, 1.0, 1.2, 1.0], dtype=np.float32)
+
+_JIT = dict(cache=True, error_model="numpy")
+
+
+@nb.njit(**_JIT)
+def burckhardt(lam, th1, th2, th3):
+    """Tire friction mu(lambda) for lambda in [-1, 1], odd extension of paper eq. (3)."""
+    a = abs(lam)
+    m = th1 * (1.0 - math.exp(-th2 * a)) - th3 * a
+    return m if lam >= 0.0 else -m
+
+
+@nb.njit(**_JIT)
+def burckhardt_slope(lam, th1, th2, th3):
+    """d mu/d lambda of :func:`burckhardt` (even in lambda)."""
+    a = abs(lam)
+    return th1 * th2 * math.exp(-th2 * a) - th3
+
+
+@nb.njit(**_JIT)
+def true_slip(v, w, r):
+    """Longitudinal slip 1 - omega r / v_a (paper eq. 2), clipped to [-1, 1]."""
+    lam = 1.0 - w * r / max(v, 1e-3)
+    return min(1.0, max(-1.0, lam))
+
+
+@nb.njit(**_JIT)
+def mu_brake(p, v):
+    """Brake friction mu_b: landing level times the payload-class speed shape (spec 4)."""
+    sn = min(max(v / p[P_V0], 0.0), 1.0)
+    return p[P_MUB] * (1.0 + p[P_SHAPE_A] * (sn - 0.5) + p[P_SHAPE_B] * (sn * sn - 1.0 / 3.0))
+
+
+@nb.njit(**_JIT)
+def commanded_pressure(p, i_b):
+    """Static servo-valve map: current (A) -> commanded pressure (Pa), dead band and saturation."""
+    u = (i_b - p[P_IDEAD]) / (p[P_ISAT] - p[P_IDEAD])
+    u = min(max(u, 0.0), 1.0)
+    return p[P_PMAX] * ((1.0 - p[P_BETA]) * u + p[P_BETA] * u * u)
+
+
+@nb.njit(**_JIT)
+def vertical_equilibrium(p, v):
+    """Static tire deflection z with lift at speed v, m."""
+    return max(0.0, (p[P_MASS] * p[P_G] - p[P_LIFT] * v * v) / p[P_KZ])
+
+
+@nb.njit(**_JIT)
+def init_state(s, p):
+    """Touchdown: speed v0, vertical equilibrium, wheel free rolling, brake released."""
+    s[:] = 0.0
+    v0 = p[P_V0]
+    z0 = vertical_equilibrium(p, v0)
+    s[S_V] = v0
+    s[S_Z] = z0
+    s[S_W] = v0 / (p[P_RBAR] - z0)
+    s[S_MUB] = mu_brake(p, v0)
+    s[S_FZ] = p[P_KZ] * z0
+
+
+@nb.njit(**_JIT)
+def physics_step(s, p, p_cmd):
+    """Advance the physical state by one physics step dt with commanded pressure p_cmd (Pa)."""
+    dt = p[P_DT]
+    v = s[S_V]
+    w = s[S_W]
+    z = s[S_Z]
+    zd = s[S_ZD]
+    P = s[S_P]
+    Pd = s[S_PD]
+
+    # transport delay: ring buffer of commanded pressures, n_delay physics steps long
+    nd = int(p[P_NDELAY])
+    if nd > 0:
+        k = int(s[S_DIDX])
+        p_in = s[S_DBUF + k]
+        s[S_DBUF + k] = p_cmd
+        s[S_DIDX] = (k + 1) % nd
+    else:
+        p_in = p_cmd
+
+    fz = max(0.0, p[P_KZ] * z + p[P_CZ] * zd)
+    r = p[P_RBAR] - z
+    lam = true_slip(v, w, r)
+    mu = burckhardt(lam, p[P_TH1], p[P_TH2], p[P_TH3])
+    fx = fz * mu
+    mub = mu_brake(p, v)
+    tb = p[P_KB] * mub * P
+
+    # wear and energy with the state at the start of the step
+    archard = P * w * p[P_REFF] * dt
+    s[S_ARCHARD] += archard
+    s[S_GAMMA] += p[P_WEARMULT] * archard
+    s[S_ENERGY] += tb * w * dt
+
+    # actuator: second-order lag, semi-implicit Euler, pressure kept in [0, P_max]
+    wn = p[P_WN]
+    Pd += dt * (wn * wn * (p_in - P) - 2.0 * p[P_ZETA] * wn * Pd)
+    P += dt * Pd
+    if P < 0.0:
+        P = 0.0
+        Pd = max(Pd, 0.0)
+    elif P > p[P_PMAX]:
+        P = p[P_PMAX]
+        Pd = min(Pd, 0.0)
+
+    # wheel: linearly implicit in omega on the stabilizing part of the Jacobian
+    f = r * fx - tb
+    slope = burckhardt_slope(lam, p[P_TH1], p[P_TH2], p[P_TH3]) if abs(lam) < 1.0 else 0.0
+    stiff = r * r * fz * max(slope, 0.0) / max(v, 1e-3)
+    w_new = w + dt * f / (p[P_J] + dt * stiff)
+    if w_new < 0.0:
+        w_new = 0.0  # the brake holds a locked wheel (Coulomb friction)
+
+    # aircraft longitudinal motion
+    thrust = p[P_THRUST0] * max(0.0, 1.0 - v / p[P_VT])
+    acc = (-fx - p[P_DRAG] * v * v + thrust) / p[P_MASS]
+    v_new = max(0.0, v + dt * acc)
+
+    # tire vertical spring-damper
+    zdd = p[P_G] - (p[P_LIFT] * v * v + fz) / p[P_MASS]
+    zd += dt * zdd
+    z += dt * zd
+
+    s[S_X] += dt * v_new
+    s[S_V] = v_new
+    s[S_W] = w_new
+    s[S_Z] = z
+    s[S_ZD] = zd
+    s[S_P] = P
+    s[S_PD] = Pd
+    s[S_T] += dt
+    s[S_TB] = tb
+    s[S_MUB] = mub
+    s[S_FZ] = fz
+
+
+@nb.njit(**_JIT)
+def action_to_current(p, a):
+    """Action in [-1, 1] (already clipped) -> servo current in [0, i_max], A."""
+    return 0.5 * (a + 1.0) * p[P_IMAX]
+
+
+@nb.njit(**_JIT)
+def observe(s, p, noise, obs):
+    """BCU measurements with sensor noise, normalized into ``obs`` (float32, clipped to the space).
+
+    obs = [v_ref/v_scale, omega r_est/v_scale, slip_meas, P_b/P_max, last action].
+    """
+    v_m = s[S_V] + p[P_SIG_V] * noise[0]
+    w_m = s[S_W] + p[P_SIG_W] * noise[1]
+    p_m = s[S_P] + p[P_SIG_P] * noise[2]
+    vs = p[P_VSCALE]
+    slip_m = 1.0 - w_m * p[P_REST] / max(v_m, p[P_VSTOP])
+    a_last = 2.0 * s[S_CURRENT] / p[P_IMAX] - 1.0
+    obs[OBS_SPEED] = min(max(v_m / vs, OBS_LOW[0]), OBS_HIGH[0])
+    obs[OBS_WHEEL] = min(max(w_m * p[P_REST] / vs, OBS_LOW[1]), OBS_HIGH[1])
+    obs[OBS_SLIP] = min(max(slip_m, OBS_LOW[2]), OBS_HIGH[2])
+    obs[OBS_PRESSURE] = min(max(p_m / p[P_PMAX], OBS_LOW[3]), OBS_HIGH[3])
+    obs[OBS_ACTION] = min(max(a_last, OBS_LOW[4]), OBS_HIGH[4])
+    return v_m, w_m, p_m
+
+
+@nb.njit(**_JIT)
+def control_step(s, p, a, noise, obs):
+    """One control period: hold action ``a`` (clipped to [-1, 1]) for ``substeps`` physics steps.
+
+    Writes the next observation into ``obs`` and returns (reward, status, measured
+    speed, measured wheel speed, measured pressure). Reward (documented in the env):
+    dv/v0 - dt_ctrl/t_ref - w_wear d_gamma/gamma_ref - lock and overrun penalties.
+    """
+    a = min(max(a, -1.0), 1.0)
+    i_b = action_to_current(p, a)
+    p_cmd = commanded_pressure(p, i_b)
+    s[S_CURRENT] = i_b
+    v_before = s[S_V]
+    g_before = s[S_GAMMA]
+    nsub = int(p[P_NSUB])
+    for _ in range(nsub):
+        physics_step(s, p, p_cmd)
+    s[S_STEPS] += 1.0
+
+    v = s[S_V]
+    r = p[P_RBAR] - s[S_Z]
+    lam = true_slip(v, s[S_W], r)
+    s[S_SLIP] = lam
+    if v > p[P_VLOCK]:
+        e = lam - p[P_LAMREF]
+        s[S_SLIP_SQ] += e * e
+        s[S_SLIP_N] += 1.0
+        if lam > s[S_PEAK_SLIP]:
+            s[S_PEAK_SLIP] = lam
+
+    reward = (v_before - v) / p[P_V0] - nsub * p[P_DT] / p[P_TREF]
+    reward -= p[P_WWEAR] * (s[S_GAMMA] - g_before) / p[P_GREF]
+    if s[S_OVERRUN] == 0.0 and s[S_X] > p[P_XRUNWAY]:
+        s[S_OVERRUN] = 1.0
+        reward -= p[P_COVERRUN]
+
+    status = RUNNING
+    if lam >= p[P_LAMLOCK] and v > p[P_VLOCK]:
+        status = LOCKED
+        reward -= p[P_CLOCK]
+    elif p[P_GAMMA0] + s[S_GAMMA] >= p[P_GAMMAF]:
+        status = END_OF_LIFE
+    elif v <= p[P_VSTOP]:
+        status = STOPPED
+    elif s[S_T] >= p[P_TMAX] - 1e-9:
+        status = TIME_LIMIT
+    v_m, w_m, p_m = observe(s, p, noise, obs)
+    return reward, status, v_m, w_m, p_m

@@ -1,0 +1,171 @@
+"""The landing model as a plain object: states, inputs, outputs, events (no Gymnasium).
+
+:class:`BrakeCampaign` holds one brake over its life and flies landings on it:
+
+* states: the kernel state vector (position, speeds, tire deflection, pressure,
+  delay line) plus the persistent :class:`~brake_env.wear.BrakeState`;
+* input: the action in [-1, 1] (servo current, 0 to i_max), held for one control period;
+* outputs: the BCU observation (noisy v_ref, omega, P_b) and the true states;
+* events: stopped, wheel locked, end of brake life, time limit.
+
+All randomness comes from the generator passed to :meth:`BrakeCampaign.begin_landing`,
+consumed in a fixed order: scenario index (only if not fixed), per-landing mu_b
+scatter, then sensor noise in blocks of ``NOISE_BLOCK`` x 3 standard normals.
+The Gym env, the compiled fast path and the vector env all follow this order,
+which is what makes their trajectories identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import kernels as K
+from .model import pack_params, validate_sim
+from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
+from .wear import BrakeState, DegradationProfile, calibration, landing_mu_level, profile
+
+NOISE_BLOCK = 256
+"""Control steps of sensor noise drawn at a time."""
+
+
+def nominal_gamma_per_landing() -> float:
+    """gamma_f divided by the calibrated nominal life: the reward's wear unit, Pa m."""
+    cal = calibration()
+    return float(cal["gamma_f"]) / float(cal["target_nominal_life"])
+
+
+@dataclass
+class LandingRandoms:
+    """The per-landing random draws."""
+
+    scenario: Scenario
+    scatter: float
+
+
+def draw_landing(rng: np.random.Generator, scenario: Scenario | None) -> LandingRandoms:
+    """Draw the landing-level randoms in the documented order."""
+    if scenario is None:
+        scenario = SCENARIOS[int(rng.integers(len(SCENARIOS)))]
+    return LandingRandoms(scenario, float(rng.standard_normal()))
+
+
+@dataclass
+class BrakeCampaign:
+    """One brake flown landing after landing (see the module docstring)."""
+
+    model: ModelParams = field(default_factory=ModelParams)
+    sim: SimulationParams = field(default_factory=SimulationParams)
+    brake: BrakeState = field(default_factory=BrakeState.new)
+    degradation: DegradationProfile = field(default_factory=lambda: profile("nominal"))
+
+    def __post_init__(self) -> None:
+        validate_sim(self.sim)
+        self.state = np.zeros(K.N_STATE)
+        self.params = np.zeros(K.N_PARAMS)
+        self.obs = np.zeros(K.N_OBS, dtype=np.float32)
+        self.noise = np.zeros((NOISE_BLOCK, 3))
+        self.row = 0
+        self.scenario: Scenario = SCENARIOS[0]
+        self.status = K.RUNNING
+        self.reward_sum = 0.0
+        self.gamma_ref = nominal_gamma_per_landing()
+        self.last_measurement = (0.0, 0.0, 0.0)
+
+    # ---- landing life cycle -------------------------------------------------------
+    def begin_landing(self, rng: np.random.Generator, scenario: Scenario | None = None) -> np.ndarray:
+        """Touchdown of the next landing; returns the first observation (a view)."""
+        if self.brake.worn_out:
+            raise RuntimeError("the brake is worn out: install a new BrakeState first")
+        draws = draw_landing(rng, scenario)
+        self.scenario = draws.scenario
+        landing = self.brake.landings + 1
+        pack_params(
+            self.scenario,
+            self.model,
+            self.sim,
+            mu_level=landing_mu_level(self.model.brake, self.brake, self.degradation, draws.scatter),
+            wear_multiplier=self.degradation.wear_rate(landing),
+            gamma0=self.brake.gamma,
+            gamma_f=self.brake.gamma_f,
+            gamma_ref=self.gamma_ref,
+            out=self.params,
+        )
+        K.init_state(self.state, self.params)
+        self.rng = rng
+        self.noise[:] = rng.standard_normal((NOISE_BLOCK, 3))
+        self.row = 0
+        self.status = K.RUNNING
+        self.reward_sum = 0.0
+        self.last_measurement = K.observe(self.state, self.params, self.noise[0], self.obs)
+        self.row = 1
+        return self.obs
+
+    def next_noise(self) -> np.ndarray:
+        """The noise row of the next control step, refilling the block when used up."""
+        if self.row == NOISE_BLOCK:
+            self.noise[:] = self.rng.standard_normal((NOISE_BLOCK, 3))
+            self.row = 0
+        row = self.noise[self.row]
+        self.row += 1
+        return row
+
+    def step(self, a: float) -> tuple[float, int]:
+        """One control period with action ``a`` (finite float); returns (reward, status)."""
+        r, status, vm, wm, pm = K.control_step(self.state, self.params, a, self.next_noise(), self.obs)
+        self.last_measurement = (vm, wm, pm)
+        self.reward_sum += r
+        self.status = status
+        if status != K.RUNNING:
+            self.finish_landing()
+        return r, status
+
+    def finish_landing(self) -> None:
+        """Carry the landing's wear into the persistent brake state."""
+        self.brake = self.brake.after_landing(self.state[K.S_GAMMA], self.state[K.S_ENERGY])
+
+    # ---- outputs --------------------------------------------------------------------
+    def true_state(self) -> dict[str, float]:
+        """Simulator truth at the current control instant (never part of an observation)."""
+        s = self.state
+        return {
+            "position_m": float(s[K.S_X]),
+            "speed_mps": float(s[K.S_V]),
+            "wheel_speed_radps": float(s[K.S_W]),
+            "slip": float(s[K.S_SLIP]),
+            "pressure_Pa": float(s[K.S_P]),
+            "brake_torque_Nm": float(s[K.S_TB]),
+            "mu_b": float(s[K.S_MUB]),
+            "vertical_load_N": float(s[K.S_FZ]),
+            "gamma": float(self.brake.gamma if self.status != K.RUNNING else self.brake.gamma + s[K.S_GAMMA]),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """Landing summary (valid once the landing ended)."""
+        s = self.state
+        n = max(s[K.S_SLIP_N], 1.0)
+        return {
+            "scenario": self.scenario.name,
+            "config": self.scenario.config.name,
+            "runway": self.scenario.runway.name,
+            "landing": int(self.brake.landings),
+            "profile": self.degradation.name,
+            "end_reason": K.STATUS_NAMES[self.status],
+            "stopped": self.status == K.STOPPED,
+            "locked": self.status == K.LOCKED,
+            "stopping_distance_m": float(s[K.S_X]),
+            "stopping_time_s": float(s[K.S_T]),
+            "slip_rmse": float(np.sqrt(s[K.S_SLIP_SQ] / n)),
+            "peak_slip": float(s[K.S_PEAK_SLIP]),
+            "brake_energy_J": float(s[K.S_ENERGY]),
+            "wear_gamma": float(s[K.S_GAMMA]),
+            "archard_gamma_healthy_rate": float(s[K.S_ARCHARD]),
+            "cumulative_gamma": float(self.brake.gamma),
+            "cumulative_energy_J": float(self.brake.energy),
+            "rul_true": float(self.brake.rul),
+            "mu_b_level": float(self.params[K.P_MUB]),
+            "overrun": bool(s[K.S_OVERRUN] > 0.0),
+            "return": float(self.reward_sum),
+        }

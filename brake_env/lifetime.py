@@ -1,0 +1,64 @@
+"""Run-to-failure: land one brake from new to end of life with the compiled PID."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+from .landing import BrakeCampaign
+from .params import ModelParams, SimulationParams
+from .wear import BrakeState, profile
+
+MAX_LANDINGS = 2000
+"""Safety stop of a lifetime, landings."""
+
+
+def iter_lifetime(
+    profile_name: str,
+    seed: int,
+    *,
+    model: ModelParams | None = None,
+    sim: SimulationParams | None = None,
+    record: bool = False,
+    gamma_f: float | None = None,
+    degradation=None,
+) -> Iterator[tuple[dict[str, Any], Any]]:
+    """Yield (summary, LandingResult) for each landing of one brake life.
+
+    The scenario sequence is drawn from ``np.random.default_rng(seed)``, the
+    same generator as all per-landing randoms, as a Gym env reset with ``seed``
+    and then reset without a seed would do.
+    """
+    from baselines.fastpath import simulate_landing
+
+    prof = degradation or profile(profile_name)
+    brake = BrakeState.new(prof.name) if gamma_f is None else BrakeState(gamma_f=gamma_f, profile=prof.name)
+    campaign = BrakeCampaign(model or ModelParams(), sim or SimulationParams(), brake, prof)
+    rng = np.random.default_rng(seed)
+    while not campaign.brake.worn_out:
+        if campaign.brake.landings >= MAX_LANDINGS:
+            raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")
+        res = simulate_landing(campaign, rng, None, record=record)
+        yield res.summary, res
+
+
+def lifetime_length(profile_name: str, seed: int, **kw) -> int:
+    """Landings until end of life."""
+    n = 0
+    for _ in iter_lifetime(profile_name, seed, **kw):
+        n += 1
+    return n
+
+
+def run_lifetime(
+    profile_name: str, seed: int, on_landing: Callable[[dict[str, Any]], None] | None = None, **kw
+) -> list[dict[str, Any]]:
+    """All landing summaries of one life."""
+    out = []
+    for summ, _ in iter_lifetime(profile_name, seed, **kw):
+        out.append(summ)
+        if on_landing:
+            on_landing(summ)
+    return out

@@ -1,0 +1,105 @@
+"""Packing of the frozen parameter dataclasses into the kernels' flat vectors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernels as K
+from .params import GRAVITY, ModelParams, Scenario, SimulationParams
+
+SPEED_SCALE = 60.0
+"""Observation speed scale, m/s (about the heaviest touchdown speed)."""
+
+
+def bcu_rolling_radius(model: ModelParams, scenario: Scenario) -> float:
+    """Rolling radius the BCU uses for slip: the static loaded radius of the configuration, m."""
+    w = model.wheel
+    m_eq = w.load_share * scenario.config.mass
+    return w.radius - m_eq * GRAVITY / w.vertical_stiffness
+
+
+def pack_params(
+    scenario: Scenario,
+    model: ModelParams,
+    sim: SimulationParams,
+    *,
+    mu_level: float,
+    wear_multiplier: float,
+    gamma0: float,
+    gamma_f: float,
+    gamma_ref: float,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Parameter vector of one landing (layout ``kernels.P_*``)."""
+    p = np.zeros(K.N_PARAMS) if out is None else out
+    w, a, t, act, b, sen = model.wheel, model.aero, model.thrust, model.actuator, model.brake, model.sensors
+    s = w.load_share
+    dt = sim.control_period / sim.substeps
+    n_delay = int(round(act.delay / dt))
+    if n_delay > K.N_DELAY_MAX:
+        raise ValueError(
+            f"transport delay {act.delay} s is {n_delay} physics steps; at most {K.N_DELAY_MAX} "
+            "are supported: use fewer substeps or a shorter delay"
+        )
+    cls = scenario.config.payload_class
+    p[K.P_MASS] = s * scenario.config.mass
+    p[K.P_V0] = scenario.config.touchdown_speed
+    p[K.P_TH1] = scenario.runway.th1
+    p[K.P_TH2] = scenario.runway.th2
+    p[K.P_TH3] = scenario.runway.th3
+    p[K.P_G] = GRAVITY
+    p[K.P_RBAR] = w.radius
+    p[K.P_J] = w.inertia
+    p[K.P_KZ] = w.vertical_stiffness
+    p[K.P_CZ] = w.vertical_damping
+    p[K.P_LIFT] = s * 0.5 * a.air_density * a.reference_area * a.lift_coefficient
+    p[K.P_DRAG] = s * 0.5 * a.air_density * a.reference_area * a.drag_coefficient
+    p[K.P_THRUST0] = s * t.static_idle_thrust
+    p[K.P_VT] = t.fade_speed
+    p[K.P_IMAX] = act.max_current
+    p[K.P_IDEAD] = act.dead_band_current
+    p[K.P_ISAT] = act.saturation_current
+    p[K.P_BETA] = act.gain_curvature
+    p[K.P_WN] = 2.0 * np.pi * act.natural_frequency
+    p[K.P_ZETA] = act.damping_ratio
+    p[K.P_NDELAY] = n_delay
+    p[K.P_PMAX] = act.max_pressure
+    p[K.P_KB] = b.torque_gain
+    p[K.P_REFF] = b.effective_radius
+    p[K.P_MUB] = mu_level
+    p[K.P_SHAPE_A] = b.shape_slope[cls]
+    p[K.P_SHAPE_B] = b.shape_curvature[cls]
+    p[K.P_WEARMULT] = wear_multiplier
+    p[K.P_DT] = dt
+    p[K.P_NSUB] = sim.substeps
+    p[K.P_VSTOP] = sim.stop_speed
+    p[K.P_VLOCK] = sim.lock_min_speed
+    p[K.P_LAMLOCK] = sim.lock_slip
+    p[K.P_GAMMAF] = gamma_f
+    p[K.P_LAMREF] = sim.reference_slip
+    p[K.P_TMAX] = sim.max_time
+    p[K.P_REST] = bcu_rolling_radius(model, scenario)
+    p[K.P_SIG_V] = sen.speed_noise
+    p[K.P_SIG_W] = sen.wheel_speed_noise
+    p[K.P_SIG_P] = sen.pressure_noise
+    p[K.P_XRUNWAY] = sim.runway_length
+    p[K.P_TREF] = sim.time_scale
+    p[K.P_WWEAR] = sim.wear_weight
+    p[K.P_GREF] = gamma_ref
+    p[K.P_CLOCK] = sim.lock_penalty
+    p[K.P_COVERRUN] = sim.overrun_penalty
+    p[K.P_GAMMA0] = gamma0
+    p[K.P_VSCALE] = SPEED_SCALE
+    return p
+
+
+def validate_sim(sim: SimulationParams) -> None:
+    """Raise ``ValueError`` for settings the integrator cannot honour."""
+    if not (isinstance(sim.substeps, int) and sim.substeps >= 1):
+        raise ValueError(f"substeps must be an integer >= 1, got {sim.substeps!r}")
+    for name in ("control_period", "max_time", "time_scale"):
+        v = getattr(sim, name)
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    if sim.control_period / sim.substeps > 0.005:
+        raise ValueError("physics step control_period/substeps must be <= 5 ms for stability")

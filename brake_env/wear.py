@@ -1,0 +1,222 @@
+"""Brake wear state that persists across landings, and the degradation profiles.
+
+The true wear is the Archard metric of paper eq. (8), gamma = sum P_b omega R_eff dt,
+accumulated from the *true* pressure and wheel speed and multiplied by the
+profile's wear-rate multiplier (1 for a healthy brake). End of life is
+gamma >= gamma_f. ``gamma_f`` and the faulty multiplier are calibration
+constants produced by ``scripts/calibrate.py`` into ``data/calibration.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .params import BrakeParams
+
+STATE_FORMAT = "aircraft-brake-gym/brake-state"
+STATE_VERSION = 1
+
+
+@lru_cache(maxsize=1)
+def calibration() -> dict[str, Any]:
+    """The shipped calibration constants (see ``scripts/calibrate.py``)."""
+    text = resources.files("brake_env").joinpath("data/calibration.json").read_text()
+    return json.loads(text)
+
+
+@dataclass(frozen=True)
+class DegradationProfile:
+    """How a brake degrades over its life.
+
+    Attributes:
+        name: ``"nominal"`` or ``"faulty"`` (or a user name).
+        onset_landing: the fault acts on landings after this one (paper 4.3: after
+            the 50th manoeuvre); ``None`` for a healthy brake.
+        wear_multiplier: factor on the true Archard wear rate after the onset
+            (material lost faster, paper 4.3).
+        mu_drop_per_landing: extra fall of the mu_b level per landing after onset
+            ("the friction coefficient at the start of each maneuver falls faster
+            than its nominal trend", spec 4).
+        mu_drop_max: cap of that extra fall.
+    """
+
+    name: str
+    onset_landing: int | None = None
+    wear_multiplier: float = 1.0
+    mu_drop_per_landing: float = 0.0
+    mu_drop_max: float = 0.0
+
+    def landings_after_onset(self, landing: int) -> int:
+        """How many landings (1-based ``landing`` included) the fault has acted on."""
+        if self.onset_landing is None:
+            return 0
+        return max(0, landing - self.onset_landing)
+
+    def wear_rate(self, landing: int) -> float:
+        """Wear-rate multiplier for the 1-based ``landing``."""
+        return self.wear_multiplier if self.landings_after_onset(landing) > 0 else 1.0
+
+    def mu_drop(self, landing: int) -> float:
+        """Extra fall of the mu_b level for the 1-based ``landing``."""
+        return min(self.mu_drop_max, self.mu_drop_per_landing * self.landings_after_onset(landing))
+
+
+def profile(name: str | DegradationProfile) -> DegradationProfile:
+    """The named degradation profile (``"nominal"`` or ``"faulty"``), from the calibration."""
+    if isinstance(name, DegradationProfile):
+        return name
+    cal = calibration()
+    if name == "nominal":
+        return DegradationProfile("nominal")
+    if name == "faulty":
+        f = cal["faulty"]
+        return DegradationProfile(
+            "faulty",
+            onset_landing=int(f["onset_landing"]),
+            wear_multiplier=float(f["wear_multiplier"]),
+            mu_drop_per_landing=float(f["mu_drop_per_landing"]),
+            mu_drop_max=float(f["mu_drop_max"]),
+        )
+    raise ValueError(f"unknown degradation profile {name!r}; expected 'nominal' or 'faulty'")
+
+
+PROFILE_NAMES = ("nominal", "faulty")
+
+
+@dataclass(frozen=True)
+class BrakeState:
+    """The persistent state of one brake, carried from landing to landing.
+
+    Attributes:
+        gamma: true Archard wear metric (paper eq. 8, fault multiplier included), Pa m.
+        gamma_f: end-of-life threshold of this brake, Pa m.
+        landings: landings flown so far.
+        energy: cumulative true brake energy c_e, J.
+        profile: degradation profile name.
+    """
+
+    gamma: float = 0.0
+    gamma_f: float = float("nan")
+    landings: int = 0
+    energy: float = 0.0
+    profile: str = "nominal"
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.gamma_f):
+            object.__setattr__(self, "gamma_f", float(calibration()["gamma_f"]))
+        _validate(self)
+
+    @classmethod
+    def new(cls, profile: str = "nominal") -> BrakeState:
+        """A brand-new brake with the calibrated gamma_f."""
+        return cls(profile=profile)
+
+    @property
+    def wear_fraction(self) -> float:
+        """gamma / gamma_f, 0 for a new brake, >= 1 when worn out."""
+        return self.gamma / self.gamma_f
+
+    @property
+    def rul(self) -> float:
+        """True remaining useful life, (gamma_f - gamma)/gamma_f clipped to [0, 1] (paper eq. 9)."""
+        return min(1.0, max(0.0, 1.0 - self.wear_fraction))
+
+    @property
+    def worn_out(self) -> bool:
+        return self.gamma >= self.gamma_f
+
+    def after_landing(self, d_gamma: float, d_energy: float) -> BrakeState:
+        """The state after one more landing with the given increments."""
+        return replace(
+            self,
+            gamma=self.gamma + d_gamma,
+            landings=self.landings + 1,
+            energy=self.energy + d_energy,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"format": STATE_FORMAT, "version": STATE_VERSION, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> BrakeState:
+        """Rebuild a state from :meth:`to_dict` output; raises ``ValueError`` if it is corrupt."""
+        if not isinstance(data, dict):
+            raise ValueError(f"brake state must be a mapping, got {type(data).__name__}")
+        if data.get("format") != STATE_FORMAT:
+            raise ValueError(f"not a brake state (format {data.get('format')!r}, expected {STATE_FORMAT!r})")
+        if data.get("version") != STATE_VERSION:
+            raise ValueError(f"unsupported brake state version {data.get('version')!r} (this build reads {STATE_VERSION})")
+        fields = {"gamma", "gamma_f", "landings", "energy", "profile"}
+        missing = fields - data.keys()
+        extra = data.keys() - fields - {"format", "version"}
+        if missing or extra:
+            raise ValueError(f"corrupt brake state: missing {sorted(missing)}, unexpected {sorted(extra)}")
+        try:
+            return cls(
+                gamma=_number(data["gamma"], "gamma"),
+                gamma_f=_number(data["gamma_f"], "gamma_f"),
+                landings=_integer(data["landings"]),
+                energy=_number(data["energy"], "energy"),
+                profile=str(data["profile"]),
+            )
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"corrupt brake state: {exc}") from None
+
+    def save(self, path: str | Path) -> None:
+        """Write the state to a versioned JSON file."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> BrakeState:
+        """Read a state written by :meth:`save`; raises ``ValueError`` if the file is corrupt."""
+        try:
+            data = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"corrupt brake state file {path}: {exc}") from None
+        return cls.from_dict(data)
+
+
+def _number(x: Any, name: str) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise TypeError(f"{name} must be a number, got {x!r}")
+    return float(x)
+
+
+def _integer(x: Any) -> int:
+    if isinstance(x, bool) or not isinstance(x, int):
+        raise TypeError(f"landings must be an integer, got {x!r}")
+    return x
+
+
+def _validate(s: BrakeState) -> None:
+    if not (math.isfinite(s.gamma) and s.gamma >= 0.0):
+        raise ValueError(f"gamma must be finite and >= 0, got {s.gamma}")
+    if not (math.isfinite(s.gamma_f) and s.gamma_f > 0.0):
+        raise ValueError(f"gamma_f must be finite and > 0, got {s.gamma_f}")
+    if s.landings < 0:
+        raise ValueError(f"landings must be >= 0, got {s.landings}")
+    if not (math.isfinite(s.energy) and s.energy >= 0.0):
+        raise ValueError(f"energy must be finite and >= 0, got {s.energy}")
+    if s.profile not in PROFILE_NAMES:
+        raise ValueError(f"unknown degradation profile {s.profile!r}; expected one of {PROFILE_NAMES}")
+
+
+def landing_mu_level(
+    brake: BrakeParams, state: BrakeState, prof: DegradationProfile, scatter: float
+) -> float:
+    """mu_b level of the next landing: nominal trend at the current wear, fault drop, scatter.
+
+    ``scatter`` is a standard-normal draw from the env's generator.
+    """
+    landing = state.landings + 1
+    return (
+        brake.mu_level(state.wear_fraction)
+        - prof.mu_drop(landing)
+        + brake.mu_landing_scatter * scatter
+    )
