@@ -55,15 +55,15 @@ def _record(trace, k, s, vm, wm, pm):
 
 
 @nb.njit(cache=True)
-def run_pid_block(s, p, c, g, noise, row0, obs, trace, k0, record):
+def run_pid_block(s, p, c, g, noise, row0, obs, trace, k0, record, rsum):
     """Run PID control steps using noise rows row0.. until the block ends or the landing does.
 
-    Returns (rows used, status, reward sum, trace rows written).
+    ``rsum`` is the running return, accumulated step by step in the env's order.
+    Returns (rows used, status, running return, trace rows written).
     """
     row = row0
     k = k0
     status = K.RUNNING
-    rsum = 0.0
     while row < noise.shape[0]:
         a = np.float32(pid_update(c, g, obs, g[0]))
         r, status, vm, wm, pm = K.control_step(s, p, np.float64(a), noise[row], obs)
@@ -122,9 +122,10 @@ def simulate_landing(
         if campaign.row == NOISE_BLOCK:
             campaign.noise[:] = rng.standard_normal((NOISE_BLOCK, 3))
             campaign.row = 0
-        used, status, rsum, wrote = run_pid_block(s, p, c, g, campaign.noise, campaign.row, obs, trace, k, record)
+        used, status, campaign.reward_sum, wrote = run_pid_block(
+            s, p, c, g, campaign.noise, campaign.row, obs, trace, k, record, campaign.reward_sum
+        )
         campaign.row += used
-        campaign.reward_sum += rsum
         k += wrote
     campaign.status = status
     campaign.finish_landing()

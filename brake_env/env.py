@@ -1,0 +1,272 @@
+"""Gymnasium environment of one aircraft landing on a brake that wears across landings."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import kernels as K
+from .landing import BrakeCampaign
+from .params import ModelParams, Scenario, SimulationParams, get_scenario
+from .wear import PROFILE_NAMES, BrakeState, profile
+
+RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state"})
+
+
+class AircraftBrakeEnv(gym.Env):
+    """
+    ## Description
+
+    Anti-skid braking of a trainer aircraft's main wheel, from touchdown to
+    standstill: the single-wheel longitudinal model of Mendoza Lopetegui et al.
+    (runway friction by Burckhardt, tire vertical spring-damper and loaded
+    radius, lift, drag, residual idle thrust) with an electro-hydraulic brake
+    actuator (servo current -> nonlinear gain -> delay -> second-order pressure
+    -> torque K_b mu_b P_b). One episode is one landing; the brake's wear
+    (Archard metric gamma, landings, cumulative energy) **persists across
+    episodes** until the brake is worn out, and the brake friction mu_b, hidden
+    from the agent, falls as it wears.
+
+    ## Action Space
+
+    `Box(-1, 1, (1,), float32)`: the servo-valve current, mapped linearly from
+    -1 (0 A, brake released) to +1 (i_max = 40 mA). Out-of-range values are
+    **clipped** to [-1, 1]; NaN or infinite values raise `ValueError` and leave
+    the state untouched. A scalar or any array of one element is accepted.
+
+    ## Observation Space
+
+    `Box(low, high, (5,), float32)`: what the brake control unit measures, with
+    sensor noise (std 0.05 m/s, 0.2 rad/s, 0.5 bar), clipped to the bounds:
+
+    | Num | Observation                                         | Min  | Max |
+    |-----|-----------------------------------------------------|------|-----|
+    | 0   | reference ground speed v_ref / 60 m/s               | 0    | 1.5 |
+    | 1   | wheel linear speed omega r_est / 60 m/s             | 0    | 1.5 |
+    | 2   | measured slip 1 - omega r_est / max(v_ref, v_stop)  | -1   | 1   |
+    | 3   | brake pressure P_b / P_max (P_max = 200 bar)        | -0.2 | 1.2 |
+    | 4   | action applied over the last control period         | -1   | 1   |
+
+    r_est is the static loaded rolling radius of the configuration. True
+    torque, mu_b, wear and slip are never observed; they are in `info`.
+
+    ## Rewards
+
+    Per control step: `dv/v0 - dt/t_ref - wear_weight * d_gamma/gamma_ref`,
+    with dv the speed lost in the step (it sums to about 1 over a landing, a
+    potential-based progress term), dt the control period, t_ref = 60 s
+    (`time_scale`), d_gamma the true Archard wear of the step and gamma_ref =
+    gamma_f / 303 the wear of an average nominal landing (so the wear cost of a
+    landing is about `wear_weight`, default 0.1). On the step that locks the
+    wheel `lock_penalty` (5) is subtracted, and once, on the step that passes
+    the runway length (3000 m), `overrun_penalty` (1).
+
+    ## Starting State
+
+    Touchdown of a scenario (configuration x runway) from the 32-scenario pool
+    of the paper, drawn uniformly by `np_random` at every reset unless fixed:
+    speed the configuration's touchdown speed, wheel free rolling, tire at its
+    vertical equilibrium with lift, brake released. The mu_b level of the
+    landing is the nominal trend at the current wear, minus the fault's extra
+    fall (faulty profile, after landing 50), plus a per-landing scatter.
+
+    Persistent wear and `reset`:
+
+    * `reset(seed=s)` starts a **new campaign**: the generator is reseeded and a
+      brand-new brake is installed (or `options["brake_state"]`);
+    * `reset()` without a seed **continues** with the worn brake; if the brake
+      reached end of life, a new one is installed and `info["brake_replaced"]`
+      is True;
+    * `options`: `"scenario"` (name `"heavy/ice"`, index 0-31, or a
+      (config, runway) pair; for this landing only), `"profile"` (`"nominal"` or
+      `"faulty"`, applies to the brake installed at this reset or from now on),
+      `"brake_state"` (a `BrakeState`, its dict, or a path to its JSON file).
+      Unknown keys raise `ValueError`.
+
+    ## Episode End
+
+    * terminated, `end_reason="stopped"`: v_a <= 1 m/s (`stop_speed`);
+    * terminated, `"locked"`: true slip >= 0.9 while v_a > 3 m/s;
+    * terminated, `"end_of_life"`: the brake's gamma reached gamma_f;
+    * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
+
+    `info` on the last step holds `"landing"` (stopping distance and time,
+    slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, wear
+    increment, cumulative gamma, true RUL, scenario, landing index, ...),
+    `"true_state"` and `"brake_state"` (dict). Every `info` has `"scenario"`
+    and `"end_reason"`; with `true_state_info=True` every step carries
+    `"true_state"`.
+
+    ## Arguments
+
+    * `scenario`: fix the scenario of every landing (default: drawn).
+    * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.
+    * `sim`: `SimulationParams` (control period 0.01 s, `substeps` 10, reward
+      weights, time limit, ...); `control_period` and `substeps` are also
+      accepted as keywords, as are `wear_weight`.
+    * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
+    * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure).
+    * `true_state_info`: put the true state into every step's `info`.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scenario: int | str | Scenario | None = None,
+        profile: str = "nominal",
+        sim: SimulationParams | None = None,
+        model: ModelParams | None = None,
+        render_mode: str | None = None,
+        true_state_info: bool = False,
+        control_period: float | None = None,
+        substeps: int | None = None,
+        wear_weight: float | None = None,
+    ):
+        sim = sim or SimulationParams()
+        overrides = {k: v for k, v in dict(control_period=control_period, substeps=substeps, wear_weight=wear_weight).items() if v is not None}
+        if overrides:
+            from dataclasses import replace
+
+            sim = replace(sim, **overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self._check_profile(profile)
+        self.fixed_scenario = None if scenario is None else get_scenario(scenario)
+        self.profile_name = profile
+        self.render_mode = render_mode
+        self.true_state_info = bool(true_state_info)
+        self.campaign = BrakeCampaign(model or ModelParams(), sim, BrakeState.new(profile), _profile(profile))
+        self.sim = self.campaign.sim
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = spaces.Box(K.OBS_LOW.copy(), K.OBS_HIGH.copy(), (K.N_OBS,), np.float32)
+        self._history: list[tuple[float, ...]] = []
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------------------
+    @staticmethod
+    def _check_profile(name: str) -> None:
+        if name not in PROFILE_NAMES:
+            raise ValueError(f"unknown degradation profile {name!r}; expected one of {PROFILE_NAMES}")
+
+    @property
+    def brake_state(self) -> BrakeState:
+        """The persistent brake state (immutable snapshot)."""
+        return self.campaign.brake
+
+    @property
+    def scenario(self) -> Scenario:
+        """Scenario of the current landing."""
+        return self.campaign.scenario
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        unknown = set(options) - RESET_OPTION_KEYS
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {sorted(RESET_OPTION_KEYS)}")
+        # validate everything before touching any state
+        scenario = get_scenario(options["scenario"]) if options.get("scenario") is not None else self.fixed_scenario
+        prof_name = options.get("profile", self.profile_name)
+        self._check_profile(prof_name)
+        new_brake = _brake_from_option(options["brake_state"]) if options.get("brake_state") is not None else None
+
+        super().reset(seed=seed)
+        replaced = False
+        camp = self.campaign
+        if seed is not None or new_brake is not None or prof_name != camp.degradation.name:
+            camp.brake = new_brake if new_brake is not None else BrakeState.new(prof_name)
+            if new_brake is not None and "profile" in options:
+                from dataclasses import replace
+
+                camp.brake = replace(camp.brake, profile=prof_name)
+            camp.degradation = _profile(camp.brake.profile)
+            self.profile_name = camp.brake.profile
+        if camp.brake.worn_out:
+            camp.brake = BrakeState.new(self.profile_name)
+            replaced = True
+        obs = camp.begin_landing(self.np_random, scenario)
+        self._needs_reset = False
+        if self.render_mode is not None:
+            self._history = []
+            self._record()
+        info = {"scenario": camp.scenario.name, "landing": camp.brake.landings + 1, "brake_replaced": replaced}
+        if self.true_state_info:
+            info["true_state"] = camp.true_state()
+        return obs.copy(), info
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(): the landing has ended")
+        a = _action_value(action)
+        camp = self.campaign
+        reward, status = camp.step(a)
+        terminated = status == K.STOPPED or status == K.LOCKED or status == K.END_OF_LIFE
+        truncated = status == K.TIME_LIMIT
+        info: dict[str, Any] = {"end_reason": K.STATUS_NAMES[status]}
+        if self.true_state_info or status != K.RUNNING:
+            info["true_state"] = camp.true_state()
+        if status != K.RUNNING:
+            self._needs_reset = True
+            info["landing"] = camp.summary()
+            info["brake_state"] = camp.brake.to_dict()
+        if self.render_mode is not None:
+            self._record()
+        return camp.obs.copy(), reward, terminated, truncated, info
+
+    # ---- rendering -------------------------------------------------------------------
+    def _record(self) -> None:
+        s = self.campaign.state
+        r = self.campaign.params[K.P_RBAR] - s[K.S_Z]
+        self._history.append((s[K.S_T], s[K.S_V], s[K.S_W] * r, s[K.S_SLIP], s[K.S_P] / 1e5))
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from .render import landing_figure_rgb
+
+        return landing_figure_rgb(np.asarray(self._history), self.campaign.scenario.name, self.campaign.brake)
+
+    def close(self) -> None:
+        self._history = []
+
+
+def _profile(name: str):
+    return profile(name)
+
+
+def _brake_from_option(value: Any) -> BrakeState:
+    from pathlib import Path
+
+    if isinstance(value, BrakeState):
+        return value
+    if isinstance(value, dict):
+        return BrakeState.from_dict(value)
+    if isinstance(value, (str, Path)):
+        return BrakeState.load(value)
+    raise ValueError(f"options['brake_state'] must be a BrakeState, its dict or a JSON path, got {type(value).__name__}")
+
+
+def _action_value(action) -> float:
+    """The action as a float; raises ValueError on NaN/inf or a wrong shape."""
+    if type(action) is np.ndarray and action.shape == (1,):
+        a = float(action[0])
+    else:
+        try:
+            arr = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be a number or an array of shape (1,), got {action!r}") from None
+        if arr.size != 1 or arr.ndim > 1:
+            raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
+        a = float(arr.reshape(()))
+    if not math.isfinite(a):
+        raise ValueError(f"action must be finite, got {a}")
+    return a

@@ -1,0 +1,34 @@
+"""Matplotlib rendering of a landing (speeds, slip, pressure) to an RGB array."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def landing_figure_rgb(history: np.ndarray, title: str, brake) -> np.ndarray:
+    """RGB image (H, W, 3) uint8 of the landing so far; history rows (t, v, omega r, slip, P bar)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 5), dpi=80)
+    canvas = FigureCanvasAgg(fig)
+    axs = fig.subplots(3, 1, sharex=True)
+    if len(history):
+        t = history[:, 0]
+        axs[0].plot(t, history[:, 1], label="aircraft v_a")
+        axs[0].plot(t, history[:, 2], label="wheel omega r")
+        axs[0].legend(loc="upper right", fontsize=7)
+        axs[1].plot(t, history[:, 3], color="C2")
+        axs[2].plot(t, history[:, 4], color="C3")
+    axs[0].set_ylabel("speed [m/s]")
+    axs[1].set_ylabel("slip [-]")
+    axs[2].set_ylabel("P_b [bar]")
+    axs[2].set_xlabel("time [s]")
+    fig.suptitle(f"{title}  landing {brake.landings + 1}  RUL {brake.rul:.2f}", fontsize=9)
+    fig.tight_layout()
+    canvas.draw()
+    img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+    return img
