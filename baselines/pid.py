@@ -58,9 +58,9 @@ class PIDParams:
     """
 
     slip_ref: float = 0.07
-    kp: float = 1.5
-    ki: float = 30.0
-    kd: float = 0.01
+    kp: float = 0.4
+    ki: float = 6.0
+    kd: float = 0.005
     tau_d: float = 0.02
     u_ff: float = 0.05
     u_min: float = 0.0
