@@ -19,9 +19,9 @@ from brake_env.env import _action_value
 from .pid import N_CSTATE, PIDParams, pid_update
 
 
-class _PIDUnder(gym.ActionWrapper):
+class _PIDUnder(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, pid: PIDParams | None = None):
-        super().__init__(env)
+        gym.ActionWrapper.__init__(self, env)
         base = env.unwrapped
         period = getattr(getattr(base, "sim", None), "control_period", 0.01)
         self.pid_params = pid or PIDParams(dt=period)
@@ -53,6 +53,7 @@ class SlipReferenceWrapper(_PIDUnder):
     """
 
     def __init__(self, env: gym.Env, slip_range: tuple[float, float] = (0.0, 0.3), pid: PIDParams | None = None):
+        gym.utils.RecordConstructorArgs.__init__(self, slip_range=slip_range, pid=pid)
         super().__init__(env, pid)
         lo, hi = slip_range
         if not (0.0 <= lo < hi <= 1.0):
@@ -75,6 +76,7 @@ class ResidualPIDWrapper(_PIDUnder):
     """
 
     def __init__(self, env: gym.Env, scale: float = 0.5, pid: PIDParams | None = None):
+        gym.utils.RecordConstructorArgs.__init__(self, scale=scale, pid=pid)
         super().__init__(env, pid)
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"scale must be finite and > 0, got {scale}")

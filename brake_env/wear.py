@@ -95,20 +95,20 @@ class BrakeState:
 
     Attributes:
         gamma: true Archard wear metric (paper eq. 8, fault multiplier included), Pa m.
-        gamma_f: end-of-life threshold of this brake, Pa m.
+        gamma_f: end-of-life threshold of this brake, Pa m (default: the calibration).
         landings: landings flown so far.
         energy: cumulative true brake energy c_e, J.
         profile: degradation profile name.
     """
 
     gamma: float = 0.0
-    gamma_f: float = float("nan")
+    gamma_f: float = None  # type: ignore[assignment]  # None -> the calibrated value
     landings: int = 0
     energy: float = 0.0
     profile: str = "nominal"
 
     def __post_init__(self) -> None:
-        if math.isnan(self.gamma_f):
+        if self.gamma_f is None:
             object.__setattr__(self, "gamma_f", float(calibration()["gamma_f"]))
         _validate(self)
 
