@@ -16,6 +16,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="brake_env.env:AircraftBrakeEnv",
+        vector_entry_point="brake_env.vector:make_vector_env",
         max_episode_steps=None,
         disable_env_checker=False,
     )

@@ -1,0 +1,399 @@
+"""Batched vector env: K landings stepped by one compiled kernel call.
+
+``gymnasium.make_vec("brake_env/AircraftBrake-v0", num_envs=K, vectorization_mode="vector_entry_point")``
+returns an :class:`AircraftBrakeVectorEnv`. Each sub-env is a full
+:class:`~brake_env.env.AircraftBrakeEnv` (own scenario, brake wear state,
+degradation profile and generator) whose kernel arrays are *rows* of the batch
+arrays ``S (K, N_STATE)``, ``P (K, N_PARAMS)``, ``noise (K, NOISE_BLOCK, 3)`` and
+``obs (K, 5)``. A control step of all K landings is one call of
+:func:`batch_step` (``numba`` ``parallel=True`` above :data:`PARALLEL_MIN_ENVS`
+sub-envs), which runs the very kernel :func:`brake_env.kernels.control_step` of
+the single env on each row; everything that happens only at a landing's ends
+(resets, ``pack_params``, wear update, summaries, refilling a used-up noise
+block) runs in Python, for the sub-envs concerned only.
+
+Equivalence: sub-env ``i`` after ``reset(seed=s)`` follows exactly (bit for bit:
+no reduction crosses sub-envs) the trajectory of a single env after
+``reset(seed=s + i)`` and then ``reset()`` after each landing end, with the
+same actions, wear carried across autoresets and brakes replaced at end of life.
+
+Autoreset (``metadata["autoreset_mode"]``, constructor argument ``autoreset_mode``):
+
+* ``NEXT_STEP`` (default, Gymnasium's): the step after a terminal one resets
+  that sub-env, ignores its action and returns reward 0, not terminated, not
+  truncated, and the reset observation;
+* ``SAME_STEP``: the terminal step already returns the reset observation;
+  the terminal one is in ``info["final_obs"]`` and the terminal info in
+  ``info["final_info"]`` (what :mod:`brake_env.sb3_vec` uses);
+* ``DISABLED``: ended sub-envs must be reset with ``options["reset_mask"]``.
+
+``info`` is Gymnasium's dict of arrays with ``_key`` masks. Only sub-envs with
+an event carry keys: on the step that ends a landing ``"end_reason"``,
+``"landing"`` (the end-of-landing summary, a dict of arrays), ``"brake_state"``
+and ``"true_state"``; at a reset ``"scenario"``, ``"landing_number"`` (the
+single env's reset ``info["landing"]``, renamed so that it cannot collide with
+the summary) and ``"brake_replaced"``. With ``true_state_info=True`` every step
+carries ``"true_state"`` for all sub-envs (vectorized). The single env's
+per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+# numba's OpenMP layer busy-waits by default; on a loaded 2-core machine that costs milliseconds per call
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba as nb  # noqa: E402
+import numpy as np  # noqa: E402
+from gymnasium.vector import AutoresetMode, VectorEnv  # noqa: E402
+from gymnasium.vector.utils import batch_space  # noqa: E402
+
+from . import kernels as K  # noqa: E402
+from .env import AircraftBrakeEnv  # noqa: E402
+from .landing import NOISE_BLOCK  # noqa: E402
+
+PARALLEL_MIN_ENVS = 256
+"""Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
+
+Measured on 2 cores (``brake-bench``): at K = 16 the thread launch costs more than the
+physics; from a few hundred sub-envs on the threaded kernel wins.
+"""
+
+_TRUE_STATE_KEYS = (
+    "position_m",
+    "speed_mps",
+    "wheel_speed_radps",
+    "slip",
+    "pressure_Pa",
+    "brake_torque_Nm",
+    "mu_b",
+    "vertical_load_N",
+    "gamma",
+)
+
+
+def _batch_body(S, P, A, noise, row, obs, reward, status, rsum, active, events):
+    n = S.shape[0]
+    for i in nb.prange(n):
+        if active[i]:
+            r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
+            row[i] += 1
+            reward[i] = r
+            status[i] = st
+            rsum[i] += r
+        else:
+            reward[i] = 0.0
+            status[i] = K.RUNNING
+    # sub-envs that need Python this step: landing ended, or noise block used up
+    m = 0
+    for i in range(n):
+        if active[i] and (status[i] != K.RUNNING or row[i] == noise.shape[1]):
+            events[m] = i
+            m += 1
+    return m
+
+
+batch_step_serial = nb.njit(cache=True, error_model="numpy")(_batch_body)
+batch_step_parallel = nb.njit(cache=True, error_model="numpy", parallel=True)(_batch_body)
+
+
+def batch_step(parallel: bool, *args) -> int:
+    """One control step of every active sub-env; returns how many entries of ``events`` it wrote.
+
+    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events)``:
+    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns.
+    """
+    return (batch_step_parallel if parallel else batch_step_serial)(*args)
+
+
+def _per_env(value, n: int, name: str) -> list:
+    """A per-sub-env value: a list of length n is taken element-wise, anything else is shared."""
+    if isinstance(value, list):
+        if len(value) != n:
+            raise ValueError(f"{name} given as a list must have num_envs={n} entries, got {len(value)}")
+        return list(value)
+    return [value] * n
+
+
+class AircraftBrakeVectorEnv(VectorEnv):
+    """K aircraft landings with persistent brake wear, stepped in one compiled call.
+
+    Args:
+        num_envs: K.
+        scenario, profile: as for :class:`~brake_env.env.AircraftBrakeEnv`, shared by all
+            sub-envs, or a ``list`` of ``num_envs`` values (one per sub-env; a tuple is a
+            single ``(config, runway)`` scenario).
+        sim, model, true_state_info, control_period, substeps, wear_weight: as for the single env.
+        autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
+        parallel: force the threaded (True) or serial (False) kernel; default: threaded from
+            :data:`PARALLEL_MIN_ENVS` sub-envs on a multi-core machine.
+        render_mode: only ``None`` is supported.
+        max_episode_steps: not supported (use ``sim.max_time``); accepted as ``None`` only.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario=None,
+        profile: str | Sequence[str] = "nominal",
+        sim=None,
+        model=None,
+        true_state_info: bool = False,
+        control_period: float | None = None,
+        substeps: int | None = None,
+        wear_weight: float | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        parallel: bool | None = None,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+    ):
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError("the vector env does not render; use a single AircraftBrakeEnv(render_mode='rgb_array')")
+        if max_episode_steps is not None:
+            raise ValueError("max_episode_steps is not supported by the vector env: set SimulationParams.max_time")
+        n = int(num_envs)
+        self.num_envs = n
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        self.render_mode = None
+        self.true_state_info = bool(true_state_info)
+        if parallel is None:
+            parallel = n >= PARALLEL_MIN_ENVS and nb.config.NUMBA_NUM_THREADS > 1
+        self.parallel = bool(parallel)
+
+        scenarios = _per_env(scenario, n, "scenario")
+        profiles = _per_env(profile, n, "profile")
+        # sub-envs: the single env's reset logic, on rows of the batch arrays
+        self.envs: list[AircraftBrakeEnv] = [
+            AircraftBrakeEnv(
+                scenario=scenarios[i],
+                profile=profiles[i],
+                sim=sim,
+                model=model,
+                control_period=control_period,
+                substeps=substeps,
+                wear_weight=wear_weight,
+            )
+            for i in range(n)
+        ]
+        self.S = np.zeros((n, K.N_STATE))
+        self.P = np.zeros((n, K.N_PARAMS))
+        self.noise = np.zeros((n, NOISE_BLOCK, 3))
+        self.obs = np.zeros((n, K.N_OBS), dtype=np.float32)
+        self.row = np.zeros(n, dtype=np.int64)
+        self.rsum = np.zeros(n)
+        self.reward = np.zeros(n)
+        self.status = np.zeros(n, dtype=np.int64)
+        self.active = np.ones(n, dtype=np.bool_)
+        self._events = np.zeros(n, dtype=np.int64)
+        self._actions = np.zeros(n)
+        for i, e in enumerate(self.envs):
+            c = e.campaign
+            c.state, c.params, c.noise, c.obs = self.S[i], self.P[i], self.noise[i], self.obs[i]
+        self.sim = self.envs[0].sim
+
+        self.single_observation_space = self.envs[0].observation_space
+        self.single_action_space = self.envs[0].action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+
+        self._pending: list[int] = []  # sub-envs to reset at the next step (NEXT_STEP)
+        self._ended: set[int] = set()  # sub-envs whose landing ended and that were not reset (DISABLED)
+        self._initialized = np.zeros(n, dtype=np.bool_)
+        self._all_initialized = False
+
+    # ---- properties ------------------------------------------------------------------
+    @property
+    def brake_states(self) -> list:
+        """The persistent :class:`~brake_env.wear.BrakeState` of every sub-env."""
+        return [e.campaign.brake for e in self.envs]
+
+    @property
+    def scenarios(self) -> list[str]:
+        """Scenario name of every sub-env's current landing."""
+        return [e.campaign.scenario.name for e in self.envs]
+
+    # ---- reset -----------------------------------------------------------------------
+    def _reset_sub(self, i: int, seed: int | None, options: dict | None) -> dict[str, Any]:
+        """Reset sub-env i exactly as the single env does; returns its reset info (renamed keys)."""
+        env = self.envs[i]
+        _, info = env.reset(seed=seed, options=options)
+        self.row[i] = env.campaign.row
+        self.rsum[i] = 0.0
+        self._ended.discard(i)
+        info["landing_number"] = info.pop("landing")
+        if self.true_state_info:
+            info.pop("true_state", None)
+        return info
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset all sub-envs (or those of ``options["reset_mask"]``).
+
+        ``seed``: ``None`` continues every campaign with its worn brake (a sub-env never
+        seeded gets an OS-entropy generator), an ``int`` s seeds sub-env i with s + i (a
+        new brake campaign each, as the single env's ``reset(seed=s + i)``), or a list of
+        per-sub-env seeds. Other ``options`` keys go to every reset sub-env's single-env
+        ``reset`` (``scenario``, ``profile``, ``brake_state``).
+        """
+        n = self.num_envs
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            idx = range(n)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
+            idx = np.flatnonzero(mask).tolist()
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None] * n if seed is None else [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"a list of seeds must have num_envs={n} entries, got {len(seeds)}")
+        opts = options or None
+        infos: dict[str, Any] = {}
+        for i in idx:
+            infos = self._add_info(infos, self._reset_sub(i, seeds[i], opts), i)
+        if mask is None:
+            self._pending = []
+            self._initialized[:] = True
+        else:
+            self._pending = [i for i in self._pending if not mask[i]]
+            self._initialized |= mask
+        self._all_initialized = bool(self._initialized.all())
+        if self.true_state_info:
+            infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(n, dtype=np.bool_)
+        return self.obs.copy(), infos
+
+    # ---- step ------------------------------------------------------------------------
+    def _actions_array(self, actions) -> np.ndarray:
+        a = np.asarray(actions)
+        n = self.num_envs
+        if a.shape not in ((n, 1), (n,)):
+            raise ValueError(f"actions must have shape ({n}, 1) or ({n},), got {a.shape}")
+        try:
+            np.copyto(self._actions, a.reshape(n), casting="unsafe")
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be numbers, got dtype {a.dtype}") from None
+        return self._actions
+
+    def step_core(self, actions):
+        """Advance every sub-env one control step; the batched arrays plus the per-event details.
+
+        Returns ``(ended, end_infos, resets, reset_infos, final_obs)``: the sub-envs whose
+        landing ended this step with their single-env step info, the sub-envs reset
+        this step with their reset info, and (SAME_STEP) the terminal observations
+        of the ended sub-envs. ``self.obs``, ``self.reward`` and ``self.status`` hold the
+        batch results. The Gymnasium ``step`` and the SB3 adapter build on it.
+        """
+        if not self._all_initialized:
+            raise RuntimeError("call reset() on every sub-env before step()")
+        if self._ended:
+            raise RuntimeError(f"sub-envs {sorted(self._ended)} ended: reset them (options['reset_mask']) first")
+        a = self._actions_array(actions)
+        pending = self._pending
+        if not np.isfinite(a).all():
+            bad = ~np.isfinite(a)
+            bad[pending] = False
+            if bad.any():
+                raise ValueError(f"actions must be finite; sub-envs {np.flatnonzero(bad).tolist()} got {a[bad]}")
+        resets, reset_infos = pending, []
+        if pending:
+            for i in pending:
+                reset_infos.append(self._reset_sub(i, None, None))
+            self.active[pending] = False
+            self._pending = []
+        m = batch_step(
+            self.parallel,
+            self.S,
+            self.P,
+            a,
+            self.noise,
+            self.row,
+            self.obs,
+            self.reward,
+            self.status,
+            self.rsum,
+            self.active,
+            self._events,
+        )
+        if resets:
+            self.active[resets] = True
+        ended, end_infos, final_obs = [], [], []
+        for i in self._events[:m].tolist():
+            st = int(self.status[i])
+            env = self.envs[i]
+            camp = env.campaign
+            if st == K.RUNNING:  # noise block used up: draw the next one now (same generator order)
+                camp.noise[:] = camp.rng.standard_normal((NOISE_BLOCK, 3))
+                self.row[i] = 0
+                continue
+            camp.row = int(self.row[i])
+            camp.status = st
+            camp.reward_sum = float(self.rsum[i])
+            camp.finish_landing()
+            env._needs_reset = True
+            info: dict[str, Any] = {"end_reason": K.STATUS_NAMES[st]}
+            if not self.true_state_info:
+                info["true_state"] = camp.true_state()
+            info["landing"] = camp.summary()
+            info["brake_state"] = camp.brake.to_dict()
+            ended.append(i)
+            end_infos.append(info)
+        if ended:
+            mode = self.autoreset_mode
+            if mode is AutoresetMode.NEXT_STEP:
+                self._pending = ended
+            elif mode is AutoresetMode.SAME_STEP:
+                for i in ended:
+                    final_obs.append(self.obs[i].copy())
+                    reset_infos.append(self._reset_sub(i, None, None))
+                resets = resets + ended
+            else:
+                self._ended.update(ended)
+        return ended, end_infos, resets, reset_infos, final_obs
+
+    def step(self, actions):
+        ended, end_infos, resets, reset_infos, final_obs = self.step_core(actions)
+        st = self.status
+        terminated = (st == K.STOPPED) | (st == K.LOCKED) | (st == K.END_OF_LIFE)
+        truncated = st == K.TIME_LIMIT
+        infos: dict[str, Any] = {}
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            for i, fo, inf in zip(ended, final_obs, end_infos, strict=True):
+                infos = self._add_info(infos, {"final_obs": fo, "final_info": inf}, i)
+        else:
+            for i, inf in zip(ended, end_infos, strict=True):
+                infos = self._add_info(infos, inf, i)
+        for i, inf in zip(resets, reset_infos, strict=True):
+            infos = self._add_info(infos, inf, i)
+        if self.true_state_info:
+            infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
+        return self.obs.copy(), self.reward.copy(), terminated, truncated, infos
+
+    def _true_state_arrays(self) -> dict[str, np.ndarray]:
+        S, P = self.S, self.P
+        cols = (K.S_X, K.S_V, K.S_W, K.S_SLIP, K.S_P, K.S_TB, K.S_MUB, K.S_FZ)
+        out = {k: S[:, c].copy() for k, c in zip(_TRUE_STATE_KEYS[:-1], cols, strict=True)}
+        out["gamma"] = P[:, K.P_GAMMA0] + S[:, K.S_GAMMA]
+        return out
+
+    def close_extras(self, **kwargs) -> None:
+        for e in self.envs:
+            e.close()
+
+
+def make_vector_env(num_envs: int = 1, **kwargs) -> AircraftBrakeVectorEnv:
+    """The ``vector_entry_point`` of ``brake_env/AircraftBrake-v0``."""
+    return AircraftBrakeVectorEnv(num_envs=num_envs, **kwargs)
+
+
+__all__ = ["AircraftBrakeVectorEnv", "PARALLEL_MIN_ENVS", "batch_step", "make_vector_env"]
