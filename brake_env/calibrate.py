@@ -52,7 +52,9 @@ def calibrate_gamma_f(seeds: list[int], iters: int = 4, gamma_f: float = 1.6e11,
     return gamma_f
 
 
-def calibrate_fault(seeds: list[int], gamma_f: float, fault: dict, mult: float = 2.5, iters: int = 4, verbose: bool = True) -> float:
+def calibrate_fault(
+    seeds: list[int], gamma_f: float, fault: dict, mult: float = 2.5, iters: int = 4, verbose: bool = True
+) -> float:
     """Iterate the faulty wear multiplier towards a mean life of 154 landings."""
     for it in range(iters):
         prof = DegradationProfile("faulty", ONSET, mult, fault["mu_drop_per_landing"], fault["mu_drop_max"])

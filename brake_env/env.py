@@ -132,7 +132,11 @@ class AircraftBrakeEnv(gym.Env):
         wear_weight: float | None = None,
     ):
         sim = sim or SimulationParams()
-        overrides = {k: v for k, v in dict(control_period=control_period, substeps=substeps, wear_weight=wear_weight).items() if v is not None}
+        overrides = {
+            k: v
+            for k, v in dict(control_period=control_period, substeps=substeps, wear_weight=wear_weight).items()
+            if v is not None
+        }
         if overrides:
             from dataclasses import replace
 
@@ -252,7 +256,9 @@ def _brake_from_option(value: Any) -> BrakeState:
         return BrakeState.from_dict(value)
     if isinstance(value, (str, Path)):
         return BrakeState.load(value)
-    raise ValueError(f"options['brake_state'] must be a BrakeState, its dict or a JSON path, got {type(value).__name__}")
+    raise ValueError(
+        f"options['brake_state'] must be a BrakeState, its dict or a JSON path, got {type(value).__name__}"
+    )
 
 
 def _action_value(action) -> float:

@@ -111,9 +111,7 @@ class Scenario:
 
 
 SCENARIOS: tuple[Scenario, ...] = tuple(
-    Scenario(ci * len(RUNWAYS) + ri, c, r)
-    for ci, c in enumerate(CONFIGS)
-    for ri, r in enumerate(RUNWAYS)
+    Scenario(ci * len(RUNWAYS) + ri, c, r) for ci, c in enumerate(CONFIGS) for ri, r in enumerate(RUNWAYS)
 )
 SCENARIO_NAMES: tuple[str, ...] = tuple(s.name for s in SCENARIOS)
 

@@ -151,7 +151,9 @@ class BrakeState:
         if data.get("format") != STATE_FORMAT:
             raise ValueError(f"not a brake state (format {data.get('format')!r}, expected {STATE_FORMAT!r})")
         if data.get("version") != STATE_VERSION:
-            raise ValueError(f"unsupported brake state version {data.get('version')!r} (this build reads {STATE_VERSION})")
+            raise ValueError(
+                f"unsupported brake state version {data.get('version')!r} (this build reads {STATE_VERSION})"
+            )
         fields = {"gamma", "gamma_f", "landings", "energy", "profile"}
         missing = fields - data.keys()
         extra = data.keys() - fields - {"format", "version"}
@@ -207,16 +209,10 @@ def _validate(s: BrakeState) -> None:
         raise ValueError(f"unknown degradation profile {s.profile!r}; expected one of {PROFILE_NAMES}")
 
 
-def landing_mu_level(
-    brake: BrakeParams, state: BrakeState, prof: DegradationProfile, scatter: float
-) -> float:
+def landing_mu_level(brake: BrakeParams, state: BrakeState, prof: DegradationProfile, scatter: float) -> float:
     """mu_b level of the next landing: nominal trend at the current wear, fault drop, scatter.
 
     ``scatter`` is a standard-normal draw from the env's generator.
     """
     landing = state.landings + 1
-    return (
-        brake.mu_level(state.wear_fraction)
-        - prof.mu_drop(landing)
-        + brake.mu_landing_scatter * scatter
-    )
+    return brake.mu_level(state.wear_fraction) - prof.mu_drop(landing) + brake.mu_landing_scatter * scatter

@@ -96,7 +96,7 @@ def test_pickle_round_trip_mid_landing_continues_identically():
                 break
         out.append(seq)
     assert len(out[0]) == len(out[1])
-    assert all(np.array_equal(x[0], y[0]) and x[1] == y[1] for x, y in zip(*out))
+    assert all(np.array_equal(x[0], y[0]) and x[1] == y[1] for x, y in zip(*out, strict=True))
 
 
 def test_wear_persists_across_episodes_and_seed_starts_new_campaign():
@@ -130,14 +130,25 @@ def test_faulty_profile_option():
 
 def test_termination_reasons_and_summary_keys():
     env = gym.make(ENV_ID)
-    _, _, te, tr, info = rollout(env, seed=0, options={"scenario": "light/ice"}, policy=lambda o: np.ones(1, np.float32))
+    _, _, te, tr, info = rollout(
+        env, seed=0, options={"scenario": "light/ice"}, policy=lambda o: np.ones(1, np.float32)
+    )
     assert te and not tr and info["end_reason"] == "locked" and info["landing"]["locked"]
     env2 = gym.make(ENV_ID, sim=SimulationParams(max_time=2.0))
     _, _, te, tr, info = rollout(env2, seed=0)
     assert tr and not te and info["end_reason"] == "time_limit"
     keys = {
-        "stopping_distance_m", "stopping_time_s", "slip_rmse", "peak_slip", "locked", "brake_energy_J",
-        "wear_gamma", "cumulative_gamma", "rul_true", "scenario", "landing",
+        "stopping_distance_m",
+        "stopping_time_s",
+        "slip_rmse",
+        "peak_slip",
+        "locked",
+        "brake_energy_J",
+        "wear_gamma",
+        "cumulative_gamma",
+        "rul_true",
+        "scenario",
+        "landing",
     }
     assert keys <= set(info["landing"])
     assert {"slip", "mu_b", "brake_torque_Nm", "gamma"} <= set(info["true_state"])

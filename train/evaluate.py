@@ -1,0 +1,157 @@
+"""``brake-eval``: evaluate a policy on scenarios of the pool, each with a fresh brake.
+
+Prints a markdown table and writes one record per scenario (JSON, optionally CSV)
+plus a summary of means: stopping distance and time, slip RMSE and peak, wheel
+locks, brake energy, Archard wear and its share of the brake's life.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brake_env.params import select_scenarios
+from brake_env.wear import calibration
+
+from .common import ACTION_MODES, load_policy, make_env, markdown_table, write_outputs
+
+COLUMNS = [
+    ("scenario", "scenario", ""),
+    ("stopped", "stopped", ""),
+    ("locked", "locked", ""),
+    ("stopping_distance_m", "distance [m]", ".1f"),
+    ("stopping_time_s", "time [s]", ".2f"),
+    ("slip_rmse", "slip RMSE", ".4f"),
+    ("peak_slip", "peak slip", ".3f"),
+    ("brake_energy_J", "energy [MJ]", ""),
+    ("life_used_pct", "life used [%]", ".3f"),
+]
+
+
+def evaluate(
+    policy: str = "pid",
+    scenarios: str = "all",
+    seed: int = 0,
+    algo: str | None = None,
+    action_mode: str = "direct",
+    profile: str = "nominal",
+    progress: bool = False,
+) -> tuple[list[dict], dict]:
+    """One landing per scenario, each on a fresh brake reset with ``seed``; returns (records, summary)."""
+    scs = select_scenarios(scenarios)
+    act, reset_policy = load_policy(policy, algo, seed)
+    env = make_env(action_mode)
+    gamma_f = float(calibration()["gamma_f"])
+    records: list[dict[str, Any]] = []
+    it = scs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(scs, desc=f"brake-eval {policy}", unit="landing", file=sys.stderr)
+    for sc in it:
+        obs, _ = env.reset(seed=seed, options={"scenario": sc.name, "profile": profile})
+        reset_policy()
+        while True:
+            obs, _, te, tr, info = env.step(act(obs))
+            if te or tr:
+                break
+        s = info["landing"]
+        records.append(
+            {
+                "scenario": sc.name,
+                "config": sc.config.name,
+                "runway": sc.runway.name,
+                "stopped": bool(s["stopped"]),
+                "locked": bool(s["locked"]),
+                "end_reason": s["end_reason"],
+                "stopping_distance_m": s["stopping_distance_m"],
+                "stopping_time_s": s["stopping_time_s"],
+                "slip_rmse": s["slip_rmse"],
+                "peak_slip": s["peak_slip"],
+                "brake_energy_J": s["brake_energy_J"],
+                "wear_gamma": s["wear_gamma"],
+                "life_used_pct": 100.0 * s["wear_gamma"] / gamma_f,
+                "rul_true": s["rul_true"],
+                "overrun": bool(s["overrun"]),
+                "return": s["return"],
+            }
+        )
+    env.close()
+    return records, summarize(records)
+
+
+def summarize(records: list[dict]) -> dict[str, Any]:
+    def mean(k):
+        return float(np.mean([r[k] for r in records]))
+
+    return {
+        "n_scenarios": len(records),
+        "n_stopped": sum(r["stopped"] for r in records),
+        "n_locked": sum(r["locked"] for r in records),
+        "n_overrun": sum(r["overrun"] for r in records),
+        **{
+            f"mean_{k}": mean(k)
+            for k in (
+                "stopping_distance_m",
+                "stopping_time_s",
+                "slip_rmse",
+                "peak_slip",
+                "brake_energy_J",
+                "wear_gamma",
+                "life_used_pct",
+                "return",
+            )
+        },
+        "landings_per_brake_equivalent": 100.0 / mean("life_used_pct"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-eval", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--policy", default="pid", help="pid, zero, full, random, or an SB3 model .zip")
+    ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its .json, else PPO)")
+    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct")
+    ap.add_argument("--scenarios", default="all", help="all, or comma-separated scenario/config/runway names")
+    ap.add_argument("--profile", default="nominal", choices=["nominal", "faulty"])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--csv", type=Path, default=None)
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        records, summary = evaluate(
+            args.policy,
+            args.scenarios,
+            args.seed,
+            args.algo,
+            args.action_mode,
+            args.profile,
+            progress=not args.no_progress,
+        )
+    except ValueError as exc:
+        ap.error(str(exc))
+    rows = [{**r, "brake_energy_J": f"{r['brake_energy_J'] / 1e6:.2f}"} for r in records]
+    print(markdown_table(rows, COLUMNS))
+    print()
+    print(
+        f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
+        f"overrun {summary['n_overrun']}; mean distance {summary['mean_stopping_distance_m']:.1f} m, "
+        f"mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
+        f"{summary['mean_life_used_pct']:.3f} % (= {summary['landings_per_brake_equivalent']:.0f} landings per brake)"
+    )
+    write_outputs(
+        records,
+        summary,
+        args.json,
+        args.csv,
+        {"policy": args.policy, "seed": args.seed, "action_mode": args.action_mode, "profile": args.profile},
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,139 @@
+"""``brake-train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
+
+The agent trains on landings drawn from the 32-scenario pool (persistent
+wear: each sub-env flies its brake landing after landing), in one of the
+action modes ``direct`` (servo current), ``slip`` (the agent sets the PID's
+slip reference) or ``residual`` (the agent corrects the PID). At the end the
+model is saved (``model.zip`` + ``model.json``) and evaluated with
+``brake-eval``'s procedure against the reference PID on every scenario; the
+comparison is written as JSON and printed as a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .common import ACTION_MODES, make_env, markdown_table
+from .evaluate import evaluate
+
+
+def _progress_callback(total: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class TqdmCallback(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, unit="step", desc="brake-train", file=sys.stderr)
+
+        def _on_step(self) -> bool:
+            self.bar.n = self.num_timesteps
+            self.bar.refresh() if self.num_timesteps % 2048 < self.training_env.num_envs else None
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.n = self.num_timesteps
+            self.bar.close()
+
+    return TqdmCallback()
+
+
+def train(
+    algo: str,
+    timesteps: int,
+    n_envs: int,
+    seed: int,
+    out: Path,
+    action_mode: str,
+    wear_weight: float | None,
+    progress: bool = True,
+) -> dict:
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.env_util import make_vec_env
+
+    algo = algo.upper()
+    if algo not in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
+        raise ValueError(f"unsupported algorithm {algo!r}")
+    env_kwargs = {} if wear_weight is None else {"wear_weight": wear_weight}
+    venv = make_vec_env(lambda: make_env(action_mode, **env_kwargs), n_envs=n_envs, seed=seed)  # Monitor-wrapped
+    kw = {"n_steps": max(64, 2048 // n_envs)} if algo == "PPO" else {}
+    model = getattr(sb3, algo)("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **kw)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=timesteps, callback=_progress_callback(timesteps) if progress else None)
+    wall = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    model.save(out / "model.zip")
+    meta = {
+        "algo": algo,
+        "timesteps": timesteps,
+        "n_envs": n_envs,
+        "seed": seed,
+        "action_mode": action_mode,
+        "wear_weight": wear_weight,
+        "train_seconds": wall,
+        "steps_per_second": timesteps / wall,
+    }
+    (out / "model.json").write_text(json.dumps(meta, indent=2) + "\n")
+    return meta
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-train", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--algo", default="PPO", help="PPO (default), SAC, TD3, A2C, DDPG")
+    ap.add_argument("--timesteps", type=int, default=200_000)
+    ap.add_argument("--n-envs", type=int, default=8)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--action-mode", choices=ACTION_MODES, default="residual")
+    ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
+    ap.add_argument("--out", type=Path, default=Path("results/agent"))
+    ap.add_argument("--scenarios", default="all", help="evaluation scenarios")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        meta = train(
+            args.algo,
+            args.timesteps,
+            args.n_envs,
+            args.seed,
+            args.out,
+            args.action_mode,
+            args.wear_weight,
+            progress=not args.no_progress,
+        )
+    except ValueError as exc:
+        ap.error(str(exc))
+    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, meta["algo"], args.action_mode)
+    pid, pid_sum = evaluate("pid", args.scenarios, args.seed)
+    rows = []
+    for name, s in (("PID (reference)", pid_sum), (f"{meta['algo']} ({args.action_mode})", agent_sum)):
+        rows.append({"policy": name, **s})
+    cols = [
+        ("policy", "policy", ""),
+        ("n_stopped", "stopped", "d"),
+        ("n_locked", "locked", "d"),
+        ("mean_stopping_distance_m", "mean distance [m]", ".1f"),
+        ("mean_stopping_time_s", "mean time [s]", ".2f"),
+        ("mean_slip_rmse", "slip RMSE", ".4f"),
+        ("mean_life_used_pct", "life used/landing [%]", ".3f"),
+        ("mean_return", "mean return", ".3f"),
+    ]
+    print(markdown_table(rows, cols))
+    (args.out / "evaluation.json").write_text(
+        json.dumps(
+            {
+                "meta": meta,
+                "agent": {"records": agent, "summary": agent_sum},
+                "pid": {"records": pid, "summary": pid_sum},
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
