@@ -233,20 +233,13 @@ class AircraftBrakeVectorEnv(VectorEnv):
             info.pop("true_state", None)
         return info
 
-    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
-        """Reset all sub-envs (or those of ``options["reset_mask"]``).
-
-        ``seed``: ``None`` continues every campaign with its worn brake (a sub-env never
-        seeded gets an OS-entropy generator), an ``int`` s seeds sub-env i with s + i (a
-        new brake campaign each, as the single env's ``reset(seed=s + i)``), or a list of
-        per-sub-env seeds. Other ``options`` keys go to every reset sub-env's single-env
-        ``reset`` (``scenario``, ``profile``, ``brake_state``).
-        """
+    def reset_core(self, seed=None, options: dict[str, Any] | None = None) -> tuple[list[int], list[dict]]:
+        """Reset the sub-envs (see :meth:`reset`); returns the reset sub-envs and their infos."""
         n = self.num_envs
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is None:
-            idx = range(n)
+            idx = list(range(n))
         else:
             mask = np.asarray(mask)
             if mask.shape != (n,) or mask.dtype != np.bool_:
@@ -259,9 +252,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             if len(seeds) != n:
                 raise ValueError(f"a list of seeds must have num_envs={n} entries, got {len(seeds)}")
         opts = options or None
-        infos: dict[str, Any] = {}
-        for i in idx:
-            infos = self._add_info(infos, self._reset_sub(i, seeds[i], opts), i)
+        infos = [self._reset_sub(i, seeds[i], opts) for i in idx]
         if mask is None:
             self._pending = []
             self._initialized[:] = True
@@ -269,8 +260,23 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self._pending = [i for i in self._pending if not mask[i]]
             self._initialized |= mask
         self._all_initialized = bool(self._initialized.all())
+        return idx, infos
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset all sub-envs (or those of ``options["reset_mask"]``).
+
+        ``seed``: ``None`` continues every campaign with its worn brake (a sub-env never
+        seeded gets an OS-entropy generator), an ``int`` s seeds sub-env i with s + i (a
+        new brake campaign each, as the single env's ``reset(seed=s + i)``), or a list of
+        per-sub-env seeds. Other ``options`` keys go to every reset sub-env's single-env
+        ``reset`` (``scenario``, ``profile``, ``brake_state``).
+        """
+        idx, reset_infos = self.reset_core(seed, options)
+        infos: dict[str, Any] = {}
+        for i, info in zip(idx, reset_infos, strict=True):
+            infos = self._add_info(infos, info, i)
         if self.true_state_info:
-            infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(n, dtype=np.bool_)
+            infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
         return self.obs.copy(), infos
 
     # ---- step ------------------------------------------------------------------------
