@@ -51,7 +51,8 @@ class AircraftBrakeEnv(gym.Env):
     | 3   | brake pressure P_b / P_max (P_max = 200 bar)        | -0.2 | 1.2 |
     | 4   | action applied over the last control period         | -1   | 1   |
 
-    r_est is the static loaded rolling radius of the configuration. True
+    r_est = r_bar - (m_eq g - F_lift(v_ref))/k_z is the loaded rolling radius the
+    BCU computes from the configuration and the measured speed. True
     torque, mu_b, wear and slip are never observed; they are in `info`.
 
     ## Rewards
@@ -237,7 +238,9 @@ class AircraftBrakeEnv(gym.Env):
             return None
         from .render import landing_figure_rgb
 
-        return landing_figure_rgb(np.asarray(self._history), self.campaign.scenario.name, self.campaign.brake)
+        camp = self.campaign
+        landing = camp.brake.landings + (0 if self._needs_reset else 1)
+        return landing_figure_rgb(np.asarray(self._history), camp.scenario.name, landing, camp.brake.rul)
 
     def close(self) -> None:
         self._history = []

@@ -71,7 +71,7 @@ P_LAMLOCK = 32
 P_GAMMAF = 33
 P_LAMREF = 34
 P_TMAX = 35
-P_REST = 36  # BCU rolling radius estimate (static loaded radius), m
+P_REST = 36  # static loaded radius of the configuration (no lift), m
 P_SIG_V = 37
 P_SIG_W = 38
 P_SIG_P = 39
@@ -276,16 +276,19 @@ def action_to_current(p, a):
 def observe(s, p, noise, obs):
     """BCU measurements with sensor noise, normalized into ``obs`` (float32, clipped to the space).
 
-    obs = [v_ref/v_scale, omega r_est/v_scale, slip_meas, P_b/P_max, last action].
+    obs = [v_ref/v_scale, omega r_est/v_scale, slip_meas, P_b/P_max, last action], with
+    r_est = r_bar - z_eq(v_ref) the loaded radius of the tire's static equilibrium under
+    weight minus lift at the measured speed (the BCU knows the configuration).
     """
     v_m = s[S_V] + p[P_SIG_V] * noise[0]
     w_m = s[S_W] + p[P_SIG_W] * noise[1]
     p_m = s[S_P] + p[P_SIG_P] * noise[2]
     vs = p[P_VSCALE]
-    slip_m = 1.0 - w_m * p[P_REST] / max(v_m, p[P_VSTOP])
+    r_est = p[P_RBAR] - vertical_equilibrium(p, v_m)  # BCU's loaded radius with lift at v_ref
+    slip_m = 1.0 - w_m * r_est / max(v_m, p[P_VSTOP])
     a_last = 2.0 * s[S_CURRENT] / p[P_IMAX] - 1.0
     obs[OBS_SPEED] = min(max(v_m / vs, OBS_LOW[0]), OBS_HIGH[0])
-    obs[OBS_WHEEL] = min(max(w_m * p[P_REST] / vs, OBS_LOW[1]), OBS_HIGH[1])
+    obs[OBS_WHEEL] = min(max(w_m * r_est / vs, OBS_LOW[1]), OBS_HIGH[1])
     obs[OBS_SLIP] = min(max(slip_m, OBS_LOW[2]), OBS_HIGH[2])
     obs[OBS_PRESSURE] = min(max(p_m / p[P_PMAX], OBS_LOW[3]), OBS_HIGH[3])
     obs[OBS_ACTION] = min(max(a_last, OBS_LOW[4]), OBS_HIGH[4])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def landing_figure_rgb(history: np.ndarray, title: str, brake) -> np.ndarray:
+def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float) -> np.ndarray:
     """RGB image (H, W, 3) uint8 of the landing so far; history rows (t, v, omega r, slip, P bar)."""
     import matplotlib
 
@@ -27,7 +27,7 @@ def landing_figure_rgb(history: np.ndarray, title: str, brake) -> np.ndarray:
     axs[1].set_ylabel("slip [-]")
     axs[2].set_ylabel("P_b [bar]")
     axs[2].set_xlabel("time [s]")
-    fig.suptitle(f"{title}  landing {brake.landings + 1}  RUL {brake.rul:.2f}", fontsize=9)
+    fig.suptitle(f"{title}  landing {landing}  true RUL {rul:.3f}", fontsize=9)
     fig.tight_layout()
     canvas.draw()
     img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
