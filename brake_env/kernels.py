@@ -213,7 +213,12 @@ def physics_step(s, p, p_cmd):
     fz = max(0.0, p[P_KZ] * z + p[P_CZ] * zd)
     r = p[P_RBAR] - z
     lam = true_slip(v, w, r)
-    mu = burckhardt(lam, p[P_TH1], p[P_TH2], p[P_TH3])
+    # Burckhardt friction and its slope with one exponential (same values as burckhardt*())
+    a_lam = abs(lam)
+    ex = math.exp(-p[P_TH2] * a_lam)
+    mu = p[P_TH1] * (1.0 - ex) - p[P_TH3] * a_lam
+    if lam < 0.0:
+        mu = -mu
     fx = fz * mu
     mub = mu_brake(p, v)
     tb = p[P_KB] * mub * P
@@ -237,7 +242,7 @@ def physics_step(s, p, p_cmd):
 
     # wheel: linearly implicit in omega on the stabilizing part of the Jacobian
     f = r * fx - tb
-    slope = burckhardt_slope(lam, p[P_TH1], p[P_TH2], p[P_TH3]) if abs(lam) < 1.0 else 0.0
+    slope = p[P_TH1] * p[P_TH2] * ex - p[P_TH3] if a_lam < 1.0 else 0.0
     stiff = r * r * fz * max(slope, 0.0) / max(v, 1e-3)
     w_new = w + dt * f / (p[P_J] + dt * stiff)
     if w_new < 0.0:

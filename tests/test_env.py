@@ -255,3 +255,26 @@ def test_reward_components():
     _, r, *_ = env.step(-1.0)  # brake released: reward = speed lost/v0 - dt/t_ref
     v1 = env.unwrapped.campaign.state[1]
     assert r == pytest.approx((v0 - v1) / 61.0 - 0.01 / 60.0, rel=1e-9)
+
+
+def test_any_finite_action_sequence_keeps_states_finite_and_obs_in_space():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    env = AircraftBrakeEnv()
+
+    @settings(max_examples=25, deadline=None)
+    @given(
+        seed=st.integers(0, 2**31 - 1),
+        actions=st.lists(st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), min_size=1, max_size=200),
+    )
+    def check(seed, actions):
+        obs, _ = env.reset(seed=seed)
+        for a in actions:
+            obs, r, te, tr, _ = env.step(np.array([a], np.float32))
+            assert env.observation_space.contains(obs) and np.isfinite(r)
+            assert np.all(np.isfinite(env.campaign.state))
+            if te or tr:
+                break
+
+    check()
