@@ -50,10 +50,14 @@ def train(
     action_mode: str,
     wear_weight: float | None,
     progress: bool = True,
+    torch_threads: int = 1,
 ) -> dict:
     import stable_baselines3 as sb3
     from stable_baselines3.common.env_util import make_vec_env
 
+    import torch
+
+    torch.set_num_threads(torch_threads)
     algo = algo.upper()
     if algo not in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
         raise ValueError(f"unsupported algorithm {algo!r}")
@@ -90,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
     ap.add_argument("--out", type=Path, default=Path("results/agent"))
     ap.add_argument("--scenarios", default="all", help="evaluation scenarios")
+    ap.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads (1 is fastest for small MLPs)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -102,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             args.action_mode,
             args.wear_weight,
             progress=not args.no_progress,
+            torch_threads=args.torch_threads,
         )
     except ValueError as exc:
         ap.error(str(exc))
