@@ -75,29 +75,44 @@ _TRUE_STATE_KEYS = (
 )
 
 
-def _batch_body(S, P, A, noise, row, obs, reward, status, rsum, active, events):
-    n = S.shape[0]
-    for i in nb.prange(n):
-        if active[i]:
-            r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
-            row[i] += 1
-            reward[i] = r
-            status[i] = st
-            rsum[i] += r
-        else:
-            reward[i] = 0.0
-            status[i] = K.RUNNING
-    # sub-envs that need Python this step: landing ended, or noise block used up
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active):
+    if active[i]:
+        r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
+        row[i] += 1
+        reward[i] = r
+        status[i] = st
+        rsum[i] += r
+    else:
+        reward[i] = 0.0
+        status[i] = K.RUNNING
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _collect_events(row, status, active, events, n_rows):
+    """Sub-envs that need Python this step: landing ended, or noise block used up."""
     m = 0
-    for i in range(n):
-        if active[i] and (status[i] != K.RUNNING or row[i] == noise.shape[1]):
+    for i in range(status.shape[0]):
+        if active[i] and (status[i] != K.RUNNING or row[i] == n_rows):
             events[m] = i
             m += 1
     return m
 
 
-batch_step_serial = nb.njit(cache=True, error_model="numpy")(_batch_body)
-batch_step_parallel = nb.njit(cache=True, error_model="numpy", parallel=True)(_batch_body)
+# Two functions, not one compiled twice: numba's on-disk cache is keyed by the function's
+# source, not by the ``parallel`` flag, so one body compiled both ways would share a cache entry.
+@nb.njit(cache=True, error_model="numpy")
+def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events):
+    for i in range(S.shape[0]):
+        _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active)
+    return _collect_events(row, status, active, events, noise.shape[1])
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
+def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events):
+    for i in nb.prange(S.shape[0]):
+        _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active)
+    return _collect_events(row, status, active, events, noise.shape[1])
 
 
 def batch_step(parallel: bool, *args) -> int:

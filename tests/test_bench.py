@@ -1,0 +1,41 @@
+"""brake-bench runs end to end (a smoke test: no timing is asserted)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from train.bench import Figure, markdown_table
+
+
+def test_bench_quick_writes_table_and_json(tmp_path):
+    out = tmp_path / "bench.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "train.bench", "--quick", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "| figure | value | unit | reference | reference value | ratio |" in r.stdout
+    doc = json.loads(out.read_text())
+    assert doc["machine"]["cores"] >= 1
+    names = {f["name"] for f in doc["results"]}
+    for expected in (
+        "single env step",
+        "vector env K=16",
+        "PPO adapter 64 envs",
+        "PID landing, compiled fast path",
+        "import + first step, warm cache",
+    ):
+        assert expected in names
+    for f in doc["results"]:
+        assert set(f) >= {"name", "value", "unit", "reference", "ratio"}
+        assert f["value"] > 0
+
+
+def test_markdown_table():
+    t = markdown_table([Figure("a", 1.5, "us", "b", 3.0, 0.5), Figure("c", 2e6, "x")])
+    assert "| a | 1.5 | us | b | 3 | 0.5 |" in t
+    assert "| c | 2e+06 | x |  |  |  |" in t

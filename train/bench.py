@@ -1,0 +1,516 @@
+"""``brake-bench``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
+
+Every figure is measured in this one process and run next to its reference
+(CartPole, DummyVecEnv, the Python env loop, ...), so ratios compare like with
+like on the same machine at the same moment. Timings are the best of several
+repeats (the least disturbed by other processes). Prints a markdown table;
+``--json PATH`` also writes ``{"machine": ..., "command": ..., "results": [...]}``
+with one entry per figure: name, value, unit, reference, reference_value, ratio.
+
+    brake-bench [--json PATH] [--quick]
+
+``--quick`` shrinks every measurement and skips the whole-lifetime runs (a smoke
+test of the command, not a measurement).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+VECTOR_SIZES = (16, 256, 1024, 4096)
+BRAKE_ACTION = -0.7
+"""Constant action of the env-step benchmarks: light braking, landings of about 19 s (some lock)."""
+
+
+@dataclass
+class Figure:
+    name: str
+    value: float
+    unit: str
+    reference: str | None = None
+    reference_value: float | None = None
+    ratio: float | None = None
+    note: str = ""
+
+
+def _best_time(fn: Callable[[int], None], n: int, repeats: int) -> float:
+    """Best wall time of ``fn(n)`` over ``repeats`` runs, divided by n (seconds per unit)."""
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn(n)
+        best = min(best, time.perf_counter() - t)
+    return best / n
+
+
+def machine_info() -> dict:
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        threading_layer = numba.threading_layer()
+    except ValueError:
+        threading_layer = "not initialized"
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "numba_threading_layer": threading_layer,
+        "torch_threads": torch.get_num_threads(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "platform": platform.platform(),
+    }
+
+
+# ---- 1. single env step ---------------------------------------------------------------
+def bench_single_step(quick: bool) -> list[Figure]:
+    import gymnasium as gym
+
+    import brake_env
+
+    def stepper(env, action):
+        env.reset(seed=0)
+
+        def run(n):
+            step, reset = env.step, env.reset
+            for _ in range(n):
+                _, _, te, tr, _ = step(action)
+                if te or tr:
+                    reset()
+
+        return run
+
+    brake = gym.make(brake_env.ENV_ID)
+    cart = gym.make("CartPole-v1")
+    n, rep = (2000, 2) if quick else (30000, 5)
+    fb = stepper(brake, np.array([BRAKE_ACTION], np.float32))
+    fc = stepper(cart, 1)
+    fb(200)
+    fc(200)
+    tb = _best_time(fb, n, rep)
+    tc = _best_time(fc, n, rep)
+    sub = brake.unwrapped.sim.substeps
+    return [
+        Figure(
+            "single env step",
+            tb * 1e6,
+            "us/step",
+            "gymnasium.make('CartPole-v1') step",
+            tc * 1e6,
+            tb / tc,
+            f"{sub} physics sub-steps per control step; target ratio <= 1",
+        )
+    ]
+
+
+# ---- 2. batched vector env ------------------------------------------------------------------
+def bench_vector(quick: bool) -> list[Figure]:
+    import gymnasium as gym
+
+    import brake_env
+    from brake_env.vector import PARALLEL_MIN_ENVS
+
+    out = []
+    sizes = (16, 256) if quick else VECTOR_SIZES
+    rep = 2 if quick else 5
+    for k in sizes:
+        budget = 0.05 if quick else 0.4  # seconds per repeat, about
+        n = max(10, int(budget / (k * 0.4e-6 + 30e-6)))
+        cart = gym.make_vec("CartPole-v1", num_envs=k, vectorization_mode="vector_entry_point")
+        cart.reset(seed=0)
+        ca = np.ones(k, dtype=np.int64)
+
+        def run_cart(m, cart=cart, ca=ca):
+            for _ in range(m):
+                cart.step(ca)
+
+        run_cart(10)
+        tc = _best_time(run_cart, n, rep)
+        times = {}
+        for parallel in (False, True):
+            venv = gym.make_vec(
+                brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point", parallel=parallel
+            )
+            venv.reset(seed=0)
+            a = np.full((k, 1), BRAKE_ACTION, np.float32)
+
+            def run(m, venv=venv, a=a):
+                for _ in range(m):
+                    venv.step(a)
+
+            run(10)
+            times[parallel] = _best_time(run, n, rep)
+            sub = venv.unwrapped.sim.substeps
+        auto = k >= PARALLEL_MIN_ENVS and times[True] < float("inf")
+        t = times[auto]
+        out.append(
+            Figure(
+                f"vector env K={k}",
+                k / t,
+                "env-steps/s",
+                f"CartPoleVectorEnv K={k}",
+                k / tc,
+                tc / t,
+                f"{'threaded' if auto else 'serial'} kernel (the default at this K); target ratio >= 0.25 at K=1024",
+            )
+        )
+        out.append(Figure(f"physics sub-steps/s K={k}", k * sub / t, "sub-steps/s", note=f"{sub} per env-step"))
+        out.append(
+            Figure(
+                f"threaded kernel speed-up K={k}",
+                times[False] / times[True],
+                "x",
+                "serial kernel",
+                k / times[False],
+                times[False] / times[True],
+                f"env-steps/s threaded {k / times[True]:.3g} vs serial {k / times[False]:.3g}",
+            )
+        )
+    return out
+
+
+# ---- 3. PPO through SB3 -------------------------------------------------------------------
+def bench_ppo(quick: bool) -> list[Figure]:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import brake_env
+    from brake_env.sb3_vec import BrakeSB3VecEnv
+
+    n_steps = 32 if quick else 64
+    rollouts = 1 if quick else 3
+
+    def steps_per_s(venv) -> float:
+        n = venv.num_envs
+        model = PPO(
+            "MlpPolicy",
+            venv,
+            n_steps=n_steps,
+            batch_size=n * n_steps // 4,
+            n_epochs=4,
+            seed=0,
+            device="cpu",
+            verbose=0,
+        )
+        model.learn(n * n_steps)  # warm-up rollout and update
+        best = 0.0
+        for _ in range(1 if quick else 2):
+            t0, s0 = time.perf_counter(), model.num_timesteps
+            model.learn(rollouts * n * n_steps, reset_num_timesteps=False)
+            best = max(best, (model.num_timesteps - s0) / (time.perf_counter() - t0))
+        venv.close()
+        return best
+
+    dummy = steps_per_s(DummyVecEnv([lambda: gym.make(brake_env.ENV_ID) for _ in range(8)]))
+    out = [
+        Figure(
+            "PPO DummyVecEnv(8 single envs)",
+            dummy,
+            "steps/s",
+            note=f"n_steps={n_steps}, n_epochs=4, 4 minibatches per epoch, MlpPolicy, CPU",
+        )
+    ]
+    for k in (8, 64):
+        v = steps_per_s(BrakeSB3VecEnv(k, seed=0))
+        out.append(
+            Figure(
+                f"PPO adapter {k} envs",
+                v,
+                "steps/s",
+                "PPO DummyVecEnv(8 single envs)",
+                dummy,
+                v / dummy,
+                "same PPO settings; target ratio >= 2 at 64 envs" if k == 64 else "same PPO settings",
+            )
+        )
+    return out
+
+
+# ---- 4. fast paths -------------------------------------------------------------------------
+def bench_fastpath(quick: bool) -> list[Figure]:
+    import gymnasium as gym
+
+    import brake_env
+    from baselines.fastpath import simulate_landing
+    from baselines.pid import PIDPolicy
+    from brake_env.landing import BrakeCampaign
+
+    n_land = 10 if quick else 60
+    camp = BrakeCampaign()
+    rng = np.random.default_rng(0)
+    simulate_landing(camp, rng, None, record=False)
+
+    def fast(m):
+        for _ in range(m):
+            simulate_landing(camp, rng, None, record=False)
+
+    t_fast = _best_time(fast, n_land, 3)
+    env = gym.make(brake_env.ENV_ID)
+    pid = PIDPolicy()
+    env.reset(seed=0)
+
+    def slow(m):
+        for _ in range(m):
+            obs, _ = env.reset()
+            pid.reset()
+            done = False
+            while not done:
+                obs, _, te, tr, _ = env.step(pid(obs))
+                done = te or tr
+
+    n_slow = max(3, n_land // 6)
+    t_slow = _best_time(slow, n_slow, 2)
+    out = [
+        Figure(
+            "PID landing, compiled fast path",
+            t_fast * 1e3,
+            "ms/landing",
+            "PID landing, Python loop over gymnasium.make env + PIDPolicy",
+            t_slow * 1e3,
+            t_fast / t_slow,
+            "random scenarios from the pool, nominal brake",
+        )
+    ]
+    if quick:
+        return out
+    from brake_env.lifetime import lifetime_length
+    from train.lifetime import run_lifetime_with_hums
+
+    t0 = time.perf_counter()
+    n_landings = lifetime_length("nominal", 0)
+    t_pid = time.perf_counter() - t0
+    out.append(
+        Figure(
+            "nominal lifetime, PID only (lifetime_length)",
+            t_pid * 1e3,
+            "ms/lifetime",
+            note=f"{n_landings} landings, {t_pid / n_landings * 1e3:.2f} ms each",
+        )
+    )
+    run_lifetime_with_hums("nominal", 1, progress=False)  # warm-up (JIT of the monitor)
+    t0 = time.perf_counter()
+    run_lifetime_with_hums("nominal", 0, progress=False)
+    t_hums = time.perf_counter() - t0
+    out.append(
+        Figure(
+            "nominal lifetime with HUMS (run_lifetime_with_hums)",
+            t_hums * 1e3,
+            "ms/lifetime",
+            "nominal lifetime, PID only",
+            t_pid * 1e3,
+            t_hums / t_pid,
+            "same seed",
+        )
+    )
+    return out
+
+
+# ---- 5. import and JIT -----------------------------------------------------------------------
+_IMPORT_PROBE = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+import gymnasium as gym
+import brake_env
+t1 = time.perf_counter()
+env = gym.make(brake_env.ENV_ID)
+env.reset(seed=0)
+env.step(np.zeros(1, np.float32))
+t2 = time.perf_counter()
+venv = gym.make_vec(brake_env.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", parallel=False)
+venv.reset(seed=0)
+venv.step(np.zeros((2, 1), np.float32))
+t3 = time.perf_counter()
+venv = gym.make_vec(brake_env.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", parallel=True)
+venv.reset(seed=0)
+venv.step(np.zeros((2, 1), np.float32))
+t4 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "first_step": t2 - t1, "vector_serial": t3 - t2, "vector_threaded": t4 - t3}))
+"""
+
+_CARTPOLE_PROBE = r"""
+import json, time
+t0 = time.perf_counter()
+import numpy as np
+import gymnasium as gym
+t1 = time.perf_counter()
+env = gym.make("CartPole-v1")
+env.reset(seed=0)
+env.step(0)
+t2 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "first_step": t2 - t1}))
+"""
+
+
+def _probe(code: str, cache_dir: str | None) -> dict:
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def bench_import(quick: bool) -> list[Figure]:
+    cart = min((_probe(_CARTPOLE_PROBE, None) for _ in range(1 if quick else 3)), key=lambda d: d["import"])
+    with tempfile.TemporaryDirectory(prefix="brake-bench-numba-") as d:
+        cold = _probe(_IMPORT_PROBE, d)  # empty numba cache: everything compiles
+        warms = [_probe(_IMPORT_PROBE, d) for _ in range(1 if quick else 3)]
+        warm = min(warms, key=lambda x: x["import"] + x["first_step"])
+    cart_total = cart["import"] + cart["first_step"]
+    warm_total = warm["import"] + warm["first_step"]
+    ms = 1e3
+    return [
+        Figure(
+            "import brake_env",
+            warm["import"] * ms,
+            "ms",
+            "import gymnasium",
+            cart["import"] * ms,
+            warm["import"] / cart["import"],
+            "fresh interpreter; includes numpy, gymnasium, numba",
+        ),
+        Figure(
+            "first make+reset+step, cold numba cache (JIT)",
+            cold["first_step"] * ms,
+            "ms",
+            "same, warm cache",
+            warm["first_step"] * ms,
+            cold["first_step"] / warm["first_step"],
+        ),
+        Figure(
+            "first make+reset+step, warm numba cache",
+            warm["first_step"] * ms,
+            "ms",
+            "CartPole-v1 make+reset+step",
+            cart["first_step"] * ms,
+            warm["first_step"] / cart["first_step"],
+        ),
+        Figure(
+            "import + first step, warm cache",
+            warm_total * ms,
+            "ms",
+            "CartPole-v1 import + first step",
+            cart_total * ms,
+            warm_total / cart_total,
+            "target < 1000 ms",
+        ),
+        Figure(
+            "vector env first step (serial kernel), cold cache",
+            cold["vector_serial"] * ms,
+            "ms",
+            "same, warm cache",
+            warm["vector_serial"] * ms,
+            cold["vector_serial"] / warm["vector_serial"],
+            "after the single env compiled the shared kernels",
+        ),
+        Figure(
+            "vector env first step (threaded kernel), cold cache",
+            cold["vector_threaded"] * ms,
+            "ms",
+            "same, warm cache",
+            warm["vector_threaded"] * ms,
+            cold["vector_threaded"] / warm["vector_threaded"],
+        ),
+    ]
+
+
+# ---- report ----------------------------------------------------------------------------------
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return ""
+    if abs(x) >= 1e5:
+        return f"{x:.3g}"
+    if abs(x) >= 100:
+        return f"{x:.0f}"
+    if abs(x) >= 10:
+        return f"{x:.1f}"
+    return f"{x:.3g}"
+
+
+def markdown_table(figs: list[Figure]) -> str:
+    lines = ["| figure | value | unit | reference | reference value | ratio |", "|---|---:|---|---|---:|---:|"]
+    for f in figs:
+        lines.append(
+            f"| {f.name} | {_fmt(f.value)} | {f.unit} | {f.reference or ''} | {_fmt(f.reference_value)} | "
+            f"{_fmt(f.ratio)} |"
+        )
+    return "\n".join(lines)
+
+
+SECTIONS = {
+    "single": bench_single_step,
+    "vector": bench_vector,
+    "ppo": bench_ppo,
+    "fastpath": bench_fastpath,
+    "import": bench_import,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
+    ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
+    args = ap.parse_args(argv)
+    import brake_env.vector  # noqa: F401  (sets OMP_WAIT_POLICY before any OpenMP runtime starts)
+
+    figs: list[Figure] = []
+    for name, fn in SECTIONS.items():
+        if args.only and name not in args.only:
+            continue
+        t0 = time.perf_counter()
+        new = fn(args.quick)
+        figs.extend(new)
+        print(f"[{name}: {time.perf_counter() - t0:.1f} s]", file=sys.stderr, flush=True)
+    machine = machine_info()  # after the runs: torch's OpenMP must not start before numba's
+    print(
+        f"Machine: {machine['cpu']}, {machine['cores']} cores, numba {machine['numba']} "
+        f"({machine['numba_threading_layer']}, {machine['numba_threads']} threads), torch {machine['torch']} "
+        f"({machine['torch_threads']} threads), Python {machine['python']}"
+    )
+    print()
+    print(markdown_table(figs))
+    if args.json:
+        doc = {
+            "machine": machine,
+            "command": "brake-bench " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "quick": args.quick,
+            "results": [asdict(f) for f in figs],
+        }
+        with open(args.json, "w") as f:
+            json.dump(doc, f, indent=2)
+            f.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
