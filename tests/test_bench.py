@@ -18,7 +18,7 @@ def test_bench_quick_writes_table_and_json(tmp_path):
         timeout=300,
     )
     assert r.returncode == 0, r.stderr
-    assert "| figure | value | unit | reference | reference value | ratio |" in r.stdout
+    assert "| figure | value | unit | reference | reference value | ratio | notes |" in r.stdout
     doc = json.loads(out.read_text())
     assert doc["machine"]["cores"] >= 1
     names = {f["name"] for f in doc["results"]}
@@ -37,5 +37,5 @@ def test_bench_quick_writes_table_and_json(tmp_path):
 
 def test_markdown_table():
     t = markdown_table([Figure("a", 1.5, "us", "b", 3.0, 0.5), Figure("c", 2e6, "x")])
-    assert "| a | 1.5 | us | b | 3 | 0.5 |" in t
-    assert "| c | 2e+06 | x |  |  |  |" in t
+    assert "| a | 1.5 | us | b | 3 | 0.5 |  |" in t
+    assert "| c | 2e+06 | x |  |  |  |  |" in t

@@ -200,6 +200,7 @@ def bench_vector(quick: bool) -> list[Figure]:
 # ---- 3. PPO through SB3 -------------------------------------------------------------------
 def bench_ppo(quick: bool) -> list[Figure]:
     import gymnasium as gym
+    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -208,6 +209,8 @@ def bench_ppo(quick: bool) -> list[Figure]:
 
     n_steps = 32 if quick else 64
     rollouts = 1 if quick else 3
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # brake-train's default: small MLPs, no oversubscription with the env
 
     def steps_per_s(venv) -> float:
         n = venv.num_envs
@@ -236,7 +239,7 @@ def bench_ppo(quick: bool) -> list[Figure]:
             "PPO DummyVecEnv(8 single envs)",
             dummy,
             "steps/s",
-            note=f"n_steps={n_steps}, n_epochs=4, 4 minibatches per epoch, MlpPolicy, CPU",
+            note=f"n_steps={n_steps}, n_epochs=4, 4 minibatches per epoch, MlpPolicy, CPU, 1 torch thread",
         )
     ]
     for k in (8, 64):
@@ -252,6 +255,7 @@ def bench_ppo(quick: bool) -> list[Figure]:
                 "same PPO settings; target ratio >= 2 at 64 envs" if k == 64 else "same PPO settings",
             )
         )
+    torch.set_num_threads(threads)
     return out
 
 
@@ -457,11 +461,14 @@ def _fmt(x: float | None) -> str:
 
 
 def markdown_table(figs: list[Figure]) -> str:
-    lines = ["| figure | value | unit | reference | reference value | ratio |", "|---|---:|---|---|---:|---:|"]
+    lines = [
+        "| figure | value | unit | reference | reference value | ratio | notes |",
+        "|---|---:|---|---|---:|---:|---|",
+    ]
     for f in figs:
         lines.append(
             f"| {f.name} | {_fmt(f.value)} | {f.unit} | {f.reference or ''} | {_fmt(f.reference_value)} | "
-            f"{_fmt(f.ratio)} |"
+            f"{_fmt(f.ratio)} | {f.note} |"
         )
     return "\n".join(lines)
 
