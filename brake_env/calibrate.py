@@ -33,7 +33,7 @@ from .wear import DegradationProfile
 TARGET_NOMINAL = 303
 TARGET_FAULTY = 154
 ONSET = 50
-DEFAULT_FAULT = {"mu_drop_per_landing": 0.006, "mu_drop_max": 0.06}
+DEFAULT_FAULT = {"mu_drop_per_landing": 0.012, "mu_drop_max": 0.06}
 
 
 def _cal_path() -> Path:
