@@ -1,0 +1,34 @@
+"""Health and usage monitoring of the brake (paper section 3): RUL, torque observer, GMM, anomaly detection."""
+
+from .detector import AnomalyDetector, DetectorParams, WindowTest, test_power, window_size, z_critical
+from .gmm import NominalWearModel
+from .observer import ObserverParams, TorqueEstimate, TorqueObserver, VehicleConstants, design_gain
+from .pipeline import HUMSPipeline, LandingReport, SensorTrace
+from .rul import rul_from_gamma
+
+__all__ = [
+    "AnomalyDetector",
+    "DetectorParams",
+    "HUMSPipeline",
+    "LandingReport",
+    "NominalWearModel",
+    "ObserverParams",
+    "SensorTrace",
+    "TorqueEstimate",
+    "TorqueObserver",
+    "VehicleConstants",
+    "WindowTest",
+    "design_gain",
+    "rul_from_gamma",
+    "test_power",
+    "window_size",
+    "z_critical",
+]
+
+
+def __getattr__(name):
+    if name == "HUMSWrapper":
+        from .wrappers import HUMSWrapper
+
+        return HUMSWrapper
+    raise AttributeError(name)

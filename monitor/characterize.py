@@ -1,0 +1,107 @@
+"""``brake-characterize``: the nominal wear model from bench run-to-failure lifetimes (paper 2.3).
+
+Runs ``--lifetimes`` nominal lifetimes (seeds ``--seed0``..; distinct from the
+evaluation seeds 0..49 of ``brake-lifetime``) with the reference PID, collects
+after every landing the pair (cumulative *true* brake energy c_e, maneuver
+mean mu_b from the *true* torque: the paper's test bench), fits the
+4-component full-covariance GMM and writes it (default: the file shipped in
+the package, ``monitor/data/nominal_gmm.json``). ``--check`` compares with the
+shipped file instead (relative tolerance 1e-6 on every parameter).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from .gmm import NominalWearModel, shipped_model_path
+from .observer import ObserverParams, bench_mu_b_mean
+
+DEFAULT_LIFETIMES = 16
+DEFAULT_SEED0 = 20000
+CHECK_RTOL = 1e-6
+
+
+def bench_pairs(seed: int, params: ObserverParams | None = None) -> np.ndarray:
+    """(c_e [J], mean mu_b) of every landing of one nominal bench lifetime, (n, 2)."""
+    from baselines.fastpath import T_PM, T_TB
+    from brake_env.lifetime import iter_lifetime
+    from brake_env.params import ModelParams
+
+    kb = ModelParams().brake.torque_gain
+    out = []
+    for summ, res in iter_lifetime("nominal", seed, record=True):
+        mu = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, params)
+        if np.isfinite(mu):
+            out.append((summ["cumulative_energy_J"], mu))
+    return np.array(out)
+
+
+def collect(seeds: list[int], processes: int = 1) -> np.ndarray:
+    """Bench pairs of all lifetimes, concatenated in seed order."""
+    if processes > 1:
+        with get_context("fork").Pool(processes) as pool:
+            parts = pool.map(bench_pairs, seeds)
+    else:
+        parts = [bench_pairs(s) for s in seeds]
+    return np.concatenate(parts)
+
+
+def characterize(
+    lifetimes: int = DEFAULT_LIFETIMES, seed0: int = DEFAULT_SEED0, processes: int = 1
+) -> NominalWearModel:
+    seeds = list(range(seed0, seed0 + lifetimes))
+    x = collect(seeds, processes)
+    m = NominalWearModel.fit(x[:, 0], x[:, 1], n_components=4, seed=0)
+    meta = {
+        "produced_by": "brake-characterize (monitor/characterize.py)",
+        "profile": "nominal",
+        "seeds": seeds,
+        "n_pairs": int(x.shape[0]),
+        "torque": "true (test bench)",
+        "fit": "sklearn GaussianMixture(4, full, random_state=0, n_init=5) on standardized data",
+    }
+    return NominalWearModel(m.weights, m.means, m.covariances, meta)
+
+
+def compare(a: NominalWearModel, b: NominalWearModel, rtol: float = CHECK_RTOL) -> float:
+    """Largest relative difference between two models' parameters."""
+    worst = 0.0
+    for x, y in ((a.weights, b.weights), (a.means, b.means), (a.covariances, b.covariances)):
+        if x.shape != y.shape:
+            return float("inf")
+        scale = np.maximum(np.abs(x), np.abs(y))
+        scale = np.where(scale > 0, scale, 1.0)
+        worst = max(worst, float(np.max(np.abs(x - y) / scale)))
+    return worst
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-characterize", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--lifetimes", type=int, default=DEFAULT_LIFETIMES, help="nominal bench lifetimes")
+    ap.add_argument("--seed0", type=int, default=DEFAULT_SEED0, help="first seed")
+    ap.add_argument("--processes", type=int, default=2, help="worker processes")
+    ap.add_argument("--out", type=Path, default=None, help="output path (default: the shipped file)")
+    ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
+    args = ap.parse_args(argv)
+    if args.lifetimes < 1:
+        ap.error("--lifetimes must be >= 1")
+    m = characterize(args.lifetimes, args.seed0, max(1, args.processes))
+    if args.check:
+        d = compare(m, NominalWearModel.load())
+        print(f"largest relative parameter difference to the shipped model: {d:.2e} (tolerance {CHECK_RTOL:g})")
+        return 0 if d <= CHECK_RTOL else 1
+    out = args.out or shipped_model_path()
+    m.save(out)
+    print(json.dumps(m.to_dict()["components"], indent=1), file=sys.stderr)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,210 @@
+"""Anomaly detection (paper 3.3): sliding window, clustering, conditional density, Z-test.
+
+After every landing the pair (c_e_hat, mu_b_hat) enters a window of the last N
+pairs (eq. 12). Each pair goes to the GMM component of highest (unweighted)
+log-likelihood (eq. 13), the window to the majority vote (eq. 14; a tie goes
+to the tied component with the largest summed log-likelihood over the window).
+The window's mean c_e (eq. 15) gives the conditional 1-D Gaussian of mu_b of
+the voted component (eq. 16), and the window mean of mu_b is Z-tested against it.
+
+Z statistic: the standard statistic of the mean of N samples,
+Z = (x_bar - mu_bar) / (sigma_bar / sqrt(N)). The paper prints
+Z = (x_bar - mu_bar) / (sigma_bar sqrt(N)), which is smaller by a factor N and
+would not be standard normal under the null hypothesis.
+
+Significance alpha = 1e-5 (paper: 0.001 %); two-sided by default
+(|Z| > z_{1 - alpha/2} = 4.417), or one-sided ``"less"`` (Z < -z_{1 - alpha}
+= -4.265: only a friction *loss* is flagged). Negative Z: mu_b below the
+nominal expectation. The window N comes from :func:`window_size` (power
+analysis) unless given. Until N pairs have arrived no test is made (Z = NaN,
+no flag).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from .gmm import NominalWearModel
+
+ALTERNATIVES = ("two-sided", "less")
+
+
+def z_critical(alpha: float, alternative: str = "two-sided") -> float:
+    """Critical |Z| of a Z-test at level alpha."""
+    _check_alpha_alt(alpha, alternative)
+    return float(stats.norm.isf(alpha / 2 if alternative == "two-sided" else alpha))
+
+
+def test_power(n: int, sigma: float, distance: float, alpha: float, alternative: str = "two-sided") -> float:
+    """Power of the Z-test of the mean of n samples (std sigma) against a shift ``distance``."""
+    _check_alpha_alt(alpha, alternative)
+    if not (sigma > 0 and distance > 0 and n >= 1):
+        raise ValueError("sigma and distance must be > 0 and n >= 1")
+    zc = z_critical(alpha, alternative)
+    shift = distance * np.sqrt(n) / sigma
+    if alternative == "two-sided":
+        return float(stats.norm.sf(zc - shift) + stats.norm.cdf(-zc - shift))
+    return float(stats.norm.sf(zc - shift))
+
+
+def window_size(
+    sigma: float,
+    distance: float = 0.051,
+    alpha: float = 1e-5,
+    power: float = 0.99,
+    alternative: str = "two-sided",
+    n_max: int = 10000,
+) -> int:
+    """Smallest window N whose Z-test reaches ``power`` for a mean shift ``distance`` (paper 3.3).
+
+    ``sigma`` is the std of one mu_b sample under the null (the conditional sigma
+    of the nominal GMM). Paper: power 0.99, distance 0.051, alpha 1e-5 -> N = 3.
+    """
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise ValueError(f"sigma must be finite and > 0, got {sigma!r}")
+    if not (np.isfinite(distance) and distance > 0):
+        raise ValueError(f"distance must be finite and > 0, got {distance!r}")
+    if not (0 < power < 1):
+        raise ValueError(f"power must be in (0, 1), got {power!r}")
+    for n in range(1, n_max + 1):
+        if test_power(n, sigma, distance, alpha, alternative) >= power:
+            return n
+    raise ValueError(f"no window up to {n_max} reaches power {power}")
+
+
+def _check_alpha_alt(alpha: float, alternative: str) -> None:
+    if not (0 < alpha < 1):
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    if alternative not in ALTERNATIVES:
+        raise ValueError(f"alternative must be one of {ALTERNATIVES}, got {alternative!r}")
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """Settings of the consistency check.
+
+    Attributes:
+        alpha: significance level *(paper: 0.001 %)*.
+        alternative: ``"two-sided"`` (default) or ``"less"``.
+        power: power required by the window-size analysis *(paper: 99 %)*.
+        distance: detectable distance in mean mu_b *(paper: 0.051)*.
+        window: window length N; ``None`` computes it with :func:`window_size`
+            from the largest conditional sigma of the fitted components.
+    """
+
+    alpha: float = 1e-5
+    alternative: str = "two-sided"
+    power: float = 0.99
+    distance: float = 0.051
+    window: int | None = None
+
+    def __post_init__(self) -> None:
+        _check_alpha_alt(self.alpha, self.alternative)
+        if not (0 < self.power < 1):
+            raise ValueError(f"power must be in (0, 1), got {self.power!r}")
+        if not (np.isfinite(self.distance) and self.distance > 0):
+            raise ValueError(f"distance must be finite and > 0, got {self.distance!r}")
+        if self.window is not None and not (isinstance(self.window, int) and self.window >= 1):
+            raise ValueError(f"window must be an integer >= 1 or None, got {self.window!r}")
+
+
+@dataclass(frozen=True)
+class WindowTest:
+    """Outcome of one :meth:`AnomalyDetector.update`.
+
+    Attributes:
+        z: Z statistic (NaN until the window is full).
+        component: voted component, 0-based (-1 until the window is full).
+        flag: anomaly flag.
+        c_e_mean: window mean of c_e, J.
+        mu_b_mean: window mean of mu_b.
+        expected_mu_b: conditional mean of mu_b given c_e_mean.
+        sigma: conditional std of one mu_b sample.
+        n: pairs in the window.
+    """
+
+    z: float
+    component: int
+    flag: bool
+    c_e_mean: float
+    mu_b_mean: float
+    expected_mu_b: float
+    sigma: float
+    n: int
+
+
+class AnomalyDetector:
+    """Estimator-style consistency check: ``fit`` (or ``from_model``), then ``update`` after each landing."""
+
+    def __init__(self, params: DetectorParams | None = None):
+        self.params = params or DetectorParams()
+        self.model_: NominalWearModel | None = None
+        self.window_: int | None = None
+        self._zc: float | None = None
+        self._pairs: deque[tuple[float, float]] = deque()
+
+    # ---- fitting ------------------------------------------------------------------
+    def fit(self, c_e: np.ndarray, mu_b: np.ndarray, n_components: int = 4, seed: int = 0) -> AnomalyDetector:
+        """Fit the nominal GMM on nominal (c_e [J], mean mu_b) pairs."""
+        return self.set_model(NominalWearModel.fit(c_e, mu_b, n_components=n_components, seed=seed))
+
+    @classmethod
+    def from_model(cls, model: NominalWearModel | None = None, params: DetectorParams | None = None) -> AnomalyDetector:
+        """A detector on a fitted model (``None``: the shipped model)."""
+        return cls(params).set_model(model if model is not None else NominalWearModel.load())
+
+    def set_model(self, model: NominalWearModel) -> AnomalyDetector:
+        self.model_ = model
+        p = self.params
+        self.window_ = p.window or window_size(
+            float(np.max(model.conditional_sigmas())), p.distance, p.alpha, p.power, p.alternative
+        )
+        self.reset()
+        return self
+
+    @property
+    def z_critical(self) -> float:
+        if self._zc is None:
+            self._zc = z_critical(self.params.alpha, self.params.alternative)
+        return self._zc
+
+    def reset(self) -> None:
+        """Empty the window (new brake)."""
+        self._pairs = deque(maxlen=self.window_ or 1)
+
+    # ---- use ----------------------------------------------------------------------
+    def update(self, c_e: float, mu_b: float) -> WindowTest:
+        """Add the latest landing's pair (c_e in J) and test the window."""
+        if self.model_ is None:
+            raise RuntimeError("call fit() or set_model() before update()")
+        if not (np.isfinite(c_e) and np.isfinite(mu_b)):
+            raise ValueError(f"c_e and mu_b must be finite, got {c_e!r}, {mu_b!r}")
+        self._pairs.append((float(c_e), float(mu_b)))
+        n = len(self._pairs)
+        arr = np.array(self._pairs)
+        ce_bar, mu_bar = float(arr[:, 0].mean()), float(arr[:, 1].mean())
+        if n < self.window_:
+            return WindowTest(float("nan"), -1, False, ce_bar, mu_bar, float("nan"), float("nan"), n)
+        comp = self.vote(arr[:, 0], arr[:, 1])
+        mean, sigma = self.model_.conditional(comp, ce_bar)
+        z = (mu_bar - mean) / (sigma / np.sqrt(n))
+        return WindowTest(float(z), comp, self.is_anomalous(z), ce_bar, mu_bar, mean, sigma, n)
+
+    def vote(self, c_e: np.ndarray, mu_b: np.ndarray) -> int:
+        """Majority vote of the per-pair maximum-log-likelihood components (eq. 13-14)."""
+        ll = self.model_.component_log_likelihood(c_e, mu_b)
+        g = np.argmax(ll, axis=1)
+        counts = np.bincount(g, minlength=self.model_.n_components)
+        tied = np.flatnonzero(counts == counts.max())
+        if tied.size == 1:
+            return int(tied[0])
+        return int(tied[np.argmax(ll[:, tied].sum(axis=0))])
+
+    def is_anomalous(self, z: float) -> bool:
+        """The Z-test decision at the configured level and alternative."""
+        zc = self.z_critical
+        return bool(abs(z) > zc) if self.params.alternative == "two-sided" else bool(z < -zc)

@@ -1,0 +1,105 @@
+"""``HUMSWrapper``: the HUMS pipeline on a live :class:`brake_env.AircraftBrakeEnv`.
+
+The wrapper records the BCU measurements of every control instant
+(``env.unwrapped.campaign.last_measurement``: v_meas, omega_meas, P_meas in SI)
+whatever chooses the actions (PID, random, an SB3 agent), runs
+:class:`monitor.HUMSPipeline` at the end of every landing and puts the
+landing report into ``info["hums"]`` (a dict, see :class:`monitor.LandingReport`).
+
+The pipeline follows the brake: a new brake (``reset(seed=...)``, a new
+profile, end-of-life replacement) restarts it from gamma = 0, c_e = 0 with an
+empty window; a used brake installed through ``options["brake_state"]`` starts
+from that brake's record (its gamma and energy, as a maintenance log would
+give them) with an empty window.
+
+``health_obs=True`` appends [RUL, mean mu_b_hat] of the last landing to the
+observation (before the first landing: RUL of the brake record and the
+nominal model's expected mu_b at its c_e), for health-aware control.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .pipeline import HUMSPipeline, SensorTrace
+
+
+class HUMSWrapper(gym.Wrapper):
+    """Run the HUMS pipeline after every landing; report in ``info["hums"]``.
+
+    Args:
+        env: an ``AircraftBrakeEnv`` (possibly wrapped).
+        pipeline: the pipeline to use (default: ``HUMSPipeline()``, shipped GMM).
+        health_obs: append [RUL, mean mu_b_hat] (both in [0, 1]) to the observation.
+    """
+
+    def __init__(self, env: gym.Env, pipeline: HUMSPipeline | None = None, health_obs: bool = False):
+        super().__init__(env)
+        if not hasattr(env.unwrapped, "campaign") or not hasattr(env.unwrapped.campaign, "last_measurement"):
+            raise ValueError("HUMSWrapper needs a brake_env AircraftBrakeEnv (env.unwrapped.campaign.last_measurement)")
+        self.pipeline = pipeline or HUMSPipeline(model=env.unwrapped.campaign.model)
+        self.health_obs = bool(health_obs)
+        if self.health_obs:
+            base = env.observation_space
+            if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+                raise ValueError("health_obs needs a 1-D Box observation space")
+            self.observation_space = spaces.Box(
+                np.concatenate([base.low, [0.0, 0.0]]).astype(np.float32),
+                np.concatenate([base.high, [1.0, 1.0]]).astype(np.float32),
+                (base.shape[0] + 2,),
+                np.float32,
+            )
+        self._rows: list[tuple[float, float, float, float]] = []
+        self._brake_id: int | None = None
+        self._health = np.array([1.0, 0.0], dtype=np.float32)
+
+    # ---- helpers ----------------------------------------------------------------------
+    def _record(self) -> None:
+        camp = self.env.unwrapped.campaign
+        vm, wm, pm = camp.last_measurement
+        self._rows.append((float(camp.state[7]), vm, wm, pm))  # kernels.S_T = 7
+
+    def _sync_brake(self) -> None:
+        camp = self.env.unwrapped.campaign
+        brake = camp.brake
+        if brake.landings == 0 or self._brake_id != id(brake) and self.pipeline.landings != brake.landings:
+            if brake.landings == 0:
+                self.pipeline.reset()
+            else:
+                self.pipeline.reset(gamma=brake.gamma, c_e=brake.energy, landings=brake.landings)
+            mu0 = self.pipeline.detector.model_.expected_mu_b(self.pipeline.c_e)
+            self._health = np.array([self.pipeline.rul, np.clip(mu0, 0.0, 1.0)], dtype=np.float32)
+        self._brake_id = id(brake)
+
+    def _obs(self, obs: np.ndarray) -> np.ndarray:
+        if not self.health_obs:
+            return obs
+        return np.concatenate([np.asarray(obs, dtype=np.float32), self._health]).astype(np.float32)
+
+    # ---- gym API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._sync_brake()
+        self._rows = []
+        self._record()
+        return self._obs(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._record()
+        if terminated or truncated:
+            camp = self.env.unwrapped.campaign
+            rows = np.array(self._rows)
+            rep = self.pipeline.process(
+                SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]), camp.scenario.config
+            )
+            info = dict(info)
+            info["hums"] = rep.to_dict()
+            mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
+            self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
+            self._brake_id = id(camp.brake)
+        return self._obs(obs), reward, terminated, truncated, info

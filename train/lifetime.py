@@ -1,0 +1,402 @@
+"""``brake-lifetime``: run-to-failure experiments with the full HUMS pipeline (paper 4, Fig. 6-7).
+
+One brake is landed from new to end of life on a random sequence of the
+32-scenario pool with the reference PID (compiled fast path); after every
+landing the HUMS pipeline (:class:`monitor.HUMSPipeline`) processes the
+landing's *measured* sensor trace. Outputs a JSON record, a Fig. 6/7-style
+PNG and optionally a per-landing CSV. ``--monte-carlo K`` runs seeds 0..K-1 of
+both profiles on all cores and reports the statistics (markdown + JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_SEED = 0
+PROFILES = ("nominal", "faulty")
+
+
+def run_lifetime_with_hums(
+    profile: str, seed: int, progress: bool = False, detector_params=None, pipeline=None
+) -> dict[str, Any]:
+    """One brake life of ``profile`` with seed ``seed`` and the HUMS pipeline; returns the JSON record.
+
+    Per-landing lists (index i = landing i + 1): ``rul_true``, ``rul_est``, ``z``
+    (NaN -> null in JSON until the window is full), ``mu_b_true`` (the bench
+    statistic with the true torque), ``mu_b_est``, ``c_e_est``, ``c_e_true`` (J),
+    ``component``, ``flag``, ``tested`` (the pair entered the anomaly window), ``scenario``.
+    The mu_b error statistics use the tested landings only.
+    """
+    from baselines.fastpath import T_PM, T_TB
+    from brake_env.lifetime import iter_lifetime
+    from brake_env.params import get_scenario
+    from brake_env.wear import profile as get_profile
+    from monitor import HUMSPipeline
+    from monitor.observer import bench_mu_b_mean
+
+    if profile not in PROFILES:
+        raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
+    prof = get_profile(profile)
+    pipe = pipeline or HUMSPipeline(detector_params=detector_params)
+    pipe.reset()
+    kb = pipe.model.brake.torque_gain
+    rec: dict[str, list] = {
+        k: []
+        for k in (
+            "rul_true",
+            "rul_est",
+            "z",
+            "mu_b_true",
+            "mu_b_est",
+            "c_e_est",
+            "c_e_true",
+            "component",
+            "flag",
+            "tested",
+            "scenario",
+        )
+    }
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=303 if profile == "nominal" else 154, desc=f"{profile} seed {seed}", unit="landing")
+    t0 = time.perf_counter()
+    for summ, res in iter_lifetime(profile, seed, record=True):
+        rep = pipe.process(res.trace, get_scenario(summ["scenario"]))
+        rec["rul_true"].append(summ["rul_true"])
+        rec["rul_est"].append(rep.rul)
+        rec["z"].append(rep.z)
+        rec["mu_b_true"].append(bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params))
+        rec["mu_b_est"].append(rep.mu_b)
+        rec["c_e_est"].append(rep.c_e)
+        rec["c_e_true"].append(summ["cumulative_energy_J"])
+        rec["component"].append(rep.component)
+        rec["flag"].append(rep.flag)
+        rec["tested"].append(rep.tested)
+        rec["scenario"].append(summ["scenario"])
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    flags = [i + 1 for i, f in enumerate(rec["flag"]) if f]
+    det = pipe.detector
+    out = {
+        "profile": profile,
+        "seed": int(seed),
+        "life_landings": len(rec["flag"]),
+        "onset_landing": prof.onset_landing,
+        "window_n": int(det.window_),
+        "alpha": det.params.alpha,
+        "alternative": det.params.alternative,
+        "z_critical": det.z_critical,
+        "flags": flags,
+        "first_flag": flags[0] if flags else None,
+        "elapsed_s": time.perf_counter() - t0,
+    }
+    out.update(rec)
+    out.update(lifetime_metrics(out))
+    return out
+
+
+def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
+    """Statistics of one life: false alarms, detection delay, missed windows, RUL and mu_b errors."""
+    onset = r["onset_landing"]
+    flags = r["flags"]
+    first = r["first_flag"]
+    n = r["life_landings"]
+    rt, re_ = np.asarray(r["rul_true"]), np.asarray(r["rul_est"])
+    mt, me = np.asarray(r["mu_b_true"], float), np.asarray(r["mu_b_est"], float)
+    ok = np.isfinite(mt) & np.isfinite(me) & np.asarray(r.get("tested", [True] * n), bool)
+    tested = [i + 1 for i, z in enumerate(r["z"]) if z is not None and np.isfinite(z)]
+    m: dict[str, Any] = {
+        "false_alarms": len(flags) if onset is None else sum(1 for f in flags if f <= onset),
+        "detection_delay": None if (onset is None or first is None or first <= onset) else first - onset,
+        "missed_after_first_flag": 0 if first is None else sum(1 for k in tested if k > first and k not in set(flags)),
+        "rul_err_max": float(np.max(np.abs(re_ - rt))) if n else float("nan"),
+        "rul_err_rms": float(np.sqrt(np.mean((re_ - rt) ** 2))) if n else float("nan"),
+        "mu_b_err_max": float(np.max(np.abs(me[ok] - mt[ok]))) if ok.any() else float("nan"),
+        "mu_b_err_rms": float(np.sqrt(np.mean((me[ok] - mt[ok]) ** 2))) if ok.any() else float("nan"),
+    }
+    if onset is not None:
+        pre = slice(0, min(onset, n))
+        m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre])))
+    return m
+
+
+def _jsonable(x):
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, (np.floating,)):
+        return _jsonable(float(x))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def write_json(obj: Any, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_jsonable(obj), indent=1) + "\n")
+
+
+def write_csv(r: dict[str, Any], path: Path) -> None:
+    cols = [
+        "rul_true",
+        "rul_est",
+        "z",
+        "mu_b_true",
+        "mu_b_est",
+        "c_e_est",
+        "c_e_true",
+        "component",
+        "flag",
+        "tested",
+        "scenario",
+    ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["landing", *cols])
+        for i in range(r["life_landings"]):
+            w.writerow([i + 1, *(r[c][i] for c in cols)])
+
+
+def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None = None) -> None:
+    """Fig. 6 / Fig. 7 style: top true vs estimated RUL (nominal overlaid), bottom Z with threshold."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    x = np.arange(1, r["life_landings"] + 1)
+    if nominal is not None and nominal is not r:
+        xn = np.arange(1, nominal["life_landings"] + 1)
+        a1.plot(xn, 100 * np.asarray(nominal["rul_true"]), color="0.6", lw=1.2, label="nominal: simulated")
+        a1.plot(xn, 100 * np.asarray(nominal["rul_est"]), color="0.6", lw=1.0, ls="--", label="nominal: estimated")
+    a1.plot(x, 100 * np.asarray(r["rul_true"]), color="C0", lw=1.5, label=f"{r['profile']}: simulated")
+    a1.plot(
+        x,
+        100 * np.asarray(r["rul_est"]),
+        color="C1",
+        lw=1.2,
+        ls="--",
+        label=f"{r['profile']}: estimated (Archard, measured)",
+    )
+    a1.set_ylabel("RUL [%]")
+    a1.set_ylim(-2, 102)
+    a1.legend(loc="upper right", fontsize=8)
+    a1.set_title(
+        f"{r['profile']} brake, seed {r['seed']}: {r['life_landings']} landings, window N = {r['window_n']}, "
+        f"alpha = {r['alpha']:g}"
+    )
+    z = np.array([np.nan if v is None else v for v in r["z"]], float)
+    flag = np.asarray(r["flag"], bool)
+    a2.plot(x, z, color="C0", lw=0.8, marker=".", ms=3, label="Z-score")
+    a2.plot(x[flag], z[flag], "r.", ms=5, label="flagged")
+    zc = r["z_critical"]
+    a2.axhline(-zc, color="k", ls="--", lw=1, label=f"threshold ±{zc:.2f}")
+    if r["alternative"] == "two-sided":
+        a2.axhline(zc, color="k", ls="--", lw=1)
+    if r["onset_landing"] is not None:
+        for a in (a1, a2):
+            a.axvline(r["onset_landing"], color="C3", ls=":", lw=1)
+        a2.text(
+            r["onset_landing"] + 1, np.nanmin(z) if np.isfinite(z).any() else 0, "fault onset", color="C3", fontsize=8
+        )
+    a2.set_xlabel("landing")
+    a2.set_ylabel("Z")
+    a2.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+# ---- Monte Carlo -----------------------------------------------------------------------
+_SUMMARY_KEYS = (
+    "profile",
+    "seed",
+    "life_landings",
+    "onset_landing",
+    "window_n",
+    "flags",
+    "first_flag",
+    "false_alarms",
+    "detection_delay",
+    "missed_after_first_flag",
+    "rul_err_max",
+    "rul_err_rms",
+    "mu_b_err_max",
+    "mu_b_err_rms",
+    "rul_err_max_before_onset",
+    "elapsed_s",
+)
+
+
+def _mc_task(args: tuple[str, int]) -> dict[str, Any]:
+    r = run_lifetime_with_hums(*args)
+    return {k: r.get(k) for k in _SUMMARY_KEYS}
+
+
+def monte_carlo(k: int, processes: int | None = None, progress: bool = True) -> dict[str, Any]:
+    """Seeds 0..k-1 of both profiles in parallel; per-life summaries and per-profile statistics."""
+    tasks = [(p, s) for p in PROFILES for s in range(k)]
+    processes = processes or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    with get_context("fork").Pool(processes) as pool:
+        it = pool.imap(_mc_task, tasks, chunksize=1)
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, total=len(tasks), desc=f"Monte Carlo ({processes} processes)", unit="life")
+        lives = list(it)
+    wall = time.perf_counter() - t0
+    stats = {p: profile_stats([x for x in lives if x["profile"] == p]) for p in PROFILES}
+    return {"k": k, "processes": processes, "wall_s": wall, "stats": stats, "lives": lives}
+
+
+def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
+    life = np.array([x["life_landings"] for x in lives])
+    fa = np.array([x["false_alarms"] for x in lives])
+    s: dict[str, Any] = {
+        "n": len(lives),
+        "life_mean": float(life.mean()),
+        "life_std": float(life.std()),
+        "life_min": int(life.min()),
+        "life_max": int(life.max()),
+        "false_alarms_total": int(fa.sum()),
+        "lives_with_false_alarm": int((fa > 0).sum()),
+        "false_alarms_per_life": float(fa.mean()),
+        "missed_after_first_flag_total": int(sum(x["missed_after_first_flag"] for x in lives)),
+        "rul_err_max": float(max(x["rul_err_max"] for x in lives)),
+        "rul_err_rms": float(np.sqrt(np.mean([x["rul_err_rms"] ** 2 for x in lives]))),
+        "mu_b_err_max": float(max(x["mu_b_err_max"] for x in lives)),
+        "mu_b_err_rms": float(np.sqrt(np.mean([x["mu_b_err_rms"] ** 2 for x in lives]))),
+    }
+    if lives and lives[0]["onset_landing"] is not None:
+        d = [x["detection_delay"] for x in lives]
+        dd = np.array([v for v in d if v is not None], float)
+        s["detected"] = int(dd.size)
+        s["detection_delay_mean"] = float(dd.mean()) if dd.size else None
+        s["detection_delay_median"] = float(np.median(dd)) if dd.size else None
+        s["detection_delay_max"] = float(dd.max()) if dd.size else None
+        s["detected_within_7"] = int((dd <= 7).sum())
+        s["detected_within_7_frac"] = float((dd <= 7).sum() / len(lives))
+        s["rul_err_max_before_onset"] = float(max(x["rul_err_max_before_onset"] for x in lives))
+    return s
+
+
+def markdown_table(mc: dict[str, Any]) -> str:
+    n, f = mc["stats"]["nominal"], mc["stats"]["faulty"]
+    rows = [
+        ("lives", n["n"], f["n"]),
+        (
+            "life, landings: mean ± std [min, max]",
+            f"{n['life_mean']:.1f} ± {n['life_std']:.1f} [{n['life_min']}, {n['life_max']}]",
+            f"{f['life_mean']:.1f} ± {f['life_std']:.1f} [{f['life_min']}, {f['life_max']}]",
+        ),
+        (
+            "false alarms per life (flags before onset for faulty)",
+            f"{n['false_alarms_per_life']:.3f}",
+            f"{f['false_alarms_per_life']:.3f}",
+        ),
+        ("lives with a false alarm", n["lives_with_false_alarm"], f["lives_with_false_alarm"]),
+        ("detected lives", "-", f"{f['detected']}/{f['n']}"),
+        (
+            "detection delay after onset: mean / median / max",
+            "-",
+            f"{f['detection_delay_mean']:.2f} / {f['detection_delay_median']:.0f} / {f['detection_delay_max']:.0f}",
+        ),
+        ("first flag within 7 landings of onset", "-", f"{100 * f['detected_within_7_frac']:.0f} %"),
+        (
+            "unflagged windows after the first flag (all lives)",
+            n["missed_after_first_flag_total"],
+            f["missed_after_first_flag_total"],
+        ),
+        (
+            "RUL error max / RMS",
+            f"{n['rul_err_max']:.4f} / {n['rul_err_rms']:.4f}",
+            f"{f['rul_err_max']:.4f} / {f['rul_err_rms']:.4f}",
+        ),
+        ("RUL error max before onset", "-", f"{f['rul_err_max_before_onset']:.4f}"),
+        (
+            "mean mu_b estimation error max / RMS",
+            f"{n['mu_b_err_max']:.4f} / {n['mu_b_err_rms']:.4f}",
+            f"{f['mu_b_err_max']:.4f} / {f['mu_b_err_rms']:.4f}",
+        ),
+    ]
+    out = ["| | nominal | faulty |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    out.append(f"\n{mc['k']} seeds per profile, {mc['processes']} processes, wall {mc['wall_s']:.1f} s")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="brake-lifetime", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--profile", choices=PROFILES, default="nominal")
+    ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    ap.add_argument("--json", type=Path, default=None, help="JSON record (or Monte Carlo results)")
+    ap.add_argument("--plot", type=Path, default=None, help="PNG in the style of the paper's Fig. 6/7")
+    ap.add_argument("--csv", type=Path, default=None, help="per-landing CSV")
+    ap.add_argument("--monte-carlo", type=int, default=None, metavar="K", help="K seeds of both profiles")
+    ap.add_argument("--markdown", type=Path, default=None, help="Monte Carlo markdown table")
+    ap.add_argument("--processes", type=int, default=None, help="Monte Carlo worker processes (default: all cores)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    if args.monte_carlo is not None:
+        if args.monte_carlo < 1:
+            ap.error("--monte-carlo K needs K >= 1")
+        mc = monte_carlo(args.monte_carlo, args.processes, progress=not args.no_progress)
+        table = markdown_table(mc)
+        print(table)
+        if args.json:
+            write_json(mc, args.json)
+        if args.markdown:
+            args.markdown.parent.mkdir(parents=True, exist_ok=True)
+            args.markdown.write_text(table + "\n")
+        return 0
+    r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress)
+    if args.json:
+        write_json(r, args.json)
+    if args.csv:
+        write_csv(r, args.csv)
+    if args.plot:
+        nominal = r if args.profile == "nominal" else run_lifetime_with_hums("nominal", args.seed)
+        plot_lifetime(r, args.plot, nominal)
+    keys = (
+        "profile",
+        "seed",
+        "life_landings",
+        "onset_landing",
+        "window_n",
+        "first_flag",
+        "false_alarms",
+        "detection_delay",
+        "missed_after_first_flag",
+        "rul_err_max",
+        "mu_b_err_max",
+        "elapsed_s",
+    )
+    print(json.dumps(_jsonable({k: r[k] for k in keys})), file=sys.stdout)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
