@@ -1,6 +1,6 @@
 """Health and usage monitoring of the brake (paper section 3): RUL, torque observer, GMM, anomaly detection."""
 
-from .detector import AnomalyDetector, DetectorParams, WindowTest, test_power, window_size, z_critical
+from .detector import AnomalyDetector, DetectorParams, WindowTest, window_size, z_critical, z_test_power
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueEstimate, TorqueObserver, VehicleConstants, design_gain
 from .pipeline import HUMSPipeline, LandingReport, SensorTrace
@@ -20,7 +20,7 @@ __all__ = [
     "WindowTest",
     "design_gain",
     "rul_from_gamma",
-    "test_power",
+    "z_test_power",
     "window_size",
     "z_critical",
 ]

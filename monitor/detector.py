@@ -39,7 +39,7 @@ def z_critical(alpha: float, alternative: str = "two-sided") -> float:
     return float(stats.norm.isf(alpha / 2 if alternative == "two-sided" else alpha))
 
 
-def test_power(n: int, sigma: float, distance: float, alpha: float, alternative: str = "two-sided") -> float:
+def z_test_power(n: int, sigma: float, distance: float, alpha: float, alternative: str = "two-sided") -> float:
     """Power of the Z-test of the mean of n samples (std sigma) against a shift ``distance``."""
     _check_alpha_alt(alpha, alternative)
     if not (sigma > 0 and distance > 0 and n >= 1):
@@ -71,7 +71,7 @@ def window_size(
     if not (0 < power < 1):
         raise ValueError(f"power must be in (0, 1), got {power!r}")
     for n in range(1, n_max + 1):
-        if test_power(n, sigma, distance, alpha, alternative) >= power:
+        if z_test_power(n, sigma, distance, alpha, alternative) >= power:
             return n
     raise ValueError(f"no window up to {n_max} reaches power {power}")
 

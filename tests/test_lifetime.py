@@ -1,0 +1,75 @@
+"""brake-lifetime: the paper's run-to-failure targets with the default seed, the CLI outputs."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from train.lifetime import DEFAULT_SEED, main, markdown_table, monte_carlo, run_lifetime_with_hums
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return run_lifetime_with_hums("nominal", DEFAULT_SEED)
+
+
+@pytest.fixture(scope="module")
+def faulty():
+    return run_lifetime_with_hums("faulty", DEFAULT_SEED)
+
+
+def test_nominal_default_seed_meets_paper_targets(nominal):
+    r = nominal
+    assert abs(r["life_landings"] - 303) <= 15
+    assert r["flags"] == [] and r["first_flag"] is None and r["onset_landing"] is None
+    n = r["life_landings"]
+    for k in ("rul_true", "rul_est", "z", "mu_b_true", "mu_b_est", "c_e_est"):
+        assert len(r[k]) == n
+    assert r["rul_err_max"] < 0.01  # Archard on measured signals tracks the true wear of a healthy brake
+    assert r["mu_b_err_max"] < 0.02
+
+
+def test_faulty_default_seed_meets_paper_targets(faulty):
+    r = faulty
+    assert abs(r["life_landings"] - 154) <= 15
+    assert r["onset_landing"] == 50
+    assert r["first_flag"] is not None and 50 < r["first_flag"] <= 57
+    assert all(f > 50 for f in r["flags"])
+    assert r["missed_after_first_flag"] == 0
+    assert r["flags"] == list(range(r["first_flag"], r["life_landings"] + 1)) or r["tested"][-1] is False
+    # the fault's extra wear is invisible to Archard on the measured signals: the estimate diverges
+    assert r["rul_err_max_before_onset"] < 0.01 and r["rul_err_max"] > 0.2
+
+
+def test_cli_writes_json_csv_png(tmp_path):
+    j, p, c = tmp_path / "f.json", tmp_path / "f.png", tmp_path / "f.csv"
+    assert main(["--profile", "faulty", "--json", str(j), "--plot", str(p), "--csv", str(c), "--no-progress"]) == 0
+    rec = json.loads(j.read_text())
+    for k in (
+        "profile",
+        "seed",
+        "life_landings",
+        "onset_landing",
+        "window_n",
+        "alpha",
+        "flags",
+        "first_flag",
+        "rul_true",
+        "rul_est",
+        "z",
+        "mu_b_true",
+        "mu_b_est",
+        "c_e_est",
+    ):
+        assert k in rec
+    assert rec["alpha"] == 1e-5 and rec["z"][0] is None
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(c.read_text().splitlines()) == rec["life_landings"] + 1
+
+
+def test_monte_carlo_small():
+    mc = monte_carlo(2, processes=2, progress=False)
+    assert mc["stats"]["nominal"]["n"] == 2 and mc["stats"]["faulty"]["n"] == 2
+    t = markdown_table(mc)
+    assert "false alarms per life" in t and "detection delay" in t
