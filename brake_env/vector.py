@@ -39,6 +39,7 @@ per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -54,12 +55,15 @@ from gymnasium.vector.utils import batch_space  # noqa: E402
 from . import kernels as K  # noqa: E402
 from .env import AircraftBrakeEnv  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
+from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
-PARALLEL_MIN_ENVS = 256
+PARALLEL_MIN_ENVS = 512
 """Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
 
 Measured on 2 cores (``brake-bench``): at K = 16 the thread launch costs more than the
-physics; from a few hundred sub-envs on the threaded kernel wins.
+physics and at K = 256 the two are even; from K = 1024 the threaded kernel wins
+when both cores are free (about 1.9x at K = 4096). On a loaded machine threads wait for
+cores: pass ``parallel=False``.
 """
 
 _TRUE_STATE_KEYS = (
@@ -75,17 +79,119 @@ _TRUE_STATE_KEYS = (
 )
 
 
+# ---- the batch kernel ----------------------------------------------------------------------
+# kernels.control_step is a long chain of dependent floating-point operations (each physics
+# sub-step needs the previous one), so one landing at a time leaves most of the core idle.
+# _control_step2 advances two landings with their physics sub-steps interleaved: the CPU
+# overlaps the two independent chains (about 1.7x on the physics). Each landing still sees
+# exactly the operations of kernels.control_step, in the same order, so the results are bit
+# for bit those of the single env. _prologue/_epilogue are control_step's code before and
+# after its sub-step loop, verbatim: keep them in step with it (tests/test_vector.py checks).
+
+
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active):
-    if active[i]:
-        r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
-        row[i] += 1
-        reward[i] = r
-        status[i] = st
-        rsum[i] += r
-    else:
-        reward[i] = 0.0
-        status[i] = K.RUNNING
+def _prologue(s, p, a):
+    a = min(max(a, -1.0), 1.0)
+    i_b = K.action_to_current(p, a)
+    p_cmd = K.commanded_pressure(p, i_b)
+    s[K.S_CURRENT] = i_b
+    v_before = s[K.S_V]
+    g_before = s[K.S_GAMMA]
+    nsub = int(p[K.P_NSUB])
+    return p_cmd, v_before, g_before, nsub
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _epilogue(s, p, noise, obs, v_before, g_before, nsub):
+    s[K.S_STEPS] += 1.0
+
+    v = s[K.S_V]
+    r = p[K.P_RBAR] - s[K.S_Z]
+    lam = K.true_slip(v, s[K.S_W], r)
+    s[K.S_SLIP] = lam
+    if v > p[K.P_VLOCK]:
+        e = lam - p[K.P_LAMREF]
+        s[K.S_SLIP_SQ] += e * e
+        s[K.S_SLIP_N] += 1.0
+        if lam > s[K.S_PEAK_SLIP]:
+            s[K.S_PEAK_SLIP] = lam
+
+    reward = (v_before - v) / p[K.P_V0] - nsub * p[K.P_DT] / p[K.P_TREF]
+    reward -= p[K.P_WWEAR] * (s[K.S_GAMMA] - g_before) / p[K.P_GREF]
+    if s[K.S_OVERRUN] == 0.0 and s[K.S_X] > p[K.P_XRUNWAY]:
+        s[K.S_OVERRUN] = 1.0
+        reward -= p[K.P_COVERRUN]
+
+    status = K.RUNNING
+    if lam >= p[K.P_LAMLOCK] and v > p[K.P_VLOCK]:
+        status = K.LOCKED
+        reward -= p[K.P_CLOCK]
+    elif p[K.P_GAMMA0] + s[K.S_GAMMA] >= p[K.P_GAMMAF]:
+        status = K.END_OF_LIFE
+    elif v <= p[K.P_VSTOP]:
+        status = K.STOPPED
+    elif s[K.S_T] >= p[K.P_TMAX] - 1e-9:
+        status = K.TIME_LIMIT
+    K.observe(s, p, noise, obs)
+    return reward, status
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _control_step2(s0, p0, a0, n0, o0, s1, p1, a1, n1, o1):
+    """kernels.control_step on two landings at once, their physics sub-steps interleaved."""
+    c0, v0, g0, m0 = _prologue(s0, p0, a0)
+    c1, v1, g1, m1 = _prologue(s1, p1, a1)
+    m = min(m0, m1)
+    for _ in range(m):
+        K.physics_step(s0, p0, c0)
+        K.physics_step(s1, p1, c1)
+    for _ in range(m, m0):
+        K.physics_step(s0, p0, c0)
+    for _ in range(m, m1):
+        K.physics_step(s1, p1, c1)
+    r0, st0 = _epilogue(s0, p0, n0, o0, v0, g0, m0)
+    r1, st1 = _epilogue(s1, p1, n1, o1, v1, g1, m1)
+    return r0, st0, r1, st1
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _compact_active(active, reward, status, idx):
+    """Indices of the active sub-envs into idx (returns how many); inactive ones get reward 0."""
+    m = 0
+    for i in range(active.shape[0]):
+        if active[i]:
+            idx[m] = i
+            m += 1
+        else:
+            reward[i] = 0.0
+            status[i] = K.RUNNING
+    return m
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _step_pair(q, idx, S, P, A, noise, row, obs, reward, status, rsum):
+    i = idx[2 * q]
+    j = idx[2 * q + 1]
+    r0, st0, r1, st1 = _control_step2(
+        S[i], P[i], A[i], noise[i, row[i]], obs[i], S[j], P[j], A[j], noise[j, row[j]], obs[j]
+    )
+    row[i] += 1
+    row[j] += 1
+    reward[i] = r0
+    reward[j] = r1
+    status[i] = st0
+    status[j] = st1
+    rsum[i] += r0
+    rsum[j] += r1
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _step_single(i, S, P, A, noise, row, obs, reward, status, rsum):
+    r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
+    row[i] += 1
+    reward[i] = r
+    status[i] = st
+    rsum[i] += r
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -101,17 +207,24 @@ def _collect_events(row, status, active, events, n_rows):
 
 # Two functions, not one compiled twice: numba's on-disk cache is keyed by the function's
 # source, not by the ``parallel`` flag, so one body compiled both ways would share a cache entry.
+# ``events`` doubles as the scratch list of active sub-envs before it receives the events.
 @nb.njit(cache=True, error_model="numpy")
 def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events):
-    for i in range(S.shape[0]):
-        _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active)
+    m = _compact_active(active, reward, status, events)
+    for q in range(m // 2):
+        _step_pair(q, events, S, P, A, noise, row, obs, reward, status, rsum)
+    if m % 2:
+        _step_single(events[m - 1], S, P, A, noise, row, obs, reward, status, rsum)
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events):
-    for i in nb.prange(S.shape[0]):
-        _step_one(i, S, P, A, noise, row, obs, reward, status, rsum, active)
+    m = _compact_active(active, reward, status, events)
+    for q in nb.prange(m // 2):
+        _step_pair(q, events, S, P, A, noise, row, obs, reward, status, rsum)
+    if m % 2:
+        _step_single(events[m - 1], S, P, A, noise, row, obs, reward, status, rsum)
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
@@ -122,6 +235,17 @@ def batch_step(parallel: bool, *args) -> int:
     ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns.
     """
     return (batch_step_parallel if parallel else batch_step_serial)(*args)
+
+
+_BRAKE_FIELDS = tuple(f.name for f in dataclasses.fields(BrakeState))
+
+
+def _brake_dict(b: BrakeState) -> dict[str, Any]:
+    """``b.to_dict()`` without ``dataclasses.asdict``'s deep copy (the fields are scalars)."""
+    d: dict[str, Any] = {"format": STATE_FORMAT, "version": STATE_VERSION}
+    for f in _BRAKE_FIELDS:
+        d[f] = getattr(b, f)
+    return d
 
 
 def _per_env(value, n: int, name: str) -> list:
@@ -287,9 +411,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         ``reset`` (``scenario``, ``profile``, ``brake_state``).
         """
         idx, reset_infos = self.reset_core(seed, options)
-        infos: dict[str, Any] = {}
-        for i, info in zip(idx, reset_infos, strict=True):
-            infos = self._add_info(infos, info, i)
+        infos = self._add_infos({}, idx, reset_infos)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
         return self.obs.copy(), infos
@@ -354,7 +476,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             env = self.envs[i]
             camp = env.campaign
             if st == K.RUNNING:  # noise block used up: draw the next one now (same generator order)
-                camp.noise[:] = camp.rng.standard_normal((NOISE_BLOCK, 3))
+                camp.rng.standard_normal(out=camp.noise)
                 self.row[i] = 0
                 continue
             camp.row = int(self.row[i])
@@ -366,7 +488,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             if not self.true_state_info:
                 info["true_state"] = camp.true_state()
             info["landing"] = camp.summary()
-            info["brake_state"] = camp.brake.to_dict()
+            info["brake_state"] = _brake_dict(camp.brake)
             ended.append(i)
             end_infos.append(info)
         if ended:
@@ -388,17 +510,50 @@ class AircraftBrakeVectorEnv(VectorEnv):
         terminated = (st == K.STOPPED) | (st == K.LOCKED) | (st == K.END_OF_LIFE)
         truncated = st == K.TIME_LIMIT
         infos: dict[str, Any] = {}
-        if self.autoreset_mode is AutoresetMode.SAME_STEP:
-            for i, fo, inf in zip(ended, final_obs, end_infos, strict=True):
-                infos = self._add_info(infos, {"final_obs": fo, "final_info": inf}, i)
-        else:
-            for i, inf in zip(ended, end_infos, strict=True):
-                infos = self._add_info(infos, inf, i)
-        for i, inf in zip(resets, reset_infos, strict=True):
-            infos = self._add_info(infos, inf, i)
+        if ended:
+            if self.autoreset_mode is AutoresetMode.SAME_STEP:
+                finals = [{"final_obs": fo, "final_info": inf} for fo, inf in zip(final_obs, end_infos, strict=True)]
+                infos = self._add_infos(infos, ended, finals)
+            else:
+                infos = self._add_infos(infos, ended, end_infos)
+        if resets:
+            infos = self._add_infos(infos, resets, reset_infos)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
         return self.obs.copy(), self.reward.copy(), terminated, truncated, infos
+
+    def _add_infos(self, infos: dict[str, Any], idx: Sequence[int], dicts: Sequence[dict]) -> dict[str, Any]:
+        """``VectorEnv._add_info`` for many sub-envs at once: the same dict of arrays and ``_key`` masks."""
+        n = self.num_envs
+        keys: dict[str, None] = {}
+        for d in dicts:
+            keys.update(dict.fromkeys(d))
+        for key in keys:
+            ii = [i for i, d in zip(idx, dicts, strict=True) if key in d]
+            vals = [d[key] for d in dicts if key in d]
+            v0 = vals[0]
+            if key == "final_obs" or not isinstance(v0, dict):
+                arr = infos.get(key)
+                if arr is None:
+                    if key != "final_obs" and (type(v0) in (int, float, bool) or issubclass(type(v0), np.number)):
+                        arr = np.zeros(n, dtype=type(v0))
+                    elif key != "final_obs" and isinstance(v0, np.ndarray):
+                        arr = np.zeros((n, *v0.shape), dtype=v0.dtype)
+                    else:
+                        arr = np.full(n, None, dtype=object)
+                if arr.dtype == object:
+                    for i, v in zip(ii, vals, strict=True):
+                        arr[i] = v
+                else:
+                    arr[ii] = vals
+            else:
+                arr = self._add_infos(infos.get(key, {}), ii, vals)
+            mask = infos.get(f"_{key}")
+            if mask is None:
+                mask = np.zeros(n, dtype=np.bool_)
+            mask[ii] = True
+            infos[key], infos[f"_{key}"] = arr, mask
+        return infos
 
     def _true_state_arrays(self) -> dict[str, np.ndarray]:
         S, P = self.S, self.P

@@ -93,8 +93,9 @@ def test_bit_equal_to_single_env_across_landings(parallel):
         np.testing.assert_array_equal(R[:, i], r)
         np.testing.assert_array_equal(TE[:, i], te)
         np.testing.assert_array_equal(TR[:, i], tr)
-        # wear carried across autoresets, identically
+        # wear carried across autoresets, identically; the full kernel state too
         assert venv.unwrapped.envs[i].brake_state == env.brake_state
+        np.testing.assert_array_equal(venv.unwrapped.S[i], env.campaign.state)
 
 
 def test_bit_equal_per_env_scenario_profile_and_end_of_life():
@@ -258,3 +259,46 @@ def test_true_state_info_vectorized():
     _, _, _, _, sinfo = single.step(np.zeros(1, np.float32))
     for k, v in sinfo["true_state"].items():
         assert info["true_state"][k][1] == v, k
+
+
+def test_batched_infos_match_gymnasium_add_info():
+    """The vector env's batched info builder gives what VectorEnv._add_info gives, env by env."""
+    n = 5
+    venv = AircraftBrakeVectorEnv(n, sim=SimulationParams(max_time=0.05))
+    venv.reset(seed=0)
+    checked = 0
+    for mode in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        venv.autoreset_mode = mode
+        for _ in range(6):
+            ended, end_infos, resets, reset_infos, final_obs = venv.step_core(np.zeros((n, 1), np.float32))
+            if not ended:
+                continue
+            assert venv.envs[ended[0]].brake_state.to_dict() == end_infos[0]["brake_state"]
+            groups = [(resets, reset_infos)]
+            if mode is AutoresetMode.SAME_STEP:
+                finals = [{"final_obs": o, "final_info": d} for o, d in zip(final_obs, end_infos, strict=True)]
+                groups.insert(0, (ended, finals))
+            else:
+                groups.insert(0, (ended, end_infos))
+            ours, ref = {}, {}
+            for idx, dicts in groups:
+                ours = venv._add_infos(ours, idx, dicts)
+                for i, d in zip(idx, dicts, strict=True):
+                    ref = venv._add_info(ref, d, i)
+            _assert_info_equal(ours, ref)
+            checked += 1
+    assert checked == 2
+
+
+def _assert_info_equal(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        if isinstance(a[k], dict):
+            _assert_info_equal(a[k], b[k])
+        else:
+            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, k
+            if a[k].dtype == object:
+                for x, y in zip(a[k], b[k], strict=True):
+                    np.testing.assert_array_equal(x, y)
+            else:
+                np.testing.assert_array_equal(a[k], b[k])
