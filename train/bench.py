@@ -29,8 +29,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 VECTOR_SIZES = (16, 256, 1024, 4096)
-BRAKE_ACTION = -0.7
-"""Constant action of the env-step benchmarks: light braking, landings of about 19 s (some lock)."""
+STEP_ACTION = -1.0
+"""Constant action of the step-rate figures: brake released, so no landing ends during the
+measurement and the figure is the step itself (the physics costs the same braking or not)."""
+ENDS_ACTION = -0.8
+"""Light braking for the figure *with* landing ends: about a quarter of the landings lock, the
+rest stop, some within a second (low-friction runways), so ends are far more frequent than with
+a controller; each end costs a Python reset (pack_params, summary) of that sub-env."""
 
 
 @dataclass
@@ -111,7 +116,7 @@ def bench_single_step(quick: bool) -> list[Figure]:
     brake = gym.make(brake_env.ENV_ID)
     cart = gym.make("CartPole-v1")
     n, rep = (2000, 2) if quick else (30000, 5)
-    fb = stepper(brake, np.array([BRAKE_ACTION], np.float32))
+    fb = stepper(brake, np.array([STEP_ACTION], np.float32))
     fc = stepper(cart, 1)
     fb(200)
     fc(200)
@@ -140,7 +145,7 @@ def bench_vector(quick: bool) -> list[Figure]:
 
     out = []
     sizes = (16, 256) if quick else VECTOR_SIZES
-    rep = 2 if quick else 5
+    rep = 2 if quick else 3
     for k in sizes:
         budget = 0.05 if quick else 0.4  # seconds per repeat, about
         n = max(10, int(budget / (k * 0.4e-6 + 30e-6)))
@@ -160,7 +165,7 @@ def bench_vector(quick: bool) -> list[Figure]:
                 brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point", parallel=parallel
             )
             venv.reset(seed=0)
-            a = np.full((k, 1), BRAKE_ACTION, np.float32)
+            a = np.full((k, 1), STEP_ACTION, np.float32)
 
             def run(m, venv=venv, a=a):
                 for _ in range(m):
@@ -194,6 +199,44 @@ def bench_vector(quick: bool) -> list[Figure]:
                 f"env-steps/s threaded {k / times[True]:.3g} vs serial {k / times[False]:.3g}",
             )
         )
+        if k == 1024 or (quick and k == sizes[-1]):
+            r = _probe(
+                _ACTIVE_PROBE.replace("__K__", str(k)).replace("__N__", str(n)), None, {"OMP_WAIT_POLICY": "ACTIVE"}
+            )
+            out.append(
+                Figure(
+                    f"vector env K={k}, threaded, OMP_WAIT_POLICY=ACTIVE",
+                    k / r["t"],
+                    "env-steps/s",
+                    f"CartPoleVectorEnv K={k} (same subprocess)",
+                    k / r["t_cart"],
+                    r["t_cart"] / r["t"],
+                    "spinning OpenMP threads: for dedicated cores only (see docs/speed.md)",
+                )
+            )
+            venv = gym.make_vec(brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point")
+            venv.reset(seed=0)
+            a = np.full((k, 1), ENDS_ACTION, np.float32)
+            ends = [0, 0]
+
+            def run_ends(m, venv=venv, a=a, ends=ends, k=k):
+                for _ in range(m):
+                    _, _, te, tr, _ = venv.step(a)
+                    ends[0] += int(np.count_nonzero(te | tr))
+                ends[1] += m * k
+
+            t_e = _best_time(run_ends, n, rep)
+            out.append(
+                Figure(
+                    f"vector env K={k}, light braking with landing ends",
+                    k / t_e,
+                    "env-steps/s",
+                    f"CartPoleVectorEnv K={k}",
+                    k / tc,
+                    tc / t_e,
+                    f"action {ENDS_ACTION}: {1e3 * ends[0] / ends[1]:.2g} landing ends per 1000 env-steps",
+                )
+            )
     return out
 
 
@@ -361,6 +404,30 @@ t4 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "first_step": t2 - t1, "vector_serial": t3 - t2, "vector_threaded": t4 - t3}))
 """
 
+_ACTIVE_PROBE = r"""
+import json, time
+import numpy as np
+import gymnasium as gym
+import brake_env
+venv = gym.make_vec(brake_env.ENV_ID, num_envs=__K__, vectorization_mode="vector_entry_point", parallel=True)
+cart = gym.make_vec("CartPole-v1", num_envs=__K__, vectorization_mode="vector_entry_point")
+venv.reset(seed=0)
+cart.reset(seed=0)
+a = np.full((__K__, 1), -1.0, np.float32)
+ca = np.ones(__K__, dtype=np.int64)
+def best(env, act):
+    for _ in range(10):
+        env.step(act)
+    b = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(__N__):
+            env.step(act)
+        b = min(b, (time.perf_counter() - t) / __N__)
+    return b
+print(json.dumps({"t": best(venv, a), "t_cart": best(cart, ca)}))
+"""
+
 _CARTPOLE_PROBE = r"""
 import json, time
 t0 = time.perf_counter()
@@ -375,8 +442,9 @@ print(json.dumps({"import": t1 - t0, "first_step": t2 - t1}))
 """
 
 
-def _probe(code: str, cache_dir: str | None) -> dict:
+def _probe(code: str, cache_dir: str | None, extra_env: dict | None = None) -> dict:
     env = dict(os.environ)
+    env.update(extra_env or {})
     if cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = cache_dir
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
