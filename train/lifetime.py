@@ -128,9 +128,14 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
         "mu_b_err_max": float(np.max(np.abs(me[ok] - mt[ok]))) if ok.any() else float("nan"),
         "mu_b_err_rms": float(np.sqrt(np.mean((me[ok] - mt[ok]) ** 2))) if ok.any() else float("nan"),
     }
+    z = np.array([np.nan if v is None else v for v in r["z"]], float)
+    healthy = z[: min(onset, n)] if onset is not None else z
+    m["max_abs_z_healthy"] = float(np.nanmax(np.abs(healthy))) if np.isfinite(healthy).any() else float("nan")
     if onset is not None:
         pre = slice(0, min(onset, n))
         m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre])))
+        after = z[first:] if first is not None else z[:0]
+        m["min_abs_z_after_first_flag"] = float(np.nanmin(np.abs(after))) if np.isfinite(after).any() else None
     return m
 
 
@@ -246,6 +251,9 @@ _SUMMARY_KEYS = (
     "mu_b_err_max",
     "mu_b_err_rms",
     "rul_err_max_before_onset",
+    "max_abs_z_healthy",
+    "min_abs_z_after_first_flag",
+    "z_critical",
     "elapsed_s",
 )
 
@@ -289,6 +297,8 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "rul_err_rms": float(np.sqrt(np.mean([x["rul_err_rms"] ** 2 for x in lives]))),
         "mu_b_err_max": float(max(x["mu_b_err_max"] for x in lives)),
         "mu_b_err_rms": float(np.sqrt(np.mean([x["mu_b_err_rms"] ** 2 for x in lives]))),
+        "max_abs_z_healthy": float(np.nanmax([x["max_abs_z_healthy"] for x in lives])),
+        "z_critical": lives[0]["z_critical"] if lives else None,
     }
     if lives and lives[0]["onset_landing"] is not None:
         d = [x["detection_delay"] for x in lives]
@@ -300,6 +310,8 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         s["detected_within_7"] = int((dd <= 7).sum())
         s["detected_within_7_frac"] = float((dd <= 7).sum() / len(lives))
         s["rul_err_max_before_onset"] = float(max(x["rul_err_max_before_onset"] for x in lives))
+        zs = [x["min_abs_z_after_first_flag"] for x in lives if x["min_abs_z_after_first_flag"] is not None]
+        s["min_abs_z_after_first_flag"] = float(min(zs)) if zs else None
     return s
 
 
@@ -329,6 +341,16 @@ def markdown_table(mc: dict[str, Any]) -> str:
             "unflagged windows after the first flag (all lives)",
             n["missed_after_first_flag_total"],
             f["missed_after_first_flag_total"],
+        ),
+        (
+            "largest \\|Z\\| while healthy (faulty: before onset) / threshold",
+            f"{n['max_abs_z_healthy']:.2f} / {mc['stats']['nominal'].get('z_critical', 4.42):.2f}",
+            f"{f['max_abs_z_healthy']:.2f}",
+        ),
+        (
+            "smallest \\|Z\\| after the first flag",
+            "-",
+            "-" if f.get("min_abs_z_after_first_flag") is None else f"{f['min_abs_z_after_first_flag']:.2f}",
         ),
         (
             "RUL error max / RMS",
