@@ -101,3 +101,18 @@ def test_wrapper_in_sb3_vector_envs():
 def test_wrapper_rejects_other_envs():
     with pytest.raises(ValueError):
         HUMSWrapper(gym.make("CartPole-v1"))
+
+
+def test_wrapper_follows_an_installed_used_brake():
+    from brake_env.wear import BrakeState
+
+    used = BrakeState(gamma=0.5 * BrakeState.new().gamma_f, landings=150, energy=3.0e8)
+    env = HUMSWrapper(gym.make(ENV_ID), health_obs=True)
+    obs, _ = env.reset(seed=0, options={"brake_state": used})
+    assert env.pipeline.landings == 150 and env.pipeline.c_e == 3.0e8
+    assert obs[5] == pytest.approx(0.5) and 0.3 < obs[6] < 0.45  # RUL of the record, nominal mu_b at its c_e
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(np.array([0.0], dtype=np.float32))
+        done = term or trunc
+    assert info["hums"]["landing"] == 151 and info["hums"]["rul"] < 0.5
