@@ -31,11 +31,13 @@ import numpy as np
 VECTOR_SIZES = (16, 256, 1024, 4096)
 STEP_ACTION = -1.0
 """Constant action of the step-rate figures: brake released, so no landing ends during the
-measurement and the figure is the step itself (the physics costs the same braking or not)."""
-ENDS_ACTION = -0.8
-"""Light braking for the figure *with* landing ends: about a quarter of the landings lock, the
-rest stop, some within a second (low-friction runways), so ends are far more frequent than with
-a controller; each end costs a Python reset (pack_params, summary) of that sub-env."""
+measurement and the figure is the step itself. (A constant *braking* command would let the
+pressure rate decay into subnormal floats after a few seconds, which slows the physics about
+3x: see docs/speed.md.)"""
+ENDS_ACTIONS = (-1.0, 0.0)
+"""Range of the uniform random actions (fresh every step, like an untrained policy) of the
+figure *with* landing ends: many landings lock within a second, and each end costs a Python
+reset (pack_params, summary, info) of that sub-env."""
 
 
 @dataclass
@@ -216,25 +218,26 @@ def bench_vector(quick: bool) -> list[Figure]:
             )
             venv = gym.make_vec(brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point")
             venv.reset(seed=0)
-            a = np.full((k, 1), ENDS_ACTION, np.float32)
+            acts = np.random.default_rng(0).uniform(*ENDS_ACTIONS, (64, k, 1)).astype(np.float32)
             ends = [0, 0]
 
-            def run_ends(m, venv=venv, a=a, ends=ends, k=k):
-                for _ in range(m):
-                    _, _, te, tr, _ = venv.step(a)
+            def run_ends(m, venv=venv, acts=acts, ends=ends, k=k):
+                for j in range(m):
+                    _, _, te, tr, _ = venv.step(acts[j % 64])
                     ends[0] += int(np.count_nonzero(te | tr))
                 ends[1] += m * k
 
             t_e = _best_time(run_ends, n, rep)
             out.append(
                 Figure(
-                    f"vector env K={k}, light braking with landing ends",
+                    f"vector env K={k}, random actions, with landing ends",
                     k / t_e,
                     "env-steps/s",
                     f"CartPoleVectorEnv K={k}",
                     k / tc,
                     tc / t_e,
-                    f"action {ENDS_ACTION}: {1e3 * ends[0] / ends[1]:.2g} landing ends per 1000 env-steps",
+                    f"actions uniform in {list(ENDS_ACTIONS)}: {1e3 * ends[0] / ends[1]:.2g} landing ends "
+                    "per 1000 env-steps",
                 )
             )
     return out
