@@ -28,6 +28,10 @@ Between samples the torque is fed forward with the measured (smoothed) pressure
 change at the current mu_b_hat (mu_b is nearly constant over 10 ms), and F_x
 with the same change over r: the random walks then only carry the slow drift
 of mu_b and the tire force, which removes the ramp lag of a pure random walk.
+The pressure used there is the centred moving average of P_meas
+(``pressure_window`` samples each side): the landing is processed after it
+ends, so the estimate at t may use the pressure up to t + 50 ms (with the raw
+pressure its noise enters the torque and the errors triple).
 
 From T_b_hat: mu_b_hat = T_b_hat / (K_b P) where P (the centred moving average
 of P_meas) >= ``pressure_guard`` (below the guard the ratio is noise over noise
