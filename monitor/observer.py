@@ -48,7 +48,7 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
-from brake_env.params import GRAVITY, AircraftConfig, ModelParams
+from brake_env.params import GRAVITY, AircraftConfig, ModelParams, SensorParams
 
 
 @dataclass(frozen=True)
@@ -56,20 +56,23 @@ class ObserverParams:
     """Tuning of the torque observer (all SI).
 
     Attributes:
-        sigma_force: random-walk std of F_x per sample, N *(assumed; sets the
-            observer bandwidth together with the sensor noise)*.
-        sigma_torque: random-walk std of T_b per sample, N m *(assumed)*.
+        sigma_force: random-walk std of F_x per sample, N *(assumed: tuned on the
+            32-scenario quality table, ``python -m monitor.quality``; with the
+            sensor noise it sets the observer bandwidth)*.
+        sigma_torque: random-walk std of T_b per sample, N m *(assumed, tuned likewise)*.
         sigma_speed: model-error std of v per sample, m/s *(assumed, small: the
             aircraft model is known)*.
         sigma_wheel: model-error std of omega per sample, rad/s *(assumed)*.
         pressure_guard: mu_b_hat is computed only where P_meas >= this, Pa
             *(assumed: 2 bar, 4 sigma of the 0.5 bar pressure noise; the lowest
             braking pressures of the pool, light aircraft on ice, are about 3-5 bar)*.
-        settle_time: samples in the first ``settle_time`` s of braking (the
-            observer's initial transient) are left out of the maneuver mean, s.
+        settle_time: samples in the first ``settle_time`` s of the trace (the
+            observer's start-up transient) are left out of the maneuver mean, s
+            (default 0: the transient is short, the estimate starts at the true
+            free-rolling state T_b = F_x = 0).
         pressure_window: half-width, samples, of the centred moving average of
-            P_meas used in the denominator of mu_b_hat (the landing is processed
-            after it ends, so a centred window is available). Without it the
+            P_meas used in the torque feed-forward and the denominator of mu_b_hat
+            (the landing is processed after it ends, so a centred window is available). Without it the
             pressure noise biases the ratio by about (sigma_P/P)^2: +2 % on ice.
         mu_prior: mu_b used by the pressure feed-forward while the pressure is
             below the guard (no estimate yet) *(assumed: mid-life nominal level)*.
@@ -165,22 +168,25 @@ class VehicleConstants:
         return self.radius - max(0.0, (self.mass * GRAVITY - self.lift * v * v) / self.vertical_stiffness)
 
 
-def design_gain(vehicle: VehicleConstants, dt: float, params: ObserverParams | None = None) -> np.ndarray:
+def design_gain(
+    vehicle: VehicleConstants, dt: float, params: ObserverParams | None = None, sensors: SensorParams | None = None
+) -> np.ndarray:
     """Steady-state Kalman gain (4 x 2) of the random-walk-augmented wheel/aircraft model.
 
     Built with :class:`filterpy.kalman.KalmanFilter` (predict/update iterated
     until the gain converges). Linearization: radius at the static loaded
     value, drag slope neglected (both enter only the gain, not the observer's
-    nonlinear prediction).
+    nonlinear prediction). ``sensors`` gives the measurement noise R (default:
+    the default :class:`~brake_env.params.SensorParams`).
     """
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
     # rounded so that traces whose time stamps differ in the last bits share the cached gain
-    return _design_gain_cached(vehicle, float(f"{dt:.9g}"), params or ObserverParams())
+    return _design_gain_cached(vehicle, float(f"{dt:.9g}"), params or ObserverParams(), sensors or SensorParams())
 
 
 @lru_cache(maxsize=64)
-def _design_gain_cached(vehicle: VehicleConstants, dt: float, params: ObserverParams) -> np.ndarray:
+def _design_gain_cached(vehicle: VehicleConstants, dt: float, params: ObserverParams, sens: SensorParams) -> np.ndarray:
     from filterpy.kalman import KalmanFilter
 
     m, J = vehicle.mass, vehicle.inertia
@@ -196,7 +202,6 @@ def _design_gain_cached(vehicle: VehicleConstants, dt: float, params: ObserverPa
     )
     kf.H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
     kf.Q = np.diag([params.sigma_speed**2, params.sigma_wheel**2, params.sigma_force**2, params.sigma_torque**2])
-    sens = ModelParams().sensors
     kf.R = np.diag([sens.speed_noise**2, sens.wheel_speed_noise**2])
     kf.P = np.diag([1.0, 10.0, 1e8, 1e6])
     prev = None
@@ -350,7 +355,7 @@ class TorqueObserver:
         if not (np.all(np.isfinite(v_meas)) and np.all(np.isfinite(omega_meas)) and np.all(np.isfinite(p_meas))):
             raise ValueError("the measured signals contain NaN or infinite values")
         veh = self.vehicle(config)
-        L = design_gain(veh, dt, self.params)
+        L = design_gain(veh, dt, self.params, self.model.sensors)
         out = [np.empty(n) for _ in range(4)]
         p_s = _centred_mean(p_meas, self.params.pressure_window) if self.params.pressure_window else p_meas
         pr = self.params
