@@ -25,6 +25,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from brake_env.kernels import S_T
+
 from .pipeline import HUMSPipeline, SensorTrace
 
 
@@ -61,7 +63,7 @@ class HUMSWrapper(gym.Wrapper):
     def _record(self) -> None:
         camp = self.env.unwrapped.campaign
         vm, wm, pm = camp.last_measurement
-        self._rows.append((float(camp.state[7]), vm, wm, pm))  # kernels.S_T = 7
+        self._rows.append((float(camp.state[S_T]), vm, wm, pm))
 
     def _sync_brake(self) -> None:
         camp = self.env.unwrapped.campaign
