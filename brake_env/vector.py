@@ -57,13 +57,17 @@ from .env import AircraftBrakeEnv  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
-PARALLEL_MIN_ENVS = 512
+SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
+"""Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
+
+PARALLEL_MIN_ENVS = 256 if SPINNING_THREADS else 2048
 """Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
 
-Measured on 2 cores (``brake-bench``): at K = 16 the thread launch costs more than the
-physics and at K = 256 the two are even; from K = 1024 the threaded kernel wins
-when both cores are free (about 1.9x at K = 4096). On a loaded machine threads wait for
-cores: pass ``parallel=False``.
+Measured with ``brake-bench`` on 2 cores. With the default ``OMP_WAIT_POLICY=PASSIVE`` the
+threads sleep between steps and waking them costs about as much as a thousand sub-envs' work:
+the threaded kernel is even with the serial one at K = 1024 and 1.2-1.8x at K = 4096. With
+``OMP_WAIT_POLICY=ACTIVE`` (set before importing; for dedicated cores only: spinning threads
+on a loaded machine cost milliseconds per step) it is about 2x from a few hundred sub-envs on.
 """
 
 _TRUE_STATE_KEYS = (
