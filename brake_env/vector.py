@@ -60,12 +60,13 @@ from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
 """Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
 
-PARALLEL_MIN_ENVS = 256 if SPINNING_THREADS else 2048
+PARALLEL_MIN_ENVS = 256 if SPINNING_THREADS else 1024
 """Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
 
 Measured with ``brake-bench`` on 2 cores. With the default ``OMP_WAIT_POLICY=PASSIVE`` the
-threads sleep between steps and waking them costs about as much as a thousand sub-envs' work:
-the threaded kernel is even with the serial one at K = 1024 and 1.2-1.8x at K = 4096. With
+threads sleep between steps and waking them costs about as much as a few hundred sub-envs'
+work: the threaded kernel is even with the serial one at K = 256, 1.0-1.6x faster at K = 1024
+and 1.2-1.8x at K = 4096 (run to run, on a machine shared with other jobs). With
 ``OMP_WAIT_POLICY=ACTIVE`` (set before importing; for dedicated cores only: spinning threads
 on a loaded machine cost milliseconds per step) it is about 2x from a few hundred sub-envs on.
 """
