@@ -258,14 +258,15 @@ _SUMMARY_KEYS = (
 )
 
 
-def _mc_task(args: tuple[str, int]) -> dict[str, Any]:
-    r = run_lifetime_with_hums(*args)
+def _mc_task(args: tuple) -> dict[str, Any]:
+    profile, seed, dparams = args
+    r = run_lifetime_with_hums(profile, seed, detector_params=dparams)
     return {k: r.get(k) for k in _SUMMARY_KEYS}
 
 
-def monte_carlo(k: int, processes: int | None = None, progress: bool = True) -> dict[str, Any]:
+def monte_carlo(k: int, processes: int | None = None, progress: bool = True, detector_params=None) -> dict[str, Any]:
     """Seeds 0..k-1 of both profiles in parallel; per-life summaries and per-profile statistics."""
-    tasks = [(p, s) for p in PROFILES for s in range(k)]
+    tasks = [(p, s, detector_params) for p in PROFILES for s in range(k)]
     processes = processes or os.cpu_count() or 1
     t0 = time.perf_counter()
     with get_context("fork").Pool(processes) as pool:
@@ -380,12 +381,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--monte-carlo", type=int, default=None, metavar="K", help="K seeds of both profiles")
     ap.add_argument("--markdown", type=Path, default=None, help="Monte Carlo markdown table")
     ap.add_argument("--processes", type=int, default=None, help="Monte Carlo worker processes (default: all cores)")
+    ap.add_argument("--window", type=int, default=None, help="window N (default: from the power analysis)")
+    ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    from monitor import DetectorParams
+
+    try:
+        dparams = DetectorParams(alternative=args.alternative, window=args.window)
+    except ValueError as exc:
+        ap.error(str(exc))
     if args.monte_carlo is not None:
         if args.monte_carlo < 1:
             ap.error("--monte-carlo K needs K >= 1")
-        mc = monte_carlo(args.monte_carlo, args.processes, progress=not args.no_progress)
+        mc = monte_carlo(args.monte_carlo, args.processes, progress=not args.no_progress, detector_params=dparams)
         table = markdown_table(mc)
         print(table)
         if args.json:
@@ -394,13 +403,15 @@ def main(argv: list[str] | None = None) -> int:
             args.markdown.parent.mkdir(parents=True, exist_ok=True)
             args.markdown.write_text(table + "\n")
         return 0
-    r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress)
+    r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress, detector_params=dparams)
     if args.json:
         write_json(r, args.json)
     if args.csv:
         write_csv(r, args.csv)
     if args.plot:
-        nominal = r if args.profile == "nominal" else run_lifetime_with_hums("nominal", args.seed)
+        nominal = (
+            r if args.profile == "nominal" else run_lifetime_with_hums("nominal", args.seed, detector_params=dparams)
+        )
         plot_lifetime(r, args.plot, nominal)
     keys = (
         "profile",
