@@ -9,8 +9,8 @@ with one entry per figure: name, value, unit, reference, reference_value, ratio.
 
     brake-bench [--json PATH] [--quick]
 
-``--quick`` shrinks every measurement and skips the whole-lifetime runs (a smoke
-test of the command, not a measurement).
+``--quick`` shrinks every measurement and skips the whole-lifetime runs, the cold-cache
+JIT probes and the spinning-threads row (a smoke test of the command, not a measurement).
 """
 
 from __future__ import annotations
@@ -201,7 +201,7 @@ def bench_vector(quick: bool) -> list[Figure]:
                 f"env-steps/s threaded {k / times[True]:.3g} vs serial {k / times[False]:.3g}",
             )
         )
-        if k == 1024 or (quick and k == sizes[-1]):
+        if k == 1024 and not quick:
             r = _probe(
                 _ACTIVE_PROBE.replace("__K__", str(k)).replace("__N__", str(n)), None, {"OMP_WAIT_POLICY": "ACTIVE"}
             )
@@ -456,14 +456,17 @@ def _probe(code: str, cache_dir: str | None, extra_env: dict | None = None) -> d
 
 def bench_import(quick: bool) -> list[Figure]:
     cart = min((_probe(_CARTPOLE_PROBE, None) for _ in range(1 if quick else 3)), key=lambda d: d["import"])
-    with tempfile.TemporaryDirectory(prefix="brake-bench-numba-") as d:
-        cold = _probe(_IMPORT_PROBE, d)  # empty numba cache: everything compiles
-        warms = [_probe(_IMPORT_PROBE, d) for _ in range(1 if quick else 3)]
-        warm = min(warms, key=lambda x: x["import"] + x["first_step"])
+    if quick:  # the project's own numba cache, no cold compile
+        cold, warm = None, _probe(_IMPORT_PROBE, None)
+    else:
+        with tempfile.TemporaryDirectory(prefix="brake-bench-numba-") as d:
+            cold = _probe(_IMPORT_PROBE, d)  # empty numba cache: everything compiles
+            warms = [_probe(_IMPORT_PROBE, d) for _ in range(3)]
+            warm = min(warms, key=lambda x: x["import"] + x["first_step"])
     cart_total = cart["import"] + cart["first_step"]
     warm_total = warm["import"] + warm["first_step"]
     ms = 1e3
-    return [
+    figs = [
         Figure(
             "import brake_env",
             warm["import"] * ms,
@@ -472,14 +475,6 @@ def bench_import(quick: bool) -> list[Figure]:
             cart["import"] * ms,
             warm["import"] / cart["import"],
             "fresh interpreter; includes numpy, gymnasium, numba",
-        ),
-        Figure(
-            "first make+reset+step, cold numba cache (JIT)",
-            cold["first_step"] * ms,
-            "ms",
-            "same, warm cache",
-            warm["first_step"] * ms,
-            cold["first_step"] / warm["first_step"],
         ),
         Figure(
             "first make+reset+step, warm numba cache",
@@ -498,6 +493,21 @@ def bench_import(quick: bool) -> list[Figure]:
             warm_total / cart_total,
             "target < 1000 ms",
         ),
+    ]
+    if cold is None:
+        return figs
+    figs.insert(
+        1,
+        Figure(
+            "first make+reset+step, cold numba cache (JIT)",
+            cold["first_step"] * ms,
+            "ms",
+            "same, warm cache",
+            warm["first_step"] * ms,
+            cold["first_step"] / warm["first_step"],
+        ),
+    )
+    figs += [
         Figure(
             "vector env first step (serial kernel), cold cache",
             cold["vector_serial"] * ms,
@@ -516,6 +526,7 @@ def bench_import(quick: bool) -> list[Figure]:
             cold["vector_threaded"] / warm["vector_threaded"],
         ),
     ]
+    return figs
 
 
 # ---- report ----------------------------------------------------------------------------------
