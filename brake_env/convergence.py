@@ -29,7 +29,9 @@ def stopping_distance(name: str, substeps: int, seed: int = 0) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenarios", default="light/dry_asphalt,light/snow,light/ice,heavy/dry_asphalt,heavy/snow,heavy/ice")
+    ap.add_argument(
+        "--scenarios", default="light/dry_asphalt,light/snow,light/ice,heavy/dry_asphalt,heavy/snow,heavy/ice"
+    )
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     print("| scenario | dt = 1 ms [m] | dt = 0.1 ms [m] | dt = 0.08 ms [m] | default vs reference |")

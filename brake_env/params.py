@@ -257,8 +257,9 @@ class BrakeParams:
             *(paper 2.3: four GMM components; values assumed)*.
         mu_phase_levels: mu_b level at wear fraction 0 and at each break and at 1.
         mu_landing_scatter: standard deviation of the per-landing level scatter
-            *(spec: 0.005-0.01; 0.0095 assumed so that, with the speed shapes, the
-            nominal GMM's conditional sigma gives the paper's window N = 3)*.
+            *(spec: 0.005-0.01; 0.010 assumed, the top of that range: with the speed
+            shapes it gives the nominal GMM a largest conditional sigma of 0.0107, for
+            which the power analysis yields the paper's window N = 3; 0.0095 gave N = 2)*.
         shape_slope, shape_curvature: per payload class (light, medium, heavy), the
             speed shape 1 + a (s - 1/2) + b (s^2 - 1/3) of mu_b within a manoeuvre,
             s = v_a / v_touchdown; both terms average to zero over s in [0, 1]
@@ -269,7 +270,7 @@ class BrakeParams:
     effective_radius: float = 0.12
     mu_phase_breaks: tuple[float, float, float] = (0.08, 0.45, 0.85)
     mu_phase_levels: tuple[float, float, float, float, float] = (0.36, 0.40, 0.39, 0.35, 0.31)
-    mu_landing_scatter: float = 0.0095
+    mu_landing_scatter: float = 0.010
     shape_slope: tuple[float, float, float] = (0.10, 0.0, -0.12)
     shape_curvature: tuple[float, float, float] = (0.0, -0.25, 0.20)
 

@@ -132,9 +132,9 @@ def test_shipped_model_window_from_power_analysis():
     sig = float(np.max(m.conditional_sigmas()))
     det = AnomalyDetector.from_model(m)
     assert det.window_ == window_size(sig, 0.051, 1e-5, 0.99)
-    # our calibration: largest conditional sigma ~0.0104 < 0.01069, hence N = 2 (paper: 3), see docs/monitor.md
-    assert 0.009 < sig < 0.0107
-    assert det.window_ == 2
+    # our calibration: largest conditional sigma ~0.01070, inside (0.01069, 0.01308], hence the paper's N = 3
+    assert 0.01069 < sig <= 0.01308
+    assert det.window_ == 3
 
 
 def test_detector_fit_recovers_a_known_mixture():

@@ -53,9 +53,8 @@ def train(
     torch_threads: int = 1,
 ) -> dict:
     import stable_baselines3 as sb3
-    from stable_baselines3.common.env_util import make_vec_env
-
     import torch
+    from stable_baselines3.common.env_util import make_vec_env
 
     torch.set_num_threads(torch_threads)
     algo = algo.upper()
