@@ -61,6 +61,21 @@ def _best_time(fn: Callable[[int], None], n: int, repeats: int) -> float:
     return best / n
 
 
+def _best_times(runs: list[tuple[Callable[[int], None], int]], repeats: int) -> list[float]:
+    """Best time per unit of each ``(fn, n)``, the runs interleaved round-robin.
+
+    Interleaving spreads a burst of load from other processes over all the runs
+    instead of charging it to whichever was being measured, so ratios stay fair.
+    """
+    best = [float("inf")] * len(runs)
+    for _ in range(repeats):
+        for j, (fn, n) in enumerate(runs):
+            t = time.perf_counter()
+            fn(n)
+            best[j] = min(best[j], (time.perf_counter() - t) / n)
+    return best
+
+
 def machine_info() -> dict:
     import numba
 
@@ -122,8 +137,7 @@ def bench_single_step(quick: bool) -> list[Figure]:
     fc = stepper(cart, 1)
     fb(200)
     fc(200)
-    tb = _best_time(fb, n, rep)
-    tc = _best_time(fc, n, rep)
+    tb, tc = _best_times([(fb, n), (fc, n)], rep)
     sub = brake.unwrapped.sim.substeps
     return [
         Figure(
@@ -147,9 +161,9 @@ def bench_vector(quick: bool) -> list[Figure]:
 
     out = []
     sizes = (16, 256) if quick else VECTOR_SIZES
-    rep = 2 if quick else 3
+    rep = 2 if quick else 5
     for k in sizes:
-        budget = 0.05 if quick else 0.4  # seconds per repeat, about
+        budget = 0.05 if quick else 0.2  # seconds per repeat, about
         n = max(10, int(budget / (k * 0.4e-6 + 30e-6)))
         cart = gym.make_vec("CartPole-v1", num_envs=k, vectorization_mode="vector_entry_point")
         cart.reset(seed=0)
@@ -159,9 +173,7 @@ def bench_vector(quick: bool) -> list[Figure]:
             for _ in range(m):
                 cart.step(ca)
 
-        run_cart(10)
-        tc = _best_time(run_cart, n, rep)
-        times = {}
+        runs = [(run_cart, n)]
         for parallel in (False, True):
             venv = gym.make_vec(
                 brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point", parallel=parallel
@@ -173,9 +185,26 @@ def bench_vector(quick: bool) -> list[Figure]:
                 for _ in range(m):
                     venv.step(a)
 
-            run(10)
-            times[parallel] = _best_time(run, n, rep)
+            runs.append((run, n))
             sub = venv.unwrapped.sim.substeps
+        with_ends = k == 1024 or (quick and k == sizes[-1])
+        if with_ends:
+            venv = gym.make_vec(brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point")
+            venv.reset(seed=0)
+            acts = np.random.default_rng(0).uniform(*ENDS_ACTIONS, (64, k, 1)).astype(np.float32)
+            ends = [0, 0]
+
+            def run_ends(m, venv=venv, acts=acts, ends=ends, k=k):
+                for j in range(m):
+                    _, _, te, tr, _ = venv.step(acts[j % 64])
+                    ends[0] += int(np.count_nonzero(te | tr))
+                ends[1] += m * k
+
+            runs.append((run_ends, n))
+        for fn, _ in runs:
+            fn(10)  # warm-up
+        measured = _best_times(runs, rep)
+        tc, times = measured[0], {False: measured[1], True: measured[2]}
         auto = k >= PARALLEL_MIN_ENVS and times[True] < float("inf")
         t = times[auto]
         out.append(
@@ -216,18 +245,8 @@ def bench_vector(quick: bool) -> list[Figure]:
                     "spinning OpenMP threads: for dedicated cores only (see docs/speed.md)",
                 )
             )
-            venv = gym.make_vec(brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point")
-            venv.reset(seed=0)
-            acts = np.random.default_rng(0).uniform(*ENDS_ACTIONS, (64, k, 1)).astype(np.float32)
-            ends = [0, 0]
-
-            def run_ends(m, venv=venv, acts=acts, ends=ends, k=k):
-                for j in range(m):
-                    _, _, te, tr, _ = venv.step(acts[j % 64])
-                    ends[0] += int(np.count_nonzero(te | tr))
-                ends[1] += m * k
-
-            t_e = _best_time(run_ends, n, rep)
+        if with_ends:
+            t_e = measured[3]
             out.append(
                 Figure(
                     f"vector env K={k}, random actions, with landing ends",
@@ -418,17 +437,19 @@ venv.reset(seed=0)
 cart.reset(seed=0)
 a = np.full((__K__, 1), -1.0, np.float32)
 ca = np.ones(__K__, dtype=np.int64)
-def best(env, act):
-    for _ in range(10):
+def run(env, act):
+    t = time.perf_counter()
+    for _ in range(__N__):
         env.step(act)
-    b = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        for _ in range(__N__):
-            env.step(act)
-        b = min(b, (time.perf_counter() - t) / __N__)
-    return b
-print(json.dumps({"t": best(venv, a), "t_cart": best(cart, ca)}))
+    return (time.perf_counter() - t) / __N__
+for _ in range(10):
+    venv.step(a)
+    cart.step(ca)
+tv, tc = [], []
+for _ in range(5):  # interleaved, best of 5
+    tv.append(run(venv, a))
+    tc.append(run(cart, ca))
+print(json.dumps({"t": min(tv), "t_cart": min(tc)}))
 """
 
 _CARTPOLE_PROBE = r"""
