@@ -57,6 +57,31 @@ from .env import AircraftBrakeEnv  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
+
+def _drop_stale_kernel_cache() -> None:
+    """Delete this module's numba cache if ``kernels.py`` is newer than it.
+
+    numba checks only the cached function's own source file, but the batch kernels inline
+    ``kernels.control_step``/``physics_step``: after an edit of ``kernels.py`` their cached
+    machine code would silently run the old physics. (Default cache location only.)
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+        cache = os.path.join(here, "__pycache__")
+        newest_source = max(os.path.getmtime(os.path.join(here, f)) for f in ("kernels.py", "landing.py"))
+        for name in os.listdir(cache):
+            if name.startswith("vector.") and name.endswith((".nbi", ".nbc")):
+                path = os.path.join(cache, name)
+                if os.path.getmtime(path) < newest_source:
+                    os.remove(path)
+    except OSError:
+        pass
+
+
+_drop_stale_kernel_cache()
+
 SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
 """Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
 
