@@ -14,10 +14,15 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+import baselines.pid as _pid_module
 from baselines.pid import N_CSTATE, PIDParams, pid_update
 from brake_env import kernels as K
 from brake_env.landing import NOISE_BLOCK, BrakeCampaign
+from brake_env.numba_cache import drop_stale_cache, kernel_sources
 from brake_env.params import Scenario
+
+# run_pid_block inlines kernels.control_step and pid.pid_update: drop its cache when they change
+drop_stale_cache(__file__, (*kernel_sources("kernels"), _pid_module.__file__))
 
 # sensor-trace columns (one row per control instant, row 0 = touchdown)
 TRACE_COLUMNS = (

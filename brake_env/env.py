@@ -95,6 +95,8 @@ class AircraftBrakeEnv(gym.Env):
     * terminated, `"end_of_life"`: the brake's gamma reached gamma_f;
     * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
 
+    `info` at a reset holds `"scenario"`, `"landing_number"` (1-based index of the
+    landing on this brake) and `"brake_replaced"`.
     `info` on the last step holds `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, wear
     increment, cumulative gamma, true RUL, scenario, landing index, ...),
@@ -202,7 +204,7 @@ class AircraftBrakeEnv(gym.Env):
         if self.render_mode is not None:
             self._history = []
             self._record()
-        info = {"scenario": camp.scenario.name, "landing": camp.brake.landings + 1, "brake_replaced": replaced}
+        info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
         if self.true_state_info:
             info["true_state"] = camp.true_state()
         return obs.copy(), info

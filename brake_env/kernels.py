@@ -232,6 +232,8 @@ def physics_step(s, p, p_cmd):
     # actuator: second-order lag, semi-implicit Euler, pressure kept in [0, P_max]
     wn = p[P_WN]
     Pd += dt * (wn * wn * (p_in - P) - 2.0 * p[P_ZETA] * wn * Pd)
+    if abs(Pd) < 1e-150:
+        Pd = 0.0  # a settled pressure: keep the rate out of subnormal floats (3x slower arithmetic)
     P += dt * Pd
     if P < 0.0:
         P = 0.0
@@ -301,24 +303,22 @@ def observe(s, p, noise, obs):
 
 
 @nb.njit(**_JIT)
-def control_step(s, p, a, noise, obs):
-    """One control period: hold action ``a`` (clipped to [-1, 1]) for ``substeps`` physics steps.
-
-    Writes the next observation into ``obs`` and returns (reward, status, measured
-    speed, measured wheel speed, measured pressure). Reward (documented in the env):
-    dv/v0 - dt_ctrl/t_ref - w_wear d_gamma/gamma_ref - lock and overrun penalties.
-    """
+def control_begin(s, p, a):
+    """First part of a control step: clip ``a``, set the current; returns (p_cmd, v, gamma, substeps)."""
     a = min(max(a, -1.0), 1.0)
     i_b = action_to_current(p, a)
     p_cmd = commanded_pressure(p, i_b)
     s[S_CURRENT] = i_b
-    v_before = s[S_V]
-    g_before = s[S_GAMMA]
-    nsub = int(p[P_NSUB])
-    for _ in range(nsub):
-        physics_step(s, p, p_cmd)
-    s[S_STEPS] += 1.0
+    return p_cmd, s[S_V], s[S_GAMMA], int(p[P_NSUB])
 
+
+@nb.njit(**_JIT)
+def control_end(s, p, noise, obs, v_before, g_before, nsub):
+    """Last part of a control step after the physics: statistics, reward, events, observation.
+
+    Returns (reward, status, measured speed, measured wheel speed, measured pressure).
+    """
+    s[S_STEPS] += 1.0
     v = s[S_V]
     r = p[P_RBAR] - s[S_Z]
     lam = true_slip(v, s[S_W], r)
@@ -348,3 +348,17 @@ def control_step(s, p, a, noise, obs):
         status = TIME_LIMIT
     v_m, w_m, p_m = observe(s, p, noise, obs)
     return reward, status, v_m, w_m, p_m
+
+
+@nb.njit(**_JIT)
+def control_step(s, p, a, noise, obs):
+    """One control period: hold action ``a`` (clipped to [-1, 1]) for ``substeps`` physics steps.
+
+    Writes the next observation into ``obs`` and returns (reward, status, measured
+    speed, measured wheel speed, measured pressure). Reward (documented in the env):
+    dv/v0 - dt_ctrl/t_ref - w_wear d_gamma/gamma_ref - lock and overrun penalties.
+    """
+    p_cmd, v_before, g_before, nsub = control_begin(s, p, a)
+    for _ in range(nsub):
+        physics_step(s, p, p_cmd)
+    return control_end(s, p, noise, obs, v_before, g_before, nsub)

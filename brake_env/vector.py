@@ -30,10 +30,9 @@ Autoreset (``metadata["autoreset_mode"]``, constructor argument ``autoreset_mode
 ``info`` is Gymnasium's dict of arrays with ``_key`` masks. Only sub-envs with
 an event carry keys: on the step that ends a landing ``"end_reason"``,
 ``"landing"`` (the end-of-landing summary, a dict of arrays), ``"brake_state"``
-and ``"true_state"``; at a reset ``"scenario"``, ``"landing_number"`` (the
-single env's reset ``info["landing"]``, renamed so that it cannot collide with
-the summary) and ``"brake_replaced"``. With ``true_state_info=True`` every step
-carries ``"true_state"`` for all sub-envs (vectorized). The single env's
+and ``"true_state"``; at a reset ``"scenario"``, ``"landing_number"`` and
+``"brake_replaced"``. With ``true_state_info=True`` every step carries
+``"true_state"`` for all sub-envs (vectorized). The single env's
 per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
 """
 
@@ -55,32 +54,10 @@ from gymnasium.vector.utils import batch_space  # noqa: E402
 from . import kernels as K  # noqa: E402
 from .env import AircraftBrakeEnv  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
+from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
-
-def _drop_stale_kernel_cache() -> None:
-    """Delete this module's numba cache if ``kernels.py`` is newer than it.
-
-    numba checks only the cached function's own source file, but the batch kernels inline
-    ``kernels.control_step``/``physics_step``: after an edit of ``kernels.py`` their cached
-    machine code would silently run the old physics. (Default cache location only.)
-    """
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    try:
-        here = os.path.dirname(os.path.abspath(__file__))
-        cache = os.path.join(here, "__pycache__")
-        newest_source = max(os.path.getmtime(os.path.join(here, f)) for f in ("kernels.py", "landing.py"))
-        for name in os.listdir(cache):
-            if name.startswith("vector.") and name.endswith((".nbi", ".nbc")):
-                path = os.path.join(cache, name)
-                if os.path.getmtime(path) < newest_source:
-                    os.remove(path)
-    except OSError:
-        pass
-
-
-_drop_stale_kernel_cache()
+drop_stale_cache(__file__, kernel_sources("kernels", "landing"))
 
 SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
 """Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
@@ -115,62 +92,15 @@ _TRUE_STATE_KEYS = (
 # _control_step2 advances two landings with their physics sub-steps interleaved: the CPU
 # overlaps the two independent chains (about 1.7x on the physics). Each landing still sees
 # exactly the operations of kernels.control_step, in the same order, so the results are bit
-# for bit those of the single env. _prologue/_epilogue are control_step's code before and
-# after its sub-step loop, verbatim: keep them in step with it (tests/test_vector.py checks).
-
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _prologue(s, p, a):
-    a = min(max(a, -1.0), 1.0)
-    i_b = K.action_to_current(p, a)
-    p_cmd = K.commanded_pressure(p, i_b)
-    s[K.S_CURRENT] = i_b
-    v_before = s[K.S_V]
-    g_before = s[K.S_GAMMA]
-    nsub = int(p[K.P_NSUB])
-    return p_cmd, v_before, g_before, nsub
-
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _epilogue(s, p, noise, obs, v_before, g_before, nsub):
-    s[K.S_STEPS] += 1.0
-
-    v = s[K.S_V]
-    r = p[K.P_RBAR] - s[K.S_Z]
-    lam = K.true_slip(v, s[K.S_W], r)
-    s[K.S_SLIP] = lam
-    if v > p[K.P_VLOCK]:
-        e = lam - p[K.P_LAMREF]
-        s[K.S_SLIP_SQ] += e * e
-        s[K.S_SLIP_N] += 1.0
-        if lam > s[K.S_PEAK_SLIP]:
-            s[K.S_PEAK_SLIP] = lam
-
-    reward = (v_before - v) / p[K.P_V0] - nsub * p[K.P_DT] / p[K.P_TREF]
-    reward -= p[K.P_WWEAR] * (s[K.S_GAMMA] - g_before) / p[K.P_GREF]
-    if s[K.S_OVERRUN] == 0.0 and s[K.S_X] > p[K.P_XRUNWAY]:
-        s[K.S_OVERRUN] = 1.0
-        reward -= p[K.P_COVERRUN]
-
-    status = K.RUNNING
-    if lam >= p[K.P_LAMLOCK] and v > p[K.P_VLOCK]:
-        status = K.LOCKED
-        reward -= p[K.P_CLOCK]
-    elif p[K.P_GAMMA0] + s[K.S_GAMMA] >= p[K.P_GAMMAF]:
-        status = K.END_OF_LIFE
-    elif v <= p[K.P_VSTOP]:
-        status = K.STOPPED
-    elif s[K.S_T] >= p[K.P_TMAX] - 1e-9:
-        status = K.TIME_LIMIT
-    K.observe(s, p, noise, obs)
-    return reward, status
+# for bit those of the single env: it is built from control_step's own parts
+# (kernels.control_begin, physics_step, control_end).
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _control_step2(s0, p0, a0, n0, o0, s1, p1, a1, n1, o1):
     """kernels.control_step on two landings at once, their physics sub-steps interleaved."""
-    c0, v0, g0, m0 = _prologue(s0, p0, a0)
-    c1, v1, g1, m1 = _prologue(s1, p1, a1)
+    c0, v0, g0, m0 = K.control_begin(s0, p0, a0)
+    c1, v1, g1, m1 = K.control_begin(s1, p1, a1)
     m = min(m0, m1)
     for _ in range(m):
         K.physics_step(s0, p0, c0)
@@ -179,8 +109,8 @@ def _control_step2(s0, p0, a0, n0, o0, s1, p1, a1, n1, o1):
         K.physics_step(s0, p0, c0)
     for _ in range(m, m1):
         K.physics_step(s1, p1, c1)
-    r0, st0 = _epilogue(s0, p0, n0, o0, v0, g0, m0)
-    r1, st1 = _epilogue(s1, p1, n1, o1, v1, g1, m1)
+    r0, st0 = K.control_end(s0, p0, n0, o0, v0, g0, m0)[:2]
+    r1, st1 = K.control_end(s1, p1, n1, o1, v1, g1, m1)[:2]
     return r0, st0, r1, st1
 
 
@@ -397,7 +327,6 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.row[i] = env.campaign.row
         self.rsum[i] = 0.0
         self._ended.discard(i)
-        info["landing_number"] = info.pop("landing")
         if self.true_state_info:
             info.pop("true_state", None)
         return info
