@@ -1,5 +1,7 @@
 import json
 
+import numpy as np
+
 import pytest
 
 from train.evaluate import main as eval_main
@@ -61,25 +63,32 @@ def test_full_brake_policy_locks(tmp_path):
     assert all(r["locked"] for r in json.loads(out.read_text())["records"])
 
 
-def test_brake_train_smoke(tmp_path, capsys):
+@pytest.mark.parametrize("mode", ["direct", "residual"])
+def test_brake_train_smoke(tmp_path, capsys, mode):
     out = tmp_path / "agent"
-    assert (
-        train_main(
-            [
-                "--timesteps",
-                "256",
-                "--n-envs",
-                "2",
-                "--out",
-                str(out),
-                "--scenarios",
-                "light/dry_asphalt",
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    args = ["--timesteps", "256", "--n-envs", "2", "--out", str(out), "--action-mode", mode]
+    assert train_main([*args, "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0
     assert (out / "model.zip").exists()
     ev = json.loads((out / "evaluation.json").read_text())
+    assert ev["meta"]["vec_env"] == ("batched" if mode == "direct" else "dummy")
     assert ev["pid"]["summary"]["n_stopped"] == 1
-    assert "PPO (residual)" in capsys.readouterr().out
+    assert len(ev["agent"]["records"]) == 1
+    assert f"PPO ({mode})" in capsys.readouterr().out
+
+
+def test_brake_train_rejects_batched_wrappers(tmp_path):
+    with pytest.raises(SystemExit):
+        train_main(["--timesteps", "64", "--action-mode", "slip", "--vec", "batched", "--out", str(tmp_path)])
+
+
+def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
+    from train.common import load_policy
+
+    out = tmp_path / "agent"
+    args = ["--timesteps", "256", "--n-envs", "2", "--out", str(out), "--normalize", "--scenarios", "light/dry_asphalt"]
+    assert train_main([*args, "--no-progress"]) == 0
+    assert (out / "vecnormalize.pkl").exists()
+    act, _ = load_policy(str(out / "model.zip"))
+    o = np.array([1.0, 1.0, 0.0, 0.0, -1.0], np.float32)
+    assert not np.array_equal(act.normalize(o), o)
+    assert act(o).shape == (1,)

@@ -54,8 +54,31 @@ def load_policy(
         if not hasattr(sb3, algo):
             raise ValueError(f"unknown SB3 algorithm {algo!r}")
         model = getattr(sb3, algo).load(path, device="cpu")
-        return (lambda o: model.predict(o, deterministic=True)[0]), (lambda: None)
+        norm = _obs_normalizer(path.with_name("vecnormalize.pkl"))
+
+        def act(o):
+            return model.predict(norm(o), deterministic=True)[0]
+
+        act.model = model  # lets brake-eval batch the predictions over scenarios
+        act.normalize = norm
+        return act, (lambda: None)
     raise ValueError(f"unknown policy {spec!r}: use pid, zero, full, random or a path to an SB3 .zip")
+
+
+def _obs_normalizer(path: Path) -> Callable[[np.ndarray], np.ndarray]:
+    """The observation normalization a ``VecNormalize`` saved at training (identity if none)."""
+    if not path.exists():
+        return lambda o: o
+    import pickle
+
+    with path.open("rb") as f:
+        vn = pickle.load(f)
+    rms, clip, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+
+    def norm(o):
+        return np.clip((o - rms.mean) / np.sqrt(rms.var + eps), -clip, clip).astype(np.float32)
+
+    return norm
 
 
 def _algo_from_meta(path: Path) -> str:

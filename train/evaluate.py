@@ -32,6 +32,54 @@ COLUMNS = [
 ]
 
 
+def _record(sc, s: dict[str, Any], gamma_f: float) -> dict[str, Any]:
+    return {
+        "scenario": sc.name,
+        "config": sc.config.name,
+        "runway": sc.runway.name,
+        "stopped": bool(s["stopped"]),
+        "locked": bool(s["locked"]),
+        "end_reason": str(s["end_reason"]),
+        "stopping_distance_m": float(s["stopping_distance_m"]),
+        "stopping_time_s": float(s["stopping_time_s"]),
+        "slip_rmse": float(s["slip_rmse"]),
+        "peak_slip": float(s["peak_slip"]),
+        "brake_energy_J": float(s["brake_energy_J"]),
+        "wear_gamma": float(s["wear_gamma"]),
+        "life_used_pct": 100.0 * float(s["wear_gamma"]) / gamma_f,
+        "rul_true": float(s["rul_true"]),
+        "overrun": bool(s["overrun"]),
+        "return": float(s["return"]),
+    }
+
+
+def _evaluate_batched(model, normalize, scs, seed: int, profile: str) -> list[dict[str, Any]]:
+    """All scenarios at once in the batched vector env, the model predicting for all in one call.
+
+    Sub-env i is bit for bit the single env reset with ``seed`` on scenario i; after its first
+    landing ends, its later (autoreset) landings are ignored.
+    """
+    import gymnasium as gym
+
+    from brake_env import ENV_ID
+
+    gamma_f = float(calibration()["gamma_f"])
+    n = len(scs)
+    venv = gym.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario=[s.name for s in scs], profile=profile
+    )
+    obs, _ = venv.reset(seed=[seed] * n)
+    records: list[dict[str, Any] | None] = [None] * n
+    while any(r is None for r in records):
+        obs, _, te, tr, info = venv.step(model.predict(normalize(obs), deterministic=True)[0])
+        for i in np.flatnonzero(te | tr):
+            if records[i] is None:
+                land = info["landing"]
+                records[i] = _record(scs[i], {k: v[i] for k, v in land.items() if not k.startswith("_")}, gamma_f)
+    venv.close()
+    return records  # type: ignore[return-value]
+
+
 def evaluate(
     policy: str = "pid",
     scenarios: str = "all",
@@ -41,9 +89,17 @@ def evaluate(
     profile: str = "nominal",
     progress: bool = False,
 ) -> tuple[list[dict], dict]:
-    """One landing per scenario, each on a fresh brake reset with ``seed``; returns (records, summary)."""
+    """One landing per scenario, each on a fresh brake reset with ``seed``; returns (records, summary).
+
+    SB3 models in the direct action mode run all scenarios in the batched vector env (one
+    ``predict`` call per step for all of them); everything else runs the single env.
+    """
     scs = select_scenarios(scenarios)
     act, reset_policy = load_policy(policy, algo, seed)
+    model = getattr(act, "model", None)
+    if model is not None and action_mode == "direct":
+        records = _evaluate_batched(model, act.normalize, scs, seed, profile)
+        return records, summarize(records)
     env = make_env(action_mode)
     gamma_f = float(calibration()["gamma_f"])
     records: list[dict[str, Any]] = []
@@ -59,27 +115,7 @@ def evaluate(
             obs, _, te, tr, info = env.step(act(obs))
             if te or tr:
                 break
-        s = info["landing"]
-        records.append(
-            {
-                "scenario": sc.name,
-                "config": sc.config.name,
-                "runway": sc.runway.name,
-                "stopped": bool(s["stopped"]),
-                "locked": bool(s["locked"]),
-                "end_reason": s["end_reason"],
-                "stopping_distance_m": s["stopping_distance_m"],
-                "stopping_time_s": s["stopping_time_s"],
-                "slip_rmse": s["slip_rmse"],
-                "peak_slip": s["peak_slip"],
-                "brake_energy_J": s["brake_energy_J"],
-                "wear_gamma": s["wear_gamma"],
-                "life_used_pct": 100.0 * s["wear_gamma"] / gamma_f,
-                "rul_true": s["rul_true"],
-                "overrun": bool(s["overrun"]),
-                "return": s["return"],
-            }
-        )
+        records.append(_record(sc, info["landing"], gamma_f))
     env.close()
     return records, summarize(records)
 
@@ -106,7 +142,7 @@ def summarize(records: list[dict]) -> dict[str, Any]:
                 "return",
             )
         },
-        "landings_per_brake_equivalent": 100.0 / mean("life_used_pct"),
+        "landings_per_brake_equivalent": 100.0 / mean("life_used_pct") if mean("life_used_pct") > 0 else None,
     }
 
 
@@ -137,11 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = [{**r, "brake_energy_J": f"{r['brake_energy_J'] / 1e6:.2f}"} for r in records]
     print(markdown_table(rows, COLUMNS))
     print()
+    per_brake = summary["landings_per_brake_equivalent"]
     print(
         f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
         f"overrun {summary['n_overrun']}; mean distance {summary['mean_stopping_distance_m']:.1f} m, "
         f"mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
-        f"{summary['mean_life_used_pct']:.3f} % (= {summary['landings_per_brake_equivalent']:.0f} landings per brake)"
+        f"{summary['mean_life_used_pct']:.3f} %" + (f" (= {per_brake:.0f} landings per brake)" if per_brake else "")
     )
     write_outputs(
         records,

@@ -2,7 +2,8 @@
 
 The agent trains on landings drawn from the 32-scenario pool (persistent
 wear: each sub-env flies its brake landing after landing), in one of the
-action modes ``direct`` (servo current), ``slip`` (the agent sets the PID's
+action modes ``direct`` (servo current; trained on the compiled batched
+adapter :class:`brake_env.sb3_vec.BrakeSB3VecEnv`), ``slip`` (the agent sets the PID's
 slip reference) or ``residual`` (the agent corrects the PID). At the end the
 model is saved (``model.zip`` + ``model.json``) and evaluated with
 ``brake-eval``'s procedure against the reference PID on every scenario; the
@@ -51,6 +52,9 @@ def train(
     wear_weight: float | None,
     progress: bool = True,
     torch_threads: int = 1,
+    vec: str = "auto",
+    gamma: float = 0.99,
+    normalize: bool = False,
 ) -> dict:
     import stable_baselines3 as sb3
     import torch
@@ -61,14 +65,36 @@ def train(
     if algo not in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
         raise ValueError(f"unsupported algorithm {algo!r}")
     env_kwargs = {} if wear_weight is None else {"wear_weight": wear_weight}
-    venv = make_vec_env(lambda: make_env(action_mode, **env_kwargs), n_envs=n_envs, seed=seed)  # Monitor-wrapped
-    kw = {"n_steps": max(64, 2048 // n_envs)} if algo == "PPO" else {}
-    model = getattr(sb3, algo)("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **kw)
+    if vec == "auto":
+        vec = "batched" if action_mode == "direct" else "dummy"
+    if vec == "batched":
+        if action_mode != "direct":
+            raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from brake_env.sb3_vec import BrakeSB3VecEnv
+
+        venv = VecMonitor(BrakeSB3VecEnv(n_envs, seed=seed, **env_kwargs))
+    elif vec == "dummy":
+        venv = make_vec_env(lambda: make_env(action_mode, **env_kwargs), n_envs=n_envs, seed=seed)  # Monitor-wrapped
+    else:
+        raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
+    if normalize:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        venv = VecNormalize(venv, gamma=gamma)
+    kw = {}
+    if algo == "PPO":
+        n_steps = max(64, 2048 // n_envs)
+        kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * n_envs // 4)}
+    model = getattr(sb3, algo)("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", gamma=gamma, **kw)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=_progress_callback(timesteps) if progress else None)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "model.zip")
+    if normalize:
+        venv.save(str(out / "vecnormalize.pkl"))  # observation statistics, applied by brake-eval
     meta = {
         "algo": algo,
         "timesteps": timesteps,
@@ -76,6 +102,9 @@ def train(
         "seed": seed,
         "action_mode": action_mode,
         "wear_weight": wear_weight,
+        "vec_env": vec,
+        "gamma": gamma,
+        "normalize": normalize,
         "train_seconds": wall,
         "steps_per_second": timesteps / wall,
     }
@@ -86,13 +115,21 @@ def train(
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="brake-train", description=__doc__.split("\n\n")[0])
     ap.add_argument("--algo", default="PPO", help="PPO (default), SAC, TD3, A2C, DDPG")
-    ap.add_argument("--timesteps", type=int, default=200_000)
-    ap.add_argument("--n-envs", type=int, default=8)
+    ap.add_argument("--timesteps", type=int, default=1_000_000)
+    ap.add_argument("--n-envs", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--action-mode", choices=ACTION_MODES, default="residual")
+    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct")
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
     ap.add_argument("--out", type=Path, default=Path("results/agent"))
     ap.add_argument("--scenarios", default="all", help="evaluation scenarios")
+    ap.add_argument(
+        "--vec",
+        default="auto",
+        choices=["auto", "batched", "dummy"],
+        help="batched: the compiled SB3 adapter (direct mode only, the default there); dummy: DummyVecEnv",
+    )
+    ap.add_argument("--gamma", type=float, default=0.99, help="discount factor")
+    ap.add_argument("--normalize", action="store_true", help="VecNormalize observations and rewards")
     ap.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads (1 is fastest for small MLPs)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -107,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
             args.wear_weight,
             progress=not args.no_progress,
             torch_threads=args.torch_threads,
+            vec=args.vec,
+            gamma=args.gamma,
+            normalize=args.normalize,
         )
     except ValueError as exc:
         ap.error(str(exc))
