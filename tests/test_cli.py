@@ -1,7 +1,6 @@
 import json
 
 import numpy as np
-
 import pytest
 
 from train.evaluate import main as eval_main
