@@ -206,7 +206,7 @@ def physics_step(s, p, p_cmd):
         k = int(s[S_DIDX])
         p_in = s[S_DBUF + k]
         s[S_DBUF + k] = p_cmd
-        s[S_DIDX] = (k + 1) % nd
+        s[S_DIDX] = k + 1 if k + 1 < nd else 0
     else:
         p_in = p_cmd
 
