@@ -383,6 +383,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--processes", type=int, default=None, help="Monte Carlo worker processes (default: all cores)")
     ap.add_argument("--window", type=int, default=None, help="window N (default: from the power analysis)")
     ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
+    ap.add_argument(
+        "--policy",
+        default="pid",
+        help="pid (compiled fast path, default), pid-env, zero, full, random or an SB3 model .zip "
+        "(through the env with HUMSWrapper)",
+    )
+    ap.add_argument("--action-mode", choices=("direct", "slip", "residual"), default="direct", help="with --policy")
+    ap.add_argument("--algo", default=None, help="SB3 algorithm of the --policy .zip")
+    ap.add_argument("--max-landings", type=int, default=1000, help="with --policy: stop after this many landings")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     from monitor import DetectorParams
@@ -403,7 +412,34 @@ def main(argv: list[str] | None = None) -> int:
             args.markdown.parent.mkdir(parents=True, exist_ok=True)
             args.markdown.write_text(table + "\n")
         return 0
-    r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress, detector_params=dparams)
+    if args.policy != "pid":
+        if args.monte_carlo is not None:
+            ap.error("--monte-carlo runs the reference PID only")
+        from .policy_lifetime import run_policy_lifetime
+
+        try:
+            r = run_policy_lifetime(
+                args.policy,
+                args.profile,
+                args.seed,
+                args.action_mode,
+                args.algo,
+                args.max_landings,
+                progress=not args.no_progress,
+                detector_params=dparams,
+            )
+        except ValueError as exc:
+            ap.error(str(exc))
+    else:
+        r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress, detector_params=dparams)
+    if r["life_landings"] is None:
+        if args.json:
+            write_json(r, args.json)
+        print(
+            f"{args.policy}: brake not worn out after {r['landings_flown']} landings "
+            f"(stopped {r['landings_stopped']}, locked {r['landings_locked']}, time limit {r['landings_time_limit']})"
+        )
+        return 0
     if args.json:
         write_json(r, args.json)
     if args.csv:
@@ -427,7 +463,8 @@ def main(argv: list[str] | None = None) -> int:
         "mu_b_err_max",
         "elapsed_s",
     )
-    print(json.dumps(_jsonable({k: r[k] for k in keys})), file=sys.stdout)
+    extra = ("policy", "landings_locked", "landings_time_limit", "mean_stopping_distance_m")
+    print(json.dumps(_jsonable({k: r[k] for k in (*keys, *extra) if k in r})), file=sys.stdout)
     return 0
 
 
