@@ -189,88 +189,147 @@ def init_state(s, p):
     s[S_FZ] = p[P_KZ] * z0
 
 
-@nb.njit(**_JIT)
-def physics_step(s, p, p_cmd):
-    """Advance the physical state by one physics step dt with commanded pressure p_cmd (Pa)."""
-    dt = p[P_DT]
-    v = s[S_V]
-    w = s[S_W]
-    z = s[S_Z]
-    zd = s[S_ZD]
-    P = s[S_P]
-    Pd = s[S_PD]
+@nb.njit(**_JIT, inline="always")
+def _step_params(p):
+    """The parameters one physics step reads, as a tuple (kept in registers by the loops)."""
+    return (
+        p[P_DT], p[P_KZ], p[P_CZ], p[P_RBAR], p[P_TH1], p[P_TH2], p[P_TH3], p[P_KB], p[P_REFF],
+        p[P_WEARMULT], p[P_WN], p[P_ZETA], p[P_PMAX], p[P_J], p[P_THRUST0], p[P_VT], p[P_DRAG],
+        p[P_MASS], p[P_G], p[P_LIFT], p[P_V0], p[P_MUB], p[P_SHAPE_A], p[P_SHAPE_B],
+    )  # fmt: skip
 
-    # transport delay: ring buffer of commanded pressures, n_delay physics steps long
-    nd = int(p[P_NDELAY])
-    if nd > 0:
-        k = int(s[S_DIDX])
-        p_in = s[S_DBUF + k]
-        s[S_DBUF + k] = p_cmd
-        s[S_DIDX] = k + 1 if k + 1 < nd else 0
-    else:
-        p_in = p_cmd
 
-    fz = max(0.0, p[P_KZ] * z + p[P_CZ] * zd)
-    r = p[P_RBAR] - z
-    lam = true_slip(v, w, r)
+@nb.njit(**_JIT, inline="always")
+def _load(s):
+    return (
+        s[S_X], s[S_V], s[S_W], s[S_Z], s[S_ZD], s[S_P], s[S_PD], s[S_T],
+        s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ],
+    )  # fmt: skip
+
+
+@nb.njit(**_JIT, inline="always")
+def _store(s, st):
+    (s[S_X], s[S_V], s[S_W], s[S_Z], s[S_ZD], s[S_P], s[S_PD], s[S_T],
+     s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ]) = st  # fmt: skip
+
+
+@nb.njit(**_JIT, inline="always")
+def _substep(st, q, p_in):
+    """One physics step dt on the state tuple ``st`` with delayed commanded pressure p_in (Pa)."""
+    x, v, w, z, zd, P, Pd, t, gam, arch, en, _, _, _ = st
+    (dt, kz, cz, rbar, th1, th2, th3, kb, reff, wmult, wn, zeta, pmax, J, thr0, vt, drag, mass, g, lift,
+     v0, mub0, sha, shb) = q  # fmt: skip
+
+    fz = max(0.0, kz * z + cz * zd)
+    r = rbar - z
+    lam = min(1.0, max(-1.0, 1.0 - w * r / max(v, 1e-3)))  # true_slip
     # Burckhardt friction and its slope with one exponential (same values as burckhardt*())
     a_lam = abs(lam)
-    ex = math.exp(-p[P_TH2] * a_lam)
-    mu = p[P_TH1] * (1.0 - ex) - p[P_TH3] * a_lam
+    ex = math.exp(-th2 * a_lam)
+    mu = th1 * (1.0 - ex) - th3 * a_lam
     if lam < 0.0:
         mu = -mu
     fx = fz * mu
-    mub = mu_brake(p, v)
-    tb = p[P_KB] * mub * P
+    sn = min(max(v / v0, 0.0), 1.0)  # mu_brake
+    mub = mub0 * (1.0 + sha * (sn - 0.5) + shb * (sn * sn - 1.0 / 3.0))
+    tb = kb * mub * P
 
     # wear and energy with the state at the start of the step
-    archard = P * w * p[P_REFF] * dt
-    s[S_ARCHARD] += archard
-    s[S_GAMMA] += p[P_WEARMULT] * archard
-    s[S_ENERGY] += tb * w * dt
+    archard = P * w * reff * dt
+    arch += archard
+    gam += wmult * archard
+    en += tb * w * dt
 
     # actuator: second-order lag, semi-implicit Euler, pressure kept in [0, P_max]
-    wn = p[P_WN]
-    Pd += dt * (wn * wn * (p_in - P) - 2.0 * p[P_ZETA] * wn * Pd)
+    Pd += dt * (wn * wn * (p_in - P) - 2.0 * zeta * wn * Pd)
     if abs(Pd) < 1e-150:
         Pd = 0.0  # a settled pressure: keep the rate out of subnormal floats (3x slower arithmetic)
     P += dt * Pd
     if P < 0.0:
         P = 0.0
         Pd = max(Pd, 0.0)
-    elif P > p[P_PMAX]:
-        P = p[P_PMAX]
+    elif P > pmax:
+        P = pmax
         Pd = min(Pd, 0.0)
 
     # wheel: linearly implicit in omega on the stabilizing part of the Jacobian
     f = r * fx - tb
-    slope = p[P_TH1] * p[P_TH2] * ex - p[P_TH3] if a_lam < 1.0 else 0.0
+    slope = th1 * th2 * ex - th3 if a_lam < 1.0 else 0.0
     stiff = r * r * fz * max(slope, 0.0) / max(v, 1e-3)
-    w_new = w + dt * f / (p[P_J] + dt * stiff)
+    w_new = w + dt * f / (J + dt * stiff)
     if w_new < 0.0:
         w_new = 0.0  # the brake holds a locked wheel (Coulomb friction)
 
     # aircraft longitudinal motion
-    thrust = p[P_THRUST0] * max(0.0, 1.0 - v / p[P_VT])
-    acc = (-fx - p[P_DRAG] * v * v + thrust) / p[P_MASS]
+    thrust = thr0 * max(0.0, 1.0 - v / vt)
+    acc = (-fx - drag * v * v + thrust) / mass
     v_new = max(0.0, v + dt * acc)
 
     # tire vertical spring-damper
-    zdd = p[P_G] - (p[P_LIFT] * v * v + fz) / p[P_MASS]
+    zdd = g - (lift * v * v + fz) / mass
     zd += dt * zdd
     z += dt * zd
+    return (x + dt * v_new, v_new, w_new, z, zd, P, Pd, t + dt, gam, arch, en, tb, mub, fz)
 
-    s[S_X] += dt * v_new
-    s[S_V] = v_new
-    s[S_W] = w_new
-    s[S_Z] = z
-    s[S_ZD] = zd
-    s[S_P] = P
-    s[S_PD] = Pd
-    s[S_T] += dt
-    s[S_TB] = tb
-    s[S_MUB] = mub
-    s[S_FZ] = fz
+
+@nb.njit(**_JIT, inline="always")
+def _delayed(s, k, nd, p_cmd):
+    """Transport delay: ring buffer of commanded pressures, nd physics steps long; (p_in, next k)."""
+    if nd > 0:
+        p_in = s[S_DBUF + k]
+        s[S_DBUF + k] = p_cmd
+        return p_in, (k + 1 if k + 1 < nd else 0)
+    return p_cmd, k
+
+
+@nb.njit(**_JIT)
+def advance(s, p, p_cmd, nsub):
+    """``nsub`` physics steps with commanded pressure p_cmd (Pa), the state held in registers."""
+    q = _step_params(p)
+    st = _load(s)
+    nd = int(p[P_NDELAY])
+    k = int(s[S_DIDX])
+    for _ in range(nsub):
+        p_in, k = _delayed(s, k, nd, p_cmd)
+        st = _substep(st, q, p_in)
+    s[S_DIDX] = k
+    _store(s, st)
+
+
+@nb.njit(**_JIT)
+def advance2(s0, p0, c0, n0, s1, p1, c1, n1):
+    """:func:`advance` on two landings with their physics steps interleaved (two independent
+    dependency chains keep the core busy); each landing gets exactly :func:`advance`'s operations."""
+    q0 = _step_params(p0)
+    q1 = _step_params(p1)
+    st0 = _load(s0)
+    st1 = _load(s1)
+    nd0 = int(p0[P_NDELAY])
+    nd1 = int(p1[P_NDELAY])
+    k0 = int(s0[S_DIDX])
+    k1 = int(s1[S_DIDX])
+    m = min(n0, n1)
+    for _ in range(m):
+        pi0, k0 = _delayed(s0, k0, nd0, c0)
+        pi1, k1 = _delayed(s1, k1, nd1, c1)
+        st0 = _substep(st0, q0, pi0)
+        st1 = _substep(st1, q1, pi1)
+    for _ in range(m, n0):
+        pi0, k0 = _delayed(s0, k0, nd0, c0)
+        st0 = _substep(st0, q0, pi0)
+    for _ in range(m, n1):
+        pi1, k1 = _delayed(s1, k1, nd1, c1)
+        st1 = _substep(st1, q1, pi1)
+    s0[S_DIDX] = k0
+    s1[S_DIDX] = k1
+    _store(s0, st0)
+    _store(s1, st1)
+
+
+@nb.njit(**_JIT)
+def physics_step(s, p, p_cmd):
+    """Advance the physical state by one physics step dt with commanded pressure p_cmd (Pa)."""
+    advance(s, p, p_cmd, 1)
 
 
 @nb.njit(**_JIT)
@@ -359,6 +418,5 @@ def control_step(s, p, a, noise, obs):
     dv/v0 - dt_ctrl/t_ref - w_wear d_gamma/gamma_ref - lock and overrun penalties.
     """
     p_cmd, v_before, g_before, nsub = control_begin(s, p, a)
-    for _ in range(nsub):
-        physics_step(s, p, p_cmd)
+    advance(s, p, p_cmd, nsub)
     return control_end(s, p, noise, obs, v_before, g_before, nsub)

@@ -93,7 +93,7 @@ _TRUE_STATE_KEYS = (
 # overlaps the two independent chains (about 1.7x on the physics). Each landing still sees
 # exactly the operations of kernels.control_step, in the same order, so the results are bit
 # for bit those of the single env: it is built from control_step's own parts
-# (kernels.control_begin, physics_step, control_end).
+# (kernels.control_begin, advance2 = two interleaved kernels.advance, control_end).
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -101,14 +101,7 @@ def _control_step2(s0, p0, a0, n0, o0, s1, p1, a1, n1, o1):
     """kernels.control_step on two landings at once, their physics sub-steps interleaved."""
     c0, v0, g0, m0 = K.control_begin(s0, p0, a0)
     c1, v1, g1, m1 = K.control_begin(s1, p1, a1)
-    m = min(m0, m1)
-    for _ in range(m):
-        K.physics_step(s0, p0, c0)
-        K.physics_step(s1, p1, c1)
-    for _ in range(m, m0):
-        K.physics_step(s0, p0, c0)
-    for _ in range(m, m1):
-        K.physics_step(s1, p1, c1)
+    K.advance2(s0, p0, c0, m0, s1, p1, c1, m1)
     r0, st0 = K.control_end(s0, p0, n0, o0, v0, g0, m0)[:2]
     r1, st1 = K.control_end(s1, p1, n1, o1, v1, g1, m1)[:2]
     return r0, st0, r1, st1
