@@ -135,17 +135,15 @@ _JIT = dict(cache=True, error_model="numpy")
 
 @nb.njit(**_JIT)
 def burckhardt(lam, th1, th2, th3):
-    """Tire friction mu(lambda) for lambda in [-1, 1], odd extension of paper eq. (3)."""
-    a = abs(lam)
-    m = th1 * (1.0 - math.exp(-th2 * a)) - th3 * a
-    return m if lam >= 0.0 else -m
+    """Tire friction mu(lambda) and d mu/d lambda for lambda in [-1, 1] (odd extension of paper eq. 3).
 
-
-@nb.njit(**_JIT)
-def burckhardt_slope(lam, th1, th2, th3):
-    """d mu/d lambda of :func:`burckhardt` (even in lambda)."""
+    One exponential for both; the slope is 0 at |lambda| = 1 (the clip of the slip).
+    """
     a = abs(lam)
-    return th1 * th2 * math.exp(-th2 * a) - th3
+    ex = math.exp(-th2 * a)
+    m = th1 * (1.0 - ex) - th3 * a
+    slope = th1 * th2 * ex - th3 if a < 1.0 else 0.0
+    return (m if lam >= 0.0 else -m), slope
 
 
 @nb.njit(**_JIT)
@@ -156,10 +154,16 @@ def true_slip(v, w, r):
 
 
 @nb.njit(**_JIT)
-def mu_brake(p, v):
+def brake_friction(v, v0, level, shape_a, shape_b):
     """Brake friction mu_b: landing level times the payload-class speed shape (spec 4)."""
-    sn = min(max(v / p[P_V0], 0.0), 1.0)
-    return p[P_MUB] * (1.0 + p[P_SHAPE_A] * (sn - 0.5) + p[P_SHAPE_B] * (sn * sn - 1.0 / 3.0))
+    sn = min(max(v / v0, 0.0), 1.0)
+    return level * (1.0 + shape_a * (sn - 0.5) + shape_b * (sn * sn - 1.0 / 3.0))
+
+
+@nb.njit(**_JIT)
+def mu_brake(p, v):
+    """:func:`brake_friction` with the landing's parameters."""
+    return brake_friction(v, p[P_V0], p[P_MUB], p[P_SHAPE_A], p[P_SHAPE_B])
 
 
 @nb.njit(**_JIT)
@@ -222,16 +226,10 @@ def _substep(st, q, p_in):
 
     fz = max(0.0, kz * z + cz * zd)
     r = rbar - z
-    lam = min(1.0, max(-1.0, 1.0 - w * r / max(v, 1e-3)))  # true_slip
-    # Burckhardt friction and its slope with one exponential (same values as burckhardt*())
-    a_lam = abs(lam)
-    ex = math.exp(-th2 * a_lam)
-    mu = th1 * (1.0 - ex) - th3 * a_lam
-    if lam < 0.0:
-        mu = -mu
+    lam = true_slip(v, w, r)
+    mu, slope = burckhardt(lam, th1, th2, th3)
     fx = fz * mu
-    sn = min(max(v / v0, 0.0), 1.0)  # mu_brake
-    mub = mub0 * (1.0 + sha * (sn - 0.5) + shb * (sn * sn - 1.0 / 3.0))
+    mub = brake_friction(v, v0, mub0, sha, shb)
     tb = kb * mub * P
 
     # wear and energy with the state at the start of the step
@@ -254,7 +252,6 @@ def _substep(st, q, p_in):
 
     # wheel: linearly implicit in omega on the stabilizing part of the Jacobian
     f = r * fx - tb
-    slope = th1 * th2 * ex - th3 if a_lam < 1.0 else 0.0
     stiff = r * r * fz * max(slope, 0.0) / max(v, 1e-3)
     w_new = w + dt * f / (J + dt * stiff)
     if w_new < 0.0:
