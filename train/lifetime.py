@@ -50,22 +50,7 @@ def run_lifetime_with_hums(
     pipe = pipeline or HUMSPipeline(detector_params=detector_params)
     pipe.reset()
     kb = pipe.model.brake.torque_gain
-    rec: dict[str, list] = {
-        k: []
-        for k in (
-            "rul_true",
-            "rul_est",
-            "z",
-            "mu_b_true",
-            "mu_b_est",
-            "c_e_est",
-            "c_e_true",
-            "component",
-            "flag",
-            "tested",
-            "scenario",
-        )
-    }
+    rec = new_record()
     bar = None
     if progress:
         from tqdm import tqdm
@@ -74,28 +59,58 @@ def run_lifetime_with_hums(
     t0 = time.perf_counter()
     for summ, res in iter_lifetime(profile, seed, record=True):
         rep = pipe.process(res.trace, get_scenario(summ["scenario"]))
-        rec["rul_true"].append(summ["rul_true"])
-        rec["rul_est"].append(rep.rul)
-        rec["z"].append(rep.z)
-        rec["mu_b_true"].append(bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params))
-        rec["mu_b_est"].append(rep.mu_b)
-        rec["c_e_est"].append(rep.c_e)
-        rec["c_e_true"].append(summ["cumulative_energy_J"])
-        rec["component"].append(rep.component)
-        rec["flag"].append(rep.flag)
-        rec["tested"].append(rep.tested)
-        rec["scenario"].append(summ["scenario"])
+        mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
+        append_landing(rec, summ, rep.to_dict(), mu_true)
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
+    return finish_record(rec, profile, seed, prof.onset_landing, pipe.detector, t0)
+
+
+RECORD_KEYS = (
+    "rul_true",
+    "rul_est",
+    "z",
+    "mu_b_true",
+    "mu_b_est",
+    "c_e_est",
+    "c_e_true",
+    "component",
+    "flag",
+    "tested",
+    "scenario",
+)
+"""Per-landing lists of a lifetime record (index i = landing i + 1)."""
+
+
+def new_record() -> dict[str, list]:
+    return {k: [] for k in RECORD_KEYS}
+
+
+def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str, Any], mu_b_true: float) -> None:
+    """One landing into the record: the env's landing summary and the HUMS report (as a dict)."""
+    rec["rul_true"].append(summary["rul_true"])
+    rec["rul_est"].append(hums["rul"])
+    rec["z"].append(hums["z"])
+    rec["mu_b_true"].append(mu_b_true)
+    rec["mu_b_est"].append(hums["mu_b"])
+    rec["c_e_est"].append(hums["c_e"])
+    rec["c_e_true"].append(summary["cumulative_energy_J"])
+    rec["component"].append(hums["component"])
+    rec["flag"].append(hums["flag"])
+    rec["tested"].append(hums["tested"])
+    rec["scenario"].append(summary["scenario"])
+
+
+def finish_record(rec: dict[str, list], profile: str, seed: int, onset: int | None, det, t0: float) -> dict[str, Any]:
+    """The lifetime record: header (profile, seed, detector settings, flags), lists, metrics."""
     flags = [i + 1 for i, f in enumerate(rec["flag"]) if f]
-    det = pipe.detector
     out = {
         "profile": profile,
         "seed": int(seed),
         "life_landings": len(rec["flag"]),
-        "onset_landing": prof.onset_landing,
+        "onset_landing": onset,
         "window_n": int(det.window_),
         "alpha": det.params.alpha,
         "alternative": det.params.alternative,
@@ -161,19 +176,7 @@ def write_json(obj: Any, path: Path) -> None:
 
 
 def write_csv(r: dict[str, Any], path: Path) -> None:
-    cols = [
-        "rul_true",
-        "rul_est",
-        "z",
-        "mu_b_true",
-        "mu_b_est",
-        "c_e_est",
-        "c_e_true",
-        "component",
-        "flag",
-        "tested",
-        "scenario",
-    ]
+    cols = RECORD_KEYS
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as f:
         w = csv.writer(f)

@@ -38,7 +38,7 @@ def run_policy_lifetime(
     from monitor.wrappers import HUMSWrapper
 
     from .common import load_policy, make_env
-    from .lifetime import PROFILES, lifetime_metrics
+    from .lifetime import PROFILES, append_landing, finish_record, new_record
 
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
@@ -49,22 +49,8 @@ def run_policy_lifetime(
     env = HUMSWrapper(make_env(action_mode, profile=profile), pipeline=pipe)
     camp = env.unwrapped.campaign
     kb = camp.model.brake.torque_gain
-    keys = (
-        "rul_true",
-        "rul_est",
-        "z",
-        "mu_b_true",
-        "mu_b_est",
-        "c_e_est",
-        "c_e_true",
-        "component",
-        "flag",
-        "tested",
-        "scenario",
-        "stopping_distance_m",
-        "end_reason",
-    )
-    rec: dict[str, list] = {k: [] for k in keys}
+    rec = new_record()
+    rec.update(stopping_distance_m=[], end_reason=[])
     bar = None
     if progress:
         from tqdm import tqdm
@@ -82,18 +68,9 @@ def run_policy_lifetime(
             p_meas.append(camp.last_measurement[2])
             if te or tr:
                 break
-        s, h = info["landing"], info["hums"]
-        rec["rul_true"].append(s["rul_true"])
-        rec["rul_est"].append(h["rul"])
-        rec["z"].append(h["z"])
-        rec["mu_b_true"].append(bench_mu_b_mean(np.array(torque), np.array(p_meas), kb, pipe.observer.params))
-        rec["mu_b_est"].append(h["mu_b"])
-        rec["c_e_est"].append(h["c_e"])
-        rec["c_e_true"].append(s["cumulative_energy_J"])
-        rec["component"].append(h["component"])
-        rec["flag"].append(h["flag"])
-        rec["tested"].append(h["tested"])
-        rec["scenario"].append(s["scenario"])
+        s = info["landing"]
+        mu_true = bench_mu_b_mean(np.array(torque), np.array(p_meas), kb, pipe.observer.params)
+        append_landing(rec, s, info["hums"], mu_true)
         rec["stopping_distance_m"].append(s["stopping_distance_m"])
         rec["end_reason"].append(s["end_reason"])
         if bar is not None:
@@ -105,26 +82,9 @@ def run_policy_lifetime(
     if bar is not None:
         bar.close()
     n = len(rec["flag"])
-    flags = [i + 1 for i, f in enumerate(rec["flag"]) if f]
-    det = pipe.detector
-    out: dict[str, Any] = {
-        "policy": policy,
-        "action_mode": action_mode,
-        "profile": profile,
-        "seed": int(seed),
-        "life_landings": n,
-        "worn_out": worn,
-        "onset_landing": camp.degradation.onset_landing,
-        "window_n": int(det.window_),
-        "alpha": det.params.alpha,
-        "alternative": det.params.alternative,
-        "z_critical": det.z_critical,
-        "flags": flags,
-        "first_flag": flags[0] if flags else None,
-        "elapsed_s": time.perf_counter() - t0,
-    }
-    out.update(rec)
-    out.update(lifetime_metrics(out))
+    out: dict[str, Any] = {"policy": policy, "action_mode": action_mode}
+    out.update(finish_record(rec, profile, seed, camp.degradation.onset_landing, pipe.detector, t0))
+    out["worn_out"] = worn
     reasons = rec["end_reason"]
     out["landings_stopped"] = sum(r == "stopped" for r in reasons)
     out["landings_locked"] = sum(r == "locked" for r in reasons)
