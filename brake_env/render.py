@@ -32,3 +32,35 @@ def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float
     canvas.draw()
     img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
     return img
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m brake_env.render``: one PID landing rendered to a PNG (the env's rgb_array)."""
+    import argparse
+
+    import gymnasium as gym
+    import matplotlib.image
+
+    from baselines import PIDPolicy
+
+    from . import ENV_ID
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--scenario", default="heavy/wet_asphalt")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="landing.png")
+    args = ap.parse_args(argv)
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    obs, _ = env.reset(seed=args.seed, options={"scenario": args.scenario})
+    pid = PIDPolicy()
+    while True:
+        obs, _, te, tr, info = env.step(pid(obs))
+        if te or tr:
+            break
+    matplotlib.image.imsave(args.out, env.render())
+    print(f"{args.out}: {args.scenario}, {info['landing']['stopping_distance_m']:.1f} m")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
