@@ -10,8 +10,10 @@
   the onset (landing 50) such that the faulty brake lasts 154 landings on
   average: multiplier <- multiplier (L_mean - onset)/(154 - onset).
 
-The faulty mu_b drop (per landing and cap) is an assumed model input kept
-from the existing file (or the defaults below), not fitted here.
+The faulty mu_b drop (per landing and cap, ``DEFAULT_FAULT``) is an assumed
+model input, not fitted here: 0.012 per landing after onset, capped at 0.06, so
+that the fault is detectable within a few landings (0.006 left windows
+unflagged after the first flag while the drop ramped).
 
 Run ``brake-calibrate`` (or ``python -m brake_env.calibrate``); ``--check``
 compares against the shipped file instead of writing it.
@@ -99,14 +101,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
     args = ap.parse_args(argv)
     seeds = list(range(1000, 1000 + args.seeds))
-    old = json.loads(_cal_path().read_text())
-    fault = {k: old.get("faulty", {}).get(k, v) for k, v in DEFAULT_FAULT.items()}
-    res = compute(seeds, fault)
+    res = compute(seeds)
     text = json.dumps(res, indent=2) + "\n"
     if args.check:
-        rel = abs(res["gamma_f"] / old["gamma_f"] - 1.0)
-        print(f"gamma_f shipped {old['gamma_f']:.6e} recomputed {res['gamma_f']:.6e} (rel {rel:.2e})")
-        return 0 if rel < 1e-9 else 1
+        old = json.loads(_cal_path().read_text())
+        worst = 0.0
+        for name, a, b in (
+            ("gamma_f", old["gamma_f"], res["gamma_f"]),
+            ("faulty wear_multiplier", old["faulty"]["wear_multiplier"], res["faulty"]["wear_multiplier"]),
+        ):
+            rel = abs(b / a - 1.0)
+            worst = max(worst, rel)
+            print(f"{name}: shipped {a:.6e} recomputed {b:.6e} (rel {rel:.2e})")
+        same_inputs = all(old["faulty"][k] == v for k, v in DEFAULT_FAULT.items())
+        if not same_inputs:
+            print(f"fault inputs differ: shipped {old['faulty']}, code {DEFAULT_FAULT}")
+        return 0 if worst < 1e-9 and same_inputs else 1
     out = args.out or _cal_path()
     out.write_text(text)
     print(text)
