@@ -263,7 +263,7 @@ def test_any_finite_action_sequence_keeps_states_finite_and_obs_in_space():
 
     env = AircraftBrakeEnv()
 
-    @settings(max_examples=25, deadline=None)
+    @settings(max_examples=25, deadline=None, derandomize=True)
     @given(
         seed=st.integers(0, 2**31 - 1),
         actions=st.lists(st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), min_size=1, max_size=200),
