@@ -17,7 +17,7 @@ import numpy as np
 import baselines.pid as _pid_module
 from baselines.pid import N_CSTATE, PIDParams, pid_update
 from brake_env import kernels as K
-from brake_env.landing import NOISE_BLOCK, BrakeCampaign
+from brake_env.landing import BrakeCampaign
 from brake_env.numba_cache import drop_stale_cache, kernel_sources
 from brake_env.params import Scenario
 
@@ -124,9 +124,7 @@ def simulate_landing(
         k = 1
     status = K.RUNNING
     while status == K.RUNNING:
-        if campaign.row == NOISE_BLOCK:
-            campaign.noise[:] = rng.standard_normal((NOISE_BLOCK, 3))
-            campaign.row = 0
+        campaign.refill_noise()
         used, status, campaign.reward_sum, wrote = run_pid_block(
             s, p, c, g, campaign.noise, campaign.row, obs, trace, k, record, campaign.reward_sum
         )

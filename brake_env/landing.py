@@ -103,11 +103,15 @@ class BrakeCampaign:
         self.row = 1
         return self.obs
 
-    def next_noise(self) -> np.ndarray:
-        """The noise row of the next control step, refilling the block when used up."""
+    def refill_noise(self) -> None:
+        """Draw the next noise block if the current one is used up."""
         if self.row == NOISE_BLOCK:
             self.noise[:] = self.rng.standard_normal((NOISE_BLOCK, 3))
             self.row = 0
+
+    def next_noise(self) -> np.ndarray:
+        """The noise row of the next control step, refilling the block when used up."""
+        self.refill_noise()
         row = self.noise[self.row]
         self.row += 1
         return row

@@ -11,13 +11,6 @@ SPEED_SCALE = 60.0
 """Observation speed scale, m/s (about the heaviest touchdown speed)."""
 
 
-def bcu_rolling_radius(model: ModelParams, scenario: Scenario) -> float:
-    """Rolling radius the BCU uses for slip: the static loaded radius of the configuration, m."""
-    w = model.wheel
-    m_eq = w.load_share * scenario.config.mass
-    return w.radius - m_eq * GRAVITY / w.vertical_stiffness
-
-
 def pack_params(
     scenario: Scenario,
     model: ModelParams,
@@ -78,7 +71,6 @@ def pack_params(
     p[K.P_GAMMAF] = gamma_f
     p[K.P_LAMREF] = sim.reference_slip
     p[K.P_TMAX] = sim.max_time
-    p[K.P_REST] = bcu_rolling_radius(model, scenario)
     p[K.P_SIG_V] = sen.speed_noise
     p[K.P_SIG_W] = sen.wheel_speed_noise
     p[K.P_SIG_P] = sen.pressure_noise
