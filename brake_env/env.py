@@ -82,6 +82,15 @@ class AircraftBrakeEnv(gym.Env):
     * `reset()` without a seed **continues** with the worn brake; if the brake
       reached end of life, a new one is installed and `info["brake_replaced"]`
       is True;
+    * a landing cut short (a reset before it ended: truncation by a wrapper
+      such as `TimeLimit`, `reset()` mid-landing, a vector env's `reset_mask`)
+      still wore the brake: its wear and energy go into the brake state, which
+      counts it in `landings` and in `interrupted`; the reset's
+      `info["interrupted_landing"]` holds its summary (`end_reason`
+      `"interrupted"`). Wear is monotone over any sequence of calls. With
+      `reset(seed=s)` the cut landing goes to the old brake, which is then
+      replaced by the new campaign's;
+    * `seed`: a non-negative `int` or NumPy integer;
     * `options`: `"scenario"` (name `"heavy/ice"`, index 0-31, or a
       (config, runway) pair; for this landing only), `"profile"` (`"nominal"` or
       `"faulty"`, applies to the brake installed at this reset or from now on),
@@ -184,10 +193,12 @@ class AircraftBrakeEnv(gym.Env):
         prof_name = options.get("profile", self.profile_name)
         self._check_profile(prof_name)
         new_brake = _brake_from_option(options["brake_state"]) if options.get("brake_state") is not None else None
+        seed = _seed_value(seed)
 
+        camp = self.campaign
+        cut = camp.interrupt_landing()  # a landing cut short still wore the brake
         super().reset(seed=seed)
         replaced = False
-        camp = self.campaign
         if seed is not None or new_brake is not None or prof_name != camp.degradation.name:
             camp.brake = new_brake if new_brake is not None else BrakeState.new(prof_name)
             if new_brake is not None and "profile" in options:
@@ -205,6 +216,8 @@ class AircraftBrakeEnv(gym.Env):
             self._history = []
             self._record()
         info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
+        if cut is not None:
+            info["interrupted_landing"] = cut
         if self.true_state_info:
             info["true_state"] = camp.true_state()
         return obs.copy(), info
@@ -264,6 +277,17 @@ def _brake_from_option(value: Any) -> BrakeState:
     raise ValueError(
         f"options['brake_state'] must be a BrakeState, its dict or a JSON path, got {type(value).__name__}"
     )
+
+
+def _seed_value(seed: Any) -> int | None:
+    """A reset seed as a Python int (NumPy integers accepted); ``ValueError`` for anything else."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
+    return int(seed)
 
 
 def _action_value(action) -> float:

@@ -30,6 +30,12 @@ from .wear import BrakeState, DegradationProfile, calibration, landing_mu_level,
 NOISE_BLOCK = 256
 """Control steps of sensor noise drawn at a time."""
 
+INTERRUPTED = len(K.STATUS_NAMES)
+"""Status of a landing cut short from outside (a reset mid-landing); never returned by the kernels."""
+
+END_REASONS = (*K.STATUS_NAMES, "interrupted")
+"""Name of every landing status, indexed by status code."""
+
 
 def nominal_gamma_per_landing() -> float:
     """gamma_f divided by the calibrated nominal life: the reward's wear unit, Pa m."""
@@ -73,6 +79,7 @@ class BrakeCampaign:
         self.reward_sum = 0.0
         self.gamma_ref = nominal_gamma_per_landing()
         self.last_measurement = (0.0, 0.0, 0.0)
+        self.in_landing = False
 
     # ---- landing life cycle -------------------------------------------------------
     def begin_landing(self, rng: np.random.Generator, scenario: Scenario | None = None) -> np.ndarray:
@@ -101,6 +108,7 @@ class BrakeCampaign:
         self.reward_sum = 0.0
         self.last_measurement = K.observe(self.state, self.params, self.noise[0], self.obs)
         self.row = 1
+        self.in_landing = True
         return self.obs
 
     def refill_noise(self) -> None:
@@ -128,7 +136,22 @@ class BrakeCampaign:
 
     def finish_landing(self) -> None:
         """Carry the landing's wear into the persistent brake state."""
-        self.brake = self.brake.after_landing(self.state[K.S_GAMMA], self.state[K.S_ENERGY])
+        self.brake = self.brake.after_landing(
+            self.state[K.S_GAMMA], self.state[K.S_ENERGY], interrupted=self.status == INTERRUPTED
+        )
+        self.in_landing = False
+
+    def interrupt_landing(self) -> dict[str, Any] | None:
+        """Cut the running landing short (a reset before it ended); returns its summary, or None.
+
+        A brake does not un-wear: the wear and energy of the landing so far go into the brake
+        state, which counts it as a landing and as an interrupted one.
+        """
+        if not self.in_landing:
+            return None
+        self.status = INTERRUPTED
+        self.finish_landing()
+        return self.summary()
 
     # ---- outputs --------------------------------------------------------------------
     def true_state(self) -> dict[str, float]:
@@ -156,7 +179,7 @@ class BrakeCampaign:
             "runway": self.scenario.runway.name,
             "landing": int(self.brake.landings),
             "profile": self.degradation.name,
-            "end_reason": K.STATUS_NAMES[self.status],
+            "end_reason": END_REASONS[self.status],
             "stopped": self.status == K.STOPPED,
             "locked": self.status == K.LOCKED,
             "stopping_distance_m": float(s[K.S_X]),
@@ -171,5 +194,6 @@ class BrakeCampaign:
             "rul_true": float(self.brake.rul),
             "mu_b_level": float(self.params[K.P_MUB]),
             "overrun": bool(s[K.S_OVERRUN] > 0.0),
+            "interrupted": self.status == INTERRUPTED,
             "return": float(self.reward_sum),
         }

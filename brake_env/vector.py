@@ -286,9 +286,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.active = np.ones(n, dtype=np.bool_)
         self._events = np.zeros(n, dtype=np.int64)
         self._actions = np.zeros(n)
-        for i, e in enumerate(self.envs):
-            c = e.campaign
-            c.state, c.params, c.noise, c.obs = self.S[i], self.P[i], self.noise[i], self.obs[i]
+        self._bind_rows()
         self.sim = self.envs[0].sim
 
         self.single_observation_space = self.envs[0].observation_space
@@ -300,6 +298,17 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self._ended: set[int] = set()  # sub-envs whose landing ended and that were not reset (DISABLED)
         self._initialized = np.zeros(n, dtype=np.bool_)
         self._all_initialized = False
+
+    def _bind_rows(self) -> None:
+        """Make every sub-env's kernel arrays views of its rows of the batch arrays."""
+        for i, e in enumerate(self.envs):
+            c = e.campaign
+            c.state, c.params, c.noise, c.obs = self.S[i], self.P[i], self.noise[i], self.obs[i]
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # pickle and deepcopy restore the sub-envs' arrays as copies: bind them to the batch rows again
+        self.__dict__.update(state)
+        self._bind_rows()
 
     # ---- properties ------------------------------------------------------------------
     @property
@@ -316,6 +325,10 @@ class AircraftBrakeVectorEnv(VectorEnv):
     def _reset_sub(self, i: int, seed: int | None, options: dict | None) -> dict[str, Any]:
         """Reset sub-env i exactly as the single env does; returns its reset info (renamed keys)."""
         env = self.envs[i]
+        if not env._needs_reset:  # still running: the single env cuts it short with the right totals
+            camp = env.campaign
+            camp.row = int(self.row[i])
+            camp.reward_sum = float(self.rsum[i])
         _, info = env.reset(seed=seed, options=options)
         self.row[i] = env.campaign.row
         self.rsum[i] = 0.0
@@ -336,7 +349,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             if mask.shape != (n,) or mask.dtype != np.bool_:
                 raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
             idx = np.flatnonzero(mask).tolist()
-        if seed is None or isinstance(seed, (int, np.integer)):
+        if seed is None or isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
             seeds = [None] * n if seed is None else [int(seed) + i for i in range(n)]
         else:
             seeds = list(seed)

@@ -17,10 +17,17 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from .files import atomic_write_text, read_json_file
 from .params import BrakeParams
 
 STATE_FORMAT = "aircraft-brake-gym/brake-state"
-STATE_VERSION = 1
+STATE_VERSION = 2
+"""Version 2 added ``interrupted`` (version-1 files are read as having 0 interrupted landings)."""
+
+MAX_LANDINGS = 10**7
+"""Upper bound of a brake's landing counter (a brake lives a few hundred landings)."""
 
 
 @lru_cache(maxsize=1)
@@ -96,9 +103,11 @@ class BrakeState:
     Attributes:
         gamma: true Archard wear metric (paper eq. 8, fault multiplier included), Pa m.
         gamma_f: end-of-life threshold of this brake, Pa m (default: the calibration).
-        landings: landings flown so far.
+        landings: landings flown so far, interrupted ones included.
         energy: cumulative true brake energy c_e, J.
         profile: degradation profile name.
+        interrupted: how many of those landings were cut short (truncated by a wrapper,
+            ``reset()`` mid-landing, a vector env's ``reset_mask``); their wear is in ``gamma``.
     """
 
     gamma: float = 0.0
@@ -106,6 +115,7 @@ class BrakeState:
     landings: int = 0
     energy: float = 0.0
     profile: str = "nominal"
+    interrupted: int = 0
 
     def __post_init__(self) -> None:
         if self.gamma_f is None:
@@ -131,13 +141,14 @@ class BrakeState:
     def worn_out(self) -> bool:
         return self.gamma >= self.gamma_f
 
-    def after_landing(self, d_gamma: float, d_energy: float) -> BrakeState:
-        """The state after one more landing with the given increments."""
+    def after_landing(self, d_gamma: float, d_energy: float, interrupted: bool = False) -> BrakeState:
+        """The state after one more landing with the given increments (``interrupted``: cut short)."""
         return replace(
             self,
             gamma=self.gamma + d_gamma,
             landings=self.landings + 1,
             energy=self.energy + d_energy,
+            interrupted=self.interrupted + int(interrupted),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -150,11 +161,12 @@ class BrakeState:
             raise ValueError(f"brake state must be a mapping, got {type(data).__name__}")
         if data.get("format") != STATE_FORMAT:
             raise ValueError(f"not a brake state (format {data.get('format')!r}, expected {STATE_FORMAT!r})")
-        if data.get("version") != STATE_VERSION:
-            raise ValueError(
-                f"unsupported brake state version {data.get('version')!r} (this build reads {STATE_VERSION})"
-            )
-        fields = {"gamma", "gamma_f", "landings", "energy", "profile"}
+        version = data.get("version")
+        if version == 1:  # migration: version 1 had no interrupted-landing counter
+            data = {**data, "version": STATE_VERSION, "interrupted": 0}
+        elif isinstance(version, bool) or version != STATE_VERSION:
+            raise ValueError(f"unsupported brake state version {version!r} (this build reads 1 and {STATE_VERSION})")
+        fields = {"gamma", "gamma_f", "landings", "energy", "profile", "interrupted"}
         missing = fields - data.keys()
         extra = data.keys() - fields - {"format", "version"}
         if missing or extra:
@@ -163,25 +175,31 @@ class BrakeState:
             return cls(
                 gamma=_number(data["gamma"], "gamma"),
                 gamma_f=_number(data["gamma_f"], "gamma_f"),
-                landings=_integer(data["landings"]),
+                landings=_integer(data["landings"], "landings"),
                 energy=_number(data["energy"], "energy"),
-                profile=str(data["profile"]),
+                profile=_string(data["profile"], "profile"),
+                interrupted=_integer(data["interrupted"], "interrupted"),
             )
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"corrupt brake state: {exc}") from None
 
     def save(self, path: str | Path) -> None:
-        """Write the state to a versioned JSON file."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        """Write the state to a versioned JSON file, atomically: a failed save leaves the old file intact."""
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> BrakeState:
-        """Read a state written by :meth:`save`; raises ``ValueError`` if the file is corrupt."""
+        """Read a state written by :meth:`save` (version 1 files are migrated).
+
+        Raises:
+            ValueError: the file is missing, a folder, unreadable, not UTF-8 JSON, or not a valid
+                brake state.
+        """
+        data = read_json_file(path, "brake state")
         try:
-            data = json.loads(Path(path).read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"corrupt brake state file {path}: {exc}") from None
-        return cls.from_dict(data)
+            return cls.from_dict(data)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
 
 
 def _number(x: Any, name: str) -> float:
@@ -190,19 +208,42 @@ def _number(x: Any, name: str) -> float:
     return float(x)
 
 
-def _integer(x: Any) -> int:
+def _integer(x: Any, name: str) -> int:
     if isinstance(x, bool) or not isinstance(x, int):
-        raise TypeError(f"landings must be an integer, got {x!r}")
+        raise TypeError(f"{name} must be an integer, got {x!r}")
+    return x
+
+
+def _string(x: Any, name: str) -> str:
+    if not isinstance(x, str):
+        raise TypeError(f"{name} must be a string, got {x!r}")
     return x
 
 
 def _validate(s: BrakeState) -> None:
+    for name in ("gamma", "gamma_f", "energy"):
+        v = getattr(s, name)
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{name} must be a number, got {v!r}")
+        try:
+            object.__setattr__(s, name, float(v))
+        except OverflowError:
+            raise ValueError(f"{name} must be finite, got {v!r}") from None
+    if not isinstance(s.profile, str):
+        raise ValueError(f"profile must be a string, got {s.profile!r}")
     if not (math.isfinite(s.gamma) and s.gamma >= 0.0):
         raise ValueError(f"gamma must be finite and >= 0, got {s.gamma}")
     if not (math.isfinite(s.gamma_f) and s.gamma_f > 0.0):
         raise ValueError(f"gamma_f must be finite and > 0, got {s.gamma_f}")
-    if s.landings < 0:
-        raise ValueError(f"landings must be >= 0, got {s.landings}")
+    for name in ("landings", "interrupted"):
+        v = getattr(s, name)
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name} must be an integer, got {v!r}")
+        if not 0 <= v <= MAX_LANDINGS:
+            raise ValueError(f"{name} must be in [0, {MAX_LANDINGS}], got {v}")
+        object.__setattr__(s, name, int(v))
+    if s.interrupted > s.landings:
+        raise ValueError(f"interrupted ({s.interrupted}) cannot exceed landings ({s.landings})")
     if not (math.isfinite(s.energy) and s.energy >= 0.0):
         raise ValueError(f"energy must be finite and >= 0, got {s.energy}")
     if s.profile not in PROFILE_NAMES:

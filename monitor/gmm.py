@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from brake_env.files import atomic_write_text, read_json_file
+
 MODEL_FORMAT = "aircraft-brake-gym/nominal-wear-gmm"
 MODEL_VERSION = 1
 SHIPPED_FILE = "data/nominal_gmm.json"
@@ -172,19 +174,13 @@ class NominalWearModel:
             raise ValueError(f"corrupt nominal wear model: {exc}") from None
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        """Write the model as JSON, atomically (a failed save leaves the old file intact)."""
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> NominalWearModel:
         """Load a model file; ``None`` loads the shipped one."""
-        if path is None:
-            text = resources.files("monitor").joinpath(SHIPPED_FILE).read_text()
-        else:
-            text = Path(path).read_text()
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"corrupt nominal wear model file {path}: {exc}") from None
+        data = read_json_file(shipped_model_path() if path is None else path, "nominal wear model")
         return cls.from_dict(data)
 
 
