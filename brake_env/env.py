@@ -197,20 +197,26 @@ class AircraftBrakeEnv(gym.Env):
 
         camp = self.campaign
         cut = camp.interrupt_landing()  # a landing cut short still wore the brake
-        super().reset(seed=seed)
-        replaced = False
-        if seed is not None or new_brake is not None or prof_name != camp.degradation.name:
-            camp.brake = new_brake if new_brake is not None else BrakeState.new(prof_name)
-            if new_brake is not None and "profile" in options:
-                from dataclasses import replace
+        saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed)
+        try:
+            super().reset(seed=seed)
+            replaced = False
+            if seed is not None or new_brake is not None or prof_name != camp.degradation.name:
+                camp.brake = new_brake if new_brake is not None else BrakeState.new(prof_name)
+                if new_brake is not None and "profile" in options:
+                    from dataclasses import replace
 
-                camp.brake = replace(camp.brake, profile=prof_name)
-            camp.degradation = _profile(camp.brake.profile)
-            self.profile_name = camp.brake.profile
-        if camp.brake.worn_out:
-            camp.brake = BrakeState.new(self.profile_name)
-            replaced = True
-        obs = camp.begin_landing(self.np_random, scenario)
+                    camp.brake = replace(camp.brake, profile=prof_name)
+                camp.degradation = _profile(camp.brake.profile)
+                self.profile_name = camp.brake.profile
+            if camp.brake.worn_out:
+                camp.brake = BrakeState.new(self.profile_name)
+                replaced = True
+            obs = camp.begin_landing(self.np_random, scenario)
+        except Exception:  # never leave a half-installed brake behind
+            camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed = saved
+            self._needs_reset = True
+            raise
         self._needs_reset = False
         if self.render_mode is not None:
             self._history = []

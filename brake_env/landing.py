@@ -80,6 +80,18 @@ class BrakeCampaign:
         self.gamma_ref = nominal_gamma_per_landing()
         self.last_measurement = (0.0, 0.0, 0.0)
         self.in_landing = False
+        # pack once now, so that settings the kernels cannot honour fail at construction
+        pack_params(
+            SCENARIOS[0],
+            self.model,
+            self.sim,
+            mu_level=0.4,
+            wear_multiplier=1.0,
+            gamma0=0.0,
+            gamma_f=1.0,
+            gamma_ref=1.0,
+            out=self.params,
+        )
 
     # ---- landing life cycle -------------------------------------------------------
     def begin_landing(self, rng: np.random.Generator, scenario: Scenario | None = None) -> np.ndarray:

@@ -86,12 +86,6 @@ def pack_params(
 
 
 def validate_sim(sim: SimulationParams) -> None:
-    """Raise ``ValueError`` for settings the integrator cannot honour."""
-    if not (isinstance(sim.substeps, int) and sim.substeps >= 1):
-        raise ValueError(f"substeps must be an integer >= 1, got {sim.substeps!r}")
-    for name in ("control_period", "max_time", "time_scale"):
-        v = getattr(sim, name)
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-    if sim.control_period / sim.substeps > 0.005:
-        raise ValueError("physics step control_period/substeps must be <= 5 ms for stability")
+    """Raise ``ValueError`` unless ``sim`` is a :class:`SimulationParams` (which validates its fields)."""
+    if not isinstance(sim, SimulationParams):
+        raise ValueError(f"sim must be a SimulationParams, got {type(sim).__name__}")

@@ -10,10 +10,73 @@ Gymnasium.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 GRAVITY = 9.81
 """Gravity acceleration, m/s^2."""
+
+
+def check_number(
+    obj: Any,
+    name: str,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    integer: bool = False,
+    value: Any = None,
+) -> float | int:
+    """Validate field ``name`` of the frozen dataclass ``obj`` (or ``value``); returns the clean value.
+
+    The value must be a real number (``bool`` is not), finite, within [lo, hi] (an open end with
+    ``lo_open``/``hi_open``) and, with ``integer``, an ``int`` or NumPy integer (``1.5`` and
+    ``True`` are rejected; ``np.int64(3)`` is stored as ``3``). A NumPy float is stored as a Python
+    float. Raises ``ValueError`` naming the class and the field.
+    """
+    v = getattr(obj, name) if value is None else value
+    where = f"{type(obj).__name__}.{name}"
+    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds):
+        raise ValueError(f"{where} must be {'an integer' if integer else 'a real number'}, got {v!r}")
+    try:
+        clean = int(v) if integer else float(v)
+    except OverflowError:
+        raise ValueError(f"{where} must be finite, got {v!r}") from None
+    if not math.isfinite(clean):
+        raise ValueError(f"{where} must be finite, got {v!r}")
+    if clean < lo or clean > hi or (lo_open and clean == lo) or (hi_open and clean == hi):
+        lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
+        raise ValueError(f"{where} must be in {lb}{lo:g}, {hi:g}{rb}, got {v!r}")
+    if value is None:
+        object.__setattr__(obj, name, clean)
+    return clean
+
+
+def check_fields(obj: Any, ranges: dict[str, tuple]) -> None:
+    """:func:`check_number` for every ``name: (lo, hi[, flags])`` of ``ranges``.
+
+    ``flags`` is a string of ``"("`` (open low end), ``")"`` (open high end), ``"i"`` (integer).
+    """
+    for name, spec in ranges.items():
+        lo, hi, flags = (*spec, "")[:3]
+        check_number(obj, name, lo, hi, lo_open="(" in flags, hi_open=")" in flags, integer="i" in flags)
+
+
+def check_sequence(obj: Any, name: str, n: int, lo: float, hi: float, increasing: bool = False) -> None:
+    """A tuple field of ``n`` finite numbers in [lo, hi] (strictly increasing with ``increasing``)."""
+    v = getattr(obj, name)
+    where = f"{type(obj).__name__}.{name}"
+    if not isinstance(v, (tuple, list)) or len(v) != n:
+        raise ValueError(f"{where} must be a tuple of {n} numbers, got {v!r}")
+    clean = tuple(float(check_number(obj, f"{name}[{k}]", lo, hi, value=x)) for k, x in enumerate(v))
+    if increasing and any(b <= a for a, b in zip(clean, clean[1:], strict=False)):
+        raise ValueError(f"{where} must be strictly increasing, got {v!r}")
+    object.__setattr__(obj, name, clean)
 
 
 @dataclass(frozen=True)
@@ -32,6 +95,9 @@ class AircraftConfig:
     mass: float
     touchdown_speed: float
     payload_class: int
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"mass": (0, 1e6, "("), "touchdown_speed": (0, 200, "("), "payload_class": (0, 2, "i")})
 
 
 CONFIGS: tuple[AircraftConfig, ...] = (
@@ -57,6 +123,9 @@ class Runway:
     th2: float
     th3: float
     source: str = "Burckhardt (1993), standard set"
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"th1": (0, 3, "("), "th2": (0, 1e4, "("), "th3": (0, 3)})
 
     def mu(self, slip: float) -> float:
         """Tire-runway friction coefficient at slip in [0, 1]."""
@@ -179,6 +248,18 @@ class WheelParams:
     vertical_stiffness: float = 5.0e5
     vertical_damping: float = 1.5e4
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            {
+                "load_share": (0, 1, "("),
+                "radius": (0, 3, "("),
+                "inertia": (0, 1e4, "("),
+                "vertical_stiffness": (0, 1e10, "("),
+                "vertical_damping": (0, 1e9),
+            },
+        )
+
 
 @dataclass(frozen=True)
 class AeroParams:
@@ -196,6 +277,17 @@ class AeroParams:
     lift_coefficient: float = 0.4
     drag_coefficient: float = 0.10
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            {
+                "air_density": (0, 3, "("),
+                "reference_area": (0, 1e4, "("),
+                "lift_coefficient": (0, 5),
+                "drag_coefficient": (0, 5),
+            },
+        )
+
 
 @dataclass(frozen=True)
 class ThrustParams:
@@ -211,6 +303,9 @@ class ThrustParams:
 
     static_idle_thrust: float = 800.0
     fade_speed: float = 150.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"static_idle_thrust": (0, 1e7), "fade_speed": (0, 1e5, "(")})
 
 
 @dataclass(frozen=True)
@@ -240,6 +335,21 @@ class ActuatorParams:
     damping_ratio: float = 0.7
     delay: float = 0.010
     max_pressure: float = 2.0e7
+
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            {
+                "max_current": (0, 100, "("),
+                "gain_curvature": (0, 1),
+                "natural_frequency": (0, 1e4, "("),
+                "damping_ratio": (0, 100, "("),
+                "delay": (0, 1),
+                "max_pressure": (0, 1e10, "("),
+            },
+        )
+        check_number(self, "dead_band_current", 0, self.max_current, hi_open=True)
+        check_number(self, "saturation_current", self.dead_band_current, self.max_current, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -274,6 +384,15 @@ class BrakeParams:
     shape_slope: tuple[float, float, float] = (0.10, 0.0, -0.12)
     shape_curvature: tuple[float, float, float] = (0.0, -0.25, 0.20)
 
+    def __post_init__(self) -> None:
+        check_fields(self, {"torque_gain": (0, 1, "("), "effective_radius": (0, 3, "("), "mu_landing_scatter": (0, 1)})
+        check_sequence(self, "mu_phase_breaks", 3, 0, 1, increasing=True)
+        if not (0 < self.mu_phase_breaks[0] and self.mu_phase_breaks[-1] < 1):
+            raise ValueError(f"BrakeParams.mu_phase_breaks must lie in (0, 1), got {self.mu_phase_breaks!r}")
+        check_sequence(self, "mu_phase_levels", 5, 0, 2)
+        check_sequence(self, "shape_slope", 3, -10, 10)
+        check_sequence(self, "shape_curvature", 3, -10, 10)
+
     def mu_level(self, wear_fraction: float) -> float:
         """Nominal mu_b level (manoeuvre mean) at wear fraction gamma/gamma_f (clipped to [0, 1])."""
         w = min(max(wear_fraction, 0.0), 1.0)
@@ -299,6 +418,9 @@ class SensorParams:
     speed_noise: float = 0.05
     wheel_speed_noise: float = 0.2
     pressure_noise: float = 5.0e4
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"speed_noise": (0, 100), "wheel_speed_noise": (0, 1e3), "pressure_noise": (0, 1e8)})
 
 
 @dataclass(frozen=True)
@@ -333,6 +455,30 @@ class SimulationParams:
     lock_penalty: float = 5.0
     overrun_penalty: float = 1.0
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            {
+                "control_period": (0, 1, "("),
+                "substeps": (1, 100_000, "i"),
+                "stop_speed": (0, 100, "("),
+                "lock_slip": (0, 1, "("),
+                "lock_min_speed": (0, 100),
+                "max_time": (0, 1e6, "("),
+                "runway_length": (0, 1e6, "("),
+                "reference_slip": (0, 1),
+                "time_scale": (0, 1e9, "("),
+                "wear_weight": (0, 1e9),
+                "lock_penalty": (0, 1e9),
+                "overrun_penalty": (0, 1e9),
+            },
+        )
+        if self.control_period / self.substeps > 0.005:
+            raise ValueError(
+                f"SimulationParams: physics step control_period/substeps = {self.control_period / self.substeps:g} s"
+                " must be <= 5 ms for stability"
+            )
+
 
 @dataclass(frozen=True)
 class ModelParams:
@@ -344,3 +490,15 @@ class ModelParams:
     actuator: ActuatorParams = field(default_factory=ActuatorParams)
     brake: BrakeParams = field(default_factory=BrakeParams)
     sensors: SensorParams = field(default_factory=SensorParams)
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("wheel", WheelParams),
+            ("aero", AeroParams),
+            ("thrust", ThrustParams),
+            ("actuator", ActuatorParams),
+            ("brake", BrakeParams),
+            ("sensors", SensorParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"ModelParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")

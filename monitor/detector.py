@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from brake_env.params import check_number
+
 from .gmm import NominalWearModel
 
 ALTERNATIVES = ("two-sided", "less")
@@ -103,13 +105,16 @@ class DetectorParams:
     window: int | None = None
 
     def __post_init__(self) -> None:
+        check_number(self, "alpha", 0, 1, lo_open=True, hi_open=True)
+        check_number(self, "power", 0, 1, lo_open=True, hi_open=True)
+        check_number(self, "distance", 0, 10, lo_open=True)
         _check_alpha_alt(self.alpha, self.alternative)
         if not (0 < self.power < 1):
             raise ValueError(f"power must be in (0, 1), got {self.power!r}")
         if not (np.isfinite(self.distance) and self.distance > 0):
             raise ValueError(f"distance must be finite and > 0, got {self.distance!r}")
-        if self.window is not None and not (isinstance(self.window, int) and self.window >= 1):
-            raise ValueError(f"window must be an integer >= 1 or None, got {self.window!r}")
+        if self.window is not None:
+            check_number(self, "window", 1, 10_000, integer=True)
 
 
 @dataclass(frozen=True)
