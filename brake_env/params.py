@@ -211,6 +211,19 @@ def get_scenario(key: int | str | Scenario | tuple[str, str]) -> Scenario:
     raise ValueError(f"cannot interpret {key!r} as a scenario")
 
 
+def get_config(key: AircraftConfig | Scenario | str | int | tuple[str, str]) -> AircraftConfig:
+    """The aircraft configuration of ``key``: a configuration or its name (``"heavy"``), or anything
+    :func:`get_scenario` accepts (a scenario, its name or index). Raises ``ValueError`` if unknown."""
+    if isinstance(key, AircraftConfig):
+        return key
+    if isinstance(key, str) and "/" not in key:
+        for c in CONFIGS:
+            if c.name == key:
+                return c
+        raise ValueError(f"unknown configuration {key!r}; expected one of {[c.name for c in CONFIGS]}")
+    return get_scenario(key).config
+
+
 def select_scenarios(spec: str | None) -> tuple[Scenario, ...]:
     """Scenarios from a comma-separated list of names, config or runway names, or ``all``."""
     if spec is None or spec == "all":

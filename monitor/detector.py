@@ -22,6 +22,7 @@ no flag).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -186,8 +187,8 @@ class AnomalyDetector:
         """Add the latest landing's pair (c_e in J) and test the window."""
         if self.model_ is None:
             raise RuntimeError("call fit() or set_model() before update()")
-        if not (np.isfinite(c_e) and np.isfinite(mu_b)):
-            raise ValueError(f"c_e and mu_b must be finite, got {c_e!r}, {mu_b!r}")
+        c_e = check_number(self, "c_e", 0.0, math.inf, value=c_e)  # a cumulative energy, J
+        mu_b = check_number(self, "mu_b", 0.0, 2.0, lo_open=True, value=mu_b)  # a friction coefficient
         self._pairs.append((float(c_e), float(mu_b)))
         n = len(self._pairs)
         arr = np.array(self._pairs)

@@ -48,7 +48,7 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
-from brake_env.params import GRAVITY, AircraftConfig, ModelParams, SensorParams
+from brake_env.params import GRAVITY, AircraftConfig, ModelParams, SensorParams, get_config
 
 
 @dataclass(frozen=True)
@@ -339,13 +339,15 @@ class TorqueObserver:
         self.params = params or ObserverParams()
         self.model = model or ModelParams()
 
-    def vehicle(self, config: AircraftConfig) -> VehicleConstants:
-        return VehicleConstants.from_config(config, self.model)
+    def vehicle(self, config: AircraftConfig | str) -> VehicleConstants:
+        """The BCU's constants of ``config`` (a configuration, its name, or a scenario)."""
+        return VehicleConstants.from_config(get_config(config), self.model)
 
     def estimate(
-        self, v_meas: np.ndarray, omega_meas: np.ndarray, p_meas: np.ndarray, dt: float, config: AircraftConfig
+        self, v_meas: np.ndarray, omega_meas: np.ndarray, p_meas: np.ndarray, dt: float, config: AircraftConfig | str
     ) -> TorqueEstimate:
-        """Run the observer over one landing's measured signals (SI, one sample per dt s)."""
+        """Run the observer over one landing's measured signals (SI, one sample per dt s) flown in
+        ``config`` (an ``AircraftConfig``, its name such as ``"heavy"``, or a scenario)."""
         v_meas, omega_meas, p_meas = (np.ascontiguousarray(a, dtype=np.float64) for a in (v_meas, omega_meas, p_meas))
         n = v_meas.shape[0]
         if v_meas.ndim != 1 or omega_meas.shape != (n,) or p_meas.shape != (n,):

@@ -8,20 +8,26 @@ the BCU); it never needs the simulator.
 
 from __future__ import annotations
 
+import hashlib
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from brake_env.params import CONFIGS, AircraftConfig, ModelParams, Scenario, get_scenario
+from brake_env.files import atomic_open
+from brake_env.params import AircraftConfig, ModelParams, Scenario, check_number, get_config
+from brake_env.wear import MAX_LANDINGS
 
 from .detector import AnomalyDetector, DetectorParams
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueObserver
 from .rul import archard_increment, default_gamma_f, rul_from_gamma
+from .trace_checks import energy_problem, trace_problem
 
 TRACE_FIELDS = ("t", "v_meas", "omega_meas", "p_meas")
+ON_INVALID = ("raise", "skip")
 
 
 @dataclass(frozen=True)
@@ -32,8 +38,12 @@ class SensorTrace:
     v_meas: np.ndarray
     omega_meas: np.ndarray
     p_meas: np.ndarray
+    landing: int | None = None
+    """1-based index of the landing in the brake's life, if the recorder knows it (checked for order)."""
 
     def __post_init__(self) -> None:
+        if self.landing is not None:
+            check_number(self, "landing", 1, MAX_LANDINGS, integer=True)
         arrs = [np.ascontiguousarray(getattr(self, f), dtype=np.float64) for f in TRACE_FIELDS]
         n = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
         if n < 2 or any(a.shape != (n,) for a in arrs):
@@ -62,21 +72,50 @@ class SensorTrace:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> SensorTrace:
-        """From a CSV file with a header naming (at least) t, v_meas, omega_meas, p_meas."""
-        data = np.genfromtxt(path, delimiter=",", names=True)
-        missing = [f for f in TRACE_FIELDS if f not in (data.dtype.names or ())]
+        """From a CSV file with a header naming (at least) t, v_meas, omega_meas, p_meas (SI), and
+        optionally a ``landing`` column (the landing's index, the same on every row).
+
+        Raises ``ValueError`` for a missing, empty or malformed file."""
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"CSV {p} is not a file")
+        if p.stat().st_size == 0:
+            raise ValueError(f"CSV {p} is empty")
+        try:
+            data = np.genfromtxt(p, delimiter=",", names=True, invalid_raise=True)
+        except (ValueError, IndexError, UnicodeDecodeError) as exc:
+            raise ValueError(f"CSV {p} is not a numeric table with a header: {exc}") from None
+        names = data.dtype.names or ()
+        missing = [f for f in TRACE_FIELDS if f not in names]
         if missing:
-            raise ValueError(f"CSV {path} lacks columns {missing}")
-        return cls(*(np.atleast_1d(data[f]) for f in TRACE_FIELDS))
+            raise ValueError(f"CSV {p} lacks columns {missing}")
+        landing = None
+        if "landing" in names:
+            col = np.unique(np.atleast_1d(data["landing"]))
+            if col.size != 1 or not np.isfinite(col[0]) or col[0] != int(col[0]):
+                raise ValueError(f"CSV {p}: the landing column must hold one integer, got {col[:5]}")
+            landing = int(col[0])
+        try:
+            return cls(*(np.atleast_1d(data[f]) for f in TRACE_FIELDS), landing=landing)
+        except ValueError as exc:
+            raise ValueError(f"CSV {p}: {exc}") from None
 
     def to_csv(self, path: str | Path) -> None:
-        np.savetxt(
-            path,
-            np.column_stack([getattr(self, f) for f in TRACE_FIELDS]),
-            delimiter=",",
-            header=",".join(TRACE_FIELDS),
-            comments="",
-        )
+        """Write the trace as CSV (atomically), with a ``landing`` column if the index is known."""
+        cols = [getattr(self, f) for f in TRACE_FIELDS]
+        names = list(TRACE_FIELDS)
+        if self.landing is not None:
+            cols.append(np.full(self.t.shape, self.landing))
+            names.append("landing")
+        with atomic_open(path, "w") as f:
+            np.savetxt(f, np.column_stack(cols), delimiter=",", header=",".join(names), comments="")
+
+    def fingerprint(self) -> str:
+        """A digest of the samples: the same landing recorded twice has the same fingerprint."""
+        h = hashlib.blake2b(digest_size=16)
+        for f in TRACE_FIELDS:
+            h.update(getattr(self, f).tobytes())
+        return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -99,6 +138,11 @@ class LandingReport:
             above the pressure guard for less than ``min_braking_time``, e.g. the
             landing cut short by the end of life: its mean mu_b is then dominated
             by the observer's start-up transient).
+        valid: False when the trace failed the plausibility checks
+            (:mod:`monitor.trace_checks`, duplicates, landing order) and the pipeline
+            runs with ``on_invalid="skip"``: nothing was estimated from it (``energy``
+            0, ``mu_b``/``z`` NaN, no flag) and the brake's estimates are unchanged.
+        invalid_reason: what was wrong with the trace ("" when valid).
     """
 
     landing: int
@@ -113,20 +157,11 @@ class LandingReport:
     window_n: int
     expected_mu_b: float
     tested: bool = True
+    valid: bool = True
+    invalid_reason: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
-
-
-def _config(key: AircraftConfig | Scenario | str | int) -> AircraftConfig:
-    if isinstance(key, AircraftConfig):
-        return key
-    if isinstance(key, str) and "/" not in key:
-        for c in CONFIGS:
-            if c.name == key:
-                return c
-        raise ValueError(f"unknown configuration {key!r}; expected one of {[c.name for c in CONFIGS]}")
-    return get_scenario(key).config
 
 
 class HUMSPipeline:
@@ -141,6 +176,11 @@ class HUMSPipeline:
         min_braking_time: a landing enters the anomaly window only if it braked above
             the pressure guard for at least this long, s *(assumed: 2 s; the shortest
             full landings of the pool, heavy aircraft on dry asphalt, brake about 7 s)*.
+        on_invalid: what :meth:`process` does with an implausible trace (wrong units,
+            flipped sign, dropouts, negative energy, a landing fed twice or out of
+            order): ``"raise"`` (default) a ``ValueError`` saying what is wrong, or
+            ``"skip"``: return a report with ``valid=False`` and the reason, leaving the
+            brake's estimates and the anomaly window untouched.
     """
 
     def __init__(
@@ -151,10 +191,12 @@ class HUMSPipeline:
         gamma_f: float | None = None,
         detector_params: DetectorParams | None = None,
         min_braking_time: float = 2.0,
+        on_invalid: str = "raise",
     ):
-        if not (np.isfinite(min_braking_time) and min_braking_time >= 0):
-            raise ValueError(f"min_braking_time must be finite and >= 0 s, got {min_braking_time!r}")
-        self.min_braking_time = float(min_braking_time)
+        self.min_braking_time = check_number(self, "min_braking_time", 0, 1e4, value=min_braking_time)
+        if on_invalid not in ON_INVALID:
+            raise ValueError(f"on_invalid must be one of {ON_INVALID}, got {on_invalid!r}")
+        self.on_invalid = on_invalid
         self.model = model or ModelParams()
         self.observer = TorqueObserver(observer, self.model)
         self.detector = detector or AnomalyDetector.from_model(NominalWearModel.load(), detector_params)
@@ -163,11 +205,16 @@ class HUMSPipeline:
         self.reset()
 
     def reset(self, gamma: float = 0.0, c_e: float = 0.0, landings: int = 0) -> None:
-        """New brake (or a used one with a known maintenance record): clear the window."""
-        self.gamma = float(gamma)
-        self.c_e = float(c_e)
-        self.landings = int(landings)
+        """New brake (or a used one with a known maintenance record): clear the window.
+
+        ``gamma`` (Pa m) and ``c_e`` (J) must be finite and >= 0, ``landings`` an integer >= 0.
+        """
+        gamma = check_number(self, "gamma", 0, math.inf, value=gamma)
+        c_e = check_number(self, "c_e", 0, math.inf, value=c_e)
+        landings = check_number(self, "landings", 0, MAX_LANDINGS, integer=True, value=landings)
+        self.gamma, self.c_e, self.landings = float(gamma), float(c_e), int(landings)
         self.last_report: LandingReport | None = None
+        self._seen: dict[str, int] = {}
         self.detector.reset()
 
     @property
@@ -175,20 +222,47 @@ class HUMSPipeline:
         return rul_from_gamma(self.gamma, self.gamma_f)
 
     def process(
-        self, trace: SensorTrace | np.ndarray | Any, config: AircraftConfig | Scenario | str | int
+        self,
+        trace: SensorTrace | np.ndarray | Any,
+        config: AircraftConfig | Scenario | str | int,
+        landing: int | None = None,
     ) -> LandingReport:
         """Process one landing's trace (``SensorTrace``, array with the trace layout, or a
-        ``LandingResult``) flown in configuration ``config``; returns the report."""
+        ``LandingResult``) flown in configuration ``config``; returns the report.
+
+        ``landing`` (or the trace's own ``landing``) is the landing's 1-based index in the
+        brake's life, if known: it must be the next one (``self.landings + 1``). The trace is
+        checked first (:mod:`monitor.trace_checks`, and that it was not processed before);
+        an implausible one raises ``ValueError`` or, with ``on_invalid="skip"``, gives an
+        invalid report (see :class:`LandingReport`).
+        """
         if hasattr(trace, "trace") and hasattr(trace, "summary"):
             trace = trace.trace
         if not isinstance(trace, SensorTrace):
             trace = SensorTrace.from_array(trace)
-        cfg = _config(config)
+        cfg = get_config(config)
+        problem, counts = self._problem(trace, landing)
+        if problem is None:
+            est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
+            problem = energy_problem(est.energy, float(trace.t[-1] - trace.t[0]))
+            if problem is None and np.isfinite(est.mu_b_mean) and not 0.0 < est.mu_b_mean < 2.0:
+                problem = f"the estimated brake friction {est.mu_b_mean:.3g} is outside (0, 2): inconsistent channels"
+        if problem is not None:
+            if self.on_invalid == "raise":
+                raise ValueError(f"landing {self.landings + 1}: {problem}")
+            self.landings += int(counts)
+            nan = float("nan")
+            rep = LandingReport(
+                self.landings, self.rul, self.gamma, 0.0, nan, self.c_e, nan, -1, False,
+                int(self.detector.window_), nan, False, False, problem,
+            )  # fmt: skip
+            self.last_report = rep
+            return rep
         dt = trace.dt
-        est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, dt, cfg)
         self.gamma += float(archard_increment(trace.p_meas, trace.omega_meas, self.model.brake.effective_radius, dt))
         self.c_e += est.energy
         self.landings += 1
+        self._seen[trace.fingerprint()] = self.landings
         mu = est.mu_b_mean
         tested = bool(np.isfinite(mu) and est.n_guarded * dt >= self.min_braking_time)
         if tested:
@@ -212,3 +286,18 @@ class HUMSPipeline:
         )
         self.last_report = rep
         return rep
+
+    def _problem(self, trace: SensorTrace, landing: int | None) -> tuple[str | None, bool]:
+        """(what is wrong with the trace or None, whether a skipped landing still counts as flown)."""
+        if landing is not None:
+            landing = check_number(self, "landing", 1, MAX_LANDINGS, integer=True, value=landing)
+        if trace.landing is not None and landing is not None and trace.landing != landing:
+            return f"the trace says landing {trace.landing}, the caller {landing}", False
+        index = landing if landing is not None else trace.landing
+        previous = self._seen.get(trace.fingerprint())
+        if previous is not None:
+            return f"this trace was already processed as landing {previous} (duplicate)", False
+        if index is not None and index != self.landings + 1:
+            order = "out of order" if index <= self.landings else "landings missing"
+            return f"landing {index} arrives after landing {self.landings} ({order})", False
+        return trace_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model), True

@@ -5,6 +5,9 @@ The wrapper records the BCU measurements of every control instant
 whatever chooses the actions (PID, random, an SB3 agent), runs
 :class:`monitor.HUMSPipeline` at the end of every landing and puts the
 landing report into ``info["hums"]`` (a dict, see :class:`monitor.LandingReport`).
+A landing cut short before it ended (a ``TimeLimit`` outside this wrapper, a
+``reset()`` mid-landing) is processed at that reset, its report in the reset's
+``info["hums_interrupted"]``, so that the estimated wear follows the true wear.
 
 The pipeline follows the brake: a new brake (``reset(seed=...)``, a new
 profile, end-of-life replacement) restarts it from gamma = 0, c_e = 0 with an
@@ -58,6 +61,7 @@ class HUMSWrapper(gym.Wrapper):
         self._rows: list[tuple[float, float, float, float]] = []
         self._brake_id: int | None = None
         self._health = np.array([1.0, 0.0], dtype=np.float32)
+        self._open = False  # a landing is being recorded and was not processed yet
 
     # ---- helpers ----------------------------------------------------------------------
     def _record(self) -> None:
@@ -82,26 +86,34 @@ class HUMSWrapper(gym.Wrapper):
             return obs
         return np.concatenate([np.asarray(obs, dtype=np.float32), self._health]).astype(np.float32)
 
+    def _process(self) -> dict[str, Any]:
+        """The HUMS report of the landing recorded so far."""
+        camp = self.env.unwrapped.campaign
+        rows = np.array(self._rows)
+        rep = self.pipeline.process(SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]), camp.scenario.config)
+        mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
+        self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
+        self._open = False
+        return rep.to_dict()
+
     # ---- gym API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        # a landing cut short (e.g. by an outer TimeLimit) still wore the brake: the monitor sees it too
+        cut = self._process() if self._open and len(self._rows) >= 2 else None
         obs, info = self.env.reset(seed=seed, options=options)
+        if cut is not None:
+            info = {**info, "hums_interrupted": cut}
         self._sync_brake()
         self._rows = []
         self._record()
+        self._open = True
         return self._obs(obs), info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._record()
         if terminated or truncated:
-            camp = self.env.unwrapped.campaign
-            rows = np.array(self._rows)
-            rep = self.pipeline.process(
-                SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]), camp.scenario.config
-            )
             info = dict(info)
-            info["hums"] = rep.to_dict()
-            mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
-            self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
-            self._brake_id = id(camp.brake)
+            info["hums"] = self._process()
+            self._brake_id = id(self.env.unwrapped.campaign.brake)
         return self._obs(obs), reward, terminated, truncated, info

@@ -301,3 +301,240 @@ def test_copied_vector_env_continues_bit_identically(how, at):
     # the copy steps its own arrays, not the original's
     for e in twin.unwrapped.envs:
         assert any(e.campaign.state.base is b for b in (twin.unwrapped.S,))
+
+
+# ---- 5. the monitor refuses implausible traces ------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def pid_life_traces():
+    """Six PID landings of one nominal brake (fast path): (trace array, config name)."""
+    from baselines.fastpath import simulate_landing
+    from brake_env.landing import BrakeCampaign
+
+    camp = BrakeCampaign()
+    rng = np.random.default_rng(3)
+    out = []
+    for _ in range(6):
+        res = simulate_landing(camp, rng)
+        out.append((res.trace[:, :4].copy(), res.summary["config"]))
+    return out
+
+
+def _bad_variants(tr):
+    t, v, w, p = (tr[:, k].copy() for k in range(4))
+    drop = tr.copy()
+    k0 = len(t) // 3
+    drop[k0 : k0 + 20, 1:] = 0.0  # 0.2 s of all-zero samples
+    return {
+        "pressure in bar": np.column_stack([t, v, w, p / 1e5]),
+        "pressure in psi": np.column_stack([t, v, w, p / 6894.76]),
+        "pressure sign flipped": np.column_stack([t, v, w, -p]),
+        "time in ms": np.column_stack([t * 1000, v, w, p]),
+        "omega in rpm": np.column_stack([t, v, w * 60 / (2 * np.pi), p]),
+        "speed in km/h": np.column_stack([t, v * 3.6, w, p]),
+        "0.2 s dropout": drop,
+    }
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "pressure in bar",
+        "pressure in psi",
+        "pressure sign flipped",
+        "time in ms",
+        "omega in rpm",
+        "speed in km/h",
+        "0.2 s dropout",
+    ],
+)
+def test_pipeline_rejects_implausible_traces_and_keeps_its_state(pid_life_traces, case):
+    from monitor import HUMSPipeline
+
+    pipe = HUMSPipeline()
+    tr, cfg = pid_life_traces[0]
+    bad = _bad_variants(tr)[case]
+    with pytest.raises(ValueError):
+        pipe.process(bad, cfg)
+    assert pipe.landings == 0 and pipe.gamma == 0.0 and pipe.c_e == 0.0
+    skip = HUMSPipeline(on_invalid="skip")
+    rep = skip.process(bad, cfg)
+    assert not rep.valid and rep.invalid_reason and not rep.flag and rep.energy == 0.0
+    assert skip.gamma == 0.0 and skip.rul == 1.0 and skip.landings == 1
+    rep = skip.process(tr, cfg)  # the next good landing is processed normally
+    assert rep.valid and rep.gamma > 0 and rep.landing == 2
+
+
+def test_pipeline_rejects_duplicates_and_out_of_order_landings(pid_life_traces):
+    from monitor import HUMSPipeline
+    from monitor.pipeline import SensorTrace
+
+    pipe = HUMSPipeline()
+    (t0, c0), (t1, c1) = pid_life_traces[:2]
+    pipe.process(t0, c0)
+    with pytest.raises(ValueError, match="duplicate"):
+        pipe.process(t0, c0)
+    assert pipe.landings == 1
+    with pytest.raises(ValueError, match="out of order"):
+        pipe.process(t1, c1, landing=1)
+    a = SensorTrace.from_array(t1)
+    late = SensorTrace(a.t, a.v_meas, a.omega_meas, a.p_meas, landing=5)
+    with pytest.raises(ValueError, match="missing"):
+        pipe.process(late, c1)
+    rep = pipe.process(t1, c1, landing=2)
+    assert rep.valid and rep.landing == 2
+    skip = HUMSPipeline(on_invalid="skip")
+    skip.process(t0, c0)
+    rep = skip.process(t0, c0)
+    assert not rep.valid and "duplicate" in rep.invalid_reason and skip.landings == 1
+
+
+def test_every_good_pid_landing_passes_the_checks(pid_life_traces):
+    from monitor import HUMSPipeline
+
+    pipe = HUMSPipeline()
+    for k, (tr, cfg) in enumerate(pid_life_traces, start=1):
+        assert pipe.process(tr, cfg, landing=k).valid
+
+
+def test_detector_and_pipeline_reset_reject_impossible_values():
+    from monitor import AnomalyDetector, HUMSPipeline
+
+    det = AnomalyDetector.from_model()
+    for c_e, mu in [(-1e12, 0.37), (np.nan, 0.37), (1e7, -0.1), (1e7, np.inf)]:
+        with pytest.raises(ValueError):
+            det.update(c_e, mu)
+    pipe = HUMSPipeline()
+    for kw in [dict(gamma=-1.0), dict(c_e=-1e12), dict(landings=1.5), dict(landings=True), dict(gamma=np.nan)]:
+        with pytest.raises(ValueError):
+            pipe.reset(**kw)
+    pipe.reset(landings=np.int64(3))
+    assert pipe.landings == 3
+
+
+def test_sensor_trace_from_csv_errors(tmp_path):
+    from monitor.pipeline import SensorTrace
+
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    for path in (empty, tmp_path / "missing.csv", tmp_path):
+        with pytest.raises(ValueError):
+            SensorTrace.from_csv(path)
+    (tmp_path / "junk.csv").write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ValueError):
+        SensorTrace.from_csv(tmp_path / "junk.csv")
+
+
+def test_observer_accepts_a_configuration_name(pid_life_traces):
+    from monitor import TorqueObserver
+
+    tr, cfg = pid_life_traces[0]
+    obs = TorqueObserver()
+    a = obs.estimate(tr[:, 1], tr[:, 2], tr[:, 3], 0.01, cfg)
+    b = obs.estimate(tr[:, 1], tr[:, 2], tr[:, 3], 0.01, brake_env.get_scenario(f"{cfg}/ice"))
+    assert a.energy == b.energy
+
+
+def test_interrupted_landing_reaches_the_monitor():
+    from monitor.wrappers import HUMSWrapper
+
+    env = gym.wrappers.TimeLimit(HUMSWrapper(AircraftBrakeEnv(scenario="heavy/wet_asphalt")), max_episode_steps=400)
+    env.reset(seed=0)
+    for _ in range(400):
+        _, _, te, tr, info = env.step(np.full(1, -0.5, np.float32))
+        if te or tr:
+            break
+    assert tr and "hums" not in info  # TimeLimit outside the monitor: it did not see the end
+    _, info = env.reset()
+    rep = info["hums_interrupted"]
+    assert rep["landing"] == 1 and rep["gamma"] > 0
+    true = env.unwrapped.brake_state
+    assert true.landings == 1 and rep["rul"] == pytest.approx(true.rul, abs=2e-3)
+
+
+# ---- 6. configuration values ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "cls, kw",
+    [
+        ("SimulationParams", dict(wear_weight=float("nan"))),
+        ("SimulationParams", dict(wear_weight=float("inf"))),
+        ("SimulationParams", dict(lock_penalty=-1.0)),
+        ("SimulationParams", dict(substeps=True)),
+        ("SimulationParams", dict(substeps=2.0)),
+        ("SimulationParams", dict(lock_slip=1.5)),
+        ("SimulationParams", dict(max_time=0.0)),
+        ("WheelParams", dict(radius=-0.28)),
+        ("WheelParams", dict(load_share=1.2)),
+        ("ActuatorParams", dict(natural_frequency=float("nan"))),
+        ("ActuatorParams", dict(dead_band_current=0.05)),
+        ("ActuatorParams", dict(delay=-0.01)),
+        ("BrakeParams", dict(mu_phase_breaks=(0.5, 0.4, 0.9))),
+        ("BrakeParams", dict(mu_landing_scatter=float("nan"))),
+        ("SensorParams", dict(pressure_noise=-1.0)),
+        ("AeroParams", dict(air_density=0.0)),
+        ("ThrustParams", dict(static_idle_thrust="800")),
+    ],
+)
+def test_parameter_dataclasses_reject_bad_values_naming_the_field(cls, kw):
+    from brake_env import params
+
+    field = next(iter(kw))
+    with pytest.raises(ValueError, match=field):
+        getattr(params, cls)(**kw)
+
+
+def test_env_and_detector_arguments_are_validated():
+    from monitor import DetectorParams
+
+    for kw in [dict(wear_weight=float("nan")), dict(wear_weight=float("inf")), dict(substeps=0)]:
+        with pytest.raises(ValueError):
+            AircraftBrakeEnv(**kw)
+    for kw in [dict(window=True), dict(window=1.5), dict(window=0), dict(alpha=2.0), dict(power=float("nan"))]:
+        with pytest.raises(ValueError):
+            DetectorParams(**kw)
+    assert DetectorParams(window=np.int64(3)).window == 3
+    assert type(SimulationParams(substeps=np.int64(5)).substeps) is int
+
+
+def test_absurd_brake_state_is_refused_before_the_campaign_changes():
+    env = AircraftBrakeEnv(profile="faulty")
+    env.reset(seed=0)
+    before = env.brake_state
+    bad = {**before.to_dict(), "landings": 10**400}
+    with pytest.raises(ValueError):
+        env.reset(options={"brake_state": bad})
+    assert env.brake_state == before
+    env.reset()  # later resets still work
+    env.step(np.zeros(1, np.float32))
+
+
+def test_brake_state_load_errors(tmp_path):
+    for name, content in [
+        ("nonutf8.json", b"\xff\xfe{"),
+        ("nested.json", b"[" * 100_000 + b"]" * 100_000),
+        ("truncated.json", b'{"format": "aircraft-brake-gym/brake-state", "ver'),
+        ("list.json", b"[1, 2]"),
+    ]:
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(ValueError):
+            BrakeState.load(tmp_path / name)
+    with pytest.raises(ValueError, match="does not exist"):
+        BrakeState.load(tmp_path / "missing.json")
+    with pytest.raises(ValueError, match="folder"):
+        BrakeState.load(tmp_path)
+
+
+def test_numpy_integer_seeds_match_in_single_and_vector_env():
+    a = AircraftBrakeEnv()
+    o1, _ = a.reset(seed=np.int64(7))
+    o2, _ = AircraftBrakeEnv().reset(seed=7)
+    assert np.array_equal(o1, o2)
+    venv = AircraftBrakeVectorEnv(2)
+    ov, _ = venv.reset(seed=np.int64(7))
+    assert np.array_equal(ov[0], o1)
+    for bad in (-1, True, 1.5):
+        with pytest.raises(ValueError):
+            AircraftBrakeEnv().reset(seed=bad)

@@ -1,0 +1,92 @@
+"""Plausibility checks of a recorded landing trace before the HUMS estimates anything from it.
+
+A trace in the wrong units or with a broken channel does not fail loudly by
+itself: pressure in bar gives a NaN friction and no test, a flipped pressure
+sign makes the wear decrease, time in milliseconds ends the brake's life in one
+landing. :func:`trace_problem` returns what is wrong with a trace, or ``None``;
+:class:`monitor.HUMSPipeline` raises it as a ``ValueError`` or, with
+``on_invalid="skip"``, marks the landing invalid in its report.
+
+The bounds are wide physical limits of the BCU's signals (SI: s, m/s, rad/s,
+Pa), not tuned to the simulator: a trace of a real aircraft of the paper's
+class passes them with a large margin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brake_env.params import ModelParams
+
+DT_RANGE = (1e-4, 0.1)
+"""Plausible BCU sample interval, s (10 kHz to 10 Hz)."""
+
+SPEED_RANGE = (-3.0, 150.0)
+"""Plausible measured ground speed, m/s (noise allows a little below 0)."""
+
+WHEEL_SPEED_MIN = -30.0
+"""Lowest plausible measured wheel speed, rad/s (sensor noise)."""
+
+MAX_SPEED_STEP = 3.0
+"""Largest plausible change of v_meas between two samples beyond what 2 g of deceleration gives, m/s."""
+
+MAX_WHEEL_ACCEL = 2.0e4
+"""Largest plausible wheel deceleration, rad/s^2 (a wheel locking under full torque: about 6e3)."""
+
+PRESSURE_UNIT_FLOOR = 2.0e4
+"""A trace whose largest |P_meas| is above 0 but below this (0.2 bar) is in another unit
+(bar, psi, MPa): the pressure sensor's noise alone exceeds it in pascals."""
+
+ENERGY_SLACK_PER_S = 500.0
+"""Tolerated negative E_b_hat per second of landing, W (observer noise with the brake released)."""
+
+
+def trace_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
+    """What makes the trace (columns t, v_meas, omega_meas, p_meas) implausible, or ``None``."""
+    dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
+    if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
+        return (
+            f"sample interval {dt:g} s is outside {DT_RANGE[0]:g}-{DT_RANGE[1]:g} s: the time column must be in seconds"
+        )
+    vmin, vmax = float(v.min()), float(v.max())
+    if vmax > SPEED_RANGE[1] or vmin < SPEED_RANGE[0]:
+        return (
+            f"v_meas spans {vmin:.3g}..{vmax:.3g}, outside {SPEED_RANGE[0]:g}..{SPEED_RANGE[1]:g} m/s: "
+            "the ground speed must be in m/s"
+        )
+    r = model.wheel.radius
+    w_max = 1.5 * max(vmax, 1.0) / (0.7 * r) + 30.0
+    if float(w.max()) > w_max or float(w.min()) < WHEEL_SPEED_MIN:
+        return (
+            f"omega_meas spans {w.min():.3g}..{w.max():.3g}, implausible for a {r} m wheel at up to "
+            f"{vmax:.3g} m/s: the wheel speed must be in rad/s"
+        )
+    dv = float(np.abs(np.diff(v)).max())
+    if dv > MAX_SPEED_STEP + 20.0 * dt:
+        k = int(np.abs(np.diff(v)).argmax())
+        return f"v_meas jumps by {dv:.3g} m/s between samples {k} and {k + 1} (dropout or corrupt samples)"
+    dw = float(np.abs(np.diff(w)).max())
+    if dw > MAX_WHEEL_ACCEL * dt + 30.0:
+        k = int(np.abs(np.diff(w)).argmax())
+        return f"omega_meas jumps by {dw:.3g} rad/s between samples {k} and {k + 1} (dropout or corrupt samples)"
+    p_max = model.actuator.max_pressure
+    peak = float(np.abs(p).max())
+    if 0.0 < peak < PRESSURE_UNIT_FLOOR:
+        return (
+            f"|p_meas| never exceeds {peak:.3g}: the brake pressure must be in Pa (bar, psi or MPa given?); "
+            "the pressure sensor's noise alone is larger in pascals"
+        )
+    if float(p.max()) > 2.0 * p_max:
+        return f"p_meas reaches {p.max():.3g} Pa, above twice P_max = {p_max:.3g} Pa: the pressure must be in Pa"
+    if float(p.min()) < -0.1 * p_max:
+        return f"p_meas falls to {p.min():.3g} Pa: the pressure is negative (sign flipped?)"
+    return None
+
+
+def energy_problem(energy: float, duration: float) -> str | None:
+    """Whether the landing's estimated brake energy is physically impossible (negative)."""
+    if not np.isfinite(energy):
+        return "the estimated brake energy is not finite"
+    if energy < -(ENERGY_SLACK_PER_S * duration + 1e4):
+        return f"the estimated brake energy is negative ({energy:.3g} J): inconsistent speed and pressure channels"
+    return None
