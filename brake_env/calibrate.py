@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_write_text
 from .lifetime import lifetime_length
 from .wear import DegradationProfile
 
@@ -118,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"fault inputs differ: shipped {old['faulty']}, code {DEFAULT_FAULT}")
         return 0 if worst < 1e-9 and same_inputs else 1
     out = args.out or _cal_path()
-    out.write_text(text)
+    atomic_write_text(out, text)
     print(text)
     return 0
 

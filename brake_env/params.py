@@ -228,6 +228,8 @@ def select_scenarios(spec: str | None) -> tuple[Scenario, ...]:
     """Scenarios from a comma-separated list of names, config or runway names, or ``all``."""
     if spec is None or spec == "all":
         return SCENARIOS
+    if not isinstance(spec, str) or not spec.strip(" ,"):
+        raise ValueError(f"empty scenario selection {spec!r}: give 'all' or comma-separated names")
     out: list[Scenario] = []
     for part in (p.strip() for p in spec.split(",") if p.strip()):
         if "/" in part or part.isdigit():

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .files import atomic_open
+
 
 def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float) -> np.ndarray:
     """RGB image (H, W, 3) uint8 of the landing so far; history rows (t, v, omega r, slip, P bar)."""
@@ -57,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         obs, _, te, tr, info = env.step(pid(obs))
         if te or tr:
             break
-    matplotlib.image.imsave(args.out, env.render())
+    with atomic_open(args.out, "wb") as f:
+        matplotlib.image.imsave(f, env.render(), format="png")
     print(f"{args.out}: {args.scenario}, {info['landing']['stopping_distance_m']:.1f} m")
     return 0
 

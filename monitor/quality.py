@@ -17,11 +17,12 @@ optionally writes JSON. Targets (issue 3): |mean mu_b error| <= 0.01 and
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from brake_env.files import atomic_write_text, write_json
 
 MU_TOL = 0.01
 E_TOL = 0.03
@@ -103,9 +104,9 @@ def main(argv: list[str] | None = None) -> int:
     t = table(rows)
     print(t)
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1) + "\n")
+        write_json(args.json, rows, indent=1)
     if args.markdown:
-        args.markdown.write_text(t + "\n")
+        atomic_write_text(args.markdown, t + "\n")
     ok = all(abs(r["mu_b_err"]) <= MU_TOL and abs(r["E_err_rel"]) <= E_TOL for r in rows)
     return 0 if ok else 1
 

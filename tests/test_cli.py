@@ -87,7 +87,8 @@ def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
     args = ["--timesteps", "256", "--n-envs", "2", "--out", str(out), "--normalize", "--scenarios", "light/dry_asphalt"]
     assert train_main([*args, "--no-progress"]) == 0
     assert (out / "vecnormalize.pkl").exists()
-    act, _ = load_policy(str(out / "model.zip"))
+    act = load_policy(str(out / "model.zip"))
+    assert act.action_mode == "direct" and act.normalization_file == out / "vecnormalize.pkl"
     o = np.array([1.0, 1.0, 0.0, 0.0, -1.0], np.float32)
     assert not np.array_equal(act.normalize(o), o)
     assert act(o).shape == (1,)

@@ -28,6 +28,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from brake_env.files import write_json
+
 VECTOR_SIZES = (16, 256, 1024, 4096)
 STEP_ACTION = -1.0
 """Constant action of the step-rate figures: brake released, so no landing ends during the
@@ -616,9 +618,7 @@ def main(argv: list[str] | None = None) -> int:
             "quick": args.quick,
             "results": [asdict(f) for f in figs],
         }
-        with open(args.json, "w") as f:
-            json.dump(doc, f, indent=2)
-            f.write("\n")
+        write_json(args.json, doc)
     return 0
 
 

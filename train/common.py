@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import csv
-import json
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from brake_env import ENV_ID
+from brake_env.files import atomic_open, write_json
 
 ACTION_MODES = ("direct", "slip", "residual")
 
@@ -30,62 +31,191 @@ def make_env(action_mode: str = "direct", **env_kwargs) -> gym.Env:
     return env
 
 
+SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+"""The Stable-Baselines3 algorithms the tools train and load."""
+
+BUILTIN_POLICIES = ("pid", "zero", "full", "random")
+
+
+@dataclass
+class Policy:
+    """A controller for the tools: ``policy(obs) -> action`` plus what it needs to run correctly.
+
+    Attributes:
+        name: the spec it was loaded from (``pid``, ``random``, a model path, ...).
+        action_mode: the env action mode it acts in (``direct``, ``slip``, ``residual``).
+        act: the action function.
+        reset: called at the start of every landing (the PID clears its state).
+        model: the SB3 model, for batched predictions (None for the built-in policies).
+        normalize: the observation normalization the model was trained with (identity if none).
+        normalization_file: where that normalization came from (None if none).
+    """
+
+    name: str
+    action_mode: str
+    act: Callable[[np.ndarray], np.ndarray]
+    reset: Callable[[], None] = lambda: None
+    model: Any = None
+    normalize: Callable[[np.ndarray], np.ndarray] = np.asarray
+    normalization_file: Path | None = None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.act(obs)
+
+
 def load_policy(
-    spec: str, algo: str | None = None, seed: int = 0
-) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[], None]]:
-    """(policy, reset) for ``pid``, ``zero`` (brake released), ``full``, ``random`` or an SB3 ``.zip``."""
-    from baselines import PIDPolicy
+    spec: str,
+    algo: str | None = None,
+    seed: int = 0,
+    action_mode: str | None = None,
+    vecnormalize: str | Path | None = None,
+) -> Policy:
+    """The policy ``pid``, ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
 
-    if spec == "pid":
-        p = PIDPolicy()
-        return p, p.reset
-    if spec == "zero":
-        return (lambda o: np.full(1, -1.0, np.float32)), (lambda: None)
-    if spec == "full":
-        return (lambda o: np.ones(1, np.float32)), (lambda: None)
-    if spec == "random":
+    For a model trained by ``brake-train``, the algorithm, action mode and observation
+    normalization come from its metadata (``model.json`` beside the ``.zip``); an explicit
+    ``algo``/``action_mode``/``vecnormalize`` that contradicts it raises ``ValueError``. The
+    normalization file is used only when the metadata says the model was trained with one; it
+    is looked for beside the model (``vecnormalize.pkl``, brake-train and SB3) and in the
+    model's sub-folders (RL Zoo's ``<env-id>/vecnormalize.pkl``), or given as ``vecnormalize``.
+    A model without metadata (RL Zoo, plain SB3) needs ``algo`` and ``action_mode``; a
+    normalization file found for it is applied and named in :attr:`Policy.normalization_file`.
+    The PID acts in the direct mode only.
+    """
+    if action_mode is not None and action_mode not in ACTION_MODES:
+        raise ValueError(f"unknown action mode {action_mode!r}; expected one of {ACTION_MODES}")
+    if spec in BUILTIN_POLICIES:
+        if vecnormalize is not None:
+            raise ValueError(f"--vecnormalize applies to SB3 models, not to the {spec!r} policy")
+        if spec == "pid":
+            from baselines import PIDPolicy
+
+            if action_mode not in (None, "direct"):
+                raise ValueError("the PID outputs the servo current: it runs in the direct action mode only")
+            p = PIDPolicy()
+            return Policy("pid", "direct", p, p.reset)
+        mode = action_mode or "direct"
+        if spec == "zero":
+            return Policy(spec, mode, lambda o: np.full(1, -1.0, np.float32))
+        if spec == "full":
+            return Policy(spec, mode, lambda o: np.ones(1, np.float32))
         rng = np.random.default_rng(seed)
-        return (lambda o: rng.uniform(-1, 1, 1).astype(np.float32)), (lambda: None)
+        return Policy(spec, mode, lambda o: rng.uniform(-1, 1, 1).astype(np.float32))
     path = Path(spec)
-    if path.suffix == ".zip" and path.exists():
-        import stable_baselines3 as sb3
+    if path.suffix != ".zip" or not path.is_file():
+        raise ValueError(f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)} or the path of an SB3 model .zip")
+    return _load_sb3(path, algo, action_mode, vecnormalize)
 
-        algo = (algo or _algo_from_meta(path)).upper()
-        if not hasattr(sb3, algo):
-            raise ValueError(f"unknown SB3 algorithm {algo!r}")
+
+def read_model_meta(path: Path) -> dict[str, Any] | None:
+    """The ``model.json`` metadata beside an SB3 ``.zip`` (None if there is none)."""
+    from brake_env.files import read_json_file
+
+    meta_path = path.with_suffix(".json")
+    if not meta_path.exists():
+        return None
+    meta = read_json_file(meta_path, "model metadata")
+    if not isinstance(meta, dict):
+        raise ValueError(f"model metadata {meta_path} is not a JSON object")
+    return meta
+
+
+def _load_sb3(path: Path, algo: str | None, action_mode: str | None, vecnormalize: str | Path | None) -> Policy:
+    import zipfile
+
+    import stable_baselines3 as sb3
+
+    meta = read_model_meta(path)
+    if meta is not None:
+        m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
+        if not isinstance(m_algo, str) or m_algo.upper() not in SB3_ALGOS:
+            raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")
+        if m_mode not in ACTION_MODES:
+            raise ValueError(f"{path.with_suffix('.json')}: unknown action mode {m_mode!r}")
+        if not isinstance(m_norm, bool):
+            raise ValueError(f"{path.with_suffix('.json')}: 'normalize' must be true or false, got {m_norm!r}")
+        if algo is not None and algo.upper() != m_algo.upper():
+            raise ValueError(f"--algo {algo} contradicts the model's metadata (trained with {m_algo})")
+        if action_mode is not None and action_mode != m_mode:
+            raise ValueError(f"--action-mode {action_mode} contradicts the model's metadata (trained in {m_mode})")
+        if vecnormalize is not None and not m_norm:
+            raise ValueError("--vecnormalize given, but the model's metadata says it was trained without normalization")
+        algo, action_mode = m_algo, m_mode
+        norm_file = _find_vecnormalize(path, vecnormalize, required=m_norm) if m_norm else None
+    else:
+        if algo is None or action_mode is None:
+            raise ValueError(
+                f"{path} has no metadata ({path.with_suffix('.json').name}): give its algorithm and action mode "
+                "(--algo, --action-mode)"
+            )
+        norm_file = _find_vecnormalize(path, vecnormalize, required=False)
+    algo = algo.upper()
+    if algo not in SB3_ALGOS:
+        raise ValueError(f"unknown SB3 algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"{path} is not a zip file (truncated or not an SB3 model)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            if "data" not in z.namelist():
+                raise ValueError(f"{path} is a zip but not an SB3 model (no 'data' entry)")
         model = getattr(sb3, algo).load(path, device="cpu")
-        norm = _obs_normalizer(path.with_name("vecnormalize.pkl"))
+    except ValueError:
+        raise
+    except Exception as exc:  # SB3 raises many kinds on a corrupt or foreign archive
+        raise ValueError(f"cannot load {path} as an SB3 {algo} model: {type(exc).__name__}: {exc}") from None
+    env = make_env(action_mode)
+    if model.observation_space.shape != env.observation_space.shape:
+        raise ValueError(
+            f"{path} expects observations of shape {model.observation_space.shape}, but the {action_mode} "
+            f"mode env gives {env.observation_space.shape}"
+        )
+    normalize = _normalizer(norm_file, env) if norm_file is not None else (lambda o: o)
 
-        def act(o):
-            return model.predict(norm(o), deterministic=True)[0]
+    def act(o):
+        return model.predict(normalize(o), deterministic=True)[0]
 
-        act.model = model  # lets brake-eval batch the predictions over scenarios
-        act.normalize = norm
-        return act, (lambda: None)
-    raise ValueError(f"unknown policy {spec!r}: use pid, zero, full, random or a path to an SB3 .zip")
+    return Policy(str(path), action_mode, act, lambda: None, model, normalize, norm_file)
 
 
-def _obs_normalizer(path: Path) -> Callable[[np.ndarray], np.ndarray]:
-    """The observation normalization a ``VecNormalize`` saved at training (identity if none)."""
-    if not path.exists():
-        return lambda o: o
-    import pickle
+def _find_vecnormalize(path: Path, given: str | Path | None, required: bool) -> Path | None:
+    """The VecNormalize statistics of a model: given, beside it, or in one sub-folder (RL Zoo)."""
+    if given is not None:
+        g = Path(given)
+        if not g.is_file():
+            raise ValueError(f"--vecnormalize {g} is not a file")
+        return g
+    beside = path.with_name("vecnormalize.pkl")
+    if beside.is_file():
+        return beside
+    nested = sorted(path.parent.glob("*/vecnormalize.pkl"))
+    if len(nested) == 1:
+        return nested[0]
+    if len(nested) > 1:
+        raise ValueError(
+            f"several normalization files for {path}: {[str(n) for n in nested]}; pick one with --vecnormalize"
+        )
+    if required:
+        raise ValueError(
+            f"{path} was trained with VecNormalize, but no vecnormalize.pkl is beside it or in a sub-folder: "
+            "give it with --vecnormalize"
+        )
+    return None
 
-    with path.open("rb") as f:
-        vn = pickle.load(f)
-    rms, clip, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+
+def _normalizer(file: Path, env: gym.Env) -> Callable[[np.ndarray], np.ndarray]:
+    """The observation normalization saved by ``VecNormalize.save`` (SB3's own loader and arithmetic)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    try:
+        vn = VecNormalize.load(str(file), DummyVecEnv([lambda: env]))
+    except Exception as exc:
+        raise ValueError(f"cannot load the normalization statistics {file}: {type(exc).__name__}: {exc}") from None
+    vn.training = False
 
     def norm(o):
-        return np.clip((o - rms.mean) / np.sqrt(rms.var + eps), -clip, clip).astype(np.float32)
+        return vn.normalize_obs(np.asarray(o, np.float32)).astype(np.float32)
 
     return norm
-
-
-def _algo_from_meta(path: Path) -> str:
-    meta = path.with_suffix(".json")
-    if meta.exists():
-        return json.loads(meta.read_text()).get("algo", "PPO")
-    return "PPO"
 
 
 def write_outputs(
@@ -95,17 +225,19 @@ def write_outputs(
     csv_path: Path | None,
     extra: dict | None = None,
 ) -> None:
+    """The records and summary as JSON, the records as CSV (each file written atomically)."""
     if json_path:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(
-            json.dumps({**(extra or {}), "records": list(records), "summary": summary}, indent=2) + "\n"
-        )
+        write_json(json_path, {**(extra or {}), "records": list(records), "summary": summary})
     if csv_path and records:
-        csv_path.parent.mkdir(parents=True, exist_ok=True)
-        with csv_path.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(records[0]))
-            w.writeheader()
-            w.writerows(records)
+        write_csv(csv_path, records)
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """Rows of dicts as CSV (the first row's keys are the columns), written atomically."""
+    with atomic_open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
 
 
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, str]]) -> str:

@@ -7,7 +7,6 @@ locks, brake energy, Archard wear and its share of the brake's life.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ import numpy as np
 from brake_env.params import select_scenarios
 from brake_env.wear import calibration
 
+from . import cli
 from .common import ACTION_MODES, load_policy, make_env, markdown_table, write_outputs
 
 COLUMNS = [
@@ -85,22 +85,25 @@ def evaluate(
     scenarios: str = "all",
     seed: int = 0,
     algo: str | None = None,
-    action_mode: str = "direct",
+    action_mode: str | None = None,
     profile: str = "nominal",
     progress: bool = False,
+    vecnormalize: str | Path | None = None,
 ) -> tuple[list[dict], dict]:
     """One landing per scenario, each on a fresh brake reset with ``seed``; returns (records, summary).
 
-    SB3 models in the direct action mode run all scenarios in the batched vector env (one
-    ``predict`` call per step for all of them); everything else runs the single env.
+    The policy is loaded with :func:`train.common.load_policy`: an SB3 model runs in the action
+    mode and with the normalization its metadata records (``algo``/``action_mode``/``vecnormalize``
+    only confirm it, or give it for a model without metadata). SB3 models in the direct action
+    mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
+    them); everything else runs the single env.
     """
     scs = select_scenarios(scenarios)
-    act, reset_policy = load_policy(policy, algo, seed)
-    model = getattr(act, "model", None)
-    if model is not None and action_mode == "direct":
-        records = _evaluate_batched(model, act.normalize, scs, seed, profile)
+    pol = load_policy(policy, algo, seed, action_mode, vecnormalize)
+    if pol.model is not None and pol.action_mode == "direct":
+        records = _evaluate_batched(pol.model, pol.normalize, scs, seed, profile)
         return records, summarize(records)
-    env = make_env(action_mode)
+    env = make_env(pol.action_mode)
     gamma_f = float(calibration()["gamma_f"])
     records: list[dict[str, Any]] = []
     it = scs
@@ -110,9 +113,9 @@ def evaluate(
         it = tqdm(scs, desc=f"brake-eval {policy}", unit="landing", file=sys.stderr)
     for sc in it:
         obs, _ = env.reset(seed=seed, options={"scenario": sc.name, "profile": profile})
-        reset_policy()
+        pol.reset()
         while True:
-            obs, _, te, tr, info = env.step(act(obs))
+            obs, _, te, tr, info = env.step(pol(obs))
             if te or tr:
                 break
         records.append(_record(sc, info["landing"], gamma_f))
@@ -121,43 +124,64 @@ def evaluate(
 
 
 def summarize(records: list[dict]) -> dict[str, Any]:
-    def mean(k):
-        return float(np.mean([r[k] for r in records]))
+    """Counts and means over the records.
 
+    Stopping distance and time are averaged over the **stopped** landings only (a locked or
+    time-limited landing has no stopping distance; they are counted in ``n_locked`` and
+    ``n_time_limit``); ``landings_per_brake_equivalent`` is given only when every landing stopped.
+    """
+    if not records:
+        raise ValueError("no landings to summarize")
+
+    def mean(k, rs=records):
+        return float(np.mean([r[k] for r in rs])) if rs else None
+
+    stopped = [r for r in records if r["stopped"]]
+    life = mean("life_used_pct")
     return {
         "n_scenarios": len(records),
-        "n_stopped": sum(r["stopped"] for r in records),
+        "n_stopped": len(stopped),
         "n_locked": sum(r["locked"] for r in records),
+        "n_time_limit": sum(r["end_reason"] == "time_limit" for r in records),
         "n_overrun": sum(r["overrun"] for r in records),
+        "mean_stopping_distance_m": mean("stopping_distance_m", stopped),
+        "mean_stopping_time_s": mean("stopping_time_s", stopped),
         **{
             f"mean_{k}": mean(k)
-            for k in (
-                "stopping_distance_m",
-                "stopping_time_s",
-                "slip_rmse",
-                "peak_slip",
-                "brake_energy_J",
-                "wear_gamma",
-                "life_used_pct",
-                "return",
-            )
+            for k in ("slip_rmse", "peak_slip", "brake_energy_J", "wear_gamma", "life_used_pct", "return")
         },
-        "landings_per_brake_equivalent": 100.0 / mean("life_used_pct") if mean("life_used_pct") > 0 else None,
+        "landings_per_brake_equivalent": 100.0 / life if life and len(stopped) == len(records) else None,
     }
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-eval", description=__doc__.split("\n\n")[0])
+    ap = cli.parser("brake-eval", __doc__)
     ap.add_argument("--policy", default="pid", help="pid, zero, full, random, or an SB3 model .zip")
-    ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its .json, else PPO)")
-    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct")
-    ap.add_argument("--scenarios", default="all", help="all, or comma-separated scenario/config/runway names")
-    ap.add_argument("--profile", default="nominal", choices=["nominal", "faulty"])
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", type=Path, default=None)
-    ap.add_argument("--csv", type=Path, default=None)
-    ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
+    ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its model.json)")
+    ap.add_argument(
+        "--action-mode", choices=ACTION_MODES, default=None, help="action mode (default: from model.json; else direct)"
+    )
+    ap.add_argument(
+        "--vecnormalize",
+        type=Path,
+        default=None,
+        help="VecNormalize statistics of the model (default: found beside it)",
+    )
+    ap.add_argument(
+        "--scenarios",
+        type=cli.scenario_list,
+        default="all",
+        help="all, or comma-separated scenario/config/runway names",
+    )
+    ap.add_argument("--profile", default="nominal", choices=["nominal", "faulty"], help="brake degradation profile")
+    cli.add_seed(ap)
+    ap.add_argument("--json", type=cli.output_file, default=None, help="write records and summary as JSON")
+    ap.add_argument("--csv", type=cli.output_file, default=None, help="write the records as CSV")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return cli.run(ap, _main, argv)
+
+
+def _main(args) -> int:
     try:
         records, summary = evaluate(
             args.policy,
@@ -167,17 +191,20 @@ def main(argv: list[str] | None = None) -> int:
             args.action_mode,
             args.profile,
             progress=not args.no_progress,
+            vecnormalize=args.vecnormalize,
         )
     except ValueError as exc:
-        ap.error(str(exc))
+        raise cli.UsageError(str(exc)) from None
     rows = [{**r, "brake_energy_J": f"{r['brake_energy_J'] / 1e6:.2f}"} for r in records]
     print(markdown_table(rows, COLUMNS))
     print()
     per_brake = summary["landings_per_brake_equivalent"]
+    dist = summary["mean_stopping_distance_m"]
     print(
         f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
-        f"overrun {summary['n_overrun']}; mean distance {summary['mean_stopping_distance_m']:.1f} m, "
-        f"mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
+        f"time limit {summary['n_time_limit']}, overrun {summary['n_overrun']}; mean distance of the stopped "
+        + ("landings -" if dist is None else f"landings {dist:.1f} m")
+        + f", mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
         f"{summary['mean_life_used_pct']:.3f} %" + (f" (= {per_brake:.0f} landings per brake)" if per_brake else "")
     )
     write_outputs(

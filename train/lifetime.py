@@ -10,10 +10,10 @@ both profiles on all cores and reports the statistics (markdown + JSON).
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import os
+import signal
 import sys
 import time
 from multiprocessing import get_context
@@ -21,6 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, jsonable, write_json
+
+from . import cli
+from .common import ACTION_MODES
 
 DEFAULT_SEED = 0
 PROFILES = ("nominal", "faulty")
@@ -154,34 +159,13 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
     return m
 
 
-def _jsonable(x):
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    if isinstance(x, (np.floating,)):
-        return _jsonable(float(x))
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x
-
-
-def write_json(obj: Any, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_jsonable(obj), indent=1) + "\n")
-
-
 def write_csv(r: dict[str, Any], path: Path) -> None:
+    """The per-landing lists of a lifetime record as CSV (atomically)."""
     cols = RECORD_KEYS
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["landing", *cols])
-        for i in range(r["life_landings"]):
+        for i in range(len(r["flag"])):
             w.writerow([i + 1, *(r[c][i] for c in cols)])
 
 
@@ -193,9 +177,10 @@ def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None 
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    x = np.arange(1, r["life_landings"] + 1)
+    n = len(r["flag"])
+    x = np.arange(1, n + 1)
     if nominal is not None and nominal is not r:
-        xn = np.arange(1, nominal["life_landings"] + 1)
+        xn = np.arange(1, len(nominal["flag"]) + 1)
         a1.plot(xn, 100 * np.asarray(nominal["rul_true"]), color="0.6", lw=1.2, label="nominal: simulated")
         a1.plot(xn, 100 * np.asarray(nominal["rul_est"]), color="0.6", lw=1.0, ls="--", label="nominal: estimated")
     a1.plot(x, 100 * np.asarray(r["rul_true"]), color="C0", lw=1.5, label=f"{r['profile']}: simulated")
@@ -210,10 +195,8 @@ def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None 
     a1.set_ylabel("RUL [%]")
     a1.set_ylim(-2, 102)
     a1.legend(loc="upper right", fontsize=8)
-    a1.set_title(
-        f"{r['profile']} brake, seed {r['seed']}: {r['life_landings']} landings, window N = {r['window_n']}, "
-        f"alpha = {r['alpha']:g}"
-    )
+    life = f"{n} landings" if r["life_landings"] is not None else f"{n} landings, not worn out"
+    a1.set_title(f"{r['profile']} brake, seed {r['seed']}: {life}, window N = {r['window_n']}, alpha = {r['alpha']:g}")
     z = np.array([np.nan if v is None else v for v in r["z"]], float)
     flag = np.asarray(r["flag"], bool)
     a2.plot(x, z, color="C0", lw=0.8, marker=".", ms=3, label="Z-score")
@@ -232,8 +215,8 @@ def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None 
     a2.set_ylabel("Z")
     a2.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, dpi=90, format="png")
     plt.close(fig)
 
 
@@ -264,24 +247,92 @@ _SUMMARY_KEYS = (
 def _mc_task(args: tuple) -> dict[str, Any]:
     profile, seed, dparams = args
     r = run_lifetime_with_hums(profile, seed, detector_params=dparams)
-    return {k: r.get(k) for k in _SUMMARY_KEYS}
+    # through JSON, so that a life read back from the log on --resume is the very same value
+    return json.loads(json.dumps(jsonable({k: r.get(k) for k in _SUMMARY_KEYS})))
 
 
-def monte_carlo(k: int, processes: int | None = None, progress: bool = True, detector_params=None) -> dict[str, Any]:
-    """Seeds 0..k-1 of both profiles in parallel; per-life summaries and per-profile statistics."""
-    tasks = [(p, s, detector_params) for p in PROFILES for s in range(k)]
+def _ignore_sigint() -> None:  # workers: Ctrl-C is the parent's to handle (one message, no tracebacks)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _mc_header(detector_params) -> dict[str, Any]:
+    d = detector_params
+    return {"kind": "brake-lifetime monte carlo", "window": d.window, "alternative": d.alternative, "alpha": d.alpha}
+
+
+def monte_carlo(
+    k: int,
+    processes: int | None = None,
+    progress: bool = True,
+    detector_params=None,
+    log: Path | None = None,
+    resume: bool = False,
+) -> dict[str, Any]:
+    """Seeds 0..k-1 of both profiles in parallel; per-life summaries and per-profile statistics.
+
+    With ``log`` every finished life is appended to that JSON Lines file as it finishes; with
+    ``resume`` the lives already in it are kept and only the missing ones are run (the log's
+    detector settings must match). Ctrl-C stops the workers and raises :class:`train.cli.Interrupted`
+    with what was kept. The result does not depend on how often the run was interrupted.
+    """
+    from monitor import DetectorParams
+
+    from .cli import Interrupted
+
+    dparams = detector_params or DetectorParams()
+    tasks = [(p, s, dparams) for p in PROFILES for s in range(k)]
+    done: dict[tuple[str, int], dict[str, Any]] = {}
+    jl = JsonLinesLog(log) if log is not None else None
+    if jl is not None:
+        header = _mc_header(dparams)
+        if resume:
+            old, lives = jl.read()
+            if old is None and lives:
+                raise ValueError(f"{log} has no header: not a Monte Carlo log of brake-lifetime")
+            if old is not None and old != header:
+                raise ValueError(
+                    f"{log} was written with other detector settings ({old}); cannot resume it with {header}"
+                )
+            done = {(x["profile"], int(x["seed"])): x for x in lives}
+            if old is None:
+                jl.start(header)
+        else:
+            jl.start(header)
+    todo = [t for t in tasks if (t[0], t[1]) not in done]
     processes = processes or os.cpu_count() or 1
     t0 = time.perf_counter()
-    with get_context("fork").Pool(processes) as pool:
-        it = pool.imap(_mc_task, tasks, chunksize=1)
-        if progress:
-            from tqdm import tqdm
+    bar = None
+    if progress:
+        from tqdm import tqdm
 
-            it = tqdm(it, total=len(tasks), desc=f"Monte Carlo ({processes} processes)", unit="life")
-        lives = list(it)
+        bar = tqdm(
+            total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({processes} processes)", unit="life"
+        )
+    pool = get_context("fork").Pool(processes, initializer=_ignore_sigint)
+    try:
+        for life in pool.imap_unordered(_mc_task, todo, chunksize=1):
+            done[(life["profile"], life["seed"])] = life
+            if jl is not None:
+                jl.append(life)
+            if bar is not None:
+                bar.update(1)
+        pool.close()
+    except KeyboardInterrupt:
+        pool.terminate()
+        kept = f"{len(done)}/{len(tasks)} lives saved in {log}; continue with --resume" if jl else "no --lives log"
+        raise Interrupted(kept) from None
+    finally:
+        pool.join()
+        if bar is not None:
+            bar.close()
     wall = time.perf_counter() - t0
+    lives = [done[(p, s)] for p, s, _ in tasks]
     stats = {p: profile_stats([x for x in lives if x["profile"] == p]) for p in PROFILES}
     return {"k": k, "processes": processes, "wall_s": wall, "stats": stats, "lives": lives}
+
+
+def _num(v) -> float:
+    return float("nan") if v is None else float(v)
 
 
 def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
@@ -299,9 +350,9 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "missed_after_first_flag_total": int(sum(x["missed_after_first_flag"] for x in lives)),
         "rul_err_max": float(max(x["rul_err_max"] for x in lives)),
         "rul_err_rms": float(np.sqrt(np.mean([x["rul_err_rms"] ** 2 for x in lives]))),
-        "mu_b_err_max": float(max(x["mu_b_err_max"] for x in lives)),
-        "mu_b_err_rms": float(np.sqrt(np.mean([x["mu_b_err_rms"] ** 2 for x in lives]))),
-        "max_abs_z_healthy": float(np.nanmax([x["max_abs_z_healthy"] for x in lives])),
+        "mu_b_err_max": float(np.nanmax([_num(x["mu_b_err_max"]) for x in lives])),
+        "mu_b_err_rms": float(np.sqrt(np.nanmean([_num(x["mu_b_err_rms"]) ** 2 for x in lives]))),
+        "max_abs_z_healthy": float(np.nanmax([_num(x["max_abs_z_healthy"]) for x in lives])),
         "z_critical": lives[0]["z_critical"] if lives else None,
     }
     if lives and lives[0]["onset_landing"] is not None:
@@ -375,49 +426,88 @@ def markdown_table(mc: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-lifetime", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--profile", choices=PROFILES, default="nominal")
-    ap.add_argument("--seed", type=int, default=DEFAULT_SEED)
-    ap.add_argument("--json", type=Path, default=None, help="JSON record (or Monte Carlo results)")
-    ap.add_argument("--plot", type=Path, default=None, help="PNG in the style of the paper's Fig. 6/7")
-    ap.add_argument("--csv", type=Path, default=None, help="per-landing CSV")
-    ap.add_argument("--monte-carlo", type=int, default=None, metavar="K", help="K seeds of both profiles")
-    ap.add_argument("--markdown", type=Path, default=None, help="Monte Carlo markdown table")
-    ap.add_argument("--processes", type=int, default=None, help="Monte Carlo worker processes (default: all cores)")
-    ap.add_argument("--window", type=int, default=None, help="window N (default: from the power analysis)")
+    ap = cli.parser("brake-lifetime", __doc__)
+    ap.add_argument("--profile", choices=PROFILES, default="nominal", help="brake degradation profile")
+    cli.add_seed(ap, DEFAULT_SEED, help="seed of the brake life (an integer >= 0)")
+    ap.add_argument("--json", type=cli.output_file, default=None, help="JSON record (or Monte Carlo results)")
+    ap.add_argument("--plot", type=cli.output_file, default=None, help="PNG in the style of the paper's Fig. 6/7")
+    ap.add_argument("--csv", type=cli.output_file, default=None, help="per-landing CSV")
+    ap.add_argument("--monte-carlo", type=cli.positive_int, default=None, metavar="K", help="K seeds of both profiles")
+    ap.add_argument(
+        "--lives",
+        type=cli.output_file,
+        default=None,
+        help="Monte Carlo: JSON Lines log, one line per finished life (default: beside --json, else "
+        "results/monte-carlo-K.lives.jsonl)",
+    )
+    ap.add_argument("--resume", action="store_true", help="Monte Carlo: continue the run in the --lives log")
+    ap.add_argument("--overwrite", action="store_true", help="Monte Carlo: start the --lives log afresh")
+    ap.add_argument("--markdown", type=cli.output_file, default=None, help="Monte Carlo markdown table")
+    cli.add_processes(ap)
+    ap.add_argument("--window", type=cli.positive_int, default=None, help="window N (default: from the power analysis)")
     ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
     ap.add_argument(
         "--policy",
         default="pid",
-        help="pid (compiled fast path, default), pid-env, zero, full, random or an SB3 model .zip "
+        help="pid (compiled fast path), pid-env, zero, full, random or an SB3 model .zip "
         "(through the env with HUMSWrapper)",
     )
-    ap.add_argument("--action-mode", choices=("direct", "slip", "residual"), default="direct", help="with --policy")
-    ap.add_argument("--algo", default=None, help="SB3 algorithm of the --policy .zip")
-    ap.add_argument("--max-landings", type=int, default=1000, help="with --policy: stop after this many landings")
-    ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
+    ap.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        default=None,
+        help="with --policy: action mode (default: from the model's metadata; else direct)",
+    )
+    ap.add_argument("--algo", default=None, help="SB3 algorithm of the --policy .zip (default: from its metadata)")
+    ap.add_argument("--vecnormalize", type=Path, default=None, help="VecNormalize statistics of the --policy model")
+    ap.add_argument(
+        "--max-landings", type=cli.positive_int, default=1000, help="with --policy: stop after this many landings"
+    )
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return cli.run(ap, _main, argv)
+
+
+def _main(args) -> int:
     from monitor import DetectorParams
 
     try:
         dparams = DetectorParams(alternative=args.alternative, window=args.window)
     except ValueError as exc:
-        ap.error(str(exc))
+        raise cli.UsageError(str(exc)) from None
     if args.monte_carlo is not None:
-        if args.monte_carlo < 1:
-            ap.error("--monte-carlo K needs K >= 1")
-        mc = monte_carlo(args.monte_carlo, args.processes, progress=not args.no_progress, detector_params=dparams)
+        if args.policy != "pid":
+            raise cli.UsageError("--monte-carlo runs the reference PID only")
+        if args.resume and args.overwrite:
+            raise cli.UsageError("--resume and --overwrite exclude each other")
+        log = args.lives
+        if log is None:
+            log = (
+                args.json.with_suffix(".lives.jsonl")
+                if args.json
+                else Path(f"results/monte-carlo-{args.monte_carlo}.lives.jsonl")
+            )
+            log = cli.output_file(str(log))
+        if log.exists() and log.stat().st_size > 0 and not (args.resume or args.overwrite):
+            raise cli.UsageError(f"{log} already holds a Monte Carlo log: --resume it, or pass --overwrite")
+        try:
+            mc = monte_carlo(
+                args.monte_carlo,
+                args.processes,
+                progress=not args.no_progress,
+                detector_params=dparams,
+                log=log,
+                resume=args.resume,
+            )
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
         table = markdown_table(mc)
         print(table)
         if args.json:
-            write_json(mc, args.json)
+            write_json(args.json, mc, indent=1)
         if args.markdown:
-            args.markdown.parent.mkdir(parents=True, exist_ok=True)
-            args.markdown.write_text(table + "\n")
+            atomic_write_text(args.markdown, table + "\n")
         return 0
     if args.policy != "pid":
-        if args.monte_carlo is not None:
-            ap.error("--monte-carlo runs the reference PID only")
         from .policy_lifetime import run_policy_lifetime
 
         try:
@@ -430,21 +520,16 @@ def main(argv: list[str] | None = None) -> int:
                 args.max_landings,
                 progress=not args.no_progress,
                 detector_params=dparams,
+                vecnormalize=args.vecnormalize,
             )
         except ValueError as exc:
-            ap.error(str(exc))
+            raise cli.UsageError(str(exc)) from None
     else:
+        if args.action_mode not in (None, "direct") or args.algo or args.vecnormalize:
+            raise cli.UsageError("--action-mode, --algo and --vecnormalize apply to --policy models only")
         r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress, detector_params=dparams)
-    if r["life_landings"] is None:
-        if args.json:
-            write_json(r, args.json)
-        print(
-            f"{args.policy}: brake not worn out after {r['landings_flown']} landings "
-            f"(stopped {r['landings_stopped']}, locked {r['landings_locked']}, time limit {r['landings_time_limit']})"
-        )
-        return 0
     if args.json:
-        write_json(r, args.json)
+        write_json(args.json, r, indent=1)
     if args.csv:
         write_csv(r, args.csv)
     if args.plot:
@@ -452,6 +537,12 @@ def main(argv: list[str] | None = None) -> int:
             r if args.profile == "nominal" else run_lifetime_with_hums("nominal", args.seed, detector_params=dparams)
         )
         plot_lifetime(r, args.plot, nominal)
+    if r["life_landings"] is None:
+        print(
+            f"{args.policy}: brake not worn out after {r['landings_flown']} landings "
+            f"(stopped {r['landings_stopped']}, locked {r['landings_locked']}, time limit {r['landings_time_limit']})"
+        )
+        return 0
     keys = (
         "profile",
         "seed",
@@ -467,7 +558,7 @@ def main(argv: list[str] | None = None) -> int:
         "elapsed_s",
     )
     extra = ("policy", "landings_locked", "landings_time_limit", "mean_stopping_distance_m")
-    print(json.dumps(_jsonable({k: r[k] for k in (*keys, *extra) if k in r})), file=sys.stdout)
+    print(json.dumps(jsonable({k: r[k] for k in (*keys, *extra) if k in r})), file=sys.stdout)
     return 0
 
 

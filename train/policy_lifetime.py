@@ -24,14 +24,16 @@ def run_policy_lifetime(
     policy: str,
     profile: str,
     seed: int,
-    action_mode: str = "direct",
+    action_mode: str | None = None,
     algo: str | None = None,
     max_landings: int = 1000,
     progress: bool = False,
     detector_params=None,
+    vecnormalize=None,
 ) -> dict[str, Any]:
-    """One brake life under ``policy`` (see :func:`train.common.load_policy`; ``pid-env`` = the PID
-    through the env); stops at end of life or after ``max_landings`` (``life_landings`` is then None).
+    """One brake life under ``policy`` (see :func:`train.common.load_policy`: a model runs in the
+    mode and normalization of its metadata; ``pid-env`` = the PID through the env); stops at end of
+    life or after ``max_landings`` (``life_landings`` is then None).
     """
     from monitor import HUMSPipeline
     from monitor.observer import bench_mu_b_mean
@@ -44,9 +46,10 @@ def run_policy_lifetime(
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
     if max_landings < 1:
         raise ValueError("max_landings must be >= 1")
-    act, reset_policy = load_policy("pid" if policy == "pid-env" else policy, algo, seed)
+    pol = load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize)
+    act, reset_policy = pol, pol.reset
     pipe = HUMSPipeline(detector_params=detector_params)
-    env = HUMSWrapper(make_env(action_mode, profile=profile), pipeline=pipe)
+    env = HUMSWrapper(make_env(pol.action_mode, profile=profile), pipeline=pipe)
     camp = env.unwrapped.campaign
     kb = camp.model.brake.torque_gain
     rec = new_record()
@@ -82,7 +85,7 @@ def run_policy_lifetime(
     if bar is not None:
         bar.close()
     n = len(rec["flag"])
-    out: dict[str, Any] = {"policy": policy, "action_mode": action_mode}
+    out: dict[str, Any] = {"policy": policy, "action_mode": pol.action_mode}
     out.update(finish_record(rec, profile, seed, camp.degradation.onset_landing, pipe.detector, t0))
     out["worn_out"] = worn
     reasons = rec["end_reason"]

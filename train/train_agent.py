@@ -12,13 +12,17 @@ comparison is written as JSON and printed as a markdown table.
 
 from __future__ import annotations
 
-import argparse
-import json
+import shutil
+import signal
 import sys
 import time
 from pathlib import Path
 
-from .common import ACTION_MODES, make_env, markdown_table
+from brake_env.files import atomic_open, write_json
+
+from . import cli
+from .cli import Interrupted
+from .common import ACTION_MODES, SB3_ALGOS, make_env, markdown_table, read_model_meta
 from .evaluate import evaluate
 
 
@@ -42,6 +46,68 @@ def _progress_callback(total: int):
     return TqdmCallback()
 
 
+CHECKPOINT_DIR = "checkpoint"
+"""Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
+
+
+def _check_hyper(algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str):
+    if algo.upper() not in SB3_ALGOS:
+        raise ValueError(f"unsupported algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+        raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+    if mode not in ACTION_MODES:
+        raise ValueError(f"unknown action mode {mode!r}; expected one of {ACTION_MODES}")
+    if vec not in ("auto", "batched", "dummy"):
+        raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
+    if vec == "batched" and mode != "direct":
+        raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
+
+
+def _make_venv(settings: dict):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    env_kwargs = {} if settings["wear_weight"] is None else {"wear_weight": settings["wear_weight"]}
+    n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
+    if settings["vec_env"] == "batched":
+        from brake_env.sb3_vec import BrakeSB3VecEnv
+
+        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, **env_kwargs))
+    else:
+        venv = make_vec_env(lambda: make_env(mode, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
+    if settings["normalize"]:
+        venv = VecNormalize(venv, gamma=settings["gamma"])
+    return venv
+
+
+def _save_model_files(folder: Path, model, venv, meta: dict, off_policy: bool, checkpoint: bool) -> None:
+    """model.zip, model.json, vecnormalize.pkl (when normalized) and, for a checkpoint, the
+    replay buffer and the training env's state; every file atomically."""
+    import pickle
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    with atomic_open(folder / "model.zip", "wb") as f:
+        model.save(f)
+    stale = folder / "vecnormalize.pkl"
+    if isinstance(venv, VecNormalize):
+        with atomic_open(stale, "wb") as f:
+            pickle.dump(venv, f)  # what VecNormalize.save writes (statistics, not the env)
+    elif stale.exists():
+        stale.unlink()  # from an earlier model in this folder: it does not belong to this one
+    if checkpoint:
+        if off_policy:
+            with atomic_open(folder / "replay_buffer.pkl", "wb") as f:
+                model.save_replay_buffer(f)
+        base = venv.venv if isinstance(venv, VecNormalize) else venv
+        with atomic_open(folder / "env.pkl", "wb") as f:
+            pickle.dump(base, f)  # the brakes' wear and every landing in flight
+    write_json(folder / "model.json", meta)
+
+
 def train(
     algo: str,
     timesteps: int,
@@ -55,88 +121,172 @@ def train(
     vec: str = "auto",
     gamma: float = 0.99,
     normalize: bool = False,
+    checkpoint_every: int = 0,
+    resume: bool = False,
 ) -> dict:
+    """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
+
+    A checkpoint (model, normalization statistics, replay buffer of off-policy algorithms and the
+    training env with its brakes) is written every ``checkpoint_every`` steps (0: never) and on
+    Ctrl-C, which then raises :class:`train.cli.Interrupted`. With ``resume`` the settings come from
+    the checkpoint and training continues to its ``timesteps`` (``timesteps`` may raise the target).
+    """
+    import pickle
+
     import stable_baselines3 as sb3
     import torch
-    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.vec_env import VecNormalize
 
-    torch.set_num_threads(torch_threads)
-    algo = algo.upper()
-    if algo not in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
-        raise ValueError(f"unsupported algorithm {algo!r}")
-    env_kwargs = {} if wear_weight is None else {"wear_weight": wear_weight}
-    if vec == "auto":
-        vec = "batched" if action_mode == "direct" else "dummy"
-    if vec == "batched":
-        if action_mode != "direct":
-            raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
-        from stable_baselines3.common.vec_env import VecMonitor
-
-        from brake_env.sb3_vec import BrakeSB3VecEnv
-
-        venv = VecMonitor(BrakeSB3VecEnv(n_envs, seed=seed, **env_kwargs))
-    elif vec == "dummy":
-        venv = make_vec_env(lambda: make_env(action_mode, **env_kwargs), n_envs=n_envs, seed=seed)  # Monitor-wrapped
+    ck = out / CHECKPOINT_DIR
+    if resume:
+        meta_ck = read_model_meta(ck / "model.zip")
+        if meta_ck is None or "settings" not in meta_ck:
+            raise ValueError(f"no checkpoint to resume in {ck}")
+        settings = dict(meta_ck["settings"])
+        if timesteps is not None:
+            settings["timesteps"] = max(int(timesteps), int(settings["timesteps"]))
     else:
-        raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
-    if normalize:
-        from stable_baselines3.common.vec_env import VecNormalize
+        if vec == "auto":
+            vec = "batched" if action_mode == "direct" else "dummy"
+        settings = {
+            "algo": algo.upper(),
+            "timesteps": timesteps,
+            "n_envs": n_envs,
+            "seed": seed,
+            "action_mode": action_mode,
+            "wear_weight": wear_weight,
+            "vec_env": vec,
+            "gamma": gamma,
+            "normalize": normalize,
+            "checkpoint_every": checkpoint_every,
+        }
+    s = settings
+    _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
+    torch.set_num_threads(torch_threads)
+    cls = getattr(sb3, s["algo"])
+    off_policy = s["algo"] in ("SAC", "TD3", "DDPG")
+    if resume:
+        with (ck / "env.pkl").open("rb") as f:
+            base = pickle.load(f)
+        venv = base
+        if s["normalize"]:
+            venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), base)
+        model = cls.load(ck / "model.zip", env=venv, device="cpu")
+        if off_policy:
+            model.load_replay_buffer(ck / "replay_buffer.pkl")
+    else:
+        venv = _make_venv(s)
+        kw = {}
+        if s["algo"] == "PPO":
+            n_steps = max(64, 2048 // s["n_envs"])
+            kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
+        model = cls("MlpPolicy", venv, seed=s["seed"], verbose=0, device="cpu", gamma=s["gamma"], **kw)
+    done_before = int(model.num_timesteps)
+    remaining = s["timesteps"] - done_before
 
-        venv = VecNormalize(venv, gamma=gamma)
-    kw = {}
-    if algo == "PPO":
-        n_steps = max(64, 2048 // n_envs)
-        kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * n_envs // 4)}
-    model = getattr(sb3, algo)("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", gamma=gamma, **kw)
+    def meta(status: str, wall: float) -> dict:
+        m = {
+            **{k: s[k] for k in ("algo", "timesteps", "n_envs", "seed", "action_mode", "wear_weight", "gamma")},
+            "vec_env": s["vec_env"],
+            "normalize": s["normalize"],
+            "status": status,
+            "num_timesteps": int(model.num_timesteps),
+            "train_seconds": wall,
+            "steps_per_second": (model.num_timesteps - done_before) / wall if wall > 0 else None,
+            "settings": s,
+        }
+        return m
+
     t0 = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=_progress_callback(timesteps) if progress else None)
+
+    def save_checkpoint() -> None:
+        _save_model_files(ck, model, venv, meta("checkpoint", time.perf_counter() - t0), off_policy, True)
+
+    stop = {"requested": False}
+
+    class Checkpoints(BaseCallback):
+        """Periodic checkpoints; ends training cleanly (between env steps) after Ctrl-C."""
+
+        def __init__(self, every: int):
+            super().__init__()
+            self.every, self.next = every, (model.num_timesteps // every + 1) * every if every else None
+
+        def _on_step(self) -> bool:
+            if self.next is not None and self.num_timesteps >= self.next:
+                save_checkpoint()
+                self.next += self.every
+            return not stop["requested"]
+
+    def on_sigint(signum, frame):  # first Ctrl-C: stop at the next env step; a second one aborts
+        stop["requested"] = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    callbacks = [Checkpoints(s["checkpoint_every"])]
+    if progress:
+        callbacks.append(_progress_callback(s["timesteps"]))
+    if remaining > 0:
+        previous = signal.signal(signal.SIGINT, on_sigint)
+        try:
+            model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), reset_num_timesteps=False)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        if stop["requested"]:
+            save_checkpoint()
+            raise Interrupted(
+                f"{model.num_timesteps}/{s['timesteps']} steps done; checkpoint saved in {ck}; "
+                f"continue with: brake-train --resume {out}"
+            )
     wall = time.perf_counter() - t0
-    out.mkdir(parents=True, exist_ok=True)
-    model.save(out / "model.zip")
-    if normalize:
-        venv.save(str(out / "vecnormalize.pkl"))  # observation statistics, applied by brake-eval
-    meta = {
-        "algo": algo,
-        "timesteps": timesteps,
-        "n_envs": n_envs,
-        "seed": seed,
-        "action_mode": action_mode,
-        "wear_weight": wear_weight,
-        "vec_env": vec,
-        "gamma": gamma,
-        "normalize": normalize,
-        "train_seconds": wall,
-        "steps_per_second": timesteps / wall,
-    }
-    (out / "model.json").write_text(json.dumps(meta, indent=2) + "\n")
-    return meta
+    final = meta("complete", wall)
+    _save_model_files(out, model, venv, final, off_policy, False)
+    if ck.exists():
+        shutil.rmtree(ck)
+    return final
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-train", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--algo", default="PPO", help="PPO (default), SAC, TD3, A2C, DDPG")
-    ap.add_argument("--timesteps", type=int, default=1_000_000)
-    ap.add_argument("--n-envs", type=int, default=64)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct")
+    ap = cli.parser("brake-train", __doc__)
+    ap.add_argument("--algo", default="PPO", type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm")
+    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="env steps to train (default 1000000)")
+    ap.add_argument("--n-envs", type=cli.positive_int, default=64, help="parallel training envs")
+    cli.add_seed(ap, help="training seed (an integer >= 0)")
+    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct", help="what the agent's action sets")
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
-    ap.add_argument("--out", type=Path, default=Path("results/agent"))
-    ap.add_argument("--scenarios", default="all", help="evaluation scenarios")
+    ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
+    ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
     ap.add_argument(
         "--vec",
         default="auto",
         choices=["auto", "batched", "dummy"],
         help="batched: the compiled SB3 adapter (direct mode only, the default there); dummy: DummyVecEnv",
     )
-    ap.add_argument("--gamma", type=float, default=0.99, help="discount factor")
+    ap.add_argument("--gamma", type=float, default=0.99, help="discount factor, in (0, 1]")
     ap.add_argument("--normalize", action="store_true", help="VecNormalize observations and rewards")
-    ap.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads (1 is fastest for small MLPs)")
-    ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
+    ap.add_argument(
+        "--checkpoint-every", type=int, default=100_000, help="save a resumable checkpoint every N steps (0: never)"
+    )
+    ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
+    ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
+    ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return cli.run(ap, _main, argv)
+
+
+def _main(args) -> int:
+    if args.checkpoint_every < 0:
+        raise cli.UsageError("--checkpoint-every must be >= 0")
+    if args.resume and not (args.out / CHECKPOINT_DIR / "model.json").exists():
+        raise cli.UsageError(f"--resume: no unfinished training in {args.out} (no {CHECKPOINT_DIR}/model.json)")
+    if not args.resume and not args.overwrite:
+        if (args.out / "model.zip").exists():
+            raise cli.UsageError(f"{args.out} already holds a model: pass --overwrite to replace it, or another --out")
+        if (args.out / CHECKPOINT_DIR).exists():
+            raise cli.UsageError(f"{args.out} holds an unfinished training: --resume it, or pass --overwrite")
     try:
         meta = train(
             args.algo,
-            args.timesteps,
+            args.timesteps if args.resume or args.timesteps is not None else 1_000_000,
             args.n_envs,
             args.seed,
             args.out,
@@ -147,35 +297,30 @@ def main(argv: list[str] | None = None) -> int:
             vec=args.vec,
             gamma=args.gamma,
             normalize=args.normalize,
+            checkpoint_every=args.checkpoint_every,
+            resume=args.resume,
         )
     except ValueError as exc:
-        ap.error(str(exc))
-    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, meta["algo"], args.action_mode)
+        raise cli.UsageError(str(exc)) from None
+    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed)
     pid, pid_sum = evaluate("pid", args.scenarios, args.seed)
     rows = []
-    for name, s in (("PID (reference)", pid_sum), (f"{meta['algo']} ({args.action_mode})", agent_sum)):
-        rows.append({"policy": name, **s})
+    for name, sm in (("PID (reference)", pid_sum), (f"{meta['algo']} ({meta['action_mode']})", agent_sum)):
+        rows.append({"policy": name, **sm})
     cols = [
         ("policy", "policy", ""),
         ("n_stopped", "stopped", "d"),
         ("n_locked", "locked", "d"),
-        ("mean_stopping_distance_m", "mean distance [m]", ".1f"),
-        ("mean_stopping_time_s", "mean time [s]", ".2f"),
+        ("mean_stopping_distance_m", "mean distance of stopped [m]", ".1f"),
+        ("mean_stopping_time_s", "mean time of stopped [s]", ".2f"),
         ("mean_slip_rmse", "slip RMSE", ".4f"),
         ("mean_life_used_pct", "life used/landing [%]", ".3f"),
         ("mean_return", "mean return", ".3f"),
     ]
     print(markdown_table(rows, cols))
-    (args.out / "evaluation.json").write_text(
-        json.dumps(
-            {
-                "meta": meta,
-                "agent": {"records": agent, "summary": agent_sum},
-                "pid": {"records": pid, "summary": pid_sum},
-            },
-            indent=2,
-        )
-        + "\n"
+    write_json(
+        args.out / "evaluation.json",
+        {"meta": meta, "agent": {"records": agent, "summary": agent_sum}, "pid": {"records": pid, "summary": pid_sum}},
     )
     return 0
 

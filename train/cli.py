@@ -1,0 +1,112 @@
+"""What every command-line tool shares: argument types that check user input at parse time, and
+one way to end.
+
+* A user error (a bad value, an output that cannot be written, a model that is not one) ends the
+  tool with **one line on stderr and exit code 2**, before any long work starts.
+* Ctrl-C ends it with one line saying what was kept and **exit code 130**, no traceback; tools
+  that run long write their results as they go and can resume (``--resume``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from brake_env.files import check_writable, check_writable_dir
+
+
+class UsageError(ValueError):
+    """A user error found after parsing (reported like an argparse error: one line, exit 2)."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C after the tool saved what it had; the message says where and how to resume."""
+
+
+def nonneg_int(text: str) -> int:
+    """argparse type: an integer >= 0 (seeds)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (counts, processes, timesteps)."""
+    try:
+        v = int(text.replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
+
+
+def output_file(text: str) -> Path:
+    """argparse type: a file path that can be written (checked now, written at the end)."""
+    try:
+        return check_writable(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def output_dir(text: str) -> Path:
+    """argparse type: a folder that exists or can be created, and is writable."""
+    try:
+        return check_writable_dir(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def scenario_list(text: str) -> str:
+    """argparse type: a non-empty scenario selection that names known scenarios."""
+    from brake_env.params import select_scenarios
+
+    try:
+        select_scenarios(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
+    """An ``ArgumentParser`` whose help shows every default."""
+    return argparse.ArgumentParser(
+        prog=prog,
+        description=(doc or "").split("\n\n")[0].replace("``", ""),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+
+
+def add_seed(ap: argparse.ArgumentParser, default: int = 0, help: str = "random seed (an integer >= 0)") -> None:
+    ap.add_argument("--seed", type=nonneg_int, default=default, help=help)
+
+
+def add_processes(ap: argparse.ArgumentParser, default: int | None = None) -> None:
+    ap.add_argument(
+        "--processes",
+        type=positive_int,
+        default=default,
+        help="worker processes (an integer >= 1; default: all cores)" if default is None else "worker processes",
+    )
+
+
+def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], argv: list[str] | None) -> int:
+    """Parse ``argv`` and run ``body``; user errors exit 2 with one line, Ctrl-C exits 130."""
+    args = ap.parse_args(argv)
+    try:
+        return body(args)
+    except UsageError as exc:
+        ap.error(str(exc))
+    except Interrupted as exc:
+        print(f"{ap.prog}: interrupted: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print(f"{ap.prog}: interrupted (nothing was written)", file=sys.stderr)
+        return 130
+    return 0  # unreachable: ap.error exits
