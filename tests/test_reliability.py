@@ -538,3 +538,33 @@ def test_numpy_integer_seeds_match_in_single_and_vector_env():
     for bad in (-1, True, 1.5):
         with pytest.raises(ValueError):
             AircraftBrakeEnv().reset(seed=bad)
+
+
+# ---- the fuzz command --------------------------------------------------------------------------
+
+
+def test_fuzz_short_run_holds_every_invariant():
+    from brake_env.fuzz import fuzz
+
+    c = fuzz(60_000, seed=3)
+    assert c["steps"] >= 60_000 and c["landings"] > 0 and c["interrupted"] > 0 and c["bad_actions_rejected"] >= 1
+
+
+def test_fuzz_catches_wear_lost_on_interruption(monkeypatch):
+    from brake_env.fuzz import InvariantError, fuzz
+    from brake_env.landing import BrakeCampaign
+
+    def old_behaviour(self):  # what main did before: the cut landing's wear is dropped
+        self.in_landing = False
+        return None
+
+    monkeypatch.setattr(BrakeCampaign, "interrupt_landing", old_behaviour)
+    with pytest.raises(InvariantError, match="interrupt"):
+        fuzz(60_000, seed=3)
+
+
+def test_fuzz_cli(capsys):
+    from brake_env.fuzz import main
+
+    assert main(["--steps", "5000", "--seed", "2"]) == 0
+    assert "all invariants hold" in capsys.readouterr().out

@@ -74,9 +74,16 @@ def scenario_list(text: str) -> str:
     return text
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line on stderr (exit code 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
-    """An ``ArgumentParser`` whose help shows every default."""
-    return argparse.ArgumentParser(
+    """An argument parser whose help shows every default and whose errors are one line."""
+    return OneLineParser(
         prog=prog,
         description=(doc or "").split("\n\n")[0].replace("``", ""),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,

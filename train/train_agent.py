@@ -102,10 +102,37 @@ def _save_model_files(folder: Path, model, venv, meta: dict, off_policy: bool, c
         if off_policy:
             with atomic_open(folder / "replay_buffer.pkl", "wb") as f:
                 model.save_replay_buffer(f)
-        base = venv.venv if isinstance(venv, VecNormalize) else venv
         with atomic_open(folder / "env.pkl", "wb") as f:
-            pickle.dump(base, f)  # the brakes' wear and every landing in flight
+            pickle.dump(_env_snapshot(venv), f)  # the brakes' wear and every landing in flight
     write_json(folder / "model.json", meta)
+
+
+def _env_snapshot(venv) -> dict:
+    """The training env's state: the innermost VecEnv whole, each VecEnvWrapper's own attributes
+    (SB3's wrappers keep unpicklable class attributes, rebuilt by :func:`_env_restore`)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    wrappers = []
+    while isinstance(venv, VecEnvWrapper):
+        wrappers.append({k: v for k, v in venv.__dict__.items() if k not in ("venv", "class_attributes")})
+        venv = venv.venv
+    return {"wrappers": wrappers, "base": venv}
+
+
+def _env_restore(fresh, snap: dict):
+    """Put a :func:`_env_snapshot` into a freshly built env of the same settings."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    v, last = fresh, None
+    for d in snap["wrappers"]:
+        if not isinstance(v, VecEnvWrapper):
+            raise ValueError("the checkpoint's env does not match its settings")
+        v.__dict__.update(d)
+        last, v = v, v.venv
+    if last is None:
+        return snap["base"]
+    last.venv = snap["base"]
+    return fresh
 
 
 def train(
@@ -136,7 +163,6 @@ def train(
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-    from stable_baselines3.common.vec_env import VecNormalize
 
     ck = out / CHECKPOINT_DIR
     if resume:
@@ -168,10 +194,7 @@ def train(
     off_policy = s["algo"] in ("SAC", "TD3", "DDPG")
     if resume:
         with (ck / "env.pkl").open("rb") as f:
-            base = pickle.load(f)
-        venv = base
-        if s["normalize"]:
-            venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), base)
+            venv = _env_restore(_make_venv(s), pickle.load(f))
         model = cls.load(ck / "model.zip", env=venv, device="cpu")
         if off_policy:
             model.load_replay_buffer(ck / "replay_buffer.pkl")
@@ -248,7 +271,12 @@ def train(
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-train", __doc__)
     ap.add_argument("--algo", default="PPO", type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm")
-    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="env steps to train (default 1000000)")
+    ap.add_argument(
+        "--timesteps",
+        type=cli.positive_int,
+        default=None,
+        help="env steps to train (none given: 1000000, or with --resume the checkpoint's target)",
+    )
     ap.add_argument("--n-envs", type=cli.positive_int, default=64, help="parallel training envs")
     cli.add_seed(ap, help="training seed (an integer >= 0)")
     ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct", help="what the agent's action sets")
