@@ -21,7 +21,6 @@ compares against the shipped file instead of writing it.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from importlib import resources
@@ -29,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from .files import atomic_write_text
 from .lifetime import lifetime_length
 from .wear import DegradationProfile
@@ -96,9 +96,9 @@ def compute(seeds: list[int], fault: dict | None = None) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-calibrate", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=16, help="number of lifetimes per estimate (seeds 1000..)")
-    ap.add_argument("--out", type=Path, default=None, help="output path (default: the shipped file)")
+    ap = cli.parser("brake-calibrate", __doc__)
+    ap.add_argument("--seeds", type=cli.positive_int, default=16, help="lifetimes per estimate (seeds 1000..)")
+    ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
     args = ap.parse_args(argv)
     seeds = list(range(1000, 1000 + args.seeds))

@@ -8,10 +8,9 @@ reference), same seed, same sensor noise.
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
+from . import cli
 from .landing import BrakeCampaign
 from .params import SimulationParams, select_scenarios
 
@@ -28,11 +27,14 @@ def stopping_distance(name: str, substeps: int, seed: int = 0) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = cli.parser("python -m brake_env.convergence", __doc__)
     ap.add_argument(
-        "--scenarios", default="light/dry_asphalt,light/snow,light/ice,heavy/dry_asphalt,heavy/snow,heavy/ice"
+        "--scenarios",
+        type=cli.scenario_list,
+        default="light/dry_asphalt,light/snow,light/ice,heavy/dry_asphalt,heavy/snow,heavy/ice",
+        help="scenarios to integrate",
     )
-    ap.add_argument("--seed", type=int, default=0)
+    cli.add_seed(ap)
     args = ap.parse_args(argv)
     print("| scenario | dt = 1 ms [m] | dt = 0.1 ms [m] | dt = 0.08 ms [m] | default vs reference |")
     print("|---|---|---|---|---|")

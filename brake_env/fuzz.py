@@ -19,12 +19,12 @@ first violation) otherwise. All randomness comes from ``--seed``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
 import numpy as np
 
+from . import cli
 from .params import SCENARIOS, SimulationParams
 from .vector import AircraftBrakeVectorEnv
 from .wear import BrakeState
@@ -149,18 +149,12 @@ def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = Fal
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m brake_env.fuzz",
-        description=__doc__.split("\n\n")[0].replace("``", ""),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    ap.add_argument("--steps", type=int, default=1_000_000, help="env steps (all sub-envs together)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    ap = cli.parser("python -m brake_env.fuzz", __doc__)
+    ap.add_argument("--steps", type=cli.positive_int, default=1_000_000, help="env steps (all sub-envs together)")
+    cli.add_seed(ap, help="seed of every random choice")
     ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
     ap.add_argument("--progress", action="store_true", help="print progress to stderr")
     args = ap.parse_args(argv)
-    if args.steps < 1 or args.seed < 0:
-        ap.error("--steps must be >= 1 and --seed >= 0")
     try:
         c = fuzz(args.steps, args.seed, args.max_time, args.progress)
     except InvariantError as exc:

@@ -38,19 +38,17 @@ def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m brake_env.render``: one PID landing rendered to a PNG (the env's rgb_array)."""
-    import argparse
-
     import gymnasium as gym
     import matplotlib.image
 
     from baselines import PIDPolicy
 
-    from . import ENV_ID
+    from . import ENV_ID, cli
 
-    ap = argparse.ArgumentParser(description=main.__doc__)
-    ap.add_argument("--scenario", default="heavy/wet_asphalt")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", default="landing.png")
+    ap = cli.parser("python -m brake_env.render", main.__doc__)
+    ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
+    cli.add_seed(ap)
+    ap.add_argument("--out", type=cli.output_file, default="landing.png", help="PNG file")
     args = ap.parse_args(argv)
     env = gym.make(ENV_ID, render_mode="rgb_array")
     obs, _ = env.reset(seed=args.seed, options={"scenario": args.scenario})

@@ -11,13 +11,13 @@ shipped file instead (relative tolerance 1e-6 on every parameter).
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
+
+from brake_env import cli
 
 from .gmm import NominalWearModel, shipped_model_path
 from .observer import ObserverParams, bench_mu_b_mean
@@ -82,16 +82,14 @@ def compare(a: NominalWearModel, b: NominalWearModel, rtol: float = CHECK_RTOL) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-characterize", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--lifetimes", type=int, default=DEFAULT_LIFETIMES, help="nominal bench lifetimes")
-    ap.add_argument("--seed0", type=int, default=DEFAULT_SEED0, help="first seed")
-    ap.add_argument("--processes", type=int, default=2, help="worker processes")
-    ap.add_argument("--out", type=Path, default=None, help="output path (default: the shipped file)")
+    ap = cli.parser("brake-characterize", __doc__)
+    ap.add_argument("--lifetimes", type=cli.positive_int, default=DEFAULT_LIFETIMES, help="nominal bench lifetimes")
+    ap.add_argument("--seed0", type=cli.nonneg_int, default=DEFAULT_SEED0, help="first seed")
+    cli.add_processes(ap, default=2)
+    ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
     args = ap.parse_args(argv)
-    if args.lifetimes < 1:
-        ap.error("--lifetimes must be >= 1")
-    m = characterize(args.lifetimes, args.seed0, max(1, args.processes))
+    m = characterize(args.lifetimes, args.seed0, args.processes)
     if args.check:
         d = compare(m, NominalWearModel.load())
         print(f"largest relative parameter difference to the shipped model: {d:.2e} (tolerance {CHECK_RTOL:g})")

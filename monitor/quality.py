@@ -16,12 +16,11 @@ optionally writes JSON. Targets (issue 3): |mean mu_b error| <= 0.01 and
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from brake_env import cli
 from brake_env.files import atomic_write_text, write_json
 
 MU_TOL = 0.01
@@ -93,10 +92,10 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m monitor.quality", description=__doc__.split("\n\n")[0])
+    ap = cli.parser("python -m monitor.quality", __doc__)
     ap.add_argument("--wear", type=float, nargs="+", default=[0.0, 0.5, 0.9], help="wear fractions gamma/gamma_f")
-    ap.add_argument("--json", type=Path, default=None)
-    ap.add_argument("--markdown", type=Path, default=None)
+    ap.add_argument("--json", type=cli.output_file, default=None, help="write the table as JSON")
+    ap.add_argument("--markdown", type=cli.output_file, default=None, help="write the markdown table")
     args = ap.parse_args(argv)
     if any(not (0.0 <= w < 1.0) for w in args.wear):
         ap.error("wear fractions must be in [0, 1)")

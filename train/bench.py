@@ -15,7 +15,6 @@ JIT probes and the spinning-threads row (a smoke test of the command, not a meas
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -28,6 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from brake_env import cli
 from brake_env.files import write_json
 
 VECTOR_SIZES = (16, 256, 1024, 4096)
@@ -588,8 +588,8 @@ SECTIONS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="brake-bench", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    ap = cli.parser("brake-bench", __doc__)
+    ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
     ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
     ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
     args = ap.parse_args(argv)

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from brake_env import cli
 from brake_env.params import select_scenarios
 from brake_env.wear import calibration
 
-from . import cli
 from .common import ACTION_MODES, load_policy, make_env, markdown_table, write_outputs
 
 COLUMNS = [

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from brake_env import cli
 from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, jsonable, write_json
 
-from . import cli
 from .common import ACTION_MODES
 
 DEFAULT_SEED = 0
@@ -272,12 +272,11 @@ def monte_carlo(
 
     With ``log`` every finished life is appended to that JSON Lines file as it finishes; with
     ``resume`` the lives already in it are kept and only the missing ones are run (the log's
-    detector settings must match). Ctrl-C stops the workers and raises :class:`train.cli.Interrupted`
+    detector settings must match). Ctrl-C stops the workers and raises :class:`brake_env.cli.Interrupted`
     with what was kept. The result does not depend on how often the run was interrupted.
     """
+    from brake_env.cli import Interrupted
     from monitor import DetectorParams
-
-    from .cli import Interrupted
 
     dparams = detector_params or DetectorParams()
     tasks = [(p, s, dparams) for p in PROFILES for s in range(k)]

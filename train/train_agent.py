@@ -18,10 +18,10 @@ import sys
 import time
 from pathlib import Path
 
+from brake_env import cli
+from brake_env.cli import Interrupted
 from brake_env.files import atomic_open, write_json
 
-from . import cli
-from .cli import Interrupted
 from .common import ACTION_MODES, SB3_ALGOS, make_env, markdown_table, read_model_meta
 from .evaluate import evaluate
 
@@ -155,7 +155,7 @@ def train(
 
     A checkpoint (model, normalization statistics, replay buffer of off-policy algorithms and the
     training env with its brakes) is written every ``checkpoint_every`` steps (0: never) and on
-    Ctrl-C, which then raises :class:`train.cli.Interrupted`. With ``resume`` the settings come from
+    Ctrl-C, which then raises :class:`brake_env.cli.Interrupted`. With ``resume`` the settings come from
     the checkpoint and training continues to its ``timesteps`` (``timesteps`` may raise the target).
     """
     import pickle

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from brake_env.files import check_writable, check_writable_dir
+from .files import check_writable, check_writable_dir
 
 
 class UsageError(ValueError):
@@ -65,7 +65,7 @@ def output_dir(text: str) -> Path:
 
 def scenario_list(text: str) -> str:
     """argparse type: a non-empty scenario selection that names known scenarios."""
-    from brake_env.params import select_scenarios
+    from .params import select_scenarios
 
     try:
         select_scenarios(text)
@@ -79,6 +79,16 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def scenario_name(text: str) -> str:
+    """argparse type: one known scenario name ``config/runway``."""
+    from .params import get_scenario
+
+    try:
+        return get_scenario(text).name
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
