@@ -1,8 +1,15 @@
+import json
+import os
 import warnings
 
 import pytest
+from mutations import apply_mutation
 
 import brake_env  # noqa: F401  (registers the env)
+
+# tools/mutation_check.py runs the suite once per entry of mutations.MUTATIONS with this set
+if os.environ.get("BRAKE_MUTATION"):
+    apply_mutation(os.environ["BRAKE_MUTATION"])
 
 
 @pytest.fixture
@@ -12,3 +19,20 @@ def no_warnings():
         yield caught
     msgs = [str(w.message) for w in caught if "nopython" not in str(w.message)]
     assert msgs == [], msgs
+
+
+@pytest.fixture(scope="session")
+def pid_eval(tmp_path_factory):
+    """``brake-eval --policy pid --scenarios all --seed 0`` run once: (JSON document, printed table)."""
+    import contextlib
+    import io
+
+    from train.evaluate import main
+
+    d = tmp_path_factory.mktemp("pid_eval")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = main(["--policy", "pid", "--scenarios", "all", "--seed", "0", "--json", str(d / "pid.json"),
+                   "--csv", str(d / "pid.csv"), "--no-progress"])  # fmt: skip
+    assert rc == 0
+    return json.loads((d / "pid.json").read_text()), out.getvalue(), d / "pid.csv"

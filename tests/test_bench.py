@@ -6,9 +6,13 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from train.bench import Figure, markdown_table
 
 
+@pytest.mark.slow
+@pytest.mark.sb3
 def test_bench_quick_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run(

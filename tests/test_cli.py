@@ -7,27 +7,8 @@ from train.evaluate import main as eval_main
 from train.train_agent import main as train_main
 
 
-def test_brake_eval_pid_all_scenarios(tmp_path, capsys):
-    out, csv = tmp_path / "pid.json", tmp_path / "pid.csv"
-    assert (
-        eval_main(
-            [
-                "--policy",
-                "pid",
-                "--scenarios",
-                "all",
-                "--seed",
-                "0",
-                "--json",
-                str(out),
-                "--csv",
-                str(csv),
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
-    data = json.loads(out.read_text())
+def test_brake_eval_pid_all_scenarios(pid_eval):
+    data, table, csv = pid_eval
     assert len(data["records"]) == 32
     need = {
         "config",
@@ -45,7 +26,6 @@ def test_brake_eval_pid_all_scenarios(tmp_path, capsys):
     assert all(r["stopped"] and not r["locked"] for r in data["records"])
     assert data["summary"]["n_stopped"] == 32 and data["summary"]["n_locked"] == 0
     assert len(csv.read_text().splitlines()) == 33
-    table = capsys.readouterr().out
     assert table.startswith("| scenario |") and "heavy/ice" in table
 
 
@@ -62,6 +42,7 @@ def test_full_brake_policy_locks(tmp_path):
     assert all(r["locked"] for r in json.loads(out.read_text())["records"])
 
 
+@pytest.mark.sb3
 @pytest.mark.parametrize("mode", ["direct", "residual"])
 def test_brake_train_smoke(tmp_path, capsys, mode):
     out = tmp_path / "agent"
@@ -80,6 +61,7 @@ def test_brake_train_rejects_batched_wrappers(tmp_path):
         train_main(["--timesteps", "64", "--action-mode", "slip", "--vec", "batched", "--out", str(tmp_path)])
 
 
+@pytest.mark.sb3
 def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
     from train.common import load_policy
 

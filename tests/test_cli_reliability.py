@@ -32,6 +32,9 @@ def _exit_code(fn, argv, capsys):
 # ---- 7. models run in their own mode and normalization ----------------------------------------
 
 
+pytestmark = pytest.mark.sb3
+
+
 @pytest.fixture(scope="module")
 def slip_model(tmp_path_factory):
     out = tmp_path_factory.mktemp("slip") / "agent"
@@ -191,6 +194,7 @@ def _run_cli(args, **kw):
     )
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
     log = tmp_path / "mc.jsonl"
     args = ["train.lifetime", "--monte-carlo", "3", "--processes", "2", "--lives", str(log), "--no-progress"]
@@ -268,3 +272,13 @@ def test_lifetime_plot_is_written_with_max_landings(tmp_path):
     assert lifetime_main(argv) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(csv.read_text().splitlines()) == 4
+
+
+@pytest.mark.sb3
+def test_policy_lifetime_of_a_slip_model_runs_in_slip_mode(slip_model, tmp_path):
+    out = tmp_path / "life.json"
+    argv = ["--policy", str(slip_model / "model.zip"), "--max-landings", "2", "--json", str(out), "--no-progress"]
+    assert lifetime_main(argv) == 0
+    r = json.loads(out.read_text())
+    assert r["action_mode"] == "slip" and r["landings_flown"] == 2 and len(r["rul_est"]) == 2
+    assert r["rul_true"][1] < r["rul_true"][0] < 1.0

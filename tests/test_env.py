@@ -9,6 +9,7 @@ import pytest
 from baselines.fastpath import simulate_landing
 from baselines.pid import PIDPolicy
 from brake_env import ENV_ID, BrakeState
+from brake_env import kernels as K
 from brake_env.env import AircraftBrakeEnv
 from brake_env.landing import BrakeCampaign
 from brake_env.params import SimulationParams, get_scenario
@@ -156,6 +157,7 @@ def test_termination_reasons_and_summary_keys():
 
 def test_observation_hides_truth_and_stays_in_space():
     env = gym.make(ENV_ID, true_state_info=True)
+    env.action_space.seed(4)
     obs, info = env.reset(seed=4)
     assert "true_state" in info
     for _ in range(300):
@@ -164,6 +166,18 @@ def test_observation_hides_truth_and_stays_in_space():
         assert "true_state" in info
         if te or tr:
             break
+    # the hidden brake (wear, mu_b, profile) does not reach the observations: two envs with the
+    # same seed and actions but very different brakes observe the same thing until the brake acts
+    worn = BrakeState(gamma=0.9 * BrakeState().gamma_f, landings=250, energy=4e8, profile="faulty")
+    a, b = AircraftBrakeEnv(scenario="heavy/dry_asphalt"), AircraftBrakeEnv(scenario="heavy/dry_asphalt")
+    oa, _ = a.reset(seed=9)
+    ob, _ = b.reset(seed=9, options={"brake_state": worn})
+    assert a.campaign.params[K.P_MUB] != b.campaign.params[K.P_MUB]  # the truth differs
+    assert np.array_equal(oa, ob)
+    for _ in range(30):  # brake released: mu_b plays no part, the observations stay equal
+        oa, *_ = a.step(-1.0)
+        ob, *_ = b.step(-1.0)
+        assert np.array_equal(oa, ob)
 
 
 @pytest.mark.parametrize("bad", [np.array([np.nan], np.float32), np.array([np.inf]), float("-inf")])

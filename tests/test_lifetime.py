@@ -26,8 +26,10 @@ def test_nominal_default_seed_meets_paper_targets(nominal):
     n = r["life_landings"]
     for k in ("rul_true", "rul_est", "z", "mu_b_true", "mu_b_est", "c_e_est"):
         assert len(r[k]) == n
-    assert r["rul_err_max"] < 0.01  # Archard on measured signals tracks the true wear of a healthy brake
-    assert r["mu_b_err_max"] < 0.02
+    # Archard on measured signals tracks the true wear of a healthy brake (measured 2.7e-5)
+    assert r["rul_err_max"] < 1e-4
+    # the observer's mean mu_b of the tested landings (measured max 0.0083, RMS 0.0016; spec 0.01)
+    assert r["mu_b_err_max"] < 0.01 and r["mu_b_err_rms"] < 0.004
 
 
 def test_faulty_default_seed_meets_paper_targets(faulty):
@@ -39,7 +41,8 @@ def test_faulty_default_seed_meets_paper_targets(faulty):
     assert r["missed_after_first_flag"] == 0
     assert r["flags"] == list(range(r["first_flag"], r["life_landings"] + 1)) or r["tested"][-1] is False
     # the fault's extra wear is invisible to Archard on the measured signals: the estimate diverges
-    assert r["rul_err_max_before_onset"] < 0.01 and r["rul_err_max"] > 0.2
+    # (measured 1.6e-5 before the onset, 0.438 at the end)
+    assert r["rul_err_max_before_onset"] < 1e-4 and 0.35 < r["rul_err_max"] < 0.5
 
 
 def test_cli_writes_json_csv_png(tmp_path):
@@ -73,3 +76,21 @@ def test_monte_carlo_small():
     assert mc["stats"]["nominal"]["n"] == 2 and mc["stats"]["faulty"]["n"] == 2
     t = markdown_table(mc)
     assert "false alarms per life" in t and "detection delay" in t
+
+
+@pytest.mark.slow
+def test_detector_claims_hold_over_ten_seeds():
+    """The README's Monte Carlo claims on seeds 0-9: no false alarm, every fault found within 7 landings."""
+    mc = monte_carlo(10, processes=2, progress=False)
+    nom, fau = mc["stats"]["nominal"], mc["stats"]["faulty"]
+    assert nom["n"] == fau["n"] == 10
+    assert nom["false_alarms_total"] == 0 and fau["false_alarms_total"] == 0
+    assert fau["detected"] == 10 and fau["detected_within_7"] == 10
+    assert fau["detection_delay_max"] <= 7  # measured 4
+    assert fau["missed_after_first_flag_total"] == 0
+    # every life within the spec's +-15 of the paper (measured 290-312 and 146-157)
+    assert 303 - 15 <= nom["life_min"] and nom["life_max"] <= 303 + 15
+    assert 154 - 15 <= fau["life_min"] and fau["life_max"] <= 154 + 15
+    assert abs(nom["life_mean"] - 303) < 5 and abs(fau["life_mean"] - 154) < 5  # measured 303.2, 152.0
+    assert nom["rul_err_max"] < 2e-4  # measured 6.7e-5
+    assert nom["max_abs_z_healthy"] < nom["z_critical"]  # measured 4.01 < 4.42

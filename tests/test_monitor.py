@@ -68,10 +68,14 @@ def test_majority_vote_and_tie_break():
     assert det.vote(np.array([100e6, 110e6, 400e6]), np.array([0.40, 0.40, 0.30])) == 0
     assert det.vote(np.array([100e6, 400e6, 390e6]), np.array([0.40, 0.30, 0.30])) == 1
     det2 = AnomalyDetector.from_model(toy_model(), DetectorParams(window=2))
-    # one pair each: the tie goes to the component with the larger summed log-likelihood
-    ce, mu = np.array([100e6, 250e6]), np.array([0.40, 0.35])
-    ll = toy_model().component_log_likelihood(ce, mu).sum(axis=0)
-    assert det2.vote(ce, mu) == int(np.argmax(ll))
+    # one vote each: A at component 0's mean, B near component 1. By hand (Mahalanobis squared):
+    # A under component 1: (36 - 48 + 25) / 0.36 = 36.1; B under component 0: 92.6; B under 1: 2.0,
+    # so the summed log-likelihood is far larger for component 1, which must win the tie
+    # (a plain argmax of the vote counts would pick component 0)
+    ce, mu = np.array([100e6, 330e6]), np.array([0.40, 0.32])
+    assert list(np.argmax(toy_model().component_log_likelihood(ce, mu), axis=1)) == [0, 1]
+    assert det2.vote(ce, mu) == 1
+    assert det2.vote(ce[::-1], mu[::-1]) == 1
 
 
 def test_z_test_statistic_and_sign_convention():
@@ -251,11 +255,12 @@ def test_observer_pressure_guard():
 @pytest.mark.parametrize("scenario", ["heavy/dry_asphalt", "light/ice", "medium_a/snow"])
 def test_observer_on_simulated_landings(scenario):
     from brake_env.params import get_scenario
-    from monitor.quality import E_TOL, MU_TOL, landing_quality
+    from monitor.quality import landing_quality
 
     q = landing_quality(get_scenario(scenario), 0.3, 5)
-    assert abs(q["mu_b_err"]) <= MU_TOL
-    assert abs(q["E_err_rel"]) <= E_TOL
+    # spec targets 0.01 (mu_b) and 3 % (E_b); measured |mu_b err| <= 0.0020, |E_b err| <= 0.56 %
+    assert abs(q["mu_b_err"]) <= 0.006
+    assert abs(q["E_err_rel"]) <= 0.02
 
 
 # ---- pipeline -------------------------------------------------------------------------------
@@ -314,8 +319,19 @@ def test_pipeline_rejects_bad_traces():
         HUMSPipeline(gamma_f=-1.0)
 
 
+@pytest.mark.pin
+@pytest.mark.slow
 def test_shipped_model_is_what_brake_characterize_produces():
-    from monitor.characterize import CHECK_RTOL, characterize, compare
+    from monitor.characterize import characterize, compare
 
     m = characterize(processes=2)
-    assert compare(m, NominalWearModel.load()) <= CHECK_RTOL
+    assert compare(m, NominalWearModel.load()) <= 1e-6  # reproducible to 1e-6 (measured 0)
+
+
+@pytest.mark.pin
+def test_shipped_model_gives_the_papers_window_and_threshold():
+    det = AnomalyDetector.from_model()
+    # the largest conditional sigma of mu_b (documented 0.0107) gives N = 3 (paper 3.3)
+    assert NominalWearModel.load().conditional_sigmas().max() == pytest.approx(0.01070, abs=2e-5)
+    assert det.window_ == 3
+    assert DetectorParams().alpha == 1e-5 and det.z_critical == pytest.approx(4.41717, abs=1e-5)

@@ -74,7 +74,10 @@ def test_wrapper_with_random_actions():
             _, _, term, trunc, info = env.step(env.action_space.sample())
             done = term or trunc
         h = info["hums"]
-        assert 0.0 <= h["rul"] <= 1.0 and h["energy"] > 0.0
+        true = env.unwrapped.brake_state
+        # the estimate follows the truth (measured pressure and wheel speed vs true ones)
+        assert h["rul"] == pytest.approx(true.rul, abs=2e-4) and h["rul"] < 1.0
+        assert h["energy"] > 0.0  # a random policy locks within a second: the observer has no time to settle
         env.reset()
     assert h["landing"] == 2
 

@@ -57,19 +57,22 @@ def test_attrs_and_methods():
         BrakeSB3VecEnv()
 
 
+@pytest.mark.sb3
 def test_ppo_with_vecnormalize_and_vecmonitor():
     venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(8, seed=0, sim=SIM)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=512)
-    assert model.num_timesteps >= 512
+    assert model.num_timesteps == 512  # two rollouts of 32 steps x 8 envs
     assert len(model.ep_info_buffer) > 0  # VecMonitor saw landings end
     obs = venv.reset()
     act, _ = model.predict(obs, deterministic=True)
     assert act.shape == (8, 1)
 
 
+@pytest.mark.sb3
 def test_sac_runs():
     venv = VecMonitor(BrakeSB3VecEnv(4, seed=1, sim=SIM))
     model = SAC("MlpPolicy", venv, learning_starts=32, batch_size=32, train_freq=8, seed=0, device="cpu")
     model.learn(total_timesteps=128)
-    assert model.num_timesteps >= 128
+    assert model.num_timesteps == 128  # 32 steps of 4 envs
+    assert model.replay_buffer.size() == 32
