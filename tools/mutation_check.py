@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         "| mutation | failing tests | |",
         "|---|---|---|",
     ]
-    for name, what, failed, where in rows:
+    for _name, what, failed, where in rows:
         shown = ", ".join(f"`{f.split('::')[-1]}`" for f in failed[:6]) + (
             f" and {len(failed) - 6} more" if len(failed) > 6 else ""
         )
