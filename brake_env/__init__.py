@@ -27,10 +27,6 @@ def __getattr__(name):
         from .env import AircraftBrakeEnv
 
         return AircraftBrakeEnv
-    if name == "simulate_landing":
-        from baselines.fastpath import simulate_landing
-
-        return simulate_landing
     raise AttributeError(name)
 
 
@@ -48,5 +44,4 @@ __all__ = [
     "SimulationParams",
     "get_scenario",
     "profile",
-    "simulate_landing",
 ]

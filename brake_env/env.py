@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from . import kernels as K
 from .landing import BrakeCampaign
-from .params import ModelParams, Scenario, SimulationParams, get_scenario
+from .params import CONFIGS, ModelParams, Scenario, SimulationParams, check_number, get_scenario
 from .wear import PROFILE_NAMES, BrakeState, profile
 
 RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state"})
@@ -121,15 +121,20 @@ class AircraftBrakeEnv(gym.Env):
       weights, time limit, ...); `control_period` and `substeps` are also
       accepted as keywords, as are `wear_weight`.
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
-    * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure).
+    * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure); `metadata["render_fps"]`
+      is one frame per control step (100), so `gymnasium.wrappers.RecordVideo` plays a landing in
+      real time.
+    * `render_every`: draw a new frame every this many control steps (default 5; the frames in
+      between repeat the last one, which keeps a video of a landing to a few seconds of work).
     * `true_state_info`: put the true state into every step's `info`.
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Since 0.2: a landing cut short by a reset still wears the brake
+      (`interrupted` in the brake state); `render_fps` 100 and `render_every`.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(
         self,
@@ -142,6 +147,7 @@ class AircraftBrakeEnv(gym.Env):
         control_period: float | None = None,
         substeps: int | None = None,
         wear_weight: float | None = None,
+        render_every: int = 5,
     ):
         sim = sim or SimulationParams()
         overrides = {
@@ -159,12 +165,18 @@ class AircraftBrakeEnv(gym.Env):
         self.fixed_scenario = None if scenario is None else get_scenario(scenario)
         self.profile_name = profile
         self.render_mode = render_mode
+        self.render_every = int(check_number(self, "render_every", 1, 10_000, integer=True, value=render_every))
         self.true_state_info = bool(true_state_info)
         self.campaign = BrakeCampaign(model or ModelParams(), sim, BrakeState.new(profile), _profile(profile))
         self.sim = self.campaign.sim
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = spaces.Box(K.OBS_LOW.copy(), K.OBS_HIGH.copy(), (K.N_OBS,), np.float32)
+        # one frame per control step in real time (RecordVideo plays a landing in its own duration)
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.sim.control_period))}
         self._history: list[tuple[float, ...]] = []
+        self._renderer = None
+        self._frame = None
+        self._frame_len = 0
         self._needs_reset = True
 
     # ------------------------------------------------------------------------------
@@ -220,6 +232,9 @@ class AircraftBrakeEnv(gym.Env):
         self._needs_reset = False
         if self.render_mode is not None:
             self._history = []
+            self._frame = None
+            if self._renderer is not None:
+                self._renderer.reset()
             self._record()
         info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
         if cut is not None:
@@ -254,17 +269,29 @@ class AircraftBrakeEnv(gym.Env):
         self._history.append((s[K.S_T], s[K.S_V], s[K.S_W] * r, s[K.S_SLIP], s[K.S_P] / 1e5))
 
     def render(self):
+        """The landing so far as an (H, W, 3) uint8 image; a new drawing every ``render_every`` steps
+        and at the landing's end, the previous frame in between (a few ms per drawing)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        from .render import landing_figure_rgb
+        n = len(self._history)
+        if self._frame is not None and not self._needs_reset and n - self._frame_len < self.render_every:
+            return self._frame
+        if self._renderer is None:
+            from .render import LandingRenderer
 
+            self._renderer = LandingRenderer(v_max=1.1 * max(c.touchdown_speed for c in CONFIGS))
         camp = self.campaign
         landing = camp.brake.landings + (0 if self._needs_reset else 1)
-        return landing_figure_rgb(np.asarray(self._history), camp.scenario.name, landing, camp.brake.rul)
+        title = f"{camp.scenario.name}  landing {landing}  true RUL {camp.brake.rul:.3f}"
+        self._frame = self._renderer.frame(np.asarray(self._history), title)
+        self._frame_len = n
+        return self._frame
 
     def close(self) -> None:
         self._history = []
+        self._renderer = None
+        self._frame = None
 
 
 def _profile(name: str):

@@ -1,67 +1,83 @@
-"""Matplotlib rendering of a landing (speeds, slip, pressure) to an RGB array."""
+"""Rendering of a landing (speeds, slip, pressure) to an RGB array, fast enough for video.
+
+:class:`LandingRenderer` draws the figure's axes, labels and title once, keeps them as a
+background and, per frame, only restores that background and draws the four curves (matplotlib
+blitting on the Agg canvas): a few milliseconds per frame instead of a full redraw. The time axis
+grows by doubling (10 s, 20 s, 40 s, ...), the only moments the background is redrawn.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .files import atomic_open
+
+class LandingRenderer:
+    """Frames of one landing at a time; ``frame(history, title)`` returns (H, W, 3) uint8.
+
+    ``history`` rows are (t [s], v_a [m/s], omega r [m/s], slip [-], P_b [bar]).
+    """
+
+    def __init__(self, v_max: float = 65.0, p_max_bar: float = 200.0, size: tuple[float, float] = (6, 5), dpi=80):
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.fig = Figure(figsize=size, dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        self.axs = self.fig.subplots(3, 1, sharex=True)
+        a0, a1, a2 = self.axs
+        kw = dict(animated=True, lw=1.2)
+        self.lines = (
+            (a0, a0.plot([], [], label="aircraft v_a", **kw)[0], 1),
+            (a0, a0.plot([], [], label="wheel omega r", **kw)[0], 2),
+            (a1, a1.plot([], [], color="C2", **kw)[0], 3),
+            (a2, a2.plot([], [], color="C3", **kw)[0], 4),
+        )
+        a0.legend(loc="upper right", fontsize=7)
+        a0.set_ylim(0.0, v_max)
+        a1.set_ylim(-0.05, 1.0)
+        a2.set_ylim(-5.0, 1.05 * p_max_bar)
+        a0.set_ylabel("speed [m/s]")
+        a1.set_ylabel("slip [-]")
+        a2.set_ylabel("P_b [bar]")
+        a2.set_xlabel("time [s]")
+        self.t_window = 10.0
+        a2.set_xlim(0.0, self.t_window)
+        self.title = self.fig.suptitle("", fontsize=9)
+        self.fig.tight_layout()
+        self._background = None
+        self._title = None
+
+    def frame(self, history: np.ndarray, title: str) -> np.ndarray:
+        """The landing so far as an RGB image."""
+        h = np.asarray(history, dtype=float).reshape(-1, 5)
+        t_end = h[-1, 0] if len(h) else 0.0
+        redraw = self._background is None or title != self._title
+        while t_end > self.t_window:
+            self.t_window *= 2.0
+            self.axs[-1].set_xlim(0.0, self.t_window)
+            redraw = True
+        if redraw:
+            self.title.set_text(title)
+            self._title = title
+            self.canvas.draw()  # animated artists are left out of the background
+            self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            self.canvas.restore_region(self._background)
+        for ax, line, col in self.lines:
+            line.set_data(h[:, 0], h[:, col])
+            ax.draw_artist(line)
+        return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
+
+    def reset(self) -> None:
+        """A new landing: the time axis starts again at 10 s."""
+        self.t_window = 10.0
+        self.axs[-1].set_xlim(0.0, self.t_window)
+        self._background = None
 
 
 def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float) -> np.ndarray:
-    """RGB image (H, W, 3) uint8 of the landing so far; history rows (t, v, omega r, slip, P bar)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6, 5), dpi=80)
-    canvas = FigureCanvasAgg(fig)
-    axs = fig.subplots(3, 1, sharex=True)
-    if len(history):
-        t = history[:, 0]
-        axs[0].plot(t, history[:, 1], label="aircraft v_a")
-        axs[0].plot(t, history[:, 2], label="wheel omega r")
-        axs[0].legend(loc="upper right", fontsize=7)
-        axs[1].plot(t, history[:, 3], color="C2")
-        axs[2].plot(t, history[:, 4], color="C3")
-    axs[0].set_ylabel("speed [m/s]")
-    axs[1].set_ylabel("slip [-]")
-    axs[2].set_ylabel("P_b [bar]")
-    axs[2].set_xlabel("time [s]")
-    fig.suptitle(f"{title}  landing {landing}  true RUL {rul:.3f}", fontsize=9)
-    fig.tight_layout()
-    canvas.draw()
-    img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
-    return img
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m brake_env.render``: one PID landing rendered to a PNG (the env's rgb_array)."""
-    import gymnasium as gym
-    import matplotlib.image
-
-    from baselines import PIDPolicy
-
-    from . import ENV_ID, cli
-
-    ap = cli.parser("python -m brake_env.render", main.__doc__)
-    ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
-    cli.add_seed(ap)
-    ap.add_argument("--out", type=cli.output_file, default="landing.png", help="PNG file")
-    args = ap.parse_args(argv)
-    env = gym.make(ENV_ID, render_mode="rgb_array")
-    obs, _ = env.reset(seed=args.seed, options={"scenario": args.scenario})
-    pid = PIDPolicy()
-    while True:
-        obs, _, te, tr, info = env.step(pid(obs))
-        if te or tr:
-            break
-    with atomic_open(args.out, "wb") as f:
-        matplotlib.image.imsave(f, env.render(), format="png")
-    print(f"{args.out}: {args.scenario}, {info['landing']['stopping_distance_m']:.1f} m")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    """RGB image (H, W, 3) uint8 of a whole landing; history rows (t, v, omega r, slip, P bar)."""
+    return LandingRenderer().frame(history, f"{title}  landing {landing}  true RUL {rul:.3f}")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from brake_env.lifetime import lifetime_length
+from baselines.lifetime import lifetime_length
 from brake_env.wear import calibration
 
 NOMINAL_LIFE, FAULTY_LIFE = 303, 154  # paper 4.2 and 4.3
@@ -33,7 +33,7 @@ def test_shipped_constants_give_the_recorded_lives_on_calibration_seeds():
 @pytest.mark.slow
 def test_brake_calibrate_check_recomputes_the_shipped_constants(capsys):
     """brake-calibrate --check reruns the whole calibration (about 1 min) and compares (rel 1e-9)."""
-    from brake_env.calibrate import main
+    from baselines.calibrate import main
 
     assert main(["--check"]) == 0
     out = capsys.readouterr().out

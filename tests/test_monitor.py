@@ -255,7 +255,7 @@ def test_observer_pressure_guard():
 @pytest.mark.parametrize("scenario", ["heavy/dry_asphalt", "light/ice", "medium_a/snow"])
 def test_observer_on_simulated_landings(scenario):
     from brake_env.params import get_scenario
-    from monitor.quality import landing_quality
+    from train.quality import landing_quality
 
     q = landing_quality(get_scenario(scenario), 0.3, 5)
     # spec targets 0.01 (mu_b) and 3 % (E_b); measured |mu_b err| <= 0.0020, |E_b err| <= 0.56 %
@@ -265,7 +265,7 @@ def test_observer_on_simulated_landings(scenario):
 
 # ---- pipeline -------------------------------------------------------------------------------
 def _landings(n: int, seed: int = 3, profile: str = "nominal"):
-    from brake_env.lifetime import iter_lifetime
+    from baselines.lifetime import iter_lifetime
 
     out = []
     for summ, res in iter_lifetime(profile, seed, record=True):
@@ -322,7 +322,7 @@ def test_pipeline_rejects_bad_traces():
 @pytest.mark.pin
 @pytest.mark.slow
 def test_shipped_model_is_what_brake_characterize_produces():
-    from monitor.characterize import characterize, compare
+    from train.characterize import characterize, compare
 
     m = characterize(processes=2)
     assert compare(m, NominalWearModel.load()) <= 1e-6  # reproducible to 1e-6 (measured 0)

@@ -37,7 +37,7 @@ def test_sb3_check_env(no_warnings, health_obs):
 
 def test_wrapper_matches_offline_pipeline_with_pid():
     from baselines import PIDPolicy
-    from brake_env.lifetime import iter_lifetime
+    from baselines.lifetime import iter_lifetime
 
     env = HUMSWrapper(gym.make(ENV_ID), health_obs=True)
     pol = PIDPolicy()

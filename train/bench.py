@@ -373,7 +373,7 @@ def bench_fastpath(quick: bool) -> list[Figure]:
     ]
     if quick:
         return out
-    from brake_env.lifetime import lifetime_length
+    from baselines.lifetime import lifetime_length
     from train.lifetime import run_lifetime_with_hums
 
     t0 = time.perf_counter()

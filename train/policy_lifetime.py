@@ -40,7 +40,7 @@ def run_policy_lifetime(
     from monitor.wrappers import HUMSWrapper
 
     from .common import load_policy, make_env
-    from .lifetime import PROFILES, append_landing, finish_record, new_record
+    from .lifetime_record import PROFILES, append_landing, finish_record, new_record
 
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")

@@ -1,6 +1,6 @@
 """Integrator convergence table: PID stopping distance at the default step vs a 10x finer step.
 
-``python -m brake_env.convergence`` prints, for each scenario, the stopping
+``python -m baselines.convergence`` prints, for each scenario, the stopping
 distance with 10 physics sub-steps per 10 ms control period (dt = 1 ms, the
 default) and with 100 and 125 (dt = 0.1 and 0.08 ms, the converged
 reference), same seed, same sensor noise.
@@ -10,15 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import cli
-from .landing import BrakeCampaign
-from .params import SimulationParams, select_scenarios
+from brake_env import cli
+from brake_env.landing import BrakeCampaign
+from brake_env.params import SimulationParams, select_scenarios
 
 
 def stopping_distance(name: str, substeps: int, seed: int = 0) -> float:
     from baselines.fastpath import simulate_landing
-
-    from .params import get_scenario
+    from brake_env.params import get_scenario
 
     camp = BrakeCampaign(sim=SimulationParams(substeps=substeps))
     return simulate_landing(camp, np.random.default_rng(seed), get_scenario(name), record=False).summary[
@@ -27,7 +26,7 @@ def stopping_distance(name: str, substeps: int, seed: int = 0) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m brake_env.convergence", __doc__)
+    ap = cli.parser("python -m baselines.convergence", __doc__)
     ap.add_argument(
         "--scenarios",
         type=cli.scenario_list,

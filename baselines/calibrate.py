@@ -15,7 +15,7 @@ model input, not fitted here: 0.012 per landing after onset, capped at 0.06, so
 that the fault is detectable within a few landings (0.006 left windows
 unflagged after the first flag while the drop ramped).
 
-Run ``brake-calibrate`` (or ``python -m brake_env.calibrate``); ``--check``
+Run ``brake-calibrate`` (or ``python -m baselines.calibrate``); ``--check``
 compares against the shipped file instead of writing it.
 """
 
@@ -28,10 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cli
-from .files import atomic_write_text
+from brake_env import cli
+from brake_env.files import atomic_write_text
+from brake_env.wear import DegradationProfile
+
 from .lifetime import lifetime_length
-from .wear import DegradationProfile
 
 TARGET_NOMINAL = 303
 TARGET_FAULTY = 154
@@ -80,7 +81,7 @@ def compute(seeds: list[int], fault: dict | None = None) -> dict:
     return {
         "format": "aircraft-brake-gym/calibration",
         "version": 1,
-        "produced_by": "brake-calibrate (brake_env/calibrate.py)",
+        "produced_by": "brake-calibrate (baselines/calibrate.py)",
         "seeds": seeds,
         "target_nominal_life": TARGET_NOMINAL,
         "target_faulty_life": TARGET_FAULTY,

@@ -1,4 +1,4 @@
-"""Estimation quality over the 32-scenario pool: ``python -m monitor.quality``.
+"""Estimation quality over the 32-scenario pool: ``python -m train.quality``.
 
 For every scenario, one landing with the reference PID on a brake at each of
 the wear fractions ``--wear`` (default 0, 0.5, 0.9 of gamma_f; seed =
@@ -32,8 +32,7 @@ def landing_quality(scenario, wear_fraction: float, seed: int) -> dict[str, Any]
     from baselines.fastpath import T_PM, T_TB, simulate_landing
     from brake_env.landing import BrakeCampaign
     from brake_env.wear import BrakeState
-
-    from .observer import TorqueObserver, bench_mu_b_mean
+    from monitor.observer import TorqueObserver, bench_mu_b_mean
 
     brake = BrakeState.new()
     brake = BrakeState(gamma=wear_fraction * brake.gamma_f, gamma_f=brake.gamma_f)
@@ -92,7 +91,7 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m monitor.quality", __doc__)
+    ap = cli.parser("python -m train.quality", __doc__)
     ap.add_argument("--wear", type=float, nargs="+", default=[0.0, 0.5, 0.9], help="wear fractions gamma/gamma_f")
     ap.add_argument("--json", type=cli.output_file, default=None, help="write the table as JSON")
     ap.add_argument("--markdown", type=cli.output_file, default=None, help="write the markdown table")

@@ -18,9 +18,8 @@ from multiprocessing import get_context
 import numpy as np
 
 from brake_env import cli
-
-from .gmm import NominalWearModel, shipped_model_path
-from .observer import ObserverParams, bench_mu_b_mean
+from monitor.gmm import NominalWearModel, shipped_model_path
+from monitor.observer import ObserverParams, bench_mu_b_mean
 
 DEFAULT_LIFETIMES = 16
 DEFAULT_SEED0 = 20000
@@ -30,7 +29,7 @@ CHECK_RTOL = 1e-6
 def bench_pairs(seed: int, params: ObserverParams | None = None) -> np.ndarray:
     """(c_e [J], mean mu_b) of every landing of one nominal bench lifetime, (n, 2)."""
     from baselines.fastpath import T_PM, T_TB
-    from brake_env.lifetime import iter_lifetime
+    from baselines.lifetime import iter_lifetime
     from brake_env.params import ModelParams
 
     kb = ModelParams().brake.torque_gain
@@ -59,7 +58,7 @@ def characterize(
     x = collect(seeds, processes)
     m = NominalWearModel.fit(x[:, 0], x[:, 1], n_components=4, seed=0)
     meta = {
-        "produced_by": "brake-characterize (monitor/characterize.py)",
+        "produced_by": "brake-characterize (train/characterize.py)",
         "profile": "nominal",
         "seeds": seeds,
         "n_pairs": int(x.shape[0]),

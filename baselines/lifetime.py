@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .landing import BrakeCampaign
-from .params import ModelParams, SimulationParams
-from .wear import BrakeState, profile
+from brake_env.landing import BrakeCampaign
+from brake_env.params import ModelParams, SimulationParams
+from brake_env.wear import BrakeState, profile
 
 MAX_LANDINGS = 2000
 """Safety stop of a lifetime, landings."""
