@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-from .files import check_writable, check_writable_dir
+from .files import atomic_write_text, check_writable, check_writable_dir, write_json
 
 
 class UsageError(ValueError):
@@ -25,26 +26,26 @@ class Interrupted(Exception):
     """Ctrl-C after the tool saved what it had; the message says where and how to resume."""
 
 
-def nonneg_int(text: str) -> int:
-    """argparse type: an integer >= 0 (seeds)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
-    return v
+def _int_at_least(lo: int, what: str):
+    def parse(text: str) -> int:
+        try:
+            v = int(text.replace("_", ""))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {v}")
+        return v
+
+    parse.__name__ = what
+    parse.__doc__ = f"argparse type: an integer >= {lo}."
+    return parse
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (counts, processes, timesteps)."""
-    try:
-        v = int(text.replace("_", ""))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
-    return v
+nonneg_int = _int_at_least(0, "nonneg_int")
+"""argparse type: an integer >= 0 (seeds)."""
+
+positive_int = _int_at_least(1, "positive_int")
+"""argparse type: an integer >= 1 (counts, processes, timesteps)."""
 
 
 def output_file(text: str) -> Path:
@@ -111,6 +112,34 @@ def add_processes(ap: argparse.ArgumentParser, default: int | None = None) -> No
         default=default,
         help="worker processes (an integer >= 1; default: all cores)" if default is None else "worker processes",
     )
+
+
+def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, Any]]) -> str:
+    """The one markdown table writer of the kit: ``columns`` are (key, header, format), the format a
+    format spec (``".1f"``), a function of the value, or ``""`` (``str``); None prints empty, bools yes/no."""
+    head = "| " + " | ".join(h for _, h, _ in columns) + " |"
+    sep = "|" + "|".join("---" for _ in columns) + "|"
+    body = ["| " + " | ".join(_cell(r.get(k), f) for k, _, f in columns) + " |" for r in rows]
+    return "\n".join([head, sep, *body])
+
+
+def _cell(v: Any, f: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if callable(f):
+        return f(v)
+    return format(v, f) if f else str(v)
+
+
+def publish(table: str, data: Any, json_path: Path | None, markdown_path: Path | None, indent: int = 1) -> None:
+    """Print a result table and write the data as JSON and the table as markdown (atomically)."""
+    print(table)
+    if json_path:
+        write_json(json_path, data, indent=indent)
+    if markdown_path:
+        atomic_write_text(markdown_path, table + "\n")
 
 
 def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], argv: list[str] | None) -> int:

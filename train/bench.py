@@ -566,16 +566,16 @@ def _fmt(x: float | None) -> str:
 
 
 def markdown_table(figs: list[Figure]) -> str:
-    lines = [
-        "| figure | value | unit | reference | reference value | ratio | notes |",
-        "|---|---:|---|---|---:|---:|---|",
+    cols = [
+        ("name", "figure", ""),
+        ("value", "value", _fmt),
+        ("unit", "unit", ""),
+        ("reference", "reference", ""),
+        ("reference_value", "reference value", _fmt),
+        ("ratio", "ratio", _fmt),
+        ("note", "notes", ""),
     ]
-    for f in figs:
-        lines.append(
-            f"| {f.name} | {_fmt(f.value)} | {f.unit} | {f.reference or ''} | {_fmt(f.reference_value)} | "
-            f"{_fmt(f.ratio)} | {f.note} |"
-        )
-    return "\n".join(lines)
+    return cli.markdown_table([asdict(f) for f in figs], cols)
 
 
 SECTIONS = {

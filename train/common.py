@@ -11,7 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from brake_env import ENV_ID
+from brake_env import ENV_ID, cli
 from brake_env.files import atomic_open, write_json
 
 ACTION_MODES = ("direct", "slip", "residual")
@@ -240,17 +240,4 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
         w.writerows(rows)
 
 
-def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, str]]) -> str:
-    """Markdown table; columns are (key, header, format)."""
-    head = "| " + " | ".join(h for _, h, _ in columns) + " |"
-    sep = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(_fmt(r.get(k), f) for k, _, f in columns) + " |" for r in rows]
-    return "\n".join([head, sep, *body])
-
-
-def _fmt(v: Any, f: str) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    return format(v, f) if f else str(v)
+markdown_table = cli.markdown_table

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, jsonable, write_json
+from brake_env.files import JsonLinesLog, atomic_open, jsonable, write_json
 
 from .common import ACTION_MODES
 from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, finish_record, new_record
@@ -245,6 +245,22 @@ def monte_carlo(
     return {"k": k, "processes": processes, "wall_s": wall, "stats": stats, "lives": lives}
 
 
+def mean_ci(x, confidence: float = 0.95) -> list[float] | None:
+    """Bootstrap confidence interval of the mean (scipy.stats.bootstrap, percentile method, fixed seed
+    so that the table is reproducible); None for fewer than 2 values, the value itself if all equal."""
+    from scipy import stats
+
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return None
+    if np.all(x == x[0]):
+        return [float(x[0]), float(x[0])]
+    res = stats.bootstrap(
+        (x,), np.mean, confidence_level=confidence, n_resamples=9999, method="percentile", rng=np.random.default_rng(0)
+    )
+    return [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+
+
 def _num(v) -> float:
     return float("nan") if v is None else float(v)
 
@@ -256,6 +272,7 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "n": len(lives),
         "life_mean": float(life.mean()),
         "life_std": float(life.std()),
+        "life_mean_ci95": mean_ci(life),
         "life_min": int(life.min()),
         "life_max": int(life.max()),
         "false_alarms_total": int(fa.sum()),
@@ -274,6 +291,7 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         dd = np.array([v for v in d if v is not None], float)
         s["detected"] = int(dd.size)
         s["detection_delay_mean"] = float(dd.mean()) if dd.size else None
+        s["detection_delay_mean_ci95"] = mean_ci(dd)
         s["detection_delay_median"] = float(np.median(dd)) if dd.size else None
         s["detection_delay_max"] = float(dd.max()) if dd.size else None
         s["detected_within_7"] = int((dd <= 7).sum())
@@ -284,15 +302,19 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
     return s
 
 
+def _ci(c) -> str:
+    return "-" if c is None else f"[{c[0]:.1f}, {c[1]:.1f}]"
+
+
+def _life(s: dict[str, Any]) -> str:
+    return f"{s['life_mean']:.1f} {_ci(s['life_mean_ci95'])} ({s['life_min']}-{s['life_max']})"
+
+
 def markdown_table(mc: dict[str, Any]) -> str:
     n, f = mc["stats"]["nominal"], mc["stats"]["faulty"]
     rows = [
         ("lives", n["n"], f["n"]),
-        (
-            "life, landings: mean ± std [min, max]",
-            f"{n['life_mean']:.1f} ± {n['life_std']:.1f} [{n['life_min']}, {n['life_max']}]",
-            f"{f['life_mean']:.1f} ± {f['life_std']:.1f} [{f['life_min']}, {f['life_max']}]",
-        ),
+        ("life, landings: mean [95 % bootstrap CI] (min-max)", _life(n), _life(f)),
         (
             "false alarms per life (flags before onset for faulty)",
             f"{n['false_alarms_per_life']:.3f}",
@@ -301,9 +323,10 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ("lives with a false alarm", n["lives_with_false_alarm"], f["lives_with_false_alarm"]),
         ("detected lives", "-", f"{f['detected']}/{f['n']}"),
         (
-            "detection delay after onset: mean / median / max",
+            "detection delay after onset: mean [95 % CI] / median / max",
             "-",
-            f"{f['detection_delay_mean']:.2f} / {f['detection_delay_median']:.0f} / {f['detection_delay_max']:.0f}",
+            f"{f['detection_delay_mean']:.2f} {_ci(f['detection_delay_mean_ci95'])} / "
+            f"{f['detection_delay_median']:.0f} / {f['detection_delay_max']:.0f}",
         ),
         ("first flag within 7 landings of onset", "-", f"{100 * f['detected_within_7_frac']:.0f} %"),
         (
@@ -333,8 +356,8 @@ def markdown_table(mc: dict[str, Any]) -> str:
             f"{f['mu_b_err_max']:.4f} / {f['mu_b_err_rms']:.4f}",
         ),
     ]
-    out = ["| | nominal | faulty |", "|---|---|---|"]
-    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    cols = [("what", "", ""), ("nominal", "nominal", ""), ("faulty", "faulty", "")]
+    out = [cli.markdown_table([dict(zip(("what", "nominal", "faulty"), r, strict=True)) for r in rows], cols)]
     out.append(f"\n{mc['k']} seeds per profile, {mc['processes']} processes, wall {mc['wall_s']:.1f} s")
     return "\n".join(out)
 
@@ -414,12 +437,7 @@ def _main(args) -> int:
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
-        table = markdown_table(mc)
-        print(table)
-        if args.json:
-            write_json(args.json, mc, indent=1)
-        if args.markdown:
-            atomic_write_text(args.markdown, table + "\n")
+        cli.publish(markdown_table(mc), mc, args.json, args.markdown)
         return 0
     if args.policy != "pid":
         try:

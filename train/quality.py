@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import atomic_write_text, write_json
 
 MU_TOL = 0.01
 E_TOL = 0.03
@@ -65,18 +64,24 @@ def run(wear: tuple[float, ...] = (0.0, 0.5, 0.9)) -> list[dict[str, Any]]:
 
 def table(rows: list[dict[str, Any]]) -> str:
     names = list(dict.fromkeys(r["scenario"] for r in rows))
-    out = [
-        "| scenario | mean mu_b (true) | worst mean mu_b error | worst E_b error |",
-        "|---|---|---|---|",
-    ]
+    per = []
     for n in names:
         rs = [r for r in rows if r["scenario"] == n]
-        mu = max(rs, key=lambda r: abs(r["mu_b_err"]))
-        e = max(rs, key=lambda r: abs(r["E_err_rel"]))
-        out.append(
-            f"| {n} | {np.mean([r['mu_b_true'] for r in rs]):.4f} | {mu['mu_b_err']:+.4f} | "
-            f"{100 * e['E_err_rel']:+.2f} % |"
+        per.append(
+            {
+                "scenario": n,
+                "mu": float(np.mean([r["mu_b_true"] for r in rs])),
+                "mu_err": max((r["mu_b_err"] for r in rs), key=abs),
+                "e_err": 100 * max((r["E_err_rel"] for r in rs), key=abs),
+            }
         )
+    cols = [
+        ("scenario", "scenario", ""),
+        ("mu", "mean mu_b (true)", ".4f"),
+        ("mu_err", "worst mean mu_b error", "+.4f"),
+        ("e_err", "worst E_b error", lambda v: f"{v:+.2f} %"),
+    ]
+    out = [cli.markdown_table(per, cols)]
     mu_all = np.array([r["mu_b_err"] for r in rows])
     e_all = np.array([r["E_err_rel"] for r in rows])
     muu = np.array([r["mu_b_err_unweighted"] for r in rows])
@@ -99,12 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     if any(not (0.0 <= w < 1.0) for w in args.wear):
         ap.error("wear fractions must be in [0, 1)")
     rows = run(tuple(args.wear))
-    t = table(rows)
-    print(t)
-    if args.json:
-        write_json(args.json, rows, indent=1)
-    if args.markdown:
-        atomic_write_text(args.markdown, t + "\n")
+    cli.publish(table(rows), rows, args.json, args.markdown)
     ok = all(abs(r["mu_b_err"]) <= MU_TOL and abs(r["E_err_rel"]) <= E_TOL for r in rows)
     return 0 if ok else 1
 
