@@ -67,6 +67,7 @@ def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
 
     out = tmp_path / "agent"
     args = ["--timesteps", "256", "--n-envs", "2", "--out", str(out), "--normalize", "--scenarios", "light/dry_asphalt"]
+    args += ["--action-mode", "direct"]
     assert train_main([*args, "--no-progress"]) == 0
     assert (out / "vecnormalize.pkl").exists()
     act = load_policy(str(out / "model.zip"))

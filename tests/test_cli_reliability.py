@@ -20,6 +20,7 @@ from train.lifetime import monte_carlo
 from train.train_agent import main as train_main
 
 TINY = ["--timesteps", "256", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--no-progress"]
+DIRECT = ["--action-mode", "direct"]
 
 
 def _exit_code(fn, argv, capsys):
@@ -89,9 +90,9 @@ def test_model_without_metadata_needs_its_mode(slip_model, tmp_path, capsys):
 def test_retraining_without_normalization_drops_the_old_statistics(slip_model, tmp_path, capsys):
     out = tmp_path / "agent"
     shutil.copytree(slip_model, out)
-    code, err = _exit_code(train_main, [*TINY, "--out", str(out)], capsys)
+    code, err = _exit_code(train_main, [*TINY, *DIRECT, "--out", str(out)], capsys)
     assert code == 2 and "--overwrite" in err[-1]
-    assert train_main([*TINY, "--out", str(out), "--overwrite"]) == 0
+    assert train_main([*TINY, *DIRECT, "--out", str(out), "--overwrite"]) == 0
     assert not (out / "vecnormalize.pkl").exists()
     meta = json.loads((out / "model.json").read_text())
     assert meta["normalize"] is False and meta["action_mode"] == "direct"
@@ -231,7 +232,7 @@ def test_ctrl_c_in_brake_train_checkpoints_and_resume_finishes(tmp_path, monkeyp
 
     monkeypatch.setattr(ta, "_progress_callback", lambda total: CtrlC())
     out = tmp_path / "agent"
-    argv = ["--timesteps", "1024", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out)]
+    argv = ["--timesteps", "1024", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out), *DIRECT]
     assert train_main([*argv, "--checkpoint-every", "128"]) == 130
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--resume" in err[0]
@@ -261,7 +262,7 @@ def test_brake_train_periodic_checkpoint_is_loadable(tmp_path, monkeypatch):
 
     monkeypatch.setattr(ta, "_save_model_files", spy)
     out = tmp_path / "agent"
-    argv = ["--timesteps", "512", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out)]
+    argv = ["--timesteps", "512", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out), *DIRECT]
     assert train_main([*argv, "--checkpoint-every", "128", "--no-progress"]) == 0
     assert len(seen) >= 2 and seen == sorted(seen)
 

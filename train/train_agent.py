@@ -150,6 +150,7 @@ def train(
     normalize: bool = False,
     checkpoint_every: int = 0,
     resume: bool = False,
+    tensorboard: Path | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -186,6 +187,7 @@ def train(
             "gamma": gamma,
             "normalize": normalize,
             "checkpoint_every": checkpoint_every,
+            "tensorboard": None if tensorboard is None else str(tensorboard),
         }
     s = settings
     _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
@@ -204,7 +206,16 @@ def train(
         if s["algo"] == "PPO":
             n_steps = max(64, 2048 // s["n_envs"])
             kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
-        model = cls("MlpPolicy", venv, seed=s["seed"], verbose=0, device="cpu", gamma=s["gamma"], **kw)
+        model = cls(
+            "MlpPolicy",
+            venv,
+            seed=s["seed"],
+            verbose=0,
+            device="cpu",
+            gamma=s["gamma"],
+            tensorboard_log=s.get("tensorboard"),
+            **kw,
+        )
     done_before = int(model.num_timesteps)
     remaining = s["timesteps"] - done_before
 
@@ -251,7 +262,12 @@ def train(
     if remaining > 0:
         previous = signal.signal(signal.SIGINT, on_sigint)
         try:
-            model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), reset_num_timesteps=False)
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList(callbacks),
+                reset_num_timesteps=False,
+                tb_log_name=f"{s['algo']}_{s['action_mode']}_seed{s['seed']}",
+            )
         finally:
             signal.signal(signal.SIGINT, previous)
         if stop["requested"]:
@@ -279,7 +295,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--n-envs", type=cli.positive_int, default=64, help="parallel training envs")
     cli.add_seed(ap, help="training seed (an integer >= 0)")
-    ap.add_argument("--action-mode", choices=ACTION_MODES, default="direct", help="what the agent's action sets")
+    ap.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        default="slip",
+        help="what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
+        "see the README's training table), a residual on the PID's current, or the current itself (direct)",
+    )
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
     ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
@@ -297,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
     ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
     ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
+    ap.add_argument(
+        "--tensorboard", type=cli.output_dir, default=None, help="TensorBoard log folder (needs the [train] extra)"
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return cli.run(ap, _main, argv)
 
@@ -327,6 +352,7 @@ def _main(args) -> int:
             normalize=args.normalize,
             checkpoint_every=args.checkpoint_every,
             resume=args.resume,
+            tensorboard=args.tensorboard,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
