@@ -30,13 +30,13 @@ class _PIDUnder(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
         self._obs = np.zeros(env.observation_space.shape, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 
-    def reset(self, **kwargs):
+    def reset(self, **kwargs) -> tuple[np.ndarray, dict]:
         obs, info = self.env.reset(**kwargs)
         self._c[:] = 0.0
         self._obs[:] = obs
         return obs, info
 
-    def step(self, action):
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         a = min(1.0, max(-1.0, _action_value(action)))
         obs, r, te, tr, info = self.env.step(self.action(a))
         self._obs[:] = obs
@@ -64,7 +64,7 @@ class SlipReferenceWrapper(_PIDUnder):
         lo, hi = self.slip_range
         return lo + 0.5 * (a + 1.0) * (hi - lo)
 
-    def action(self, a):
+    def action(self, a) -> np.ndarray:
         ref = self.slip_reference(float(a))
         return np.array([pid_update(self._c, self._g, self._obs, ref)], dtype=np.float32)
 
@@ -82,6 +82,6 @@ class ResidualPIDWrapper(_PIDUnder):
             raise ValueError(f"scale must be finite and > 0, got {scale}")
         self.scale = float(scale)
 
-    def action(self, a):
+    def action(self, a) -> np.ndarray:
         base = pid_update(self._c, self._g, self._obs, self._g[0])
         return np.array([min(1.0, max(-1.0, base + self.scale * float(a)))], dtype=np.float32)

@@ -195,7 +195,7 @@ class AircraftBrakeEnv(gym.Env):
         """Scenario of the current landing."""
         return self.campaign.scenario
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         options = dict(options or {})
         unknown = set(options) - RESET_OPTION_KEYS
         if unknown:
@@ -243,7 +243,7 @@ class AircraftBrakeEnv(gym.Env):
             info["true_state"] = camp.true_state()
         return obs.copy(), info
 
-    def step(self, action):
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the landing has ended")
         a = _action_value(action)
@@ -268,7 +268,7 @@ class AircraftBrakeEnv(gym.Env):
         r = self.campaign.params[K.P_RBAR] - s[K.S_Z]
         self._history.append((s[K.S_T], s[K.S_V], s[K.S_W] * r, s[K.S_SLIP], s[K.S_P] / 1e5))
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         """The landing so far as an (H, W, 3) uint8 image; a new drawing every ``render_every`` steps
         and at the landing's end, the previous frame in between (a few ms per drawing)."""
         if self.render_mode is None:

@@ -82,7 +82,7 @@ class BrakeSB3VecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
-    def step_wait(self):
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         venv = self.venv
         ended, end_infos, resets, reset_infos, final_obs = venv.step_core(self._actions)
         obs = venv.obs.copy()

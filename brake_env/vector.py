@@ -366,7 +366,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self._all_initialized = bool(self._initialized.all())
         return idx, infos
 
-    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all sub-envs (or those of ``options["reset_mask"]``).
 
         ``seed``: ``None`` continues every campaign with its worn brake (a sub-env never
@@ -393,7 +395,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             raise ValueError(f"actions must be numbers, got dtype {a.dtype}") from None
         return self._actions
 
-    def step_core(self, actions):
+    def step_core(self, actions) -> tuple[list[int], list[dict], list[int], list[dict], list[np.ndarray]]:
         """Advance every sub-env one control step; the batched arrays plus the per-event details.
 
         Returns ``(ended, end_infos, resets, reset_infos, final_obs)``: the sub-envs whose
@@ -469,7 +471,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 self._ended.update(ended)
         return ended, end_infos, resets, reset_infos, final_obs
 
-    def step(self, actions):
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         ended, end_infos, resets, reset_infos, final_obs = self.step_core(actions)
         st = self.status
         terminated = (st == K.STOPPED) | (st == K.LOCKED) | (st == K.END_OF_LIFE)

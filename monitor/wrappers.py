@@ -97,7 +97,7 @@ class HUMSWrapper(gym.Wrapper):
         return rep.to_dict()
 
     # ---- gym API --------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         # a landing cut short (e.g. by an outer TimeLimit) still wore the brake: the monitor sees it too
         cut = self._process() if self._open and len(self._rows) >= 2 else None
         obs, info = self.env.reset(seed=seed, options=options)
@@ -109,7 +109,7 @@ class HUMSWrapper(gym.Wrapper):
         self._open = True
         return self._obs(obs), info
 
-    def step(self, action):
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._record()
         if terminated or truncated:

@@ -58,7 +58,7 @@ def replay(name: str, currents, mu_level: float, substeps: int) -> float:
 
 REF_CASES = [
     pytest.param("light/dry_asphalt", id="light-dry_asphalt"),
-    pytest.param("heavy/dry_asphalt", id="heavy-dry_asphalt"),
+    pytest.param("heavy/dry_asphalt", id="heavy-dry_asphalt", marks=pytest.mark.slow),
     pytest.param("light/ice", id="light-ice", marks=pytest.mark.slow),
     pytest.param("heavy/ice", id="heavy-ice", marks=pytest.mark.slow),
 ]
