@@ -11,6 +11,22 @@ SPEED_SCALE = 60.0
 """Observation speed scale, m/s (about the heaviest touchdown speed)."""
 
 
+_SIM_SLOTS = (
+    (K.P_NSUB, "substeps"),
+    (K.P_VSTOP, "stop_speed"),
+    (K.P_VLOCK, "lock_min_speed"),
+    (K.P_LAMLOCK, "lock_slip"),
+    (K.P_LAMREF, "reference_slip"),
+    (K.P_TMAX, "max_time"),
+    (K.P_XRUNWAY, "runway_length"),
+    (K.P_TREF, "time_scale"),
+    (K.P_WWEAR, "wear_weight"),
+    (K.P_CLOCK, "lock_penalty"),
+    (K.P_COVERRUN, "overrun_penalty"),
+)
+"""Parameter-vector slots filled straight from :class:`SimulationParams` fields."""
+
+
 def pack_params(
     scenario: Scenario,
     model: ModelParams,
@@ -64,22 +80,13 @@ def pack_params(
     p[K.P_SHAPE_B] = b.shape_curvature[cls]
     p[K.P_WEARMULT] = wear_multiplier
     p[K.P_DT] = dt
-    p[K.P_NSUB] = sim.substeps
-    p[K.P_VSTOP] = sim.stop_speed
-    p[K.P_VLOCK] = sim.lock_min_speed
-    p[K.P_LAMLOCK] = sim.lock_slip
-    p[K.P_GAMMAF] = gamma_f
-    p[K.P_LAMREF] = sim.reference_slip
-    p[K.P_TMAX] = sim.max_time
+    for index, name in _SIM_SLOTS:
+        p[index] = getattr(sim, name)
     p[K.P_SIG_V] = sen.speed_noise
     p[K.P_SIG_W] = sen.wheel_speed_noise
     p[K.P_SIG_P] = sen.pressure_noise
-    p[K.P_XRUNWAY] = sim.runway_length
-    p[K.P_TREF] = sim.time_scale
-    p[K.P_WWEAR] = sim.wear_weight
+    p[K.P_GAMMAF] = gamma_f
     p[K.P_GREF] = gamma_ref
-    p[K.P_CLOCK] = sim.lock_penalty
-    p[K.P_COVERRUN] = sim.overrun_penalty
     p[K.P_GAMMA0] = gamma0
     p[K.P_VSCALE] = SPEED_SCALE
     return p

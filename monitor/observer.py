@@ -129,8 +129,9 @@ class VehicleConstants:
     effective_radius: float
 
     @classmethod
-    def from_config(cls, config: AircraftConfig, model: ModelParams | None = None) -> VehicleConstants:
-        """Constants of ``config`` under ``model`` (default parameters)."""
+    def from_config(cls, config: AircraftConfig | str, model: ModelParams | None = None) -> VehicleConstants:
+        """Constants of ``config`` (a configuration, its name, or a scenario) under ``model`` (default parameters)."""
+        config = get_config(config)
         m = model or ModelParams()
         s = m.wheel.load_share
         q = 0.5 * m.aero.air_density * m.aero.reference_area
@@ -341,7 +342,7 @@ class TorqueObserver:
 
     def vehicle(self, config: AircraftConfig | str) -> VehicleConstants:
         """The BCU's constants of ``config`` (a configuration, its name, or a scenario)."""
-        return VehicleConstants.from_config(get_config(config), self.model)
+        return VehicleConstants.from_config(config, self.model)
 
     def estimate(
         self, v_meas: np.ndarray, omega_meas: np.ndarray, p_meas: np.ndarray, dt: float, config: AircraftConfig | str

@@ -92,9 +92,7 @@ def test_code_block_runs_as_written(lang, code, tmp_path):
     assert p.returncode == 0, f"exit {p.returncode}\n--- stdout\n{p.stdout[-3000:]}\n--- stderr\n{p.stderr[-3000:]}"
 
 
-@pytest.mark.parametrize(
-    "command, rows", [_param(doc, line, slow, cmd, rows) for doc, line, cmd, slow, rows in TABLES]
-)
+@pytest.mark.parametrize("command, rows", [_param(doc, line, slow, cmd, rows) for doc, line, cmd, slow, rows in TABLES])
 def test_documented_table_is_the_command_output(command, rows, tmp_path):
     p = subprocess.run(shlex.split(command), cwd=tmp_path, capture_output=True, text=True, timeout=1800)
     assert p.returncode == 0, p.stderr[-3000:]
