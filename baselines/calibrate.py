@@ -101,7 +101,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=cli.positive_int, default=16, help="lifetimes per estimate (seeds 1000..)")
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
-    args = ap.parse_args(argv)
+    return cli.run(ap, _run, argv)
+
+
+def _run(args) -> int:
     seeds = list(range(1000, 1000 + args.seeds))
     res = compute(seeds)
     text = json.dumps(res, indent=2) + "\n"

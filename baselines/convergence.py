@@ -34,7 +34,10 @@ def main(argv: list[str] | None = None) -> int:
         help="scenarios to integrate",
     )
     cli.add_seed(ap)
-    args = ap.parse_args(argv)
+    return cli.run(ap, _run, argv)
+
+
+def _run(args) -> int:
     print("| scenario | dt = 1 ms [m] | dt = 0.1 ms [m] | dt = 0.08 ms [m] | default vs reference |")
     print("|---|---|---|---|---|")
     for sc in select_scenarios(args.scenarios):

@@ -154,7 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_seed(ap, help="seed of every random choice")
     ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
     ap.add_argument("--progress", action="store_true", help="print progress to stderr")
-    args = ap.parse_args(argv)
+    return cli.run(ap, _run, argv)
+
+
+def _run(args) -> int:
     try:
         c = fuzz(args.steps, args.seed, args.max_time, args.progress)
     except InvariantError as exc:

@@ -592,7 +592,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
     ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
     ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
-    args = ap.parse_args(argv)
+    return cli.run(ap, lambda args: _run(args, argv), argv)
+
+
+def _run(args, argv: list[str] | None) -> int:
     import brake_env.vector  # noqa: F401  (sets OMP_WAIT_POLICY before any OpenMP runtime starts)
 
     figs: list[Figure] = []

@@ -87,7 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_processes(ap, default=2)
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
-    args = ap.parse_args(argv)
+    return cli.run(ap, _run, argv)
+
+
+def _run(args) -> int:
     m = characterize(args.lifetimes, args.seed0, args.processes)
     if args.check:
         d = compare(m, NominalWearModel.load())

@@ -100,9 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wear", type=float, nargs="+", default=[0.0, 0.5, 0.9], help="wear fractions gamma/gamma_f")
     ap.add_argument("--json", type=cli.output_file, default=None, help="write the table as JSON")
     ap.add_argument("--markdown", type=cli.output_file, default=None, help="write the markdown table")
-    args = ap.parse_args(argv)
+    return cli.run(ap, _run, argv)
+
+
+def _run(args) -> int:
     if any(not (0.0 <= w < 1.0) for w in args.wear):
-        ap.error("wear fractions must be in [0, 1)")
+        raise cli.UsageError("wear fractions must be in [0, 1)")
     rows = run(tuple(args.wear))
     cli.publish(table(rows), rows, args.json, args.markdown)
     ok = all(abs(r["mu_b_err"]) <= MU_TOL and abs(r["E_err_rel"]) <= E_TOL for r in rows)
