@@ -52,7 +52,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv  # noqa: E402
 from gymnasium.vector.utils import batch_space  # noqa: E402
 
 from . import kernels as K  # noqa: E402
-from .env import AircraftBrakeEnv  # noqa: E402
+from .env import AircraftBrakeEnv, _seed_value  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
 from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
@@ -352,9 +352,13 @@ class AircraftBrakeVectorEnv(VectorEnv):
         if seed is None or isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
             seeds = [None] * n if seed is None else [int(seed) + i for i in range(n)]
         else:
+            if isinstance(seed, (str, bytes, bool, np.bool_)) or not hasattr(seed, "__len__"):
+                raise ValueError(f"seed must be None, an integer or a list of num_envs={n} seeds, got {seed!r}")
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"a list of seeds must have num_envs={n} entries, got {len(seeds)}")
+        # validate every seed before any sub-env is reset: a bad one must not leave half of them reset
+        seeds = [_seed_value(s) for s in seeds]
         opts = options or None
         infos = [self._reset_sub(i, seeds[i], opts) for i in idx]
         if mask is None:

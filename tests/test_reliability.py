@@ -568,3 +568,18 @@ def test_fuzz_cli(capsys):
 
     assert main(["--steps", "5000", "--seed", "2"]) == 0
     assert "all invariants hold" in capsys.readouterr().out
+
+
+def test_a_bad_seed_in_a_vector_reset_resets_nothing():
+    venv = AircraftBrakeVectorEnv(3, scenario="heavy/dry_asphalt")
+    venv.reset(seed=0)
+    for _ in range(20):
+        venv.step(np.zeros((3, 1), np.float32))
+    before = venv.S.copy(), venv.brake_states
+    for bad in ([1, 2, -3], [1, 2], [1, 2, 3.5], "abc", True):
+        with pytest.raises(ValueError):
+            venv.reset(seed=bad)
+    assert np.array_equal(before[0], venv.S) and before[1] == venv.brake_states
+    venv.step(np.zeros((3, 1), np.float32))  # still running
+    obs, _ = venv.reset(seed=[np.int64(4), 5, 6])
+    assert np.array_equal(obs[0], AircraftBrakeEnv(scenario="heavy/dry_asphalt").reset(seed=4)[0])
