@@ -107,7 +107,8 @@ class AircraftBrakeEnv(gym.Env):
     `info` at a reset holds `"scenario"`, `"landing_number"` (1-based index of the
     landing on this brake) and `"brake_replaced"`.
     `info` on the last step holds `"landing"` (stopping distance and time,
-    slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, wear
+    slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
+    energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates), wear
     increment, cumulative gamma, true RUL, scenario, landing index, ...),
     `"true_state"` and `"brake_state"` (dict). Every `info` has `"scenario"`
     and `"end_reason"`; with `true_state_info=True` every step carries

@@ -107,7 +107,8 @@ S_MUB = 18  # true mu_b at the end of the last control step
 S_SLIP = 19  # true slip at the end of the last control step
 S_FZ = 20  # vertical load, N
 S_ARCHARD = 21  # healthy-rate Archard increment of this landing (multiplier 1), Pa m
-S_DBUF = 22
+S_TIRE_E = 22  # tire slip energy of this landing, integral of F_x (v_a - omega r) dt, J
+S_DBUF = 23
 N_DELAY_MAX = 128
 N_STATE = S_DBUF + N_DELAY_MAX
 
@@ -206,20 +207,20 @@ def _step_params(p):
 def _load(s):
     return (
         s[S_X], s[S_V], s[S_W], s[S_Z], s[S_ZD], s[S_P], s[S_PD], s[S_T],
-        s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ],
+        s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ], s[S_TIRE_E],
     )  # fmt: skip
 
 
 @nb.njit(**_JIT, inline="always")
 def _store(s, st):
     (s[S_X], s[S_V], s[S_W], s[S_Z], s[S_ZD], s[S_P], s[S_PD], s[S_T],
-     s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ]) = st  # fmt: skip
+     s[S_GAMMA], s[S_ARCHARD], s[S_ENERGY], s[S_TB], s[S_MUB], s[S_FZ], s[S_TIRE_E]) = st  # fmt: skip
 
 
 @nb.njit(**_JIT, inline="always")
 def _substep(st, q, p_in):
     """One physics step dt on the state tuple ``st`` with delayed commanded pressure p_in (Pa)."""
-    x, v, w, z, zd, P, Pd, t, gam, arch, en, _, _, _ = st
+    x, v, w, z, zd, P, Pd, t, gam, arch, en, _, _, _, et = st
     (dt, kz, cz, rbar, th1, th2, th3, kb, reff, wmult, wn, zeta, pmax, J, thr0, vt, drag, mass, g, lift,
      v0, mub0, sha, shb) = q  # fmt: skip
 
@@ -236,6 +237,7 @@ def _substep(st, q, p_in):
     arch += archard
     gam += wmult * archard
     en += tb * w * dt
+    et += fx * (v - w * r) * dt  # dissipated in the tire's contact patch (slip energy)
 
     # actuator: second-order lag, semi-implicit Euler, pressure kept in [0, P_max]
     Pd += dt * (wn * wn * (p_in - P) - 2.0 * zeta * wn * Pd)
@@ -265,7 +267,7 @@ def _substep(st, q, p_in):
     zdd = g - (lift * v * v + fz) / mass
     zd += dt * zdd
     z += dt * zd
-    return (x + dt * v_new, v_new, w_new, z, zd, P, Pd, t + dt, gam, arch, en, tb, mub, fz)
+    return (x + dt * v_new, v_new, w_new, z, zd, P, Pd, t + dt, gam, arch, en, tb, mub, fz, et)
 
 
 @nb.njit(**_JIT, inline="always")

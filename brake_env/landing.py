@@ -199,6 +199,7 @@ class BrakeCampaign:
             "slip_rmse": float(np.sqrt(s[K.S_SLIP_SQ] / n)),
             "peak_slip": float(s[K.S_PEAK_SLIP]),
             "brake_energy_J": float(s[K.S_ENERGY]),
+            "tire_energy_J": float(s[K.S_TIRE_E]),
             "wear_gamma": float(s[K.S_GAMMA]),
             "archard_gamma_healthy_rate": float(s[K.S_ARCHARD]),
             "cumulative_gamma": float(self.brake.gamma),

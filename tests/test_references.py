@@ -120,6 +120,8 @@ def energy_terms(name: str, seed: int = 0) -> dict[str, float]:
         obs = camp.obs.copy()
     e["kinetic"] = ke0 - ref.kinetic_energy([0, s[K.S_V], s[K.S_W]])
     e["kernel_brake"] = float(s[K.S_ENERGY])
+    e["kernel_tire"] = float(s[K.S_TIRE_E])
+    e["summary_tire"] = camp.summary()["tire_energy_J"]
     return e
 
 
@@ -127,6 +129,8 @@ def energy_terms(name: str, seed: int = 0) -> dict[str, float]:
 def test_energy_balance_closes(name):
     e = energy_terms(name)
     assert e["brake"] == pytest.approx(e["kernel_brake"], rel=1e-12)  # the kernel's own brake energy
+    assert e["slip"] == pytest.approx(e["kernel_tire"], rel=1e-9)  # and its tire slip energy
+    assert e["summary_tire"] == e["kernel_tire"]
     # kinetic energy = brake + tire slip + drag - thrust (measured within 0.02-0.25 %)
     balance = (e["brake"] + e["slip"] + e["drag"] - e["thrust"]) / e["kinetic"]
     assert abs(balance - 1) < 5e-3

@@ -45,6 +45,7 @@ def _record(sc, s: dict[str, Any], gamma_f: float) -> dict[str, Any]:
         "slip_rmse": float(s["slip_rmse"]),
         "peak_slip": float(s["peak_slip"]),
         "brake_energy_J": float(s["brake_energy_J"]),
+        "tire_energy_J": float(s["tire_energy_J"]),
         "wear_gamma": float(s["wear_gamma"]),
         "life_used_pct": 100.0 * float(s["wear_gamma"]) / gamma_f,
         "rul_true": float(s["rul_true"]),
