@@ -198,7 +198,8 @@ def _run_cli(args, **kw):
 @pytest.mark.slow
 def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
     log = tmp_path / "mc.jsonl"
-    args = ["train.lifetime", "--monte-carlo", "3", "--processes", "2", "--lives", str(log), "--no-progress"]
+    # 20 lives, so that Ctrl-C after the first two lands mid-run even when the lives are fast
+    args = ["train.lifetime", "--monte-carlo", "10", "--processes", "2", "--lives", str(log), "--no-progress"]
     p = _run_cli(args)
     t0 = time.time()
     while time.time() - t0 < 120:
@@ -211,12 +212,12 @@ def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "--resume" in lines[0] and "Traceback" not in err
     kept = len(log.read_text().splitlines()) - 1
-    assert 2 <= kept < 6
+    assert 2 <= kept < 20
     q = _run_cli([*args, "--resume"])
     out, err = q.communicate(timeout=300)
     assert q.returncode == 0, err
-    assert "| lives | 3 | 3 |" in out
-    assert len(log.read_text().splitlines()) == 7
+    assert "| lives | 10 | 10 |" in out
+    assert len(log.read_text().splitlines()) == 21
 
 
 def test_ctrl_c_in_brake_train_checkpoints_and_resume_finishes(tmp_path, monkeypatch, capsys):
