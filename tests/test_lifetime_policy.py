@@ -25,6 +25,7 @@ def test_a_locking_policy_is_reported_per_landing(tmp_path):
     r = json.loads(out.read_text())
     assert r["landings_flown"] == 4 and r["landings_locked"] == 4
     assert all(reason == "locked" for reason in r["end_reason"])
+    assert r["mean_stopping_distance_m"] is None  # no landing stopped: no distance to average
     assert np.all(np.diff(r["rul_true"]) < 0)
 
 

@@ -92,7 +92,9 @@ def run_policy_lifetime(
     out["landings_stopped"] = sum(r == "stopped" for r in reasons)
     out["landings_locked"] = sum(r == "locked" for r in reasons)
     out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
-    out["mean_stopping_distance_m"] = float(np.mean(rec["stopping_distance_m"]))
+    # over the stopped landings only: a locked or time-limited landing has no stopping distance
+    stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
+    out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
     if not worn:
         out["life_landings"] = None
         out["landings_flown"] = n
