@@ -35,7 +35,7 @@ STEP_ACTION = -1.0
 """Constant action of the step-rate figures: brake released, so no landing ends during the
 measurement and the figure is the step itself. (A constant *braking* command would let the
 pressure rate decay into subnormal floats after a few seconds, which slows the physics about
-3x: see the README's Speed section.)"""
+3x: see docs/speed.md.)"""
 ENDS_ACTIONS = (-1.0, 0.0)
 """Range of the uniform random actions (fresh every step, like an untrained policy) of the
 figure *with* landing ends: many landings lock within a second, and each end costs a Python
@@ -244,7 +244,7 @@ def bench_vector(quick: bool) -> list[Figure]:
                     f"CartPoleVectorEnv K={k} (same subprocess)",
                     k / r["t_cart"],
                     r["t_cart"] / r["t"],
-                    "spinning OpenMP threads: for dedicated cores only (see the README's Speed section)",
+                    "spinning OpenMP threads: for dedicated cores only (see docs/speed.md)",
                 )
             )
         if with_ends:

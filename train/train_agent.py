@@ -300,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=ACTION_MODES,
         default="slip",
         help="what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
-        "see the README's training table), a residual on the PID's current, or the current itself (direct)",
+        "see the README's results table), a residual on the PID's current, or the current itself (direct)",
     )
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
