@@ -191,6 +191,9 @@ def _run_cli(args, **kw):
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        # a shell that started the test run in the background ignores SIGINT for its children:
+        # give the CLI the default disposition, as an interactive terminal does
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         **kw,
     )
 
