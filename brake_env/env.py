@@ -108,7 +108,10 @@ class AircraftBrakeEnv(gym.Env):
     landing on this brake) and `"brake_replaced"`.
     `info` on the last step holds `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
-    energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates), wear
+    energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates), time
+    with the slip above 0.3 (`time_above_high_slip_s`), time with the wheel standing still while
+    the aircraft rolls (`wheel_stopped_s`; `low_speed_lock` when that happened below the lock
+    speed, where no lock ends the landing), wear
     increment, cumulative gamma, true RUL, scenario, landing index, ...),
     `"true_state"` and `"brake_state"` (dict). Every `info` has `"scenario"`
     and `"end_reason"`; with `true_state_info=True` every step carries

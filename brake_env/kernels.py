@@ -108,7 +108,9 @@ S_SLIP = 19  # true slip at the end of the last control step
 S_FZ = 20  # vertical load, N
 S_ARCHARD = 21  # healthy-rate Archard increment of this landing (multiplier 1), Pa m
 S_TIRE_E = 22  # tire slip energy of this landing, integral of F_x (v_a - omega r) dt, J
-S_DBUF = 23
+S_HIGH_SLIP_T = 23  # time with the true slip above HIGH_SLIP at the control instants, s
+S_WHEEL_STOP_T = 24  # time with the wheel standing still while the aircraft rolls, s
+S_DBUF = 25
 N_DELAY_MAX = 128
 N_STATE = S_DBUF + N_DELAY_MAX
 
@@ -119,6 +121,9 @@ LOCKED = 2
 END_OF_LIFE = 3
 TIME_LIMIT = 4
 STATUS_NAMES = ("running", "stopped", "locked", "end_of_life", "time_limit")
+
+HIGH_SLIP = 0.3
+"""Slip above which a landing's time is counted in ``S_HIGH_SLIP_T`` (past every runway's peak but cobblestone's)."""
 
 # ---- observation layout ----------------------------------------------------------
 OBS_SPEED = 0
@@ -380,6 +385,11 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
     r = p[P_RBAR] - s[S_Z]
     lam = true_slip(v, s[S_W], r)
     s[S_SLIP] = lam
+    t_ctrl = nsub * p[P_DT]
+    if lam > HIGH_SLIP:
+        s[S_HIGH_SLIP_T] += t_ctrl
+    if s[S_W] <= 0.0 and v > p[P_VSTOP]:
+        s[S_WHEEL_STOP_T] += t_ctrl  # also below the lock speed, where no lock is declared
     if v > p[P_VLOCK]:
         e = lam - p[P_LAMREF]
         s[S_SLIP_SQ] += e * e

@@ -182,3 +182,23 @@ def test_faulty_brake_in_the_env(landings, drop, mult):
     ratio = out["faulty"][1] / out["faulty"][2]
     assert ratio == pytest.approx(profile("faulty").wear_multiplier if mult else 1.0, rel=1e-12)
     assert out["nominal"][1] == out["nominal"][2]
+
+
+def test_wheel_stopped_before_the_aircraft_and_high_slip_time_are_reported():
+    """Below the 3 m/s lock speed no lock is declared, but a wheel standing still is reported."""
+    env = AircraftBrakeEnv(scenario="light/ice", true_state_info=True)
+    env.reset(seed=0)
+    stopped_t, high_t = 0.0, 0.0
+    steps = list(_fly(env, PIDPolicy(), V0["light"]))
+    for _, _, _, _, info, _ in steps:
+        ts = info["true_state"]
+        stopped_t += DT if ts["wheel_speed_radps"] <= 0.0 and ts["speed_mps"] > 1.0 else 0.0
+        high_t += DT if ts["slip"] > 0.3 else 0.0
+    s = steps[-1][4]["landing"]
+    assert s["end_reason"] == "stopped" and s["low_speed_lock"]
+    assert s["wheel_stopped_s"] == pytest.approx(stopped_t, abs=1e-9) and s["wheel_stopped_s"] > 5.0
+    assert s["time_above_high_slip_s"] == pytest.approx(high_t, abs=1e-9)
+    assert s["time_above_high_slip_s"] >= s["wheel_stopped_s"]  # a standing wheel has slip 1
+    env.reset(seed=0, options={"scenario": "heavy/dry_asphalt"})
+    s = list(_fly(env, PIDPolicy(), V0["heavy"]))[-1][4]["landing"]
+    assert not s["low_speed_lock"] and s["wheel_stopped_s"] == 0.0 and s["time_above_high_slip_s"] == 0.0

@@ -46,6 +46,9 @@ def _record(sc, s: dict[str, Any], gamma_f: float) -> dict[str, Any]:
         "peak_slip": float(s["peak_slip"]),
         "brake_energy_J": float(s["brake_energy_J"]),
         "tire_energy_J": float(s["tire_energy_J"]),
+        "time_above_high_slip_s": float(s["time_above_high_slip_s"]),
+        "wheel_stopped_s": float(s["wheel_stopped_s"]),
+        "low_speed_lock": bool(s["low_speed_lock"]),
         "wear_gamma": float(s["wear_gamma"]),
         "life_used_pct": 100.0 * float(s["wear_gamma"]) / gamma_f,
         "rul_true": float(s["rul_true"]),
@@ -143,13 +146,23 @@ def summarize(records: list[dict]) -> dict[str, Any]:
         "n_scenarios": len(records),
         "n_stopped": len(stopped),
         "n_locked": sum(r["locked"] for r in records),
+        "n_low_speed_lock": sum(r["low_speed_lock"] for r in records),
         "n_time_limit": sum(r["end_reason"] == "time_limit" for r in records),
         "n_overrun": sum(r["overrun"] for r in records),
         "mean_stopping_distance_m": mean("stopping_distance_m", stopped),
         "mean_stopping_time_s": mean("stopping_time_s", stopped),
         **{
             f"mean_{k}": mean(k)
-            for k in ("slip_rmse", "peak_slip", "brake_energy_J", "wear_gamma", "life_used_pct", "return")
+            for k in (
+                "slip_rmse",
+                "peak_slip",
+                "time_above_high_slip_s",
+                "brake_energy_J",
+                "tire_energy_J",
+                "wear_gamma",
+                "life_used_pct",
+                "return",
+            )
         },
         "landings_per_brake_equivalent": 100.0 / life if life and len(stopped) == len(records) else None,
     }
@@ -203,7 +216,8 @@ def _main(args) -> int:
     dist = summary["mean_stopping_distance_m"]
     print(
         f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
-        f"time limit {summary['n_time_limit']}, overrun {summary['n_overrun']}; mean distance of the stopped "
+        f"wheel stopped before the aircraft {summary['n_low_speed_lock']}, time limit {summary['n_time_limit']}, "
+        f"overrun {summary['n_overrun']}; mean distance of the stopped "
         + ("landings -" if dist is None else f"landings {dist:.1f} m")
         + f", mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
         f"{summary['mean_life_used_pct']:.3f} %" + (f" (= {per_brake:.0f} landings per brake)" if per_brake else "")
