@@ -17,6 +17,16 @@ unflagged after the first flag while the drop ramped).
 
 Run ``brake-calibrate`` (or ``python -m baselines.calibrate``); ``--check``
 compares against the shipped file instead of writing it.
+
+``brake-calibrate --task`` produces the v1 task constants in ``brake_env/data/task.json``
+(:mod:`brake_env.tire`), from ``TASK_LIVES`` nominal PID lives on the 32-scenario pool:
+
+* ``tire_energy_per_landing_J``: the mean tire slip energy per landing (the tire wear law's
+  E_ref: a tire lasts ``TIRE_LIFE_LANDINGS`` = 250 such landings; the v1 reward's tire unit);
+* ``brake_energy_per_landing_J``: the mean brake energy per landing (the energy of a brake
+  installed part-way through its life, ``options={"wear_fraction": w}``);
+* ``pid_landing_time_s``: the mean landing time per runway family (the v1 sampler's
+  equal-time-share weights).
 """
 
 from __future__ import annotations
@@ -32,7 +42,7 @@ from brake_env import cli
 from brake_env.files import atomic_write_text
 from brake_env.wear import DegradationProfile
 
-from .lifetime import lifetime_length
+from .lifetime import iter_lifetime, lifetime_length
 
 TARGET_NOMINAL = 303
 TARGET_FAULTY = 154
@@ -96,15 +106,81 @@ def compute(seeds: list[int], fault: dict | None = None) -> dict:
     }
 
 
+TASK_SEEDS = (1000, 1001, 1002, 1003)
+"""The nominal lives of the task calibration (about 1,200 landings)."""
+
+
+def compute_task(seeds: tuple[int, ...] = TASK_SEEDS) -> dict:
+    """The v1 task constants (see the module docstring), from nominal PID lives."""
+    from brake_env.splits import FAMILY_NAMES, family_of
+    from brake_env.tire import TIRE_LIFE_LANDINGS, calibration_override
+
+    provisional = {"tire_life_landings": TIRE_LIFE_LANDINGS, "tire_energy_per_landing_J": 1.0}
+    tire, brake, kinetic, times = [], [], [], {f: [] for f in FAMILY_NAMES}
+    with calibration_override(provisional):  # only the energies are used: they do not depend on it
+        for seed in seeds:
+            for summ, _ in iter_lifetime("nominal", seed):
+                tire.append(summ["tire_energy_J"])
+                brake.append(summ["brake_energy_J"])
+                times[family_of(summ["runway"])].append(summ["stopping_time_s"])
+    from brake_env.params import SCENARIOS
+
+    return {
+        "format": "aircraft-brake-gym/task-calibration",
+        "version": 1,
+        "produced_by": "brake-calibrate --task (baselines/calibrate.py)",
+        "seeds": list(seeds),
+        "tire_life_landings": TIRE_LIFE_LANDINGS,
+        "tire_energy_per_landing_J": float(np.mean(tire)),
+        "brake_energy_per_landing_J": float(np.mean(brake)),
+        "pid_landing_time_s": {f: float(np.mean(t)) for f, t in times.items()},
+        "check": {
+            "landings": len(tire),
+            "landings_per_family": {f: len(t) for f, t in times.items()},
+            "scenarios": len(SCENARIOS),
+        },
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-calibrate", __doc__)
     ap.add_argument("--seeds", type=cli.positive_int, default=16, help="lifetimes per estimate (seeds 1000..)")
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
+    ap.add_argument(
+        "--task", action="store_true", help="the v1 task constants (brake_env/data/task.json) instead of the brake's"
+    )
     return cli.run(ap, _run, argv)
 
 
+def _task_path() -> Path:
+    return Path(str(resources.files("brake_env").joinpath("data/task.json")))
+
+
+def _run_task(args) -> int:
+    res = compute_task()
+    if args.check:
+        old = json.loads(_task_path().read_text())
+        pairs = [
+            ("tire_energy_per_landing_J", old["tire_energy_per_landing_J"], res["tire_energy_per_landing_J"]),
+            ("brake_energy_per_landing_J", old["brake_energy_per_landing_J"], res["brake_energy_per_landing_J"]),
+        ] + [(f"pid_landing_time_s[{f}]", old["pid_landing_time_s"][f], t) for f, t in res["pid_landing_time_s"].items()]
+        worst = 0.0
+        for name, a, b in pairs:
+            rel = abs(b / a - 1.0)
+            worst = max(worst, rel)
+            print(f"{name}: shipped {a:.6e} recomputed {b:.6e} (rel {rel:.2e})")
+        same = old["tire_life_landings"] == res["tire_life_landings"]
+        return 0 if worst < 1e-9 and same else 1
+    text = json.dumps(res, indent=2) + "\n"
+    atomic_write_text(args.out or _task_path(), text)
+    print(text)
+    return 0
+
+
 def _run(args) -> int:
+    if args.task:
+        return _run_task(args)
     seeds = list(range(1000, 1000 + args.seeds))
     res = compute(seeds)
     text = json.dumps(res, indent=2) + "\n"

@@ -112,8 +112,9 @@ class PIDPolicy:
 
     Stateful: call :meth:`reset` at every env reset (``PIDPolicy`` detects a new
     landing by itself when the observed speed jumps up, but an explicit reset is
-    clearer). Works with a single observation of shape (5,) only; for vector envs
-    keep one policy per sub-env.
+    clearer). Takes one observation: the BCU sample (5,) or, from an env with ``history`` k,
+    the (5 k,) stack, whose newest sample (the last 5 entries) it reads; for vector envs keep
+    one policy per sub-env.
     """
 
     def __init__(self, params: PIDParams | None = None):
@@ -128,8 +129,12 @@ class PIDPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape != (K.N_OBS,):
-            raise ValueError(f"PIDPolicy expects one observation of shape ({K.N_OBS},), got {obs.shape}")
+        if obs.ndim != 1 or obs.shape[0] == 0 or obs.shape[0] % K.N_OBS:
+            raise ValueError(
+                f"PIDPolicy expects one observation of shape ({K.N_OBS},) or ({K.N_OBS} k,), got {obs.shape}"
+            )
+        if obs.shape[0] != K.N_OBS:
+            obs = obs[-K.N_OBS :]
         if obs[K.OBS_SPEED] > self._last_speed + 0.1 and self._last_speed >= 0.0:
             self.reset()
         self._last_speed = float(obs[K.OBS_SPEED])

@@ -1,6 +1,8 @@
 """aircraft-brake-gym: Gymnasium environment of aircraft anti-skid braking with persistent brake wear.
 
-Importing the package registers ``brake_env/AircraftBrake-v0``.
+Importing the package registers ``brake_env/AircraftBrake-v0`` and ``brake_env/AircraftBrake-v1``
+(the learning task: tire wear, a reward that skidding does not pay, history, randomized
+training scenarios; see the env docstring's Version History).
 """
 
 from gymnasium.envs.registration import register, registry
@@ -11,15 +13,20 @@ from .wear import BrakeState, DegradationProfile, profile
 
 __version__ = "0.1.0"
 ENV_ID = "brake_env/AircraftBrake-v0"
+ENV_ID_V1 = "brake_env/AircraftBrake-v1"
+ENV_IDS = {"v0": ENV_ID, "v1": ENV_ID_V1}
+"""The registered ids by short version name (``brake-train --env v1``)."""
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="brake_env.env:AircraftBrakeEnv",
-        vector_entry_point="brake_env.vector:make_vector_env",
-        max_episode_steps=None,
-        disable_env_checker=False,
-    )
+for _version, _id in enumerate((ENV_ID, ENV_ID_V1)):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="brake_env.env:AircraftBrakeEnv",
+            vector_entry_point="brake_env.vector:make_vector_env",
+            max_episode_steps=None,
+            disable_env_checker=False,
+            kwargs={"version": _version},
+        )
 
 
 def __getattr__(name):
@@ -37,6 +44,8 @@ __all__ = [
     "CONFIGS",
     "DegradationProfile",
     "ENV_ID",
+    "ENV_IDS",
+    "ENV_ID_V1",
     "ModelParams",
     "RUNWAYS",
     "SCENARIOS",

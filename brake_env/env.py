@@ -11,10 +11,17 @@ from gymnasium import spaces
 
 from . import kernels as K
 from .landing import BrakeCampaign
-from .params import CONFIGS, ModelParams, Scenario, SimulationParams, check_number, get_scenario
+from .params import CONFIGS, SIM_V1, ModelParams, Scenario, SimulationParams, check_number, get_scenario
+from .splits import ScenarioSplit, get_split
 from .wear import PROFILE_NAMES, BrakeState, profile
 
-RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state"})
+RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state", "wear_fraction"})
+
+VERSIONS = (0, 1)
+HISTORY_V1 = 4
+"""BCU samples in a v1 observation: frame stacking was what made direct-mode PPO brake at all on
+v0 (29/32 landings stopped with 4 stacked frames against 0/32 without, same settings)."""
+MAX_HISTORY = 64
 
 
 class AircraftBrakeEnv(gym.Env):
@@ -152,8 +159,20 @@ class AircraftBrakeEnv(gym.Env):
         substeps: int | None = None,
         wear_weight: float | None = None,
         render_every: int = 5,
+        version: int = 0,
+        history: int | None = None,
+        split: str | ScenarioSplit | None = None,
     ):
-        sim = sim or SimulationParams()
+        if isinstance(version, bool) or version not in VERSIONS:
+            raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")
+        self.version = int(version)
+        if history is None:
+            history = HISTORY_V1 if self.version >= 1 else 1
+        self.history = int(check_number(self, "history", 1, MAX_HISTORY, integer=True, value=history))
+        if split is None and self.version >= 1:
+            split = "v1"
+        self.split = None if split is None else get_split(split)
+        sim = sim or (SIM_V1 if self.version >= 1 else SimulationParams())
         overrides = {
             k: v
             for k, v in dict(control_period=control_period, substeps=substeps, wear_weight=wear_weight).items()
@@ -171,10 +190,16 @@ class AircraftBrakeEnv(gym.Env):
         self.render_mode = render_mode
         self.render_every = int(check_number(self, "render_every", 1, 10_000, integer=True, value=render_every))
         self.true_state_info = bool(true_state_info)
-        self.campaign = BrakeCampaign(model or ModelParams(), sim, BrakeState.new(profile), _profile(profile))
+        self.campaign = BrakeCampaign(
+            model or ModelParams(), sim, BrakeState.new(profile), _profile(profile), split=self.split
+        )
         self.sim = self.campaign.sim
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.observation_space = spaces.Box(K.OBS_LOW.copy(), K.OBS_HIGH.copy(), (K.N_OBS,), np.float32)
+        k = self.history
+        self.observation_space = spaces.Box(
+            np.tile(K.OBS_LOW, k), np.tile(K.OBS_HIGH, k), (K.N_OBS * k,), np.float32
+        )
+        self._stack = np.zeros(K.N_OBS * k, dtype=np.float32)
         # one frame per control step in real time (RecordVideo plays a landing in its own duration)
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.sim.control_period))}
         self._history: list[tuple[float, ...]] = []
@@ -209,6 +234,10 @@ class AircraftBrakeEnv(gym.Env):
         prof_name = options.get("profile", self.profile_name)
         self._check_profile(prof_name)
         new_brake = _brake_from_option(options["brake_state"]) if options.get("brake_state") is not None else None
+        if options.get("wear_fraction") is not None:
+            if new_brake is not None:
+                raise ValueError("options 'brake_state' and 'wear_fraction' both install a brake: give one")
+            new_brake = BrakeState.at_wear_fraction(options["wear_fraction"], prof_name)
         seed = _seed_value(seed)
 
         camp = self.campaign
@@ -241,11 +270,29 @@ class AircraftBrakeEnv(gym.Env):
                 self._renderer.reset()
             self._record()
         info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
+        if self.version >= 1:
+            info["tire_replaced"] = bool(camp.tire_replaced)
         if cut is not None:
             info["interrupted_landing"] = cut
         if self.true_state_info:
             info["true_state"] = camp.true_state()
-        return obs.copy(), info
+        return self._first_obs(obs), info
+
+    def _first_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The observation at touchdown: with ``history`` k, the first sample repeated k times."""
+        if self.history == 1:
+            return obs.copy()
+        self._stack[:] = np.tile(obs, self.history)
+        return self._stack.copy()
+
+    def _next_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The observation after a step: the last k samples, oldest first."""
+        if self.history == 1:
+            return obs.copy()
+        st = self._stack
+        st[: -K.N_OBS] = st[K.N_OBS :]
+        st[-K.N_OBS :] = obs
+        return st.copy()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
@@ -264,7 +311,7 @@ class AircraftBrakeEnv(gym.Env):
             info["brake_state"] = camp.brake.to_dict()
         if self.render_mode is not None:
             self._record()
-        return camp.obs.copy(), reward, terminated, truncated, info
+        return self._next_obs(camp.obs), reward, terminated, truncated, info
 
     # ---- rendering -------------------------------------------------------------------
     def _record(self) -> None:

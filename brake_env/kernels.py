@@ -82,7 +82,10 @@ P_CLOCK = 43
 P_COVERRUN = 44
 P_GAMMA0 = 45  # gamma of the brake at the start of the landing
 P_VSCALE = 46  # observation speed scale, m/s
-N_PARAMS = 47
+P_WTIRE = 47  # reward tire-wear weight (0: no tire term, v0)
+P_TIRE_EREF = 48  # reward tire-wear normalization: tire slip energy of an average nominal landing, J
+P_EOL_ENDS = 49  # 1: reaching gamma_f ends the landing (v0); 0: the landing completes (v1)
+N_PARAMS = 50
 
 # ---- state vector layout -------------------------------------------------------
 S_X = 0
@@ -110,7 +113,8 @@ S_ARCHARD = 21  # healthy-rate Archard increment of this landing (multiplier 1),
 S_TIRE_E = 22  # tire slip energy of this landing, integral of F_x (v_a - omega r) dt, J
 S_HIGH_SLIP_T = 23  # time with the true slip above HIGH_SLIP at the control instants, s
 S_WHEEL_STOP_T = 24  # time with the wheel standing still while the aircraft rolls, s
-S_DBUF = 25
+S_TIRE_PREV = 25  # tire slip energy at the previous control instant, J (the reward's tire increment)
+S_DBUF = 26
 N_DELAY_MAX = 128
 N_STATE = S_DBUF + N_DELAY_MAX
 
@@ -379,6 +383,7 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
     """Last part of a control step after the physics: statistics, reward, events, observation.
 
     Returns (reward, status, measured speed, measured wheel speed, measured pressure).
+    The tire-wear term (``P_WTIRE`` > 0, v1) charges the tire slip energy of the step.
     """
     s[S_STEPS] += 1.0
     v = s[S_V]
@@ -399,6 +404,9 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
 
     reward = (v_before - v) / p[P_V0] - nsub * p[P_DT] / p[P_TREF]
     reward -= p[P_WWEAR] * (s[S_GAMMA] - g_before) / p[P_GREF]
+    if p[P_WTIRE] != 0.0:
+        reward -= p[P_WTIRE] * (s[S_TIRE_E] - s[S_TIRE_PREV]) / p[P_TIRE_EREF]
+        s[S_TIRE_PREV] = s[S_TIRE_E]
     if s[S_OVERRUN] == 0.0 and s[S_X] > p[P_XRUNWAY]:
         s[S_OVERRUN] = 1.0
         reward -= p[P_COVERRUN]
@@ -407,7 +415,7 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
     if lam >= p[P_LAMLOCK] and v > p[P_VLOCK]:
         status = LOCKED
         reward -= p[P_CLOCK]
-    elif p[P_GAMMA0] + s[S_GAMMA] >= p[P_GAMMAF]:
+    elif p[P_EOL_ENDS] != 0.0 and p[P_GAMMA0] + s[S_GAMMA] >= p[P_GAMMAF]:
         status = END_OF_LIFE
     elif v <= p[P_VSTOP]:
         status = STOPPED

@@ -25,6 +25,8 @@ import numpy as np
 from . import kernels as K
 from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
+from .splits import family_of
+from .tire import tire_wear_of
 from .wear import BrakeState, DegradationProfile, calibration, landing_mu_level, profile
 
 NOISE_BLOCK = 256
@@ -51,10 +53,11 @@ class LandingRandoms:
     scatter: float
 
 
-def draw_landing(rng: np.random.Generator, scenario: Scenario | None) -> LandingRandoms:
-    """Draw the landing-level randoms in the documented order."""
+def draw_landing(rng: np.random.Generator, scenario: Scenario | None, split=None) -> LandingRandoms:
+    """Draw the landing-level randoms in the documented order (``split``: a
+    :class:`~brake_env.splits.ScenarioSplit` to draw the scenario from instead of the 32-scenario pool)."""
     if scenario is None:
-        scenario = SCENARIOS[int(rng.integers(len(SCENARIOS)))]
+        scenario = SCENARIOS[int(rng.integers(len(SCENARIOS)))] if split is None else split.draw(rng)
     return LandingRandoms(scenario, float(rng.standard_normal()))
 
 
@@ -66,6 +69,8 @@ class BrakeCampaign:
     sim: SimulationParams = field(default_factory=SimulationParams)
     brake: BrakeState = field(default_factory=BrakeState.new)
     degradation: DegradationProfile = field(default_factory=lambda: profile("nominal"))
+    split: Any = None
+    """A :class:`~brake_env.splits.ScenarioSplit` drawing the scenarios not fixed (None: the 32-scenario pool)."""
 
     def __post_init__(self) -> None:
         validate_sim(self.sim)
@@ -80,6 +85,7 @@ class BrakeCampaign:
         self.gamma_ref = nominal_gamma_per_landing()
         self.last_measurement = (0.0, 0.0, 0.0)
         self.in_landing = False
+        self.tire_replaced = False
         # pack once now, so that settings the kernels cannot honour fail at construction
         pack_params(
             SCENARIOS[0],
@@ -98,7 +104,10 @@ class BrakeCampaign:
         """Touchdown of the next landing; returns the first observation (a view)."""
         if self.brake.worn_out:
             raise RuntimeError("the brake is worn out: install a new BrakeState first")
-        draws = draw_landing(rng, scenario)
+        self.tire_replaced = self.brake.tire_worn_out
+        if self.tire_replaced:  # a worn tire is changed before the next landing
+            self.brake = self.brake.with_new_tire()
+        draws = draw_landing(rng, scenario, self.split)
         self.scenario = draws.scenario
         landing = self.brake.landings + 1
         pack_params(
@@ -147,9 +156,14 @@ class BrakeCampaign:
         return r, status
 
     def finish_landing(self) -> None:
-        """Carry the landing's wear into the persistent brake state."""
+        """Carry the landing's brake and tire wear into the persistent brake state."""
+        s = self.state
         self.brake = self.brake.after_landing(
-            self.state[K.S_GAMMA], self.state[K.S_ENERGY], interrupted=self.status == INTERRUPTED
+            s[K.S_GAMMA],
+            s[K.S_ENERGY],
+            interrupted=self.status == INTERRUPTED,
+            d_tire=tire_wear_of(s[K.S_TIRE_E]),
+            lock_event=self.status == K.LOCKED or s[K.S_WHEEL_STOP_T] > 0.0,
         )
         self.in_landing = False
 
@@ -203,6 +217,11 @@ class BrakeCampaign:
             "time_above_high_slip_s": float(s[K.S_HIGH_SLIP_T]),
             "wheel_stopped_s": float(s[K.S_WHEEL_STOP_T]),
             "low_speed_lock": bool(s[K.S_WHEEL_STOP_T] > 0.0) and self.status != K.LOCKED,
+            "tire_wear": tire_wear_of(s[K.S_TIRE_E]),
+            "tire_wear_cumulative": float(self.brake.tire_wear),
+            "lock_event": self.status == K.LOCKED or bool(s[K.S_WHEEL_STOP_T] > 0.0),
+            "end_of_life": bool(self.brake.worn_out),
+            "family": family_of(self.scenario.runway.name),
             "wear_gamma": float(s[K.S_GAMMA]),
             "archard_gamma_healthy_rate": float(s[K.S_ARCHARD]),
             "cumulative_gamma": float(self.brake.gamma),

@@ -23,6 +23,8 @@ _SIM_SLOTS = (
     (K.P_WWEAR, "wear_weight"),
     (K.P_CLOCK, "lock_penalty"),
     (K.P_COVERRUN, "overrun_penalty"),
+    (K.P_WTIRE, "tire_wear_weight"),
+    (K.P_EOL_ENDS, "end_of_life_ends_landing"),
 )
 """Parameter-vector slots filled straight from :class:`SimulationParams` fields."""
 
@@ -89,7 +91,15 @@ def pack_params(
     p[K.P_GREF] = gamma_ref
     p[K.P_GAMMA0] = gamma0
     p[K.P_VSCALE] = SPEED_SCALE
+    p[K.P_TIRE_EREF] = tire_energy_reference() if sim.tire_wear_weight != 0.0 else 1.0
     return p
+
+
+def tire_energy_reference() -> float:
+    """Tire slip energy of an average nominal landing under the PID, J (the tire term's unit)."""
+    from .tire import tire_calibration
+
+    return float(tire_calibration()["tire_energy_per_landing_J"])
 
 
 def validate_sim(sim: SimulationParams) -> None:

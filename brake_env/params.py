@@ -455,6 +455,11 @@ class SimulationParams:
         wear_weight: weight of the wear cost in the reward.
         lock_penalty: reward on the step that locks the wheel (subtracted).
         overrun_penalty: reward on the step that passes runway_length (subtracted).
+        tire_wear_weight: weight of the tire-wear cost in the reward, per nominal landing of tire
+            life (0 in v0: no tire term).
+        end_of_life_ends_landing: True (v0): the landing ends, ``end_of_life``, the instant the
+            brake reaches gamma_f; False (v1): the landing completes and the brake is flagged
+            worn out at its end.
     """
 
     control_period: float = 0.01
@@ -469,8 +474,14 @@ class SimulationParams:
     wear_weight: float = 0.1
     lock_penalty: float = 5.0
     overrun_penalty: float = 1.0
+    tire_wear_weight: float = 0.0
+    end_of_life_ends_landing: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.end_of_life_ends_landing, bool):
+            raise ValueError(
+                f"SimulationParams.end_of_life_ends_landing must be a bool, got {self.end_of_life_ends_landing!r}"
+            )
         check_fields(
             self,
             {
@@ -486,6 +497,7 @@ class SimulationParams:
                 "wear_weight": (0, 1e9),
                 "lock_penalty": (0, 1e9),
                 "overrun_penalty": (0, 1e9),
+                "tire_wear_weight": (0, 1e9),
             },
         )
         if self.control_period / self.substeps > 0.005:
@@ -493,6 +505,19 @@ class SimulationParams:
                 f"SimulationParams: physics step control_period/substeps = {self.control_period / self.substeps:g} s"
                 " must be <= 5 ms for stability"
             )
+
+
+SIM_V1 = SimulationParams(
+    time_scale=40.0,
+    wear_weight=0.2,
+    tire_wear_weight=0.05,
+    lock_penalty=4.0,
+    overrun_penalty=1.0,
+    end_of_life_ends_landing=False,
+)
+"""The simulation and reward settings of ``AircraftBrake-v1`` (docs/environment.md, "The v1 reward"):
+time cost dt/40 s, brake wear 0.2 and tire wear 0.05 per nominal landing of their lives, lock 4,
+overrun 1, and a landing that completes when the brake reaches its wear limit."""
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,7 @@ class BrakeSB3VecEnv(VecEnv):
             self.reset_infos[i] = info
         self._reset_seeds()
         self._reset_options()
-        return self.venv.obs.copy()
+        return self.venv.observations()
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -85,7 +85,7 @@ class BrakeSB3VecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         venv = self.venv
         ended, end_infos, resets, reset_infos, final_obs = venv.step_core(self._actions)
-        obs = venv.obs.copy()
+        obs = venv.observations()
         rewards = venv.reward.astype(np.float32)
         dones = venv.status != 0
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]

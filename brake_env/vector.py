@@ -218,7 +218,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         scenario, profile: as for :class:`~brake_env.env.AircraftBrakeEnv`, shared by all
             sub-envs, or a ``list`` of ``num_envs`` values (one per sub-env; a tuple is a
             single ``(config, runway)`` scenario).
-        sim, model, true_state_info, control_period, substeps, wear_weight: as for the single env.
+        sim, model, true_state_info, control_period, substeps, wear_weight, version, history,
+            split: as for the single env (shared by all sub-envs).
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
             :data:`PARALLEL_MIN_ENVS` sub-envs on a multi-core machine.
@@ -243,6 +244,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         parallel: bool | None = None,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
+        version: int = 0,
+        history: int | None = None,
+        split=None,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -272,9 +276,16 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 control_period=control_period,
                 substeps=substeps,
                 wear_weight=wear_weight,
+                version=version,
+                history=history,
+                split=split,
             )
             for i in range(n)
         ]
+        self.version = self.envs[0].version
+        self.history = self.envs[0].history
+        # with history k > 1 the observation is the last k BCU samples of every sub-env, oldest first
+        self._hist = np.zeros((n, K.N_OBS * self.history), dtype=np.float32) if self.history > 1 else None
         self.S = np.zeros((n, K.N_STATE))
         self.P = np.zeros((n, K.N_PARAMS))
         self.noise = np.zeros((n, NOISE_BLOCK, 3))
@@ -361,6 +372,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         seeds = [_seed_value(s) for s in seeds]
         opts = options or None
         infos = [self._reset_sub(i, seeds[i], opts) for i in idx]
+        self._fill_history(idx)
         if mask is None:
             self._pending = []
             self._initialized[:] = True
@@ -385,7 +397,25 @@ class AircraftBrakeVectorEnv(VectorEnv):
         infos = self._add_infos({}, idx, reset_infos)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
-        return self.obs.copy(), infos
+        return self.observations(), infos
+
+    # ---- observations ----------------------------------------------------------------
+    def observations(self) -> np.ndarray:
+        """A copy of the batch observation, (num_envs, 5 history)."""
+        return self.obs.copy() if self._hist is None else self._hist.copy()
+
+    def _fill_history(self, idx) -> None:
+        """Sub-envs just reset: their history is the touchdown sample repeated (as the single env)."""
+        if self._hist is not None:
+            for i in idx:
+                self._hist[i] = np.tile(self.obs[i], self.history)
+
+    def _push_history(self) -> None:
+        """After a step: every sub-env's history moves on by the new sample."""
+        h = self._hist
+        if h is not None:
+            h[:, : -K.N_OBS] = h[:, K.N_OBS :]
+            h[:, -K.N_OBS :] = self.obs
 
     # ---- step ------------------------------------------------------------------------
     def _actions_array(self, actions) -> np.ndarray:
@@ -441,6 +471,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         )
         if resets:
             self.active[resets] = True
+        if self._hist is not None:
+            self._push_history()
+            self._fill_history(resets)
         ended, end_infos, final_obs = [], [], []
         for i in self._events[:m].tolist():
             st = int(self.status[i])
@@ -468,8 +501,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 self._pending = ended
             elif mode is AutoresetMode.SAME_STEP:
                 for i in ended:
-                    final_obs.append(self.obs[i].copy())
+                    final_obs.append(self.obs[i].copy() if self._hist is None else self._hist[i].copy())
                     reset_infos.append(self._reset_sub(i, None, None))
+                self._fill_history(ended)
                 resets = resets + ended
             else:
                 self._ended.update(ended)
@@ -491,7 +525,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             infos = self._add_infos(infos, resets, reset_infos)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
-        return self.obs.copy(), self.reward.copy(), terminated, truncated, infos
+        return self.observations(), self.reward.copy(), terminated, truncated, infos
 
     def _add_infos(self, infos: dict[str, Any], idx: Sequence[int], dicts: Sequence[dict]) -> dict[str, Any]:
         """``VectorEnv._add_info`` for many sub-envs at once: the same dict of arrays and ``_key`` masks."""

@@ -23,8 +23,12 @@ from .files import atomic_write_text, read_json_file
 from .params import BrakeParams
 
 STATE_FORMAT = "aircraft-brake-gym/brake-state"
-STATE_VERSION = 2
-"""Version 2 added ``interrupted`` (version-1 files are read as having 0 interrupted landings)."""
+STATE_VERSION = 3
+"""Version 2 added ``interrupted``, version 3 the tire (``tire_wear``, ``tire_landings``,
+``tire_locks``, ``tire_replacements``). Older files are migrated on load: 0 interrupted
+landings for version 1, a new tire for versions 1 and 2 (their tire history was not recorded)."""
+
+_TIRE_FIELDS = {"tire_wear": 0.0, "tire_landings": 0, "tire_locks": 0, "tire_replacements": 0}
 
 MAX_LANDINGS = 10**7
 """Upper bound of a brake's landing counter (a brake lives a few hundred landings)."""
@@ -108,6 +112,11 @@ class BrakeState:
         profile: degradation profile name.
         interrupted: how many of those landings were cut short (truncated by a wrapper,
             ``reset()`` mid-landing, a vector env's ``reset_mask``); their wear is in ``gamma``.
+        tire_wear: tread worn off the wheel's current tire, fraction of the usable tread
+            (:mod:`brake_env.tire`); the tire is replaced at the next reset once it reaches 1.
+        tire_landings: landings flown on the current tire.
+        tire_locks: lock events of the current tire (landings with a locked wheel: flat-spot risk).
+        tire_replacements: tires worn out and replaced during this brake's life.
     """
 
     gamma: float = 0.0
@@ -116,6 +125,10 @@ class BrakeState:
     energy: float = 0.0
     profile: str = "nominal"
     interrupted: int = 0
+    tire_wear: float = 0.0
+    tire_landings: int = 0
+    tire_locks: int = 0
+    tire_replacements: int = 0
 
     def __post_init__(self) -> None:
         if self.gamma_f is None:
@@ -141,14 +154,65 @@ class BrakeState:
     def worn_out(self) -> bool:
         return self.gamma >= self.gamma_f
 
-    def after_landing(self, d_gamma: float, d_energy: float, interrupted: bool = False) -> BrakeState:
-        """The state after one more landing with the given increments (``interrupted``: cut short)."""
+    @property
+    def tire_worn_out(self) -> bool:
+        return self.tire_wear >= 1.0
+
+    @classmethod
+    def at_wear_fraction(cls, fraction: float, profile: str = "nominal") -> BrakeState:
+        """A brake ``fraction`` of the way through a nominal life (``fraction`` in [0, 1)).
+
+        gamma = fraction gamma_f (so the mu_b level follows its nominal trend at that wear),
+        and the landings, energy and tire are those of an average nominal history under the
+        PID: round(fraction x 303) landings, each with the calibrated mean brake energy and
+        1/250 of a tire (tires replaced every 250 landings). The degradation profile's fault,
+        if any, acts from the onset landing on, as for a brake flown there.
+        """
+        from .tire import tire_calibration
+
+        if isinstance(fraction, (bool, np.bool_)) or not isinstance(fraction, (int, float, np.integer, np.floating)):
+            raise ValueError(f"wear_fraction must be a number in [0, 1), got {fraction!r}")
+        fraction = float(fraction)
+        if not (0.0 <= fraction < 1.0):
+            raise ValueError(f"wear_fraction must be in [0, 1) (a worn-out brake is replaced), got {fraction}")
+        cal, tcal = calibration(), tire_calibration()
+        landings = int(round(fraction * float(cal["target_nominal_life"])))
+        life = int(tcal["tire_life_landings"])
+        return cls(
+            gamma=fraction * float(cal["gamma_f"]),
+            landings=landings,
+            energy=landings * float(tcal["brake_energy_per_landing_J"]),
+            profile=profile,
+            tire_wear=(landings % life) / life,
+            tire_landings=landings % life,
+            tire_replacements=landings // life,
+        )
+
+    def with_new_tire(self) -> BrakeState:
+        """The same brake with its worn tire replaced."""
+        return replace(
+            self, tire_wear=0.0, tire_landings=0, tire_locks=0, tire_replacements=self.tire_replacements + 1
+        )
+
+    def after_landing(
+        self,
+        d_gamma: float,
+        d_energy: float,
+        interrupted: bool = False,
+        d_tire: float = 0.0,
+        lock_event: bool = False,
+    ) -> BrakeState:
+        """The state after one more landing with the given increments (``interrupted``: cut short;
+        ``d_tire``: tread wear fraction; ``lock_event``: the wheel locked)."""
         return replace(
             self,
             gamma=self.gamma + d_gamma,
             landings=self.landings + 1,
             energy=self.energy + d_energy,
             interrupted=self.interrupted + int(interrupted),
+            tire_wear=self.tire_wear + d_tire,
+            tire_landings=self.tire_landings + 1,
+            tire_locks=self.tire_locks + int(lock_event),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -162,11 +226,13 @@ class BrakeState:
         if data.get("format") != STATE_FORMAT:
             raise ValueError(f"not a brake state (format {data.get('format')!r}, expected {STATE_FORMAT!r})")
         version = data.get("version")
+        if isinstance(version, bool) or version not in (1, 2, STATE_VERSION):
+            raise ValueError(f"unsupported brake state version {version!r} (this build reads 1 to {STATE_VERSION})")
         if version == 1:  # migration: version 1 had no interrupted-landing counter
-            data = {**data, "version": STATE_VERSION, "interrupted": 0}
-        elif isinstance(version, bool) or version != STATE_VERSION:
-            raise ValueError(f"unsupported brake state version {version!r} (this build reads 1 and {STATE_VERSION})")
-        fields = {"gamma", "gamma_f", "landings", "energy", "profile", "interrupted"}
+            data = {**data, "interrupted": 0}
+        if version in (1, 2):  # migration: no tire before version 3 (a new tire)
+            data = {**data, **{k: v for k, v in _TIRE_FIELDS.items() if k not in data}, "version": STATE_VERSION}
+        fields = {"gamma", "gamma_f", "landings", "energy", "profile", "interrupted", *_TIRE_FIELDS}
         missing = fields - data.keys()
         extra = data.keys() - fields - {"format", "version"}
         if missing or extra:
@@ -179,6 +245,10 @@ class BrakeState:
                 energy=_number(data["energy"], "energy"),
                 profile=_string(data["profile"], "profile"),
                 interrupted=_integer(data["interrupted"], "interrupted"),
+                tire_wear=_number(data["tire_wear"], "tire_wear"),
+                tire_landings=_integer(data["tire_landings"], "tire_landings"),
+                tire_locks=_integer(data["tire_locks"], "tire_locks"),
+                tire_replacements=_integer(data["tire_replacements"], "tire_replacements"),
             )
         except (TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"corrupt brake state: {exc}") from None
@@ -221,7 +291,7 @@ def _string(x: Any, name: str) -> str:
 
 
 def _validate(s: BrakeState) -> None:
-    for name in ("gamma", "gamma_f", "energy"):
+    for name in ("gamma", "gamma_f", "energy", "tire_wear"):
         v = getattr(s, name)
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
             raise ValueError(f"{name} must be a number, got {v!r}")
@@ -235,7 +305,7 @@ def _validate(s: BrakeState) -> None:
         raise ValueError(f"gamma must be finite and >= 0, got {s.gamma}")
     if not (math.isfinite(s.gamma_f) and s.gamma_f > 0.0):
         raise ValueError(f"gamma_f must be finite and > 0, got {s.gamma_f}")
-    for name in ("landings", "interrupted"):
+    for name in ("landings", "interrupted", "tire_landings", "tire_locks", "tire_replacements"):
         v = getattr(s, name)
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise ValueError(f"{name} must be an integer, got {v!r}")
@@ -244,6 +314,10 @@ def _validate(s: BrakeState) -> None:
         object.__setattr__(s, name, int(v))
     if s.interrupted > s.landings:
         raise ValueError(f"interrupted ({s.interrupted}) cannot exceed landings ({s.landings})")
+    if not (math.isfinite(s.tire_wear) and s.tire_wear >= 0.0):
+        raise ValueError(f"tire_wear must be finite and >= 0, got {s.tire_wear}")
+    if s.tire_locks > s.tire_landings:
+        raise ValueError(f"tire_locks ({s.tire_locks}) cannot exceed tire_landings ({s.tire_landings})")
     if not (math.isfinite(s.energy) and s.energy >= 0.0):
         raise ValueError(f"energy must be finite and >= 0, got {s.energy}")
     if s.profile not in PROFILE_NAMES:

@@ -17,7 +17,9 @@ def no_warnings():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         yield caught
-    msgs = [str(w.message) for w in caught if "nopython" not in str(w.message)]
+    # gym.make of v0 warns that v1 exists: the kit keeps v0 on purpose (reproducible v0 results)
+    ignored = ("nopython", "AircraftBrake-v0 is out of date")
+    msgs = [str(w.message) for w in caught if not any(i in str(w.message) for i in ignored)]
     assert msgs == [], msgs
 
 
