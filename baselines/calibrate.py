@@ -116,7 +116,7 @@ def compute_task(seeds: tuple[int, ...] = TASK_SEEDS) -> dict:
     from brake_env.tire import TIRE_LIFE_LANDINGS, calibration_override
 
     provisional = {"tire_life_landings": TIRE_LIFE_LANDINGS, "tire_energy_per_landing_J": 1.0}
-    tire, brake, kinetic, times = [], [], [], {f: [] for f in FAMILY_NAMES}
+    tire, brake, times = [], [], {f: [] for f in FAMILY_NAMES}
     with calibration_override(provisional):  # only the energies are used: they do not depend on it
         for seed in seeds:
             for summ, _ in iter_lifetime("nominal", seed):
@@ -164,7 +164,9 @@ def _run_task(args) -> int:
         pairs = [
             ("tire_energy_per_landing_J", old["tire_energy_per_landing_J"], res["tire_energy_per_landing_J"]),
             ("brake_energy_per_landing_J", old["brake_energy_per_landing_J"], res["brake_energy_per_landing_J"]),
-        ] + [(f"pid_landing_time_s[{f}]", old["pid_landing_time_s"][f], t) for f, t in res["pid_landing_time_s"].items()]
+        ] + [
+            (f"pid_landing_time_s[{f}]", old["pid_landing_time_s"][f], t) for f, t in res["pid_landing_time_s"].items()
+        ]
         worst = 0.0
         for name, a, b in pairs:
             rel = abs(b / a - 1.0)

@@ -20,7 +20,6 @@ import gymnasium as gym
 import numpy as np
 
 from brake_env.env import _action_value
-
 from brake_env.kernels import N_OBS
 
 from .pid import C_D, C_I, N_CSTATE, PIDParams, pid_update

@@ -196,9 +196,7 @@ class AircraftBrakeEnv(gym.Env):
         self.sim = self.campaign.sim
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         k = self.history
-        self.observation_space = spaces.Box(
-            np.tile(K.OBS_LOW, k), np.tile(K.OBS_HIGH, k), (K.N_OBS * k,), np.float32
-        )
+        self.observation_space = spaces.Box(np.tile(K.OBS_LOW, k), np.tile(K.OBS_HIGH, k), (K.N_OBS * k,), np.float32)
         self._stack = np.zeros(K.N_OBS * k, dtype=np.float32)
         # one frame per control step in real time (RecordVideo plays a landing in its own duration)
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.sim.control_period))}

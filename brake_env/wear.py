@@ -190,9 +190,7 @@ class BrakeState:
 
     def with_new_tire(self) -> BrakeState:
         """The same brake with its worn tire replaced."""
-        return replace(
-            self, tire_wear=0.0, tire_landings=0, tire_locks=0, tire_replacements=self.tire_replacements + 1
-        )
+        return replace(self, tire_wear=0.0, tire_landings=0, tire_locks=0, tire_replacements=self.tire_replacements + 1)
 
     def after_landing(
         self,

@@ -33,7 +33,7 @@ from brake_env.kernels import S_T
 from .pipeline import HUMSPipeline, SensorTrace
 
 
-class HUMSWrapper(gym.Wrapper):
+class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Run the HUMS pipeline after every landing; report in ``info["hums"]``.
 
     Args:
@@ -43,7 +43,8 @@ class HUMSWrapper(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, pipeline: HUMSPipeline | None = None, health_obs: bool = False):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self, pipeline=pipeline, health_obs=health_obs)
+        gym.Wrapper.__init__(self, env)
         if not hasattr(env.unwrapped, "campaign") or not hasattr(env.unwrapped.campaign, "last_measurement"):
             raise ValueError("HUMSWrapper needs a brake_env AircraftBrakeEnv (env.unwrapped.campaign.last_measurement)")
         self.pipeline = pipeline or HUMSPipeline(model=env.unwrapped.campaign.model)

@@ -93,15 +93,18 @@ def test_first_order_convergence_ratio(name):
     assert 1.7 < ratio < 2.5, ratio
 
 
-def energy_terms(name: str, seed: int = 0) -> dict[str, float]:
+def energy_terms(name: str, seed: int = 0, slip_ref: float | None = None, sim=None) -> dict[str, float]:
     """Fly the PID physics step by physics step and sum the energy flows from the kernel's state
-    with the reference's force formulas (state at the start of each step, as the kernel does)."""
-    camp = BrakeCampaign()
+    with the reference's force formulas (state at the start of each step, as the kernel does).
+    ``slip_ref``: the PID tracks that slip instead of its own 0.07 (a skidding controller)."""
+    from baselines.pid import PIDParams
+
+    camp = BrakeCampaign() if sim is None else BrakeCampaign(sim=sim)
     sc = get_scenario(name)
     obs = camp.begin_landing(np.random.default_rng(seed), sc).copy()
     s, p = camp.state, camp.params
     ref = Reference(sc, camp.model, float(p[K.P_MUB]))
-    pid = PIDPolicy()
+    pid = PIDPolicy() if slip_ref is None else PIDPolicy(PIDParams(slip_ref=slip_ref))
     dt = camp.sim.control_period / camp.sim.substeps
     e = {"brake": 0.0, "slip": 0.0, "drag": 0.0, "thrust": 0.0}
     ke0 = ref.kinetic_energy([0.0, s[K.S_V], s[K.S_W]])
@@ -136,6 +139,22 @@ def test_energy_balance_closes(name):
     assert abs(balance - 1) < 5e-3
     # the PID's tire slip takes 5-7 % of it (measured 5.4-6.6 %)
     assert 0.04 < e["slip"] / e["kinetic"] < 0.08
+
+
+@pytest.mark.parametrize(
+    "name, slip_ref",
+    [("light/ice", 0.5), ("medium_a/snow", 0.3), ("heavy/dry_cobblestone", 0.3), ("light/wet_asphalt", 0.6)],
+)
+def test_energy_balance_closes_under_v1_when_the_tire_skids(name, slip_ref):
+    """AircraftBrake-v1's settings with a controller far past the friction peak (the tire takes up to
+    half of the energy, or the wheel locks): kinetic = brake + tire slip + drag - thrust within 0.5 %."""
+    from brake_env.params import SIM_V1
+
+    e = energy_terms(name, slip_ref=slip_ref, sim=SIM_V1)
+    assert e["slip"] == pytest.approx(e["kernel_tire"], rel=1e-9)
+    balance = (e["brake"] + e["slip"] + e["drag"] - e["thrust"]) / e["kinetic"]
+    assert abs(balance - 1) < 5e-3, balance
+    assert e["slip"] / e["kinetic"] > 0.2  # the tire, not the brake, took a large share
 
 
 def _step_response(substeps: int, current: float, duration: float = 0.4):

@@ -11,19 +11,34 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from brake_env import ENV_ID, cli
+from brake_env import ENV_IDS, cli
 from brake_env.files import atomic_open, write_json
 
 ACTION_MODES = ("direct", "slip", "residual")
+ENV_VERSIONS = tuple(ENV_IDS)
+DEFAULT_ENV = "v1"
+"""The env version the tools train and evaluate on unless told (``--env v0`` for v0 results)."""
 
 
-def make_env(action_mode: str = "direct", **env_kwargs) -> gym.Env:
-    """The registered env, optionally under a PID action-mode wrapper."""
+def check_env_version(env: str) -> str:
+    if env not in ENV_IDS:
+        raise ValueError(f"unknown env version {env!r}; expected one of {ENV_VERSIONS}")
+    return env
+
+
+def make_env(action_mode: str = "direct", env: str = DEFAULT_ENV, **env_kwargs) -> gym.Env:
+    """The registered env of version ``env`` (``"v0"`` or ``"v1"``), optionally under a PID
+    action-mode wrapper."""
+    import warnings
+
     from baselines import ResidualPIDWrapper, SlipReferenceWrapper
 
     if action_mode not in ACTION_MODES:
         raise ValueError(f"unknown action mode {action_mode!r}; expected one of {ACTION_MODES}")
-    env = gym.make(ENV_ID, **env_kwargs)
+    check_env_version(env)
+    with warnings.catch_warnings():  # v0 on purpose: not "out of date"
+        warnings.filterwarnings("ignore", message=".*is out of date")
+        env = gym.make(ENV_IDS[env], **env_kwargs)
     if action_mode == "slip":
         env = SlipReferenceWrapper(env)
     elif action_mode == "residual":
@@ -49,6 +64,8 @@ class Policy:
         model: the SB3 model, for batched predictions (None for the built-in policies).
         normalize: the observation normalization the model was trained with (identity if none).
         normalization_file: where that normalization came from (None if none).
+        env: the env version it acts in (``"v0"``, ``"v1"``; a model's from its metadata).
+        env_kwargs: the env arguments it was trained with that shape its observation (``history``).
     """
 
     name: str
@@ -58,6 +75,16 @@ class Policy:
     model: Any = None
     normalize: Callable[[np.ndarray], np.ndarray] = np.asarray
     normalization_file: Path | None = None
+    env: str = DEFAULT_ENV
+    env_kwargs: dict = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.env_kwargs is None:
+            self.env_kwargs = {}
+
+    def make_env(self, **kwargs) -> gym.Env:
+        """The env this policy acts in: its version, action mode and observation settings."""
+        return make_env(self.action_mode, self.env, **{**self.env_kwargs, **kwargs})
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.act(obs)
@@ -69,6 +96,7 @@ def load_policy(
     seed: int = 0,
     action_mode: str | None = None,
     vecnormalize: str | Path | None = None,
+    env: str | None = None,
 ) -> Policy:
     """The policy ``pid``, ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
 
@@ -80,8 +108,12 @@ def load_policy(
     model's sub-folders (RL Zoo's ``<env-id>/vecnormalize.pkl``), or given as ``vecnormalize``.
     A model without metadata (RL Zoo, plain SB3) needs ``algo`` and ``action_mode``; a
     normalization file found for it is applied and named in :attr:`Policy.normalization_file`.
-    The PID acts in the direct mode only.
+    The PID acts in the direct mode only. ``env`` is the env version (default: a model's
+    metadata, ``"v0"`` for a model without it, else ``"v1"``); one that contradicts the
+    metadata raises ``ValueError``.
     """
+    if env is not None:
+        check_env_version(env)
     if action_mode is not None and action_mode not in ACTION_MODES:
         raise ValueError(f"unknown action mode {action_mode!r}; expected one of {ACTION_MODES}")
     if spec in BUILTIN_POLICIES:
@@ -93,18 +125,19 @@ def load_policy(
             if action_mode not in (None, "direct"):
                 raise ValueError("the PID outputs the servo current: it runs in the direct action mode only")
             p = PIDPolicy()
-            return Policy("pid", "direct", p, p.reset)
+            return Policy("pid", "direct", p, p.reset, env=env or DEFAULT_ENV)
         mode = action_mode or "direct"
+        e = env or DEFAULT_ENV
         if spec == "zero":
-            return Policy(spec, mode, lambda o: np.full(1, -1.0, np.float32))
+            return Policy(spec, mode, lambda o: np.full(1, -1.0, np.float32), env=e)
         if spec == "full":
-            return Policy(spec, mode, lambda o: np.ones(1, np.float32))
+            return Policy(spec, mode, lambda o: np.ones(1, np.float32), env=e)
         rng = np.random.default_rng(seed)
-        return Policy(spec, mode, lambda o: rng.uniform(-1, 1, 1).astype(np.float32))
+        return Policy(spec, mode, lambda o: rng.uniform(-1, 1, 1).astype(np.float32), env=e)
     path = Path(spec)
     if path.suffix != ".zip" or not path.is_file():
         raise ValueError(f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)} or the path of an SB3 model .zip")
-    return _load_sb3(path, algo, action_mode, vecnormalize)
+    return _load_sb3(path, algo, action_mode, vecnormalize, env)
 
 
 def read_model_meta(path: Path) -> dict[str, Any] | None:
@@ -120,13 +153,27 @@ def read_model_meta(path: Path) -> dict[str, Any] | None:
     return meta
 
 
-def _load_sb3(path: Path, algo: str | None, action_mode: str | None, vecnormalize: str | Path | None) -> Policy:
+def _load_sb3(
+    path: Path, algo: str | None, action_mode: str | None, vecnormalize: str | Path | None, env: str | None
+) -> Policy:
     import zipfile
 
     import stable_baselines3 as sb3
 
     meta = read_model_meta(path)
+    env_kwargs: dict[str, Any] = {}
     if meta is not None:
+        m_env = meta.get("env", "v0")  # models from before v1 have no "env": they are v0 models
+        if m_env not in ENV_IDS:
+            raise ValueError(f"{path.with_suffix('.json')}: unknown env version {m_env!r}")
+        if env is not None and env != m_env:
+            raise ValueError(f"--env {env} contradicts the model's metadata (trained on {m_env})")
+        env = m_env
+        hist = meta.get("history")
+        if hist is not None:
+            if isinstance(hist, bool) or not isinstance(hist, int) or hist < 1:
+                raise ValueError(f"{path.with_suffix('.json')}: 'history' must be an integer >= 1, got {hist!r}")
+            env_kwargs["history"] = hist
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
         if not isinstance(m_algo, str) or m_algo.upper() not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")
@@ -149,6 +196,7 @@ def _load_sb3(path: Path, algo: str | None, action_mode: str | None, vecnormaliz
                 "(--algo, --action-mode)"
             )
         norm_file = _find_vecnormalize(path, vecnormalize, required=False)
+        env = env or DEFAULT_ENV
     algo = algo.upper()
     if algo not in SB3_ALGOS:
         raise ValueError(f"unknown SB3 algorithm {algo!r}; expected one of {SB3_ALGOS}")
@@ -163,18 +211,18 @@ def _load_sb3(path: Path, algo: str | None, action_mode: str | None, vecnormaliz
         raise
     except Exception as exc:  # SB3 raises many kinds on a corrupt or foreign archive
         raise ValueError(f"cannot load {path} as an SB3 {algo} model: {type(exc).__name__}: {exc}") from None
-    env = make_env(action_mode)
-    if model.observation_space.shape != env.observation_space.shape:
+    e = make_env(action_mode, env, **env_kwargs)
+    if model.observation_space.shape != e.observation_space.shape:
         raise ValueError(
-            f"{path} expects observations of shape {model.observation_space.shape}, but the {action_mode} "
-            f"mode env gives {env.observation_space.shape}"
+            f"{path} expects observations of shape {model.observation_space.shape}, but the {env} {action_mode} "
+            f"mode env gives {e.observation_space.shape} (give --env for a model without metadata)"
         )
-    normalize = _normalizer(norm_file, env) if norm_file is not None else (lambda o: o)
+    normalize = _normalizer(norm_file, e) if norm_file is not None else (lambda o: o)
 
     def act(o):
         return model.predict(normalize(o), deterministic=True)[0]
 
-    return Policy(str(path), action_mode, act, lambda: None, model, normalize, norm_file)
+    return Policy(str(path), action_mode, act, lambda: None, model, normalize, norm_file, env, env_kwargs)
 
 
 def _find_vecnormalize(path: Path, given: str | Path | None, required: bool) -> Path | None:

@@ -1,8 +1,12 @@
-"""``brake-eval``: evaluate a policy on scenarios of the pool, each with a fresh brake.
+"""``brake-eval``: evaluate a policy on the test scenarios (the paper's 32), each landing on a
+brake installed at a given point of its life (``--wear``, default a new brake).
 
-Prints a markdown table and writes one record per scenario (JSON, optionally CSV)
-plus a summary of means: stopping distance and time, slip RMSE and peak, wheel
-locks, brake energy, Archard wear and its share of the brake's life.
+Prints a markdown table and writes one record per scenario and wear (JSON, optionally CSV)
+plus a summary: stopping distance and time (stopped landings only), slip RMSE and peak, time
+above slip 0.3, wheel locks and low-speed locks, brake and tire energy and wear, and their
+share of the brake's and the tire's life. ``--env`` picks the env version (``v1`` by default;
+an SB3 model runs on the version, action mode, history and normalization its ``model.json``
+records); ``--split`` marks the scenarios its training held out.
 """
 
 from __future__ import annotations
@@ -13,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from brake_env import cli
+from brake_env import ENV_IDS, cli
 from brake_env.params import select_scenarios
+from brake_env.splits import SPLITS, get_split
 from brake_env.wear import calibration
 
-from .common import ACTION_MODES, load_policy, make_env, markdown_table, write_outputs
+from .common import ACTION_MODES, ENV_VERSIONS, load_policy, markdown_table, write_outputs
 
 COLUMNS = [
     ("scenario", "scenario", ""),
@@ -29,14 +34,17 @@ COLUMNS = [
     ("peak_slip", "peak slip", ".3f"),
     ("brake_energy_J", "energy [MJ]", ""),
     ("life_used_pct", "life used [%]", ".3f"),
+    ("tire_life_used_pct", "tire life used [%]", ".3f"),
 ]
 
 
-def _record(sc, s: dict[str, Any], gamma_f: float) -> dict[str, Any]:
+def _record(sc, s: dict[str, Any], gamma_f: float, wear: float = 0.0, held_out: bool | None = None) -> dict[str, Any]:
     return {
         "scenario": sc.name,
         "config": sc.config.name,
         "runway": sc.runway.name,
+        "wear_fraction": float(wear),
+        "held_out": held_out,
         "stopped": bool(s["stopped"]),
         "locked": bool(s["locked"]),
         "end_reason": str(s["end_reason"]),
@@ -51,13 +59,16 @@ def _record(sc, s: dict[str, Any], gamma_f: float) -> dict[str, Any]:
         "low_speed_lock": bool(s["low_speed_lock"]),
         "wear_gamma": float(s["wear_gamma"]),
         "life_used_pct": 100.0 * float(s["wear_gamma"]) / gamma_f,
+        "tire_life_used_pct": 100.0 * float(s["tire_wear"]),
+        "lock_event": bool(s["lock_event"]),
+        "end_of_life": bool(s["end_of_life"]),
         "rul_true": float(s["rul_true"]),
         "overrun": bool(s["overrun"]),
         "return": float(s["return"]),
     }
 
 
-def _evaluate_batched(model, normalize, scs, seed: int, profile: str) -> list[dict[str, Any]]:
+def _evaluate_batched(pol, scs, seed: int, profile: str, wear: float, split) -> list[dict[str, Any]]:
     """All scenarios at once in the batched vector env, the model predicting for all in one call.
 
     Sub-env i is bit for bit the single env reset with ``seed`` on scenario i; after its first
@@ -65,23 +76,57 @@ def _evaluate_batched(model, normalize, scs, seed: int, profile: str) -> list[di
     """
     import gymnasium as gym
 
-    from brake_env import ENV_ID
-
     gamma_f = float(calibration()["gamma_f"])
     n = len(scs)
     venv = gym.make_vec(
-        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario=[s.name for s in scs], profile=profile
+        ENV_IDS[pol.env],
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        scenario=[s.name for s in scs],
+        profile=profile,
+        **pol.env_kwargs,
     )
-    obs, _ = venv.reset(seed=[seed] * n)
+    obs, _ = venv.reset(seed=[seed] * n, options=_options(wear))
     records: list[dict[str, Any] | None] = [None] * n
     while any(r is None for r in records):
-        obs, _, te, tr, info = venv.step(model.predict(normalize(obs), deterministic=True)[0])
+        obs, _, te, tr, info = venv.step(pol.model.predict(pol.normalize(obs), deterministic=True)[0])
         for i in np.flatnonzero(te | tr):
             if records[i] is None:
-                land = info["landing"]
-                records[i] = _record(scs[i], {k: v[i] for k, v in land.items() if not k.startswith("_")}, gamma_f)
+                land = _row(info["landing"], i)
+                records[i] = _record(scs[i], land, gamma_f, wear, _held(split, scs[i]))
     venv.close()
     return records  # type: ignore[return-value]
+
+
+def _row(d: dict[str, Any], i: int) -> dict[str, Any]:
+    """Sub-env i's entry of a vector env's info dict (nested dicts included, ``_key`` masks dropped)."""
+    return {k: _row(v, i) if isinstance(v, dict) else v[i] for k, v in d.items() if not k.startswith("_")}
+
+
+def _options(wear: float) -> dict[str, Any] | None:
+    return {"wear_fraction": wear} if wear > 0.0 else None
+
+
+def _held(split, sc) -> bool | None:
+    return None if split is None else split.is_held_out(sc)
+
+
+def parse_wear(text: str) -> tuple[float, ...]:
+    """``"0,0.5,0.9"`` -> (0.0, 0.5, 0.9); each in [0, 1)."""
+    out = []
+    for part in (p.strip() for p in str(text).split(",")):
+        try:
+            w = float(part)
+        except ValueError:
+            raise ValueError(
+                f"--wear: {part!r} is not a number (fractions of the brake life, e.g. 0,0.5,0.9)"
+            ) from None
+        if not (0.0 <= w < 1.0):
+            raise ValueError(f"--wear: {w} is outside [0, 1) (0 a new brake, 0.9 one with 10 % of its life left)")
+        out.append(w)
+    if not out:
+        raise ValueError("--wear: give at least one fraction")
+    return tuple(dict.fromkeys(out))
 
 
 def evaluate(
@@ -93,38 +138,56 @@ def evaluate(
     profile: str = "nominal",
     progress: bool = False,
     vecnormalize: str | Path | None = None,
+    env: str | None = None,
+    wear: tuple[float, ...] = (0.0,),
+    split: str | None = None,
 ) -> tuple[list[dict], dict]:
-    """One landing per scenario, each on a fresh brake reset with ``seed``; returns (records, summary).
+    """One landing per scenario and wear fraction, each on a brake reset with ``seed`` and
+    installed at that point of its life (0: new); returns (records, summary).
 
     The policy is loaded with :func:`train.common.load_policy`: an SB3 model runs in the action
     mode and with the normalization its metadata records (``algo``/``action_mode``/``vecnormalize``
     only confirm it, or give it for a model without metadata). SB3 models in the direct action
     mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
-    them); everything else runs the single env.
+    them); everything else runs the single env. ``env``: the env version (see
+    :func:`train.common.load_policy`); ``split``: a split name whose held-out scenarios the
+    records flag (``held_out``).
     """
     scs = select_scenarios(scenarios)
-    pol = load_policy(policy, algo, seed, action_mode, vecnormalize)
-    if pol.model is not None and pol.action_mode == "direct":
-        records = _evaluate_batched(pol.model, pol.normalize, scs, seed, profile)
-        return records, summarize(records)
-    env = make_env(pol.action_mode)
-    gamma_f = float(calibration()["gamma_f"])
+    wear = tuple(wear)
+    for w in wear:
+        parse_wear(str(w))
+    sp = None if split is None else get_split(split)
+    pol = load_policy(policy, algo, seed, action_mode, vecnormalize, env)
     records: list[dict[str, Any]] = []
-    it = scs
+    if pol.model is not None and pol.action_mode == "direct":
+        for w in wear:
+            records += _evaluate_batched(pol, scs, seed, profile, w, sp)
+        return records, _summary(records, wear)
+    e = pol.make_env()
+    gamma_f = float(calibration()["gamma_f"])
+    it = [(w, sc) for w in wear for sc in scs]
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(scs, desc=f"brake-eval {policy}", unit="landing", file=sys.stderr)
-    for sc in it:
-        obs, _ = env.reset(seed=seed, options={"scenario": sc.name, "profile": profile})
+        it = tqdm(it, desc=f"brake-eval {policy}", unit="landing", file=sys.stderr)
+    for w, sc in it:
+        obs, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(w) or {})})
         pol.reset()
         while True:
-            obs, _, te, tr, info = env.step(pol(obs))
+            obs, _, te, tr, info = e.step(pol(obs))
             if te or tr:
                 break
-        records.append(_record(sc, info["landing"], gamma_f))
-    env.close()
-    return records, summarize(records)
+        records.append(_record(sc, info["landing"], gamma_f, w, _held(sp, sc)))
+    e.close()
+    return records, _summary(records, wear)
+
+
+def _summary(records: list[dict], wear: tuple[float, ...]) -> dict[str, Any]:
+    out = summarize(records)
+    if len(wear) > 1:
+        out["by_wear"] = {str(w): summarize([r for r in records if r["wear_fraction"] == w]) for w in wear}
+    return out
 
 
 def summarize(records: list[dict]) -> dict[str, Any]:
@@ -146,6 +209,7 @@ def summarize(records: list[dict]) -> dict[str, Any]:
         "n_scenarios": len(records),
         "n_stopped": len(stopped),
         "n_locked": sum(r["locked"] for r in records),
+        "n_lock_events": sum(r.get("lock_event", r["locked"] or r["low_speed_lock"]) for r in records),
         "n_low_speed_lock": sum(r["low_speed_lock"] for r in records),
         "n_time_limit": sum(r["end_reason"] == "time_limit" for r in records),
         "n_overrun": sum(r["overrun"] for r in records),
@@ -161,8 +225,10 @@ def summarize(records: list[dict]) -> dict[str, Any]:
                 "tire_energy_J",
                 "wear_gamma",
                 "life_used_pct",
+                "tire_life_used_pct",
                 "return",
             )
+            if all(k in r for r in records)
         },
         "landings_per_brake_equivalent": 100.0 / life if life and len(stopped) == len(records) else None,
     }
@@ -188,6 +254,18 @@ def main(argv: list[str] | None = None) -> int:
         help="all, or comma-separated scenario/config/runway names",
     )
     ap.add_argument("--profile", default="nominal", choices=["nominal", "faulty"], help="brake degradation profile")
+    ap.add_argument(
+        "--env", choices=ENV_VERSIONS, default=None, help="env version (default: the model's; v1 for pid/zero/...)"
+    )
+    ap.add_argument(
+        "--wear",
+        type=_wear_arg,
+        default=(0.0,),
+        help="brake life fractions to evaluate at, comma-separated (default 0: a new brake; e.g. 0,0.5,0.9)",
+    )
+    ap.add_argument(
+        "--split", choices=sorted(SPLITS), default=None, help="flag the scenarios this training split held out"
+    )
     cli.add_seed(ap)
     ap.add_argument("--json", type=cli.output_file, default=None, help="write records and summary as JSON")
     ap.add_argument("--csv", type=cli.output_file, default=None, help="write the records as CSV")
@@ -206,6 +284,9 @@ def _main(args) -> int:
             args.profile,
             progress=not args.no_progress,
             vecnormalize=args.vecnormalize,
+            env=args.env,
+            wear=args.wear,
+            split=args.split,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
@@ -227,9 +308,26 @@ def _main(args) -> int:
         summary,
         args.json,
         args.csv,
-        {"policy": args.policy, "seed": args.seed, "action_mode": args.action_mode, "profile": args.profile},
+        {
+            "policy": args.policy,
+            "seed": args.seed,
+            "action_mode": args.action_mode,
+            "profile": args.profile,
+            "env": args.env,
+            "wear": list(args.wear),
+            "split": args.split,
+        },
     )
     return 0
+
+
+def _wear_arg(text: str) -> tuple[float, ...]:
+    import argparse
+
+    try:
+        return parse_wear(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """``brake-train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
 
-The agent trains on landings drawn from the 32-scenario pool (persistent
-wear: each sub-env flies its brake landing after landing), in one of the
+The agent trains on ``AircraftBrake-v1`` by default (``--env v0`` for v0): landings drawn from
+the training distribution of the split (``--split``, default ``v1``: randomized mass and
+runway friction, the paper's 32 scenarios kept for the test), with persistent brake and tire
+wear (each sub-env flies its brake landing after landing), in one of the
 action modes ``direct`` (servo current; trained on the compiled batched
 adapter :class:`brake_env.sb3_vec.BrakeSB3VecEnv`), ``slip`` (the agent sets the PID's
 slip reference) or ``residual`` (the agent corrects the PID). At the end the
@@ -12,6 +14,7 @@ comparison is written as JSON and printed as a markdown table.
 
 from __future__ import annotations
 
+import argparse
 import shutil
 import signal
 import sys
@@ -21,8 +24,9 @@ from pathlib import Path
 from brake_env import cli
 from brake_env.cli import Interrupted
 from brake_env.files import atomic_open, write_json
+from brake_env.splits import SPLITS
 
-from .common import ACTION_MODES, SB3_ALGOS, make_env, markdown_table, read_model_meta
+from .common import ACTION_MODES, ENV_VERSIONS, SB3_ALGOS, check_env_version, make_env, markdown_table, read_model_meta
 from .evaluate import evaluate
 
 
@@ -71,13 +75,17 @@ def _make_venv(settings: dict):
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     env_kwargs = {} if settings["wear_weight"] is None else {"wear_weight": settings["wear_weight"]}
+    env = settings.get("env", "v0")  # checkpoints from before v1 trained v0
+    for key in ("history", "split"):
+        if settings.get(key) is not None:
+            env_kwargs[key] = settings[key]
     n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
     if settings["vec_env"] == "batched":
         from brake_env.sb3_vec import BrakeSB3VecEnv
 
-        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, **env_kwargs))
+        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), **env_kwargs))
     else:
-        venv = make_vec_env(lambda: make_env(mode, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
+        venv = make_vec_env(lambda: make_env(mode, env, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
     if settings["normalize"]:
         venv = VecNormalize(venv, gamma=settings["gamma"])
     return venv
@@ -151,6 +159,9 @@ def train(
     checkpoint_every: int = 0,
     resume: bool = False,
     tensorboard: Path | None = None,
+    env: str = "v1",
+    history: int | None = None,
+    split: str | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -188,6 +199,9 @@ def train(
             "normalize": normalize,
             "checkpoint_every": checkpoint_every,
             "tensorboard": None if tensorboard is None else str(tensorboard),
+            "env": check_env_version(env),
+            "history": history,
+            "split": split,
         }
     s = settings
     _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
@@ -216,12 +230,16 @@ def train(
             tensorboard_log=s.get("tensorboard"),
             **kw,
         )
+    obs_history = int(venv.get_attr("history")[0])  # what the observation holds, recorded for evaluation
     done_before = int(model.num_timesteps)
     remaining = s["timesteps"] - done_before
 
     def meta(status: str, wall: float) -> dict:
         m = {
             **{k: s[k] for k in ("algo", "timesteps", "n_envs", "seed", "action_mode", "wear_weight", "gamma")},
+            "env": s.get("env", "v0"),
+            "history": obs_history,
+            "split": s.get("split") or ("v1" if s.get("env") == "v1" else "paper32"),
             "vec_env": s["vec_env"],
             "normalize": s["normalize"],
             "status": status,
@@ -312,7 +330,22 @@ def main(argv: list[str] | None = None) -> int:
         help="batched: the compiled SB3 adapter (direct mode only, the default there); dummy: DummyVecEnv",
     )
     ap.add_argument("--gamma", type=float, default=0.99, help="discount factor, in (0, 1]")
-    ap.add_argument("--normalize", action="store_true", help="VecNormalize observations and rewards")
+    ap.add_argument(
+        "--normalize",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="VecNormalize observations and rewards (default: on for v1, off for v0)",
+    )
+    ap.add_argument("--env", choices=ENV_VERSIONS, default="v1", help="env version to train on (default v1)")
+    ap.add_argument(
+        "--history", type=cli.positive_int, default=None, help="BCU samples per observation (default: the env's; v1 4)"
+    )
+    ap.add_argument(
+        "--split",
+        choices=sorted(SPLITS),
+        default=None,
+        help="training scenarios: a named split (default: v1's randomized distribution; v0: the 32-scenario pool)",
+    )
     ap.add_argument(
         "--checkpoint-every", type=int, default=100_000, help="save a resumable checkpoint every N steps (0: never)"
     )
@@ -349,15 +382,18 @@ def _main(args) -> int:
             torch_threads=args.torch_threads,
             vec=args.vec,
             gamma=args.gamma,
-            normalize=args.normalize,
+            normalize=(args.env == "v1") if args.normalize is None else args.normalize,
             checkpoint_every=args.checkpoint_every,
             resume=args.resume,
             tensorboard=args.tensorboard,
+            env=args.env,
+            history=args.history,
+            split=args.split,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
-    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed)
-    pid, pid_sum = evaluate("pid", args.scenarios, args.seed)
+    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
+    pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
     rows = []
     for name, sm in (("PID (reference)", pid_sum), (f"{meta['algo']} ({meta['action_mode']})", agent_sum)):
         rows.append({"policy": name, **sm})
