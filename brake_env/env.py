@@ -34,9 +34,14 @@ class AircraftBrakeEnv(gym.Env):
     radius, lift, drag, residual idle thrust) with an electro-hydraulic brake
     actuator (servo current -> nonlinear gain -> delay -> second-order pressure
     -> torque K_b mu_b P_b). One episode is one landing; the brake's wear
-    (Archard metric gamma, landings, cumulative energy) **persists across
-    episodes** until the brake is worn out, and the brake friction mu_b, hidden
-    from the agent, falls as it wears.
+    (Archard metric gamma, landings, cumulative energy) and the tire's tread wear
+    **persist across episodes** until they are worn out, and the brake friction
+    mu_b, hidden from the agent, moves as the brake wears.
+
+    Two versions are registered: `brake_env/AircraftBrake-v1` (`version=1`), the learning
+    task, and `brake_env/AircraftBrake-v0` (`version=0`), kept bit-identical so that v0
+    results stay reproducible. They share the physics; v1 changes the reward, the end of
+    life, the observation and the training scenarios (see Version History).
 
     ## Action Space
 
@@ -47,8 +52,10 @@ class AircraftBrakeEnv(gym.Env):
 
     ## Observation Space
 
-    `Box(low, high, (5,), float32)`: what the brake control unit measures, with
-    sensor noise (std 0.05 m/s, 0.2 rad/s, 0.5 bar), clipped to the bounds:
+    `Box(low, high, (5 k,), float32)`: the last k = `history` samples of what the brake
+    control unit measures, oldest first (k = 4 in v1, 1 in v0; at touchdown the first sample
+    is repeated k times). One sample, with sensor noise (std 0.05 m/s, 0.2 rad/s, 0.5 bar),
+    clipped to the bounds:
 
     | Num | Observation                                         | Min  | Max |
     |-----|-----------------------------------------------------|------|-----|
@@ -58,37 +65,58 @@ class AircraftBrakeEnv(gym.Env):
     | 3   | brake pressure P_b / P_max (P_max = 200 bar)        | -0.2 | 1.2 |
     | 4   | action applied over the last control period         | -1   | 1   |
 
-    r_est = r_bar - (m_eq g - F_lift(v_ref))/k_z is the loaded rolling radius the
-    BCU computes from the configuration and the measured speed. True
-    torque, mu_b, wear and slip are never observed; they are in `info`.
+    Entry 5 j + n is sample j's entry n (j = k - 1 the newest). r_est = r_bar -
+    (m_eq g - F_lift(v_ref))/k_z is the loaded rolling radius the BCU computes from the
+    configuration and the measured speed. True torque, mu_b, wear and slip are never
+    observed; they are in `info`. The PID wrappers (slip and residual modes) append the
+    PID's integrator and derivative term in v1.
 
     ## Rewards
 
-    Per control step: `dv/v0 - dt/t_ref - wear_weight * d_gamma/gamma_ref`,
-    with dv the speed lost in the step (it sums to about 1 over a landing, a
-    potential-based progress term), dt the control period, t_ref = 60 s
-    (`time_scale`), d_gamma the true Archard wear of the step and gamma_ref =
-    gamma_f / 303 the wear of an average nominal landing (so the wear cost of a
-    landing is about `wear_weight`, default 0.1). On the step that locks the
-    wheel `lock_penalty` (5) is subtracted, and once, on the step that passes
-    the runway length (3000 m), `overrun_penalty` (1).
+    Per control step, with the weights of `SimulationParams` (v1 `SIM_V1` / v0 defaults):
+
+    | term       | per step                             | v1 weight    | v0 weight | per PID landing (v1)  |
+    |------------|--------------------------------------|--------------|-----------|-----------------------|
+    | progress   | + dv / v0                            | 1            | 1         | +0.98                 |
+    | time       | - dt / t_ref                         | t_ref = 40 s | 60 s      | -0.17 (dry) -3.1 (ice) |
+    | brake wear | - w_b d_gamma / gamma_ref            | w_b = 0.2    | 0.1       | -0.21                 |
+    | tire wear  | - w_t dE_tire / E_ref                | w_t = 0.05   | 0         | -0.05                 |
+    | lock       | - c_lock on the step the wheel locks | 4            | 5         | 0 (the PID never locks) |
+    | overrun    | - c_over once, passing 3000 m        | 1            | 1         | -0.03 (heavy/ice)     |
+
+    dv is the speed lost in the step: progress is a **plain per-step term**, not
+    potential-based shaping; its undiscounted sum is (v0 - v_end)/v0, the same ~1 for every
+    landing that stops, so the undiscounted return ranks stopped landings by time and wear,
+    while a discounting agent is paid for decelerating early. gamma_ref is the Archard wear
+    and E_ref (`brake_env.tire`) the tire slip energy of an average nominal PID landing, so
+    each wear term is "landings of that part's life" times its weight. The v1 weights make
+    skidding past the friction peak cost more than the brake wear it saves (on ice a slip
+    reference of 0.3 or 0.5 scores below 0.1, on snow 0.2 below 0.07) while slip up to a
+    runway's peak keeps paying where it shortens the stop (dry cobblestone: 0.3 beats the
+    PID's 0.07), and make releasing the brake or locking the wheel cost more than braking.
+    `info["landing"]["reward_terms"]` splits every landing's return into these terms;
+    `python -m train.reward_table` prints their means per runway family.
 
     ## Starting State
 
-    Touchdown of a scenario (configuration x runway) from the 32-scenario pool
-    of the paper, drawn uniformly by `np_random` at every reset unless fixed:
-    speed the configuration's touchdown speed, wheel free rolling, tire at its
-    vertical equilibrium with lift, brake released. The mu_b level of the
-    landing is the nominal trend at the current wear, minus the fault's extra
-    fall (faulty profile, after landing 50), plus a per-landing scatter.
+    Touchdown of a scenario (configuration x runway): speed the configuration's touchdown
+    speed, wheel free rolling, tire at its vertical equilibrium with lift, brake released.
+    The scenario is drawn by `np_random` at every reset unless fixed: v0 draws uniformly
+    from the paper's 32 scenarios; v1 draws from its training split (`split`, default
+    `"v1"`, :mod:`brake_env.splits`): aircraft mass uniform over Table 1's range with the
+    touchdown speed following it, runway friction between two neighbouring Burckhardt
+    sets, families weighted to an equal share of training steps, so that no training
+    landing equals one of the 32 test scenarios. The mu_b level of the landing is the
+    nominal trend at the current wear, minus the fault's extra fall (faulty profile, after
+    landing 50), plus a per-landing scatter.
 
     Persistent wear and `reset`:
 
     * `reset(seed=s)` starts a **new campaign**: the generator is reseeded and a
-      brand-new brake is installed (or `options["brake_state"]`);
+      brand-new brake and tire are installed (or `options["brake_state"]`);
     * `reset()` without a seed **continues** with the worn brake; if the brake
       reached end of life, a new one is installed and `info["brake_replaced"]`
-      is True;
+      is True; a worn-out tire is replaced the same way (`info["tire_replaced"]`, v1);
     * a landing cut short (a reset before it ended: truncation by a wrapper
       such as `TimeLimit`, `reset()` mid-landing, a vector env's `reset_mask`)
       still wore the brake: its wear and energy go into the brake state, which
@@ -101,36 +129,50 @@ class AircraftBrakeEnv(gym.Env):
     * `options`: `"scenario"` (name `"heavy/ice"`, index 0-31, or a
       (config, runway) pair; for this landing only), `"profile"` (`"nominal"` or
       `"faulty"`, applies to the brake installed at this reset or from now on),
-      `"brake_state"` (a `BrakeState`, its dict, or a path to its JSON file).
-      Unknown keys raise `ValueError`.
+      `"brake_state"` (a `BrakeState`, its dict, or a path to its JSON file),
+      `"wear_fraction"` (w in [0, 1): install a brake w of the way through a nominal life,
+      `BrakeState.at_wear_fraction`: gamma = w gamma_f, so mu_b follows its trend, with the
+      landings, energy and tire of an average nominal history). Unknown keys, or both
+      `brake_state` and `wear_fraction`, raise `ValueError`.
 
     ## Episode End
 
     * terminated, `end_reason="stopped"`: v_a <= 1 m/s (`stop_speed`);
     * terminated, `"locked"`: true slip >= 0.9 while v_a > 3 m/s;
-    * terminated, `"end_of_life"`: the brake's gamma reached gamma_f;
+    * v0 only: terminated, `"end_of_life"`: the brake's gamma reached gamma_f, mid-roll. In
+      v1 the landing in which the brake passes its wear limit completes (stopped, locked or
+      time limit) and `info["landing"]["end_of_life"]` is True; the brake is replaced at the
+      next reset. v1 landings end only stopped, locked or at the time limit;
     * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
 
     `info` at a reset holds `"scenario"`, `"landing_number"` (1-based index of the
     landing on this brake) and `"brake_replaced"`.
     `info` on the last step holds `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
-    energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates), time
+    energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates),
+    tread wear (`tire_wear`, fraction of the tread; `tire_wear_cumulative`), `lock_event`
+    (the wheel locked, above or below the lock speed: a flat-spot risk counted in the
+    tire's `tire_locks`), `end_of_life`, time
     with the slip above 0.3 (`time_above_high_slip_s`), time with the wheel standing still while
     the aircraft rolls (`wheel_stopped_s`; `low_speed_lock` when that happened below the lock
     speed, where no lock ends the landing), wear
-    increment, cumulative gamma, true RUL, scenario, landing index, ...),
+    increment, cumulative gamma, true RUL, `reward_terms`, scenario, runway `family`, ...),
     `"true_state"` and `"brake_state"` (dict). Every `info` has `"scenario"`
     and `"end_reason"`; with `true_state_info=True` every step carries
     `"true_state"`.
 
     ## Arguments
 
+    * `version`: 1 (the learning task, `AircraftBrake-v1`) or 0 (default of the class, v0).
+    * `history`: BCU samples per observation, 1 to 64 (default 4 in v1, 1 in v0).
+    * `split`: training scenarios of a `reset` that does not fix one: a split name
+      (`"paper32"`, `"v1"`, `"v1-unseen-runways"`, `"v1-unseen-heavy"`) or a
+      `brake_env.splits.ScenarioSplit` (default `"v1"` in v1, the 32-scenario pool in v0).
     * `scenario`: fix the scenario of every landing (default: drawn).
     * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.
     * `sim`: `SimulationParams` (control period 0.01 s, `substeps` 10, reward
-      weights, time limit, ...); `control_period` and `substeps` are also
-      accepted as keywords, as are `wear_weight`.
+      weights, time limit, ...; default `SIM_V1` in v1); `control_period` and `substeps`
+      are also accepted as keywords, as are `wear_weight`.
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
     * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure); `metadata["render_fps"]`
       is one frame per control step (100), so `gymnasium.wrappers.RecordVideo` plays a landing in
@@ -141,8 +183,15 @@ class AircraftBrakeEnv(gym.Env):
 
     ## Version History
 
+    * v1: the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
+      landings per tire, persisted in brake-state version 3, lock events counted); the reward
+      above (time 40 s, brake wear 0.2, tire wear 0.05, lock 4) in which skidding does not
+      pay; end of life at the end of the landing; `history` 4; randomized training
+      scenarios with named train/test splits (`split`); `tire_replaced` in the reset info.
     * v0: initial version. Since 0.2: a landing cut short by a reset still wears the brake
-      (`interrupted` in the brake state); `render_fps` 100 and `render_every`.
+      (`interrupted` in the brake state); `render_fps` 100 and `render_every`; the landing
+      summary reports tire slip energy, tread wear and lock events (its trajectories and
+      rewards are unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}

@@ -72,6 +72,7 @@ def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
     assert (out / "vecnormalize.pkl").exists()
     act = load_policy(str(out / "model.zip"))
     assert act.action_mode == "direct" and act.normalization_file == out / "vecnormalize.pkl"
-    o = np.array([1.0, 1.0, 0.0, 0.0, -1.0], np.float32)
+    assert act.env == "v1" and act.env_kwargs == {"history": 4}  # brake-train's default env, from model.json
+    o = np.tile(np.array([1.0, 1.0, 0.0, 0.0, -1.0], np.float32), 4)
     assert not np.array_equal(act.normalize(o), o)
     assert act(o).shape == (1,)

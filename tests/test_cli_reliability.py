@@ -92,7 +92,7 @@ def test_retraining_without_normalization_drops_the_old_statistics(slip_model, t
     shutil.copytree(slip_model, out)
     code, err = _exit_code(train_main, [*TINY, *DIRECT, "--out", str(out)], capsys)
     assert code == 2 and "--overwrite" in err[-1]
-    assert train_main([*TINY, *DIRECT, "--out", str(out), "--overwrite"]) == 0
+    assert train_main([*TINY, *DIRECT, "--out", str(out), "--overwrite", "--no-normalize"]) == 0
     assert not (out / "vecnormalize.pkl").exists()
     meta = json.loads((out / "model.json").read_text())
     assert meta["normalize"] is False and meta["action_mode"] == "direct"

@@ -13,7 +13,7 @@ def test_readme_pid_table_matches_brake_eval(pid_eval):
     rows = {}
     for line in README.read_text().splitlines():
         cells = [c.strip() for c in line.strip("|").split("|")]
-        if len(cells) == 9 and "/" in cells[0] and cells[1] in ("yes", "no"):
+        if len(cells) == 10 and "/" in cells[0] and cells[1] in ("yes", "no"):
             rows[cells[0]] = line.strip()
     assert len(rows) == 32
     table = {ln.split("|")[1].strip(): ln.strip() for ln in printed.splitlines() if ln.startswith("| ") and "/" in ln}

@@ -19,7 +19,7 @@ import numpy as np
 
 from brake_env import ENV_IDS, cli
 from brake_env.params import select_scenarios
-from brake_env.splits import SPLITS, get_split
+from brake_env.splits import SPLITS, family_of, get_split
 from brake_env.wear import calibration
 
 from .common import ACTION_MODES, ENV_VERSIONS, load_policy, markdown_table, write_outputs
@@ -43,6 +43,7 @@ def _record(sc, s: dict[str, Any], gamma_f: float, wear: float = 0.0, held_out: 
         "scenario": sc.name,
         "config": sc.config.name,
         "runway": sc.runway.name,
+        "family": family_of(sc.runway.name),
         "wear_fraction": float(wear),
         "held_out": held_out,
         "stopped": bool(s["stopped"]),
@@ -65,6 +66,7 @@ def _record(sc, s: dict[str, Any], gamma_f: float, wear: float = 0.0, held_out: 
         "rul_true": float(s["rul_true"]),
         "overrun": bool(s["overrun"]),
         "return": float(s["return"]),
+        **{f"reward_{k}": float(v) for k, v in s["reward_terms"].items()},
     }
 
 

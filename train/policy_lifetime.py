@@ -30,6 +30,7 @@ def run_policy_lifetime(
     progress: bool = False,
     detector_params=None,
     vecnormalize=None,
+    env: str | None = None,
 ) -> dict[str, Any]:
     """One brake life under ``policy`` (see :func:`train.common.load_policy`: a model runs in the
     mode and normalization of its metadata; ``pid-env`` = the PID through the env); stops at end of
@@ -39,17 +40,21 @@ def run_policy_lifetime(
     from monitor.observer import bench_mu_b_mean
     from monitor.wrappers import HUMSWrapper
 
-    from .common import load_policy, make_env
+    from .common import load_policy
     from .lifetime_record import PROFILES, append_landing, finish_record, new_record
 
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
     if max_landings < 1:
         raise ValueError("max_landings must be >= 1")
-    pol = load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize)
+    builtin = policy == "pid-env" or not str(policy).endswith(".zip")
+    # the paper's run-to-failure: landings drawn from its 32 scenarios; built-in policies fly v0
+    # (so "pid-env" is the compiled PID lifetime bit for bit), a model flies the env it was trained on
+    env_version = env or ("v0" if builtin else None)
+    pol = load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize, env_version)
     act, reset_policy = pol, pol.reset
     pipe = HUMSPipeline(detector_params=detector_params)
-    env = HUMSWrapper(make_env(pol.action_mode, profile=profile), pipeline=pipe)
+    env = HUMSWrapper(pol.make_env(profile=profile, split="paper32"), pipeline=pipe)
     camp = env.unwrapped.campaign
     kb = camp.model.brake.torque_gain
     rec = new_record()
