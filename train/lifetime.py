@@ -155,6 +155,9 @@ _SUMMARY_KEYS = (
     "max_abs_z_healthy",
     "min_abs_z_after_first_flag",
     "z_critical",
+    "tire_replacements",
+    "tires_used",
+    "lock_events",
     "elapsed_s",
 )
 
@@ -285,6 +288,10 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "mu_b_err_rms": float(np.sqrt(np.nanmean([_num(x["mu_b_err_rms"]) ** 2 for x in lives]))),
         "max_abs_z_healthy": float(np.nanmax([_num(x["max_abs_z_healthy"]) for x in lives])),
         "z_critical": lives[0]["z_critical"] if lives else None,
+        # the tire over the brake's life (lives logged before tire wear existed count as NaN)
+        "tires_used_per_life": float(np.mean([_num(x.get("tires_used")) for x in lives])),
+        "tire_replacements_per_life": float(np.mean([_num(x.get("tire_replacements")) for x in lives])),
+        "lock_events_total": int(np.nansum([_num(x.get("lock_events")) for x in lives])),
     }
     if lives and lives[0]["onset_landing"] is not None:
         d = [x["detection_delay"] for x in lives]
@@ -485,6 +492,8 @@ def _main(args) -> int:
         "missed_after_first_flag",
         "rul_err_max",
         "mu_b_err_max",
+        "tire_replacements",
+        "lock_events",
         "elapsed_s",
     )
     extra = ("policy", "landings_locked", "landings_time_limit", "mean_stopping_distance_m")

@@ -21,6 +21,9 @@ RECORD_KEYS = (
     "flag",
     "tested",
     "scenario",
+    "tire_wear",
+    "tire_wear_cumulative",
+    "lock_event",
 )
 """Per-landing lists of a lifetime record (index i = landing i + 1)."""
 
@@ -42,6 +45,9 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     rec["flag"].append(hums["flag"])
     rec["tested"].append(hums["tested"])
     rec["scenario"].append(summary["scenario"])
+    rec["tire_wear"].append(summary["tire_wear"])
+    rec["tire_wear_cumulative"].append(summary["tire_wear_cumulative"])
+    rec["lock_event"].append(bool(summary["lock_event"]))
 
 
 def finish_record(rec: dict[str, list], profile: str, seed: int, onset: int | None, det, t0: float) -> dict[str, Any]:
@@ -58,6 +64,10 @@ def finish_record(rec: dict[str, list], profile: str, seed: int, onset: int | No
         "z_critical": det.z_critical,
         "flags": flags,
         "first_flag": flags[0] if flags else None,
+        # the tire: landings ending on a worn-out tread (each tire is changed before the next landing)
+        "tire_replacements": sum(1 for w in rec["tire_wear_cumulative"] if w >= 1.0),
+        "tires_used": sum(rec["tire_wear"]),
+        "lock_events": sum(rec["lock_event"]),
         "elapsed_s": time.perf_counter() - t0,
     }
     out.update(rec)

@@ -302,6 +302,13 @@ def train(
     return final
 
 
+def default_timesteps(args) -> int:
+    """6M env steps for the direct mode on v1 (about 4.5 min on the batched adapter, 2 cores:
+    PPO stopped 30/32 landings with 2 locks at 3M steps and 32/32 with none at 6M, seed 0),
+    1M otherwise (the PID modes run the Python wrappers, ~10x slower per step)."""
+    return 6_000_000 if args.action_mode == "direct" and args.env == "v1" else 1_000_000
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-train", __doc__)
     ap.add_argument("--algo", default="PPO", type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm")
@@ -309,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         "--timesteps",
         type=cli.positive_int,
         default=None,
-        help="env steps to train (none given: 1000000, or with --resume the checkpoint's target)",
+        help="env steps to train (none given: 6000000 for the direct mode on v1, 1000000 otherwise; "
+        "with --resume the checkpoint's target)",
     )
     ap.add_argument("--n-envs", type=cli.positive_int, default=64, help="parallel training envs")
     cli.add_seed(ap, help="training seed (an integer >= 0)")
@@ -372,7 +380,7 @@ def _main(args) -> int:
     try:
         meta = train(
             args.algo,
-            args.timesteps if args.resume or args.timesteps is not None else 1_000_000,
+            args.timesteps if args.resume or args.timesteps is not None else default_timesteps(args),
             args.n_envs,
             args.seed,
             args.out,
