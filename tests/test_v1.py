@@ -395,3 +395,55 @@ def test_v1_is_registered_with_its_defaults():
     assert v0.version == 0 and v0.history == 1 and v0.split is None
     venv = gym.make_vec("brake_env/AircraftBrake-v1", num_envs=2, vectorization_mode="vector_entry_point")
     assert venv.single_observation_space.shape == (5 * HISTORY_V1,)
+
+
+# ---- the tools on v1 -----------------------------------------------------------------------------
+def test_brake_eval_wear_and_split(tmp_path, capsys):
+    from train.evaluate import main
+
+    out = tmp_path / "e.json"
+    args = ["--policy", "pid", "--scenarios", "light/dry_asphalt,heavy/wet_cobblestone", "--wear", "0,0.9"]
+    assert main([*args, "--split", "v1-unseen-runways", "--json", str(out), "--no-progress"]) == 0
+    doc = json.loads(out.read_text())
+    assert [r["wear_fraction"] for r in doc["records"]] == [0.0, 0.0, 0.9, 0.9]
+    assert [r["held_out"] for r in doc["records"]] == [False, True, False, True]
+    assert set(doc["summary"]["by_wear"]) == {"0.0", "0.9"}
+    worn, new = doc["records"][2], doc["records"][0]
+    assert worn["life_used_pct"] != new["life_used_pct"] and "tire_life_used_pct" in new
+    for bad in ("1.2", "x", "-0.1"):
+        with pytest.raises(SystemExit) as e:
+            main(["--policy", "pid", "--wear", bad])
+        assert e.value.code == 2
+    assert "--wear" in capsys.readouterr().err
+
+
+def test_a_model_runs_on_the_env_it_was_trained_on(tmp_path, capsys):
+    from train.common import load_policy
+    from train.evaluate import main as eval_main
+    from train.train_agent import main as train_main
+
+    out = tmp_path / "m"
+    assert train_main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "2", "--out", str(out),
+                       "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0  # fmt: skip
+    meta = json.loads((out / "model.json").read_text())
+    assert meta["env"] == "v1" and meta["history"] == 4 and meta["split"] == "v1" and meta["normalize"] is True
+    pol = load_policy(str(out / "model.zip"))
+    assert pol.env == "v1" and pol.make_env().observation_space.shape == (20,)
+    with pytest.raises(ValueError, match="contradicts"):
+        load_policy(str(out / "model.zip"), env="v0")
+    with pytest.raises(SystemExit) as e:
+        eval_main(["--policy", str(out / "model.zip"), "--env", "v0", "--scenarios", "light/ice"])
+    assert e.value.code == 2 and "contradicts" in capsys.readouterr().err
+    # a model trained before v1 existed (no "env" in its metadata) is a v0 model
+    meta.pop("env")
+    meta.pop("history")
+    (out / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="shape"):
+        load_policy(str(out / "model.zip"))
+
+
+def test_seeds_report_rows(tmp_path):
+    from train.seeds_report import report_rows
+
+    rows = report_rows([], (0.0, 0.5))
+    assert [r["wear"] for r in rows] == ["0", "0.5"] and rows[0]["n_stopped"] == 32
