@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from . import cli
-from .params import SCENARIOS, SimulationParams
+from .params import SCENARIOS, SIM_V1, SimulationParams
 from .vector import AircraftBrakeVectorEnv
 from .wear import BrakeState
 
@@ -41,15 +41,21 @@ def _check(ok, what: str, step: int) -> None:
         raise InvariantError(f"step {step}: {what}")
 
 
-def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = False) -> dict:
-    """Run the fuzzer for at least ``steps`` env steps; returns counts. Raises :class:`InvariantError`."""
+def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = False, version: int = 0) -> dict:
+    """Run the fuzzer for at least ``steps`` env steps; returns counts. Raises :class:`InvariantError`.
+
+    ``version`` 0 flies the 32 scenarios fixed, version 1 the v1 task (its reward, randomized
+    training scenarios, history) and also checks that tire wear never decreases."""
+    from dataclasses import replace
+
     rng = np.random.default_rng(seed)
     profiles = ["nominal", "faulty"]
     scen = [s.name for s in SCENARIOS for _ in profiles]
     prof = [p for _ in SCENARIOS for p in profiles]
     n = len(scen)
+    sim = replace(SIM_V1 if version else SimulationParams(), max_time=max_time)
     venv = AircraftBrakeVectorEnv(
-        n, scenario=scen, profile=prof, sim=SimulationParams(max_time=max_time), true_state_info=True
+        n, scenario=None if version else scen, profile=prof, sim=sim, true_state_info=True, version=version
     )
     p_max = venv.envs[0].campaign.model.actuator.max_pressure
     space = venv.single_observation_space
@@ -67,6 +73,7 @@ def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = Fal
     level = rng.uniform(-1, 1, n)
     switch = rng.random(n) < 0.5
     last_gamma = info["true_state"]["gamma"].copy()
+    last_tire = np.array([b.tire_wear for b in venv.brake_states])
     landings = np.array([b.landings for b in venv.brake_states])
     counts = {"steps": 0, "landings": 0, "interrupted": 0, "replaced": 0, "bad_actions_rejected": 0}
     t0 = time.perf_counter()
@@ -116,6 +123,10 @@ def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = Fal
         replaced = info.get("brake_replaced", np.zeros(n, bool)) & info.get("_brake_replaced", np.zeros(n, bool))
         g = ts["gamma"]
         _check((g >= last_gamma) | replaced, "brake wear decreased", step)
+        tire = np.array([b.tire_wear for b in venv.brake_states])
+        new_tire = np.array([e.campaign.tire_replaced for e in venv.envs])
+        _check((tire >= last_tire) | new_tire | replaced, "tire wear decreased", step)
+        last_tire = tire
         last_gamma = g.copy()
         now = np.array([b.landings for b in venv.brake_states])
         ended = te | tr
@@ -138,6 +149,9 @@ def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = Fal
                 g = rinfo["true_state"]["gamma"]
                 _check((g >= last_gamma) | rep, "an interruption decreased the wear", step)
                 last_gamma, landings = g.copy(), now
+                tire = np.array([b.tire_wear for b in venv.brake_states])
+                _check((tire >= last_tire) | rep, "an interruption decreased the tire wear", step)
+                last_tire = tire
                 counts["interrupted"] += int(mask.sum())
         for b in venv.brake_states:
             if not (0 <= b.interrupted <= b.landings and b.gamma >= 0):
@@ -154,12 +168,13 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_seed(ap, help="seed of every random choice")
     ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
     ap.add_argument("--progress", action="store_true", help="print progress to stderr")
+    ap.add_argument("--version", type=int, choices=[0, 1], default=0, help="env version (1: the v1 task)")
     return cli.run(ap, _run, argv)
 
 
 def _run(args) -> int:
     try:
-        c = fuzz(args.steps, args.seed, args.max_time, args.progress)
+        c = fuzz(args.steps, args.seed, args.max_time, args.progress, args.version)
     except InvariantError as exc:
         print(f"invariant violated: {exc}", file=sys.stderr)
         return 1

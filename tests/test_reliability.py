@@ -583,3 +583,10 @@ def test_a_bad_seed_in_a_vector_reset_resets_nothing():
     venv.step(np.zeros((3, 1), np.float32))  # still running
     obs, _ = venv.reset(seed=[np.int64(4), 5, 6])
     assert np.array_equal(obs[0], AircraftBrakeEnv(scenario="heavy/dry_asphalt").reset(seed=4)[0])
+
+
+def test_fuzz_short_run_on_v1_holds_every_invariant():
+    from brake_env.fuzz import fuzz
+
+    c = fuzz(60_000, seed=5, version=1)
+    assert c["landings"] > 100 and c["bad_actions_rejected"] >= 1
