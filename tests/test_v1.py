@@ -447,3 +447,26 @@ def test_seeds_report_rows(tmp_path):
 
     rows = report_rows([], (0.0, 0.5))
     assert [r["wear"] for r in rows] == ["0", "0.5"] and rows[0]["n_stopped"] == 32
+
+
+def test_sb3_adapter_on_v1_stacks_history_and_final_observations():
+    from brake_env.sb3_vec import BrakeSB3VecEnv
+
+    venv = BrakeSB3VecEnv(2, seed=0, version=1, scenario="light/dry_asphalt")
+    obs = venv.reset()
+    assert obs.shape == (2, 20) and np.array_equal(obs[0], np.tile(obs[0, :5], 4))
+    single = AircraftBrakeEnv(version=1, scenario="light/dry_asphalt")
+    so, _ = single.reset(seed=0)
+    assert np.array_equal(obs[0], so)
+    for _ in range(5000):
+        a = np.full((2, 1), 0.0, np.float32)
+        obs, rew, done, infos = venv.step(a)
+        so, r, te, tr, info = single.step(a[0])
+        if done[0]:
+            assert te and np.array_equal(infos[0]["terminal_observation"], so)
+            assert infos[0]["landing"]["end_reason"] == info["landing"]["end_reason"]
+            assert np.array_equal(obs[0], np.tile(obs[0, :5], 4))  # the next landing's first stack
+            break
+        assert np.array_equal(obs[0], so) and rew[0] == np.float32(r)
+    else:
+        raise AssertionError("the landing did not end")

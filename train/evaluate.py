@@ -293,18 +293,14 @@ def _main(args) -> int:
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
     rows = [{**r, "brake_energy_J": f"{r['brake_energy_J'] / 1e6:.2f}"} for r in records]
-    print(markdown_table(rows, COLUMNS))
+    cols = COLUMNS if len(args.wear) == 1 else [COLUMNS[0], ("wear_fraction", "brake wear", "g"), *COLUMNS[1:]]
+    print(markdown_table(rows, cols))
     print()
-    per_brake = summary["landings_per_brake_equivalent"]
-    dist = summary["mean_stopping_distance_m"]
-    print(
-        f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
-        f"wheel stopped before the aircraft {summary['n_low_speed_lock']}, time limit {summary['n_time_limit']}, "
-        f"overrun {summary['n_overrun']}; mean distance of the stopped "
-        + ("landings -" if dist is None else f"landings {dist:.1f} m")
-        + f", mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
-        f"{summary['mean_life_used_pct']:.3f} %" + (f" (= {per_brake:.0f} landings per brake)" if per_brake else "")
-    )
+    if len(args.wear) == 1:
+        print(summary_line(summary))
+    else:
+        for w, sm in summary["by_wear"].items():
+            print(f"brake wear {float(w):g}: {summary_line(sm)}")
     write_outputs(
         records,
         summary,
@@ -321,6 +317,20 @@ def _main(args) -> int:
         },
     )
     return 0
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    """The one-line summary brake-eval prints under its table."""
+    per_brake = summary["landings_per_brake_equivalent"]
+    dist = summary["mean_stopping_distance_m"]
+    return (
+        f"stopped {summary['n_stopped']}/{summary['n_scenarios']}, locked {summary['n_locked']}, "
+        f"wheel stopped before the aircraft {summary['n_low_speed_lock']}, time limit {summary['n_time_limit']}, "
+        f"overrun {summary['n_overrun']}; mean distance of the stopped "
+        + ("landings -" if dist is None else f"landings {dist:.1f} m")
+        + f", mean slip RMSE {summary['mean_slip_rmse']:.4f}, mean life used per landing "
+        f"{summary['mean_life_used_pct']:.3f} %" + (f" (= {per_brake:.0f} landings per brake)" if per_brake else "")
+    )
 
 
 def _wear_arg(text: str) -> tuple[float, ...]:
