@@ -162,6 +162,7 @@ def train(
     env: str = "v1",
     history: int | None = None,
     split: str | None = None,
+    hyperparams: dict | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -202,6 +203,7 @@ def train(
             "env": check_env_version(env),
             "history": history,
             "split": split,
+            "hyperparams": dict(hyperparams or {}),
         }
     s = settings
     _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
@@ -220,16 +222,13 @@ def train(
         if s["algo"] == "PPO":
             n_steps = max(64, 2048 // s["n_envs"])
             kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
-        model = cls(
-            "MlpPolicy",
-            venv,
-            seed=s["seed"],
-            verbose=0,
-            device="cpu",
-            gamma=s["gamma"],
-            tensorboard_log=s.get("tensorboard"),
-            **kw,
-        )
+        kw.update({"gamma": s["gamma"], **s.get("hyperparams", {})})
+        try:
+            model = cls(
+                "MlpPolicy", venv, seed=s["seed"], verbose=0, device="cpu", tensorboard_log=s.get("tensorboard"), **kw
+            )
+        except TypeError as exc:
+            raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
     obs_history = int(venv.get_attr("history")[0])  # what the observation holds, recorded for evaluation
     done_before = int(model.num_timesteps)
     remaining = s["timesteps"] - done_before
@@ -274,7 +273,9 @@ def train(
         stop["requested"] = True
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    callbacks = [Checkpoints(s["checkpoint_every"])]
+    from .callbacks import LandingMetricsCallback
+
+    callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
     if progress:
         callbacks.append(_progress_callback(s["timesteps"]))
     if remaining > 0:
@@ -311,7 +312,13 @@ def default_timesteps(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-train", __doc__)
-    ap.add_argument("--algo", default="PPO", type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm")
+    ap.add_argument("--algo", default=None, type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm (default PPO)")
+    ap.add_argument(
+        "--config",
+        default=None,
+        help="an agent configuration: a shipped name (ppo_direct, ppo_slip, ppo_residual) or an RL Zoo-format "
+        "YAML file; it sets the algorithm, env, action mode, envs, steps, normalization and hyperparameters",
+    )
     ap.add_argument(
         "--timesteps",
         type=cli.positive_int,
@@ -319,13 +326,13 @@ def main(argv: list[str] | None = None) -> int:
         help="env steps to train (none given: 6000000 for the direct mode on v1, 1000000 otherwise; "
         "with --resume the checkpoint's target)",
     )
-    ap.add_argument("--n-envs", type=cli.positive_int, default=64, help="parallel training envs")
+    ap.add_argument("--n-envs", type=cli.positive_int, default=None, help="parallel training envs (default 64)")
     cli.add_seed(ap, help="training seed (an integer >= 0)")
     ap.add_argument(
         "--action-mode",
         choices=ACTION_MODES,
-        default="slip",
-        help="what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
+        default=None,
+        help="(default slip) what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
         "see the README's results table), a residual on the PID's current, or the current itself (direct)",
     )
     ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
@@ -337,14 +344,14 @@ def main(argv: list[str] | None = None) -> int:
         choices=["auto", "batched", "dummy"],
         help="batched: the compiled SB3 adapter (direct mode only, the default there); dummy: DummyVecEnv",
     )
-    ap.add_argument("--gamma", type=float, default=0.99, help="discount factor, in (0, 1]")
+    ap.add_argument("--gamma", type=float, default=None, help="discount factor, in (0, 1] (default 0.99)")
     ap.add_argument(
         "--normalize",
         action=argparse.BooleanOptionalAction,
         default=None,
         help="VecNormalize observations and rewards (default: on for v1, off for v0)",
     )
-    ap.add_argument("--env", choices=ENV_VERSIONS, default="v1", help="env version to train on (default v1)")
+    ap.add_argument("--env", choices=ENV_VERSIONS, default=None, help="env version to train on (default v1)")
     ap.add_argument(
         "--history", type=cli.positive_int, default=None, help="BCU samples per observation (default: the env's; v1 4)"
     )
@@ -367,7 +374,46 @@ def main(argv: list[str] | None = None) -> int:
     return cli.run(ap, _main, argv)
 
 
+def _apply_config(args) -> dict:
+    """Fill the settings a ``--config`` gives (an explicit flag that contradicts it is an error) and the
+    defaults of the rest; returns the algorithm hyperparameters of the config."""
+    given = {"algo": "PPO", "action_mode": "slip", "env": "v1", "n_envs": 64, "history": None}
+    hyper: dict = {}
+    if args.config is not None:
+        from .agent_config import load_config
+
+        try:
+            cfg = load_config(args.config)
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
+        from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
+        from_cfg["history"] = cfg.history
+        for k, v in from_cfg.items():
+            mine = getattr(args, k)
+            if mine is not None and v is not None and mine != v:
+                raise cli.UsageError(f"--{k.replace('_', '-')} {mine} contradicts --config {cfg.name} ({v})")
+            given[k] = v if v is not None else given[k]
+        if args.normalize is not None and args.normalize != cfg.normalize:
+            raise cli.UsageError(f"--normalize/--no-normalize contradicts --config {cfg.name}")
+        args.normalize = cfg.normalize
+        if args.timesteps is None and not args.resume:
+            args.timesteps = cfg.timesteps
+        hyper = dict(cfg.hyperparams)
+        if "gamma" in hyper:
+            g = float(hyper.pop("gamma"))
+            if args.gamma is not None and args.gamma != g:
+                raise cli.UsageError(f"--gamma {args.gamma} contradicts --config {cfg.name} ({g})")
+            args.gamma = g
+    if args.gamma is None:
+        args.gamma = 0.99
+    for k, v in given.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
+    return hyper
+
+
 def _main(args) -> int:
+    hyper = _apply_config(args)
     if args.checkpoint_every < 0:
         raise cli.UsageError("--checkpoint-every must be >= 0")
     if args.resume and not (args.out / CHECKPOINT_DIR / "model.json").exists():
@@ -397,6 +443,7 @@ def _main(args) -> int:
             env=args.env,
             history=args.history,
             split=args.split,
+            hyperparams=hyper,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None

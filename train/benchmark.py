@@ -1,0 +1,466 @@
+"""``brake-benchmark``: one agent configuration through the kit's evaluation protocol.
+
+``brake-benchmark --agent CONFIG --seeds S --out DIR``:
+
+1. **Training seeds.** A learned agent (``CONFIG``: a shipped name such as ``ppo_direct`` or an
+   RL Zoo-format YAML file, :mod:`train.agent_config`) is trained S times, seeds 0..S-1, in
+   parallel processes (``--workers``), each into ``DIR/seed<s>/``. A seed whose model is
+   complete is not trained again (an interrupted benchmark resumes). A classical agent
+   (``pid``) has nothing to train: its seeds are evaluation seeds.
+2. **Evaluation on the test split.** Every seed's policy flies the 32 test scenarios, E times
+   each (``--episodes``) with evaluation seeds 100000 + 100 s + e (disjoint from every
+   training seed), on a new, a mid-life and a worn brake (``--wear``, default 0,0.5,0.9).
+   Records are appended to ``DIR/records.jsonl`` as each seed finishes.
+3. **Aggregation across seeds** (rliable): for every metric the interquartile mean (IQM) of the
+   per-seed, per-scenario scores with a 95 % stratified bootstrap confidence interval (runs
+   resampled within each scenario, 2000 resamples); the probability of improvement over the
+   reference PID (return, and brake + tire life used); a per-runway-family table.
+4. **RUL impact**: a whole nominal brake life flown by each seed's policy with the HUMS on
+   (``brake-lifetime --policy``): landings to brake replacement, tire replacements, lock
+   events, HUMS alarms (all false on a nominal brake), largest RUL-estimate error.
+
+Outputs in DIR: ``benchmark.json`` (everything), ``seeds.csv``, ``families.csv``,
+``summary.md`` (the markdown tables, also printed), ``pareto.png`` (stopping distance against
+brake + tire life used per landing, per seed, with the PID), ``families.png`` and
+``profile.png`` (performance profile of the per-landing return). ``--quick`` is the smoke
+version CI runs: 2 seeds, 2048 training steps, 1 episode, a new brake, 3-landing lives.
+
+Why rliable and not ``scipy.stats.bootstrap``: the IQM, the stratified (per-task) bootstrap,
+the probability of improvement and performance profiles are rliable's reference
+implementations (Agarwal et al., NeurIPS 2021), which RL papers cite; scipy's bootstrap has
+no stratified-over-tasks resampling. rliable 1.2 imports ``arch``, which breaks under
+pandas 3, hence the ``pandas<3`` pin of the ``[benchmark]`` extra.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brake_env import cli
+from brake_env.files import JsonLinesLog, write_json
+from brake_env.params import SCENARIO_NAMES
+from brake_env.splits import FRICTION_ORDER
+
+from .common import markdown_table, read_model_meta, write_csv
+
+CLASSICAL = ("pid",)
+EVAL_SEED_BASE = 100_000
+METRICS = {
+    # name: (record key or callable, higher is better)
+    "stop_rate": ("stopped", True),
+    "lock_rate": ("locked", False),
+    "stopping_distance_m": ("stopping_distance_m", False),
+    "stopping_time_s": ("stopping_time_s", False),
+    "time_above_high_slip_s": ("time_above_high_slip_s", False),
+    "brake_life_used_pct": ("life_used_pct", False),
+    "tire_life_used_pct": ("tire_life_used_pct", False),
+    "return": ("return", True),
+}
+STOPPED_ONLY = ("stopping_distance_m", "stopping_time_s")
+RELATIVE = ("stopping_distance_m", "stopping_time_s", "brake_life_used_pct", "tire_life_used_pct")
+
+
+def eval_seeds(seed: int, episodes: int) -> list[int]:
+    """The evaluation seeds of training (or classical) seed ``seed``."""
+    return [EVAL_SEED_BASE + 100 * seed + e for e in range(episodes)]
+
+
+def _train_one(cfg_path: str, seed: int, out: str, timesteps: int | None) -> str:
+    """Train one seed (in a worker process); returns the model path."""
+    from .agent_config import load_config
+    from .train_agent import train
+
+    cfg = load_config(cfg_path)
+    train(
+        cfg.algo,
+        timesteps or cfg.timesteps,
+        cfg.n_envs,
+        seed,
+        Path(out),
+        cfg.action_mode,
+        None,
+        progress=False,
+        gamma=float(cfg.hyperparams.get("gamma", 0.99)),
+        normalize=cfg.normalize,
+        checkpoint_every=0,
+        env=cfg.env,
+        history=cfg.history,
+        hyperparams={k: v for k, v in cfg.hyperparams.items() if k != "gamma"},
+    )
+    return str(Path(out) / "model.zip")
+
+
+def _complete(model_dir: Path) -> bool:
+    meta = read_model_meta(model_dir / "model.zip") if (model_dir / "model.zip").exists() else None
+    return bool(meta) and meta.get("status") == "complete"
+
+
+def policies(agent: str, seeds: int, out: Path, workers: int, timesteps: int | None, log=print) -> dict[int, str]:
+    """The policy spec of every seed, training the learned ones that are not complete yet."""
+    if agent in CLASSICAL:
+        return {s: agent for s in range(seeds)}
+    from .agent_config import load_config
+
+    cfg = load_config(agent)
+    todo = [s for s in range(seeds) if not _complete(out / f"seed{s}")]
+    specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
+    if todo:
+        log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
+        with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo)))) as pool:
+            futs = [pool.submit(_train_one, cfg.path, s, str(out / f"seed{s}"), timesteps) for s in todo]
+            for f in futs:
+                f.result()
+    return specs
+
+
+def evaluate_seed(spec: str, seed: int, episodes: int, wear: tuple[float, ...], scenarios: str = "all") -> list[dict]:
+    """Every test landing of one seed's policy (records of :func:`train.evaluate.evaluate`)."""
+    from .evaluate import evaluate
+
+    out = []
+    for e, es in enumerate(eval_seeds(seed, episodes)):
+        records, _ = evaluate(spec, scenarios, es, wear=wear)
+        out += [{**r, "seed": seed, "episode": e, "eval_seed": es} for r in records]
+    return out
+
+
+def _metric(records: list[dict], name: str) -> float:
+    key, _ = METRICS[name]
+    rs = [r for r in records if r["stopped"]] if name in STOPPED_ONLY else records
+    if not rs:
+        return float("nan")
+    return float(np.mean([float(r[key]) for r in rs]))
+
+
+def score_matrix(records: list[dict], seeds: list[int], name: str, scenarios: list[str]) -> np.ndarray:
+    """(seeds x scenarios) of a metric (mean over episodes and wears; NaN where undefined)."""
+    m = np.full((len(seeds), len(scenarios)), np.nan)
+    for i, s in enumerate(seeds):
+        for j, sc in enumerate(scenarios):
+            m[i, j] = _metric([r for r in records if r["seed"] == s and r["scenario"] == sc], name)
+    return m
+
+
+def _rliable():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rliable's imports (arch, seaborn) warn about their own deps
+        from rliable import library as rly
+        from rliable import metrics
+    return rly, metrics
+
+
+def _quiet_estimates(rly, *args, **kw):
+    import warnings
+
+    with warnings.catch_warnings():  # arch: "random_state is deprecated" (rliable passes a RandomState)
+        warnings.simplefilter("ignore", FutureWarning)
+        return rly.get_interval_estimates(*args, **kw)
+
+
+def relative_to(matrix: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per-scenario ratio to the reference's mean over its runs (1 = as the reference)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return matrix / np.nanmean(reference, axis=0, keepdims=True)
+
+
+def iqm_ci(matrix: np.ndarray, reps: int = 2000) -> dict[str, float]:
+    """IQM over all (run, task) scores with a 95 % stratified bootstrap CI (rliable)."""
+    rly, metrics = _rliable()
+
+    cols = ~np.isnan(matrix).any(axis=0)  # scenarios where the metric is defined for every run
+    if not cols.any():
+        return {"iqm": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n_tasks": 0}
+    x = matrix[:, cols]
+    point, interval = _quiet_estimates(
+        rly, {"a": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=reps, random_state=np.random.RandomState(0)
+    )
+    return {
+        "iqm": float(point["a"][0]),
+        "ci_low": float(interval["a"][0, 0]),
+        "ci_high": float(interval["a"][1, 0]),
+        "n_tasks": int(cols.sum()),
+    }
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 2000) -> dict[str, float]:
+    """P(agent > PID) over scenarios (rliable), with its 95 % stratified bootstrap CI."""
+    rly, metrics = _rliable()
+
+    cols = ~(np.isnan(x).any(axis=0) | np.isnan(y).any(axis=0))
+    if not cols.any():
+        return {"p": float("nan"), "ci_low": float("nan"), "ci_high": float("nan")}
+    pair = {"a,b": (x[:, cols], y[:, cols])}
+    point, interval = _quiet_estimates(
+        rly, pair, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(0)
+    )
+    return {"p": float(point["a,b"]), "ci_low": float(interval["a,b"][0]), "ci_high": float(interval["a,b"][1])}
+
+
+def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
+    """Per runway family: each metric's mean over seeds of the per-seed family means."""
+    rows = []
+    for fam in FRICTION_ORDER:
+        row: dict[str, Any] = {"family": fam}
+        for name in METRICS:
+            vals = [_metric([r for r in records if r["seed"] == s and r["family"] == fam], name) for s in seeds]
+            vals = [v for v in vals if np.isfinite(v)]
+            row[name] = float(np.mean(vals)) if vals else float("nan")
+        rows.append(row)
+    return rows
+
+
+def lifetime_rows(specs: dict[int, str], max_landings: int | None) -> list[dict]:
+    """A whole nominal brake life with the HUMS for every seed's policy."""
+    from .policy_lifetime import run_policy_lifetime
+
+    rows = []
+    for s, spec in specs.items():
+        pol = "pid-env" if spec == "pid" else spec
+        r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
+        rows.append(
+            {
+                "seed": s,
+                "landings": len(r["flag"]),
+                "life_landings": r["life_landings"],
+                "tire_replacements": r["tire_replacements"],
+                "lock_events": r["lock_events"],
+                "hums_alarms": len(r["flags"]),
+                "false_alarms": r["false_alarms"],
+                "rul_err_max": r["rul_err_max"],
+            }
+        )
+    return rows
+
+
+def run_benchmark(
+    agent: str,
+    seeds: int,
+    out: Path,
+    episodes: int = 2,
+    wear: tuple[float, ...] = (0.0, 0.5, 0.9),
+    workers: int = 2,
+    timesteps: int | None = None,
+    lifetime_landings: int | None = None,
+    lifetime: bool = True,
+    scenarios: str = "all",
+    log=print,
+) -> dict[str, Any]:
+    """The protocol of the module docstring; writes DIR's files and returns the JSON document."""
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    specs = policies(agent, seeds, out, workers, timesteps, log)
+    records = _evaluated(agent, specs, episodes, wear, scenarios, out, log)
+    pid_records = records if agent == "pid" else _evaluated("pid", dict.fromkeys(specs, "pid"), episodes, wear,
+                                                            scenarios, out, log, name="pid_records.jsonl")  # fmt: skip
+    seed_list = sorted(specs)
+    scs = [s for s in SCENARIO_NAMES if any(r["scenario"] == s for r in records)]
+    mats = {name: score_matrix(records, seed_list, name, scs) for name in METRICS}
+    pid_mats = {name: score_matrix(pid_records, seed_list, name, scs) for name in METRICS}
+    aggregate = {name: iqm_ci(m) for name, m in mats.items()}
+    pid_aggregate = {name: iqm_ci(m) for name, m in pid_mats.items()}
+    # distances, times and wear differ by an order of magnitude between runways: also as ratios to
+    # the PID's per-scenario mean, so that every scenario weighs the same in the IQM
+    for name in RELATIVE:
+        aggregate[f"{name}_vs_pid"] = iqm_ci(relative_to(mats[name], pid_mats[name]))
+    improvement = {}
+    if agent != "pid":
+        for name in ("return", "brake_life_used_pct", "tire_life_used_pct"):
+            x = score_matrix(records, seed_list, name, scs)
+            y = score_matrix(pid_records, seed_list, name, scs)
+            higher = METRICS[name][1]
+            improvement[name] = probability_of_improvement(x if higher else -x, y if higher else -y)
+        x = score_matrix(records, seed_list, "brake_life_used_pct", scs) + score_matrix(
+            records, seed_list, "tire_life_used_pct", scs
+        )
+        y = score_matrix(pid_records, seed_list, "brake_life_used_pct", scs) + score_matrix(
+            pid_records, seed_list, "tire_life_used_pct", scs
+        )
+        improvement["brake_plus_tire_life_used_pct"] = probability_of_improvement(-x, -y)
+    per_seed = []
+    for s in seed_list:
+        rs = [r for r in records if r["seed"] == s]
+        per_seed.append({"seed": s, "policy": specs[s], "landings": len(rs), **{n: _metric(rs, n) for n in METRICS}})
+    families = family_rows(records, seed_list)
+    life = lifetime_rows(specs, lifetime_landings) if lifetime else []
+    doc = {
+        "agent": agent,
+        "seeds": seed_list,
+        "episodes": episodes,
+        "wear": list(wear),
+        "eval_seeds": {s: eval_seeds(s, episodes) for s in seed_list},
+        "scenarios": scs,
+        "aggregate": aggregate,
+        "pid_aggregate": pid_aggregate,
+        "probability_of_improvement_over_pid": improvement,
+        "per_seed": per_seed,
+        "families": families,
+        "lifetimes": life,
+        "wall_s": time.perf_counter() - t0,
+    }
+    write_json(out / "benchmark.json", doc)
+    write_csv(out / "seeds.csv", per_seed)
+    write_csv(out / "families.csv", families)
+    if life:
+        write_csv(out / "lifetimes.csv", life)
+    md = summary_markdown(doc)
+    from brake_env.files import atomic_write_text
+
+    atomic_write_text(out / "summary.md", md + "\n")
+    plot_benchmark(doc, records, pid_records, out)
+    return doc
+
+
+def _evaluated(agent, specs, episodes, wear, scenarios, out: Path, log, name: str = "records.jsonl") -> list[dict]:
+    """Evaluate every seed not yet in ``out/name`` (appended as each seed finishes) and return all."""
+    jl = JsonLinesLog(out / name)
+    key = {"agent": agent, "episodes": episodes, "wear": list(wear), "scenarios": scenarios, "policies": specs}
+    header, rows = jl.read()
+    if header != json.loads(json.dumps(key)):  # another experiment (or none yet): start over
+        jl.start(key)
+        rows = []
+    done = {int(r["seed"]) for r in rows}
+    for s, spec in specs.items():
+        if s in done:
+            continue
+        log(f"brake-benchmark: evaluating {agent} seed {s} ({episodes} episode(s) x {len(wear)} wear(s))")
+        rec = {"seed": s, "records": evaluate_seed(spec, s, episodes, wear, scenarios)}
+        jl.append(rec)
+        rows.append(rec)
+    by_seed = {int(r["seed"]): r["records"] for r in rows}
+    return [rec for s in sorted(specs) for rec in by_seed[s]]
+
+
+def summary_markdown(doc: dict) -> str:
+    """The aggregate, improvement, family and lifetime tables as markdown."""
+    agg = [{"metric": n, "agent": _ci(doc["aggregate"][n]), "pid": _ci(doc["pid_aggregate"][n])} for n in METRICS]
+    parts = [
+        f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
+        f"test scenarios x brake wear {doc['wear']}; IQM [95 % stratified bootstrap CI]",
+        "",
+        markdown_table(agg, [("metric", "metric", ""), ("agent", "agent", ""), ("pid", "reference PID", "")]),
+    ]
+    if doc["probability_of_improvement_over_pid"]:
+        rows = [
+            {"metric": k, "p": _ci({"iqm": v["p"], **v})} for k, v in doc["probability_of_improvement_over_pid"].items()
+        ]
+        parts += ["", markdown_table(rows, [("metric", "P(agent better than PID)", ""), ("p", "P [95 % CI]", "")])]
+    fam_cols = [("family", "runway family", "")] + [(n, n.replace("_", " "), ".3f") for n in METRICS]
+    parts += ["", markdown_table(doc["families"], fam_cols)]
+    if doc["lifetimes"]:
+        cols = [(k, k.replace("_", " "), "") for k in doc["lifetimes"][0]]
+        parts += ["", markdown_table(doc["lifetimes"], cols)]
+    return "\n".join(parts)
+
+
+def _ci(v: dict) -> str:
+    if not np.isfinite(v.get("iqm", np.nan)):
+        return "-"
+    return f"{v['iqm']:.4g} [{v['ci_low']:.4g}, {v['ci_high']:.4g}]"
+
+
+def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:
+    """pareto.png, families.png, profile.png (see the module docstring), each written atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from brake_env.files import atomic_open
+
+    def save(fig, name):
+        with atomic_open(out / name, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
+        plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for label, rs, marker in ((doc["agent"], records, "o"), ("reference PID", pid_records, "s")):
+        for s in doc["seeds"]:
+            sr = [r for r in rs if r["seed"] == s]
+            x = _metric(sr, "brake_life_used_pct") + _metric(sr, "tire_life_used_pct")
+            ax.scatter(
+                x, _metric(sr, "stopping_distance_m"), marker=marker, label=label if s == doc["seeds"][0] else None
+            )
+    ax.set_xlabel("brake + tire life used per landing [%]")
+    ax.set_ylabel("mean stopping distance of stopped landings [m]")
+    ax.set_title("one point per seed")
+    ax.legend()
+    save(fig, "pareto.png")
+
+    fams = [r["family"] for r in doc["families"]]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for a, name in zip(axes, ("stop_rate", "stopping_distance_m", "tire_life_used_pct"), strict=True):
+        a.bar(range(len(fams)), [r[name] for r in doc["families"]])
+        a.set_xticks(range(len(fams)), fams, rotation=60, ha="right", fontsize=7)
+        a.set_title(name)
+    fig.tight_layout()
+    save(fig, "families.png")
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for label, rs in ((doc["agent"], records), ("reference PID", pid_records)):
+        v = np.sort([r["return"] for r in rs])
+        ax.plot(v, 1.0 - np.arange(v.size) / v.size, label=label)
+    ax.set_xlabel("return of a landing, tau")
+    ax.set_ylabel("fraction of landings with return > tau")
+    ax.legend()
+    save(fig, "profile.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = cli.parser("brake-benchmark", __doc__)
+    ap.add_argument("--agent", required=True, help="pid, a shipped configuration (ppo_direct, ...) or an RL Zoo YAML")
+    ap.add_argument("--seeds", type=cli.positive_int, default=5, help="training (or evaluation) seeds (default 5)")
+    ap.add_argument("--episodes", type=cli.positive_int, default=2, help="evaluation episodes per scenario and seed")
+    ap.add_argument("--wear", default="0,0.5,0.9", help="brake life fractions of the evaluation (default 0,0.5,0.9)")
+    ap.add_argument("--workers", type=cli.positive_int, default=2, help="training processes in parallel")
+    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="override the configuration's steps")
+    ap.add_argument("--lifetime-landings", type=cli.positive_int, default=None, help="cap the RUL-impact lives")
+    ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
+    ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
+    ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    return cli.run(ap, _main, argv)
+
+
+def _main(args) -> int:
+    from .evaluate import parse_wear
+
+    try:
+        wear = parse_wear(args.wear)
+        if args.agent not in CLASSICAL:
+            from .agent_config import load_config
+
+            load_config(args.agent)  # a bad configuration fails before any work
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    kw: dict[str, Any] = {
+        "episodes": args.episodes,
+        "wear": wear,
+        "workers": args.workers,
+        "timesteps": args.timesteps,
+        "lifetime_landings": args.lifetime_landings,
+        "lifetime": not args.no_lifetime,
+    }
+    seeds = args.seeds
+    if args.quick:
+        seeds = min(seeds, 2)
+        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3)
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr)
+
+    doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
+    print(summary_markdown(doc))
+    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
