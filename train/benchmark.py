@@ -13,8 +13,10 @@
    Records are appended to ``DIR/records.jsonl`` as each seed finishes.
 3. **Aggregation across seeds** (rliable): for every metric the interquartile mean (IQM) of the
    per-seed, per-scenario scores with a 95 % stratified bootstrap confidence interval (runs
-   resampled within each scenario, 2000 resamples); the probability of improvement over the
-   reference PID (return, and brake + tire life used); a per-runway-family table.
+   resampled within each scenario, 2000 resamples), also as ratios to the PID's per-scenario
+   mean (``*_vs_pid``: 1 = as the PID, every scenario weighing the same); the probability of
+   improvement over the reference PID (return, and brake + tire life used; 500 resamples:
+   rliable's is quadratic in the runs x tasks); a per-runway-family table.
 4. **RUL impact**: a whole nominal brake life flown by each seed's policy with the HUMS on
    (``brake-lifetime --policy``): landings to brake replacement, tire replacements, lock
    events, HUMS alarms (all false on a nominal brake), largest RUL-estimate error.
@@ -202,7 +204,8 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 2000) -
     point, interval = _quiet_estimates(
         rly, pair, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(0)
     )
-    return {"p": float(point["a,b"]), "ci_low": float(interval["a,b"][0]), "ci_high": float(interval["a,b"][1])}
+    lo, hi = np.ravel(interval["a,b"])[:2]
+    return {"p": float(point["a,b"]), "ci_low": float(lo), "ci_high": float(hi)}
 
 
 def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
@@ -253,6 +256,8 @@ def run_benchmark(
     lifetime: bool = True,
     scenarios: str = "all",
     log=print,
+    reps: int = 2000,
+    pi_reps: int = 500,
 ) -> dict[str, Any]:
     """The protocol of the module docstring; writes DIR's files and returns the JSON document."""
     t0 = time.perf_counter()
@@ -265,26 +270,26 @@ def run_benchmark(
     scs = [s for s in SCENARIO_NAMES if any(r["scenario"] == s for r in records)]
     mats = {name: score_matrix(records, seed_list, name, scs) for name in METRICS}
     pid_mats = {name: score_matrix(pid_records, seed_list, name, scs) for name in METRICS}
-    aggregate = {name: iqm_ci(m) for name, m in mats.items()}
-    pid_aggregate = {name: iqm_ci(m) for name, m in pid_mats.items()}
+    aggregate = {name: iqm_ci(m, reps) for name, m in mats.items()}
+    pid_aggregate = {name: iqm_ci(m, reps) for name, m in pid_mats.items()}
     # distances, times and wear differ by an order of magnitude between runways: also as ratios to
     # the PID's per-scenario mean, so that every scenario weighs the same in the IQM
     for name in RELATIVE:
-        aggregate[f"{name}_vs_pid"] = iqm_ci(relative_to(mats[name], pid_mats[name]))
+        aggregate[f"{name}_vs_pid"] = iqm_ci(relative_to(mats[name], pid_mats[name]), reps)
     improvement = {}
     if agent != "pid":
         for name in ("return", "brake_life_used_pct", "tire_life_used_pct"):
             x = score_matrix(records, seed_list, name, scs)
             y = score_matrix(pid_records, seed_list, name, scs)
             higher = METRICS[name][1]
-            improvement[name] = probability_of_improvement(x if higher else -x, y if higher else -y)
+            improvement[name] = probability_of_improvement(x if higher else -x, y if higher else -y, pi_reps)
         x = score_matrix(records, seed_list, "brake_life_used_pct", scs) + score_matrix(
             records, seed_list, "tire_life_used_pct", scs
         )
         y = score_matrix(pid_records, seed_list, "brake_life_used_pct", scs) + score_matrix(
             pid_records, seed_list, "tire_life_used_pct", scs
         )
-        improvement["brake_plus_tire_life_used_pct"] = probability_of_improvement(-x, -y)
+        improvement["brake_plus_tire_life_used_pct"] = probability_of_improvement(-x, -y, pi_reps)
     per_seed = []
     for s in seed_list:
         rs = [r for r in records if r["seed"] == s]
@@ -341,7 +346,11 @@ def _evaluated(agent, specs, episodes, wear, scenarios, out: Path, log, name: st
 
 def summary_markdown(doc: dict) -> str:
     """The aggregate, improvement, family and lifetime tables as markdown."""
-    agg = [{"metric": n, "agent": _ci(doc["aggregate"][n]), "pid": _ci(doc["pid_aggregate"][n])} for n in METRICS]
+    same = {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0}  # the PID relative to itself
+    agg = [
+        {"metric": n, "agent": _ci(v), "pid": _ci(doc["pid_aggregate"].get(n, same))}
+        for n, v in doc["aggregate"].items()
+    ]
     parts = [
         f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
         f"test scenarios x brake wear {doc['wear']}; IQM [95 % stratified bootstrap CI]",
@@ -451,7 +460,7 @@ def _main(args) -> int:
     seeds = args.seeds
     if args.quick:
         seeds = min(seeds, 2)
-        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3)
+        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3, reps=200, pi_reps=50)
 
     def log(msg: str) -> None:
         print(msg, file=sys.stderr)

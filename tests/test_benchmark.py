@@ -1,0 +1,59 @@
+"""brake-benchmark: the protocol runs end to end (--quick), resumes, and refuses bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from train.benchmark import eval_seeds, iqm_ci, main, probability_of_improvement, relative_to
+
+
+@pytest.mark.sb3
+def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
+    out = tmp_path / "bm"
+    assert main(["--agent", "ppo_direct", "--quick", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for name in ("benchmark.json", "seeds.csv", "families.csv", "lifetimes.csv", "summary.md", "pareto.png",
+                 "families.png", "profile.png", "records.jsonl", "pid_records.jsonl"):  # fmt: skip
+        assert (out / name).is_file(), name
+    doc = json.loads((out / "benchmark.json").read_text())
+    assert doc["seeds"] == [0, 1] and len(doc["scenarios"]) == 32 and doc["wear"] == [0.0]
+    for s in doc["seeds"]:  # trained, evaluated on seeds disjoint from the training seeds
+        meta = json.loads((out / f"seed{s}" / "model.json").read_text())
+        assert meta["seed"] == s and meta["env"] == "v1" and meta["status"] == "complete"
+        assert min(doc["eval_seeds"][str(s)]) >= 100_000
+    agg = doc["aggregate"]
+    assert set(agg) >= {"stop_rate", "lock_rate", "stopping_distance_m", "tire_life_used_pct", "return"}
+    assert {"stopping_distance_m_vs_pid", "brake_life_used_pct_vs_pid"} <= set(agg)
+    for v in agg.values():
+        assert not np.isfinite(v["iqm"]) or v["ci_low"] <= v["iqm"] <= v["ci_high"]
+    assert doc["pid_aggregate"]["stop_rate"]["iqm"] == 1.0
+    assert 0.0 <= doc["probability_of_improvement_over_pid"]["return"]["p"] <= 1.0
+    assert [r["family"] for r in doc["families"]][0] == "dry_asphalt" and len(doc["lifetimes"]) == 2
+    assert "IQM [95 % stratified bootstrap CI]" in printed and (out / "summary.md").read_text().strip() in printed
+    # a second run finds the models and the records: nothing is redone, the numbers are the same
+    mtime = (out / "seed0" / "model.zip").stat().st_mtime
+    assert main(["--agent", "ppo_direct", "--quick", "--out", str(out), "--no-lifetime"]) == 0
+    assert (out / "seed0" / "model.zip").stat().st_mtime == mtime
+    again = json.loads((out / "benchmark.json").read_text())
+    assert again["aggregate"] == doc["aggregate"]
+
+
+def test_bad_input_is_refused_before_any_work(tmp_path, capsys):
+    for args in (["--agent", "nope"], ["--agent", "pid", "--wear", "2"], ["--agent", "pid", "--seeds", "0"]):
+        with pytest.raises(SystemExit) as e:
+            main([*args, "--out", str(tmp_path / "x")])
+        assert e.value.code == 2
+    assert not (tmp_path / "x" / "benchmark.json").exists()
+
+
+def test_statistics():
+    rng = np.random.default_rng(0)
+    x = rng.normal(1.0, 0.1, (5, 32))
+    r = iqm_ci(x, reps=300)
+    assert r["ci_low"] < r["iqm"] < r["ci_high"] and abs(r["iqm"] - 1.0) < 0.05 and r["n_tasks"] == 32
+    assert probability_of_improvement(x + 1.0, x, reps=50)["p"] == 1.0
+    assert relative_to(2 * x, x).mean() == pytest.approx(2.0, rel=0.05)
+    assert eval_seeds(1, 3) == [100_100, 100_101, 100_102] and not set(eval_seeds(0, 5)) & set(range(100))
