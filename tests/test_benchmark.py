@@ -57,3 +57,35 @@ def test_statistics():
     assert probability_of_improvement(x + 1.0, x, reps=50)["p"] == 1.0
     assert relative_to(2 * x, x).mean() == pytest.approx(2.0, rel=0.05)
     assert eval_seeds(1, 3) == [100_100, 100_101, 100_102] and not set(eval_seeds(0, 5)) & set(range(100))
+
+
+def _scalar_tags(folder):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    (run,) = [p for p in folder.iterdir() if p.is_dir()]
+    acc = EventAccumulator(str(run))
+    acc.Reload()
+    return set(acc.Tags()["scalars"])
+
+
+@pytest.mark.sb3
+@pytest.mark.parametrize("mode", ["direct", "slip"])
+def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode):
+    """Both training paths (batched adapter, DummyVecEnv of wrapped envs) log per-landing metrics;
+    the periodic test-split evaluation logs eval/ and saves the best model, loadable as any model."""
+    from train.common import load_policy
+    from train.train_agent import main as train_main
+
+    out, tb = tmp_path / "m", tmp_path / "tb"
+    steps = 4096 if mode == "direct" else 12288  # the PID under the agent: landings end after ~7-30 s
+    args = ["--action-mode", mode, "--timesteps", str(steps), "--n-envs", "8", "--eval-every", str(steps // 2)]
+    args += ["--out", str(out)]
+    assert train_main([*args, "--tensorboard", str(tb), "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0
+    tags = _scalar_tags(tb)
+    for t in ("landing/stop_rate", "landing/lock_rate", "landing/peak_slip", "landing/tire_life_used_pct",
+              "landing/rul_true", "eval/mean_return", "eval/stop_rate"):  # fmt: skip
+        assert t in tags, (t, sorted(tags))
+    meta = json.loads((out / "model.json").read_text())
+    assert [h["timesteps"] for h in meta["eval_history"]] == [steps // 2, steps]
+    best = load_policy(str(out / "best" / "model.zip"))
+    assert best.action_mode == mode and best.env == "v1"

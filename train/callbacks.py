@@ -78,3 +78,82 @@ class LandingMetricsCallback(BaseCallback):
             log("hums/rul_est", float(np.mean([h["rul"] for h in hs])))
             log("hums/rul_error", float(np.mean([h["rul"] - h["rul_true"] for h in hs])))
         self._landings, self._hums = [], []
+
+
+def test_split_eval_env(settings: dict, seed: int):
+    """The 32 test scenarios as one batched SB3 VecEnv (sub-env i flies scenario i), in the training
+    settings' env version and history, reseeded with ``seed`` before every evaluation."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from brake_env.params import SCENARIO_NAMES
+    from brake_env.sb3_vec import BrakeSB3VecEnv
+
+    from .common import make_env
+
+    env = settings.get("env", "v0")
+    kw = {} if settings.get("history") is None else {"history": settings["history"]}
+    if settings["action_mode"] == "direct":
+        venv = VecMonitor(
+            BrakeSB3VecEnv(len(SCENARIO_NAMES), version=int(env[1:]), scenario=list(SCENARIO_NAMES), **kw)
+        )
+    else:
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        fns = [lambda s=s: make_env(settings["action_mode"], env, scenario=s, **kw) for s in SCENARIO_NAMES]
+        venv = VecMonitor(DummyVecEnv(fns))
+    if settings["normalize"]:
+        venv = VecNormalize(venv, training=False, norm_reward=False)
+    return venv
+
+
+class TestSplitEvalCallback(BaseCallback):
+    """Every ``every`` steps: the deterministic policy on the 32 test scenarios (one landing each,
+    evaluation seed ``seed``, the training normalization), logged under ``eval/``; on a new best
+    mean return ``on_best()`` is called (brake-train saves ``best/``)."""
+
+    def __init__(self, eval_env, every: int, seed: int, on_best, verbose: int = 0):
+        super().__init__(verbose)
+        self.eval_env, self.every, self.seed, self.on_best = eval_env, every, seed, on_best
+        self.best = -np.inf
+        self.next = every
+        self.history: list[dict[str, float]] = []
+
+    def _on_step(self) -> bool:
+        if self.every and self.num_timesteps >= self.next:
+            self.next += self.every
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict[str, float]:
+        from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
+
+        if isinstance(self.eval_env, VecNormalize):
+            sync_envs_normalization(self.training_env, self.eval_env)
+        env = self.eval_env
+        env.seed(self.seed)
+        obs = env.reset()
+        n = env.num_envs
+        done = np.zeros(n, bool)
+        ret = np.zeros(n)
+        lands: list[dict | None] = [None] * n
+        while not done.all():
+            act, _ = self.model.predict(obs, deterministic=True)
+            obs, r, d, infos = env.step(act)
+            ret += np.where(done, 0.0, r if not isinstance(env, VecNormalize) else env.get_original_reward())
+            for i in np.flatnonzero(d & ~done):
+                lands[i] = infos[i].get("landing")
+            done |= d
+        stopped = [x for x in lands if x and x["stopped"]]
+        res = {
+            "mean_return": float(ret.mean()),
+            "stop_rate": len(stopped) / n,
+            "lock_rate": sum(bool(x and x["locked"]) for x in lands) / n,
+            "stopping_distance_m": float(np.mean([x["stopping_distance_m"] for x in stopped])) if stopped else np.nan,
+        }
+        for k, v in res.items():
+            self.logger.record(f"eval/{k}", v)
+        self.history.append({"timesteps": int(self.num_timesteps), **res})
+        if res["mean_return"] > self.best:
+            self.best = res["mean_return"]
+            self.on_best()
+        return res

@@ -50,6 +50,9 @@ def _progress_callback(total: int):
     return TqdmCallback()
 
 
+EVAL_SEED = 100_000
+"""Evaluation seed of the periodic test-split evaluation (disjoint from training seeds)."""
+
 CHECKPOINT_DIR = "checkpoint"
 """Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
 
@@ -163,6 +166,7 @@ def train(
     history: int | None = None,
     split: str | None = None,
     hyperparams: dict | None = None,
+    eval_every: int = 0,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -204,6 +208,7 @@ def train(
             "history": history,
             "split": split,
             "hyperparams": dict(hyperparams or {}),
+            "eval_every": eval_every,
         }
     s = settings
     _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
@@ -273,9 +278,17 @@ def train(
         stop["requested"] = True
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    from .callbacks import LandingMetricsCallback
+    from .callbacks import LandingMetricsCallback, TestSplitEvalCallback, test_split_eval_env
 
     callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
+    evaluator = None
+    if s.get("eval_every"):
+
+        def save_best() -> None:
+            _save_model_files(out / "best", model, venv, meta("best", time.perf_counter() - t0), off_policy, False)
+
+        evaluator = TestSplitEvalCallback(test_split_eval_env(s, EVAL_SEED), s["eval_every"], EVAL_SEED, save_best)
+        callbacks.append(evaluator)
     if progress:
         callbacks.append(_progress_callback(s["timesteps"]))
     if remaining > 0:
@@ -297,6 +310,8 @@ def train(
             )
     wall = time.perf_counter() - t0
     final = meta("complete", wall)
+    if evaluator is not None:
+        final["eval_history"] = evaluator.history  # the periodic test-split evaluations
     _save_model_files(out, model, venv, final, off_policy, False)
     if ck.exists():
         shutil.rmtree(ck)
@@ -364,6 +379,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--checkpoint-every", type=int, default=100_000, help="save a resumable checkpoint every N steps (0: never)"
     )
+    ap.add_argument(
+        "--eval-every",
+        type=int,
+        default=500_000,
+        help="evaluate on the 32 test scenarios every N steps (logged under eval/, the best model saved to "
+        "OUT/best/; 0: never)",
+    )
     ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
     ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
     ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
@@ -416,6 +438,8 @@ def _main(args) -> int:
     hyper = _apply_config(args)
     if args.checkpoint_every < 0:
         raise cli.UsageError("--checkpoint-every must be >= 0")
+    if args.eval_every < 0:
+        raise cli.UsageError("--eval-every must be >= 0")
     if args.resume and not (args.out / CHECKPOINT_DIR / "model.json").exists():
         raise cli.UsageError(f"--resume: no unfinished training in {args.out} (no {CHECKPOINT_DIR}/model.json)")
     if not args.resume and not args.overwrite:
@@ -444,6 +468,7 @@ def _main(args) -> int:
             history=args.history,
             split=args.split,
             hyperparams=hyper,
+            eval_every=args.eval_every,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
