@@ -89,3 +89,67 @@ def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode
     assert [h["timesteps"] for h in meta["eval_history"]] == [steps // 2, steps]
     best = load_policy(str(out / "best" / "model.zip"))
     assert best.action_mode == mode and best.env == "v1"
+
+
+@pytest.mark.sb3
+def test_rl_zoo_trains_and_replays_the_shipped_config(tmp_path):
+    """python -m rl_zoo3.train with train/configs/ppo_direct.yml, then rl_zoo3.enjoy, then brake-eval of the
+    RL Zoo model (its normalization found in the RL Zoo folder layout)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from train.agent_config import builtin_configs
+    from train.evaluate import evaluate
+
+    conf = str(builtin_configs()["ppo_direct"])
+    common = ["--algo", "ppo", "--env", "brake_env/AircraftBrake-v1", "--gym-packages", "brake_env"]
+    run = [sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file", conf, "-n", "512", "--log-folder", "logs"]
+    p = subprocess.run([*run, "--seed", "0", "--vec-env", "dummy"], cwd=tmp_path, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-2000:]
+    folder = tmp_path / "logs" / "ppo" / "brake_env-AircraftBrake-v1_1"
+    assert (folder / "brake_env-AircraftBrake-v1.zip").is_file()
+    enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", *common, "-f", "logs", "--exp-id", "1", "-n", "200", "--no-render"]
+    p = subprocess.run(enjoy, cwd=tmp_path, capture_output=True, text=True)
+    assert p.returncode == 0 and "Mean reward" in p.stdout, (p.stdout[-1000:], p.stderr[-2000:])
+    records, summary = evaluate(
+        str(Path(folder) / "brake_env-AircraftBrake-v1.zip"), "light/dry_asphalt", 0, algo="PPO", action_mode="direct"
+    )
+    assert summary["n_scenarios"] == 1
+
+
+def test_shipped_configs_load():
+    from train.agent_config import builtin_configs, load_config
+
+    cfgs = {n: load_config(n) for n in builtin_configs()}
+    assert {"ppo_direct", "ppo_slip", "ppo_residual"} <= set(cfgs)
+    d = cfgs["ppo_direct"]
+    assert (d.algo, d.action_mode, d.env, d.n_envs, d.timesteps, d.normalize) == (
+        "PPO",
+        "direct",
+        "v1",
+        64,
+        6_000_000,
+        True,
+    )
+    assert cfgs["ppo_slip"].action_mode == "slip" and cfgs["ppo_residual"].action_mode == "residual"
+    assert d.hyperparams == {"n_steps": 64, "batch_size": 1024, "gamma": 0.99}
+
+
+def test_bad_configs_are_clear_errors(tmp_path):
+    from train.agent_config import load_config
+
+    cases = {
+        "ppo_a.yml": "brake_env/AircraftBrake-v7:\n  n_timesteps: 10\n",
+        "xyz_a.yml": "brake_env/AircraftBrake-v1:\n  n_timesteps: 10\n",
+        "ppo_b.yml": "brake_env/AircraftBrake-v1:\n  n_envs: 2\n",
+        "ppo_c.yml": "brake_env/AircraftBrake-v1:\n  n_timesteps: 10\n  env_wrapper: foo.Bar\n",
+        "ppo_d.yml": "[1, 2",
+        "ppo_e.yml": "brake_env/AircraftBrake-v1:\n  n_timesteps: 10\n  policy: CnnPolicy\n",
+    }
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        with pytest.raises(ValueError):
+            load_config(tmp_path / name)
+    with pytest.raises(ValueError, match="unknown agent configuration"):
+        load_config("no_such_config")
