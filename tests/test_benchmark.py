@@ -11,6 +11,7 @@ from train.benchmark import eval_seeds, iqm_ci, main, probability_of_improvement
 
 
 @pytest.mark.sb3
+@pytest.mark.slow
 def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     out = tmp_path / "bm"
     assert main(["--agent", "ppo_direct", "--quick", "--out", str(out)]) == 0
@@ -69,6 +70,7 @@ def _scalar_tags(folder):
 
 
 @pytest.mark.sb3
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["direct", "slip"])
 def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode):
     """Both training paths (batched adapter, DummyVecEnv of wrapped envs) log per-landing metrics;
@@ -92,6 +94,7 @@ def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode
 
 
 @pytest.mark.sb3
+@pytest.mark.slow
 def test_rl_zoo_trains_and_replays_the_shipped_config(tmp_path):
     """python -m rl_zoo3.train with train/configs/ppo_direct.yml, then rl_zoo3.enjoy, then brake-eval of the
     RL Zoo model (its normalization found in the RL Zoo folder layout)."""
