@@ -221,12 +221,13 @@ def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
     return rows
 
 
-def lifetime_rows(specs: dict[int, str], max_landings: int | None) -> list[dict]:
+def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print) -> list[dict]:
     """A whole nominal brake life with the HUMS for every seed's policy."""
     from .policy_lifetime import run_policy_lifetime
 
     rows = []
     for s, spec in specs.items():
+        log(f"brake-benchmark: brake life of seed {s} with the HUMS ({max_landings or 'all'} landings)")
         pol = "pid-env" if spec == "pid" else spec
         r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
         rows.append(
@@ -295,7 +296,7 @@ def run_benchmark(
         rs = [r for r in records if r["seed"] == s]
         per_seed.append({"seed": s, "policy": specs[s], "landings": len(rs), **{n: _metric(rs, n) for n in METRICS}})
     families = family_rows(records, seed_list)
-    life = lifetime_rows(specs, lifetime_landings) if lifetime else []
+    life = lifetime_rows(specs, lifetime_landings, log) if lifetime else []
     doc = {
         "agent": agent,
         "seeds": seed_list,
