@@ -156,3 +156,29 @@ def test_bad_configs_are_clear_errors(tmp_path):
             load_config(tmp_path / name)
     with pytest.raises(ValueError, match="unknown agent configuration"):
         load_config("no_such_config")
+
+
+def test_statistics_are_reproducible_and_leave_the_global_generator_alone():
+    rng = np.random.default_rng(1)
+    x = rng.random((5, 32))
+    np.random.seed(123)
+    before = np.random.random()
+    np.random.seed(123)
+    a, b = iqm_ci(x, reps=200), iqm_ci(x, reps=200)
+    assert a == b and np.random.random() == before
+
+
+def test_committed_reference_results_are_consistent():
+    """benchmarks/: the committed JSON holds 5 seeds x 2 episodes x 3 wears, and a committed model runs
+    on the env its metadata records."""
+    from pathlib import Path
+
+    from train.evaluate import evaluate
+
+    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    for name in ("pid", "ppo_direct"):
+        doc = json.loads((root / name / "benchmark.json").read_text())
+        assert doc["seeds"] == [0, 1, 2, 3, 4] and doc["episodes"] == 2 and doc["wear"] == [0.0, 0.5, 0.9]
+        assert len(doc["lifetimes"]) == 5 and all(x["false_alarms"] == 0 for x in doc["lifetimes"])
+    _, summary = evaluate(str(root / "ppo_direct" / "seed0" / "model.zip"), "light/dry_asphalt", 100_000)
+    assert summary["n_scenarios"] == 1

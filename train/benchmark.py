@@ -160,12 +160,20 @@ def _rliable():
     return rly, metrics
 
 
-def _quiet_estimates(rly, *args, **kw):
+def _quiet_estimates(rly, score_dict: dict, func, reps: int, random_state=None):
+    """``rliable.library.get_interval_estimates`` (percentile, 95 %), reproducible: rliable 1.2's
+    stratified bootstraps draw their indices from NumPy's *global* generator (``np.random.choice``),
+    whatever ``random_state`` says, so it is seeded with 0 here and restored afterwards."""
     import warnings
 
-    with warnings.catch_warnings():  # arch: "random_state is deprecated" (rliable passes a RandomState)
-        warnings.simplefilter("ignore", FutureWarning)
-        return rly.get_interval_estimates(*args, **kw)
+    state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        with warnings.catch_warnings():  # arch: "random_state is deprecated"
+            warnings.simplefilter("ignore", FutureWarning)
+            return rly.get_interval_estimates(score_dict, func, reps=reps, random_state=random_state)
+    finally:
+        np.random.set_state(state)
 
 
 def relative_to(matrix: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -175,20 +183,30 @@ def relative_to(matrix: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 def iqm_ci(matrix: np.ndarray, reps: int = 2000) -> dict[str, float]:
-    """IQM over all (run, task) scores with a 95 % stratified bootstrap CI (rliable)."""
+    """IQM and mean over all (run, task) scores, each with a 95 % stratified bootstrap CI (rliable).
+
+    Both, because the IQM drops the best and worst quarter of the scores: for a rate that is 1 in
+    most scenarios (stops) it is 1 even when some landings fail; the mean shows them."""
     rly, metrics = _rliable()
 
     cols = ~np.isnan(matrix).any(axis=0)  # scenarios where the metric is defined for every run
+    nan = float("nan")
     if not cols.any():
-        return {"iqm": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "n_tasks": 0}
+        return {"iqm": nan, "ci_low": nan, "ci_high": nan, "mean": nan, "mean_ci_low": nan, "mean_ci_high": nan,
+                "n_tasks": 0}  # fmt: skip
     x = matrix[:, cols]
-    point, interval = _quiet_estimates(
-        rly, {"a": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=reps, random_state=np.random.RandomState(0)
-    )
+
+    def both(s):
+        return np.array([metrics.aggregate_iqm(s), metrics.aggregate_mean(s)])
+
+    point, interval = _quiet_estimates(rly, {"a": x}, both, reps=reps, random_state=np.random.RandomState(0))
     return {
         "iqm": float(point["a"][0]),
         "ci_low": float(interval["a"][0, 0]),
         "ci_high": float(interval["a"][1, 0]),
+        "mean": float(point["a"][1]),
+        "mean_ci_low": float(interval["a"][0, 1]),
+        "mean_ci_high": float(interval["a"][1, 1]),
         "n_tasks": int(cols.sum()),
     }
 
@@ -221,12 +239,25 @@ def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
     return rows
 
 
-def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print) -> list[dict]:
-    """A whole nominal brake life with the HUMS for every seed's policy."""
+def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print, out: Path | None = None) -> list[dict]:
+    """A whole nominal brake life with the HUMS for every seed's policy (appended to
+    ``out/lifetimes.jsonl`` as each finishes; a rerun of the same experiment resumes)."""
     from .policy_lifetime import run_policy_lifetime
 
+    jl = JsonLinesLog(out / "lifetimes.jsonl") if out is not None else None
+    key = json.loads(json.dumps({"policies": specs, "max_landings": max_landings}))
+    done: dict[int, dict] = {}
+    if jl is not None:
+        header, old = jl.read()
+        if header != key:
+            jl.start(key)
+            old = []
+        done = {int(r["seed"]): r for r in old}
     rows = []
     for s, spec in specs.items():
+        if s in done:
+            rows.append(done[s])
+            continue
         log(f"brake-benchmark: brake life of seed {s} with the HUMS ({max_landings or 'all'} landings)")
         pol = "pid-env" if spec == "pid" else spec
         r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
@@ -242,6 +273,8 @@ def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print) ->
                 "rul_err_max": r["rul_err_max"],
             }
         )
+        if jl is not None:
+            jl.append(rows[-1])
     return rows
 
 
@@ -296,7 +329,7 @@ def run_benchmark(
         rs = [r for r in records if r["seed"] == s]
         per_seed.append({"seed": s, "policy": specs[s], "landings": len(rs), **{n: _metric(rs, n) for n in METRICS}})
     families = family_rows(records, seed_list)
-    life = lifetime_rows(specs, lifetime_landings, log) if lifetime else []
+    life = lifetime_rows(specs, lifetime_landings, log, out) if lifetime else []
     doc = {
         "agent": agent,
         "seeds": seed_list,
@@ -347,16 +380,28 @@ def _evaluated(agent, specs, episodes, wear, scenarios, out: Path, log, name: st
 
 def summary_markdown(doc: dict) -> str:
     """The aggregate, improvement, family and lifetime tables as markdown."""
-    same = {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0}  # the PID relative to itself
-    agg = [
-        {"metric": n, "agent": _ci(v), "pid": _ci(doc["pid_aggregate"].get(n, same))}
-        for n, v in doc["aggregate"].items()
-    ]
+    same = {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0, "mean": 1.0, "mean_ci_low": 1.0, "mean_ci_high": 1.0}
+    agg = []
+    for n, v in doc["aggregate"].items():
+        p = doc["pid_aggregate"].get(n, same)
+        agg.append(
+            {"metric": n, "agent": _ci(v), "agent_mean": _ci(v, "mean"), "pid": _ci(p), "pid_mean": _ci(p, "mean")}
+        )
     parts = [
         f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
-        f"test scenarios x brake wear {doc['wear']}; IQM [95 % stratified bootstrap CI]",
+        f"test scenarios x brake wear {doc['wear']}; IQM and mean over (seed, scenario) [95 % stratified "
+        "bootstrap CI]",
         "",
-        markdown_table(agg, [("metric", "metric", ""), ("agent", "agent", ""), ("pid", "reference PID", "")]),
+        markdown_table(
+            agg,
+            [
+                ("metric", "metric", ""),
+                ("agent", "agent IQM", ""),
+                ("agent_mean", "agent mean", ""),
+                ("pid", "PID IQM", ""),
+                ("pid_mean", "PID mean", ""),
+            ],
+        ),  # fmt: skip
     ]
     if doc["probability_of_improvement_over_pid"]:
         rows = [
@@ -371,10 +416,11 @@ def summary_markdown(doc: dict) -> str:
     return "\n".join(parts)
 
 
-def _ci(v: dict) -> str:
-    if not np.isfinite(v.get("iqm", np.nan)):
+def _ci(v: dict, which: str = "iqm") -> str:
+    lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
+    if not np.isfinite(v.get(which, np.nan)):
         return "-"
-    return f"{v['iqm']:.4g} [{v['ci_low']:.4g}, {v['ci_high']:.4g}]"
+    return f"{v[which]:.4g} [{v[lo]:.4g}, {v[hi]:.4g}]"
 
 
 def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:

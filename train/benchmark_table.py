@@ -1,0 +1,84 @@
+"""``python -m train.benchmark_table DIR ...``: the headline table of finished ``brake-benchmark`` runs.
+
+One row per benchmark folder (its ``benchmark.json``): the mean stop and lock rates, distance,
+time and brake and tire life used relative to the PID (IQM over seed x scenario), the mean
+return, the probability of improvement over the PID on return, and the RUL-impact lives. The
+README's results table is this command's output (a test checks it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brake_env import cli
+from brake_env.files import read_json_file
+
+from .common import markdown_table
+
+
+def _ci(v: dict, which: str = "iqm", fmt: str = ".3f") -> str:
+    lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
+    if v is None or not np.isfinite(v.get(which, np.nan)):
+        return "-"
+    return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
+
+
+def row(doc: dict) -> dict:
+    a = doc["aggregate"]
+    life = doc.get("lifetimes") or []
+    pi = doc["probability_of_improvement_over_pid"].get("return")
+    rel = {n: a.get(f"{n}_vs_pid", {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0}) for n in
+           ("stopping_distance_m", "brake_life_used_pct", "tire_life_used_pct")}  # fmt: skip
+    return {
+        "agent": doc["agent"],
+        "runs": f"{len(doc['seeds'])} x {doc['episodes']} x {len(doc['wear'])}",
+        "stop": _ci(a["stop_rate"], "mean"),
+        "lock": _ci(a["lock_rate"], "mean"),
+        "dist": _ci(rel["stopping_distance_m"], fmt=".2f"),
+        "brake": _ci(rel["brake_life_used_pct"], fmt=".2f"),
+        "tire": _ci(rel["tire_life_used_pct"], fmt=".2f"),
+        "ret": _ci(a["return"], "mean"),
+        "pi": "-" if pi is None else f"{pi['p']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]",
+        "life": f"{np.mean([x['landings'] for x in life]):.0f}" if life else "-",
+        "tires": f"{np.mean([x['tire_replacements'] for x in life]):.1f}" if life else "-",
+        "locks": f"{np.mean([x['lock_events'] for x in life]):.0f}" if life else "-",
+        "alarms": f"{sum(x['false_alarms'] for x in life)}" if life else "-",
+    }
+
+
+COLUMNS = [
+    ("agent", "agent", ""),
+    ("runs", "seeds x episodes x wears", ""),
+    ("stop", "stop rate", ""),
+    ("lock", "lock rate", ""),
+    ("dist", "distance / PID (IQM)", ""),
+    ("brake", "brake wear / PID", ""),
+    ("tire", "tire wear / PID", ""),
+    ("ret", "mean return", ""),
+    ("pi", "P(return > PID)", ""),
+    ("life", "brake life [landings]", ""),
+    ("tires", "tires per brake", ""),
+    ("locks", "lock events per life", ""),
+    ("alarms", "false alarms", ""),
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = cli.parser("python -m train.benchmark_table", __doc__)
+    ap.add_argument("folders", nargs="+", help="brake-benchmark output folders")
+    return cli.run(ap, _main, argv)
+
+
+def _main(args) -> int:
+    rows = []
+    for f in args.folders:
+        try:
+            rows.append(row(read_json_file(f"{f}/benchmark.json", "benchmark results")))
+        except (ValueError, KeyError) as exc:
+            raise cli.UsageError(f"{f}: {exc}") from None
+    print(markdown_table(rows, COLUMNS))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
