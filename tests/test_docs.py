@@ -8,7 +8,8 @@ Directives, an HTML comment on the line before a block or table:
 * ``<!-- doctest: budget "A" "B" -->``: run with the text A replaced by B (a smaller budget),
   under the ``slow`` marker (the full command's output is what the doc shows);
 * ``<!-- table: COMMAND -->`` / ``<!-- table(slow): COMMAND -->``: every row of the table that
-  follows is a line of COMMAND's output.
+  follows is a line of COMMAND's output (run in a temporary folder that links the committed
+  ``benchmarks/``).
 
 Python blocks run in a fresh interpreter, bash blocks in ``bash -euo pipefail``, both in a
 temporary folder (so files they write land there).
@@ -94,6 +95,7 @@ def test_code_block_runs_as_written(lang, code, tmp_path):
 
 @pytest.mark.parametrize("command, rows", [_param(doc, line, slow, cmd, rows) for doc, line, cmd, slow, rows in TABLES])
 def test_documented_table_is_the_command_output(command, rows, tmp_path):
+    (tmp_path / "benchmarks").symlink_to(ROOT / "benchmarks")  # a table may read the committed results
     p = subprocess.run(shlex.split(command), cwd=tmp_path, capture_output=True, text=True, timeout=1800)
     assert p.returncode == 0, p.stderr[-3000:]
     printed = {ln.strip() for ln in p.stdout.splitlines()}
