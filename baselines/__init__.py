@@ -1,5 +1,6 @@
 """Reference controllers: the slip-tracking PID anti-skid (paper 2.4) and action-mode wrappers."""
 
+from .adaptive import PeakSeekingParams, PeakSeekingPolicy
 from .pid import PIDParams, PIDPolicy, pid_update
 from .wrappers import ResidualPIDWrapper, SlipReferenceWrapper
 
@@ -12,4 +13,13 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-__all__ = ["PIDParams", "PIDPolicy", "ResidualPIDWrapper", "SlipReferenceWrapper", "pid_update", "simulate_landing"]
+__all__ = [
+    "PeakSeekingParams",
+    "PeakSeekingPolicy",
+    "PIDParams",
+    "PIDPolicy",
+    "ResidualPIDWrapper",
+    "SlipReferenceWrapper",
+    "pid_update",
+    "simulate_landing",
+]

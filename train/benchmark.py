@@ -6,7 +6,7 @@
    RL Zoo-format YAML file, :mod:`train.agent_config`) is trained S times, seeds 0..S-1, in
    parallel processes (``--workers``), each into ``DIR/seed<s>/``. A seed whose model is
    complete is not trained again (an interrupted benchmark resumes). A classical agent
-   (``pid``) has nothing to train: its seeds are evaluation seeds.
+   (``pid``, ``pid-adaptive``) has nothing to train: its seeds are evaluation seeds.
 2. **Evaluation on the test split.** Every seed's policy flies the 32 test scenarios, E times
    each (``--episodes``) with evaluation seeds 100000 + 100 s + e (disjoint from every
    training seed), on a new, a mid-life and a worn brake (``--wear``, default 0,0.5,0.9).
@@ -52,7 +52,7 @@ from brake_env.splits import FRICTION_ORDER
 
 from .common import markdown_table, read_model_meta, write_csv
 
-CLASSICAL = ("pid",)
+CLASSICAL = ("pid", "pid-adaptive")
 EVAL_SEED_BASE = 100_000
 METRICS = {
     # name: (record key or callable, higher is better)
@@ -259,7 +259,7 @@ def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print, ou
             rows.append(done[s])
             continue
         log(f"brake-benchmark: brake life of seed {s} with the HUMS ({max_landings or 'all'} landings)")
-        pol = "pid-env" if spec == "pid" else spec
+        pol = "pid-env" if spec == "pid" else spec  # (pid-adaptive and models fly the env)
         r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
         rows.append(
             {

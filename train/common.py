@@ -49,7 +49,7 @@ def make_env(action_mode: str = "direct", env: str = DEFAULT_ENV, **env_kwargs) 
 SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 """The Stable-Baselines3 algorithms the tools train and load."""
 
-BUILTIN_POLICIES = ("pid", "zero", "full", "random")
+BUILTIN_POLICIES = ("pid", "pid-adaptive", "zero", "full", "random")
 
 
 @dataclass
@@ -98,7 +98,8 @@ def load_policy(
     vecnormalize: str | Path | None = None,
     env: str | None = None,
 ) -> Policy:
-    """The policy ``pid``, ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
+    """The policy ``pid``, ``pid-adaptive`` (the PID with a peak-seeking slip reference,
+    :mod:`baselines.adaptive`), ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
 
     For a model trained by ``brake-train``, the algorithm, action mode and observation
     normalization come from its metadata (``model.json`` beside the ``.zip``); an explicit
@@ -119,13 +120,13 @@ def load_policy(
     if spec in BUILTIN_POLICIES:
         if vecnormalize is not None:
             raise ValueError(f"--vecnormalize applies to SB3 models, not to the {spec!r} policy")
-        if spec == "pid":
-            from baselines import PIDPolicy
+        if spec in ("pid", "pid-adaptive"):
+            from baselines import PeakSeekingPolicy, PIDPolicy
 
             if action_mode not in (None, "direct"):
                 raise ValueError("the PID outputs the servo current: it runs in the direct action mode only")
-            p = PIDPolicy()
-            return Policy("pid", "direct", p, p.reset, env=env or DEFAULT_ENV)
+            p = PIDPolicy() if spec == "pid" else PeakSeekingPolicy()
+            return Policy(spec, "direct", p, p.reset, env=env or DEFAULT_ENV)
         mode = action_mode or "direct"
         e = env or DEFAULT_ENV
         if spec == "zero":

@@ -238,7 +238,7 @@ def summarize(records: list[dict]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-eval", __doc__)
-    ap.add_argument("--policy", default="pid", help="pid, zero, full, random, or an SB3 model .zip")
+    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random, or an SB3 model .zip")
     ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its model.json)")
     ap.add_argument(
         "--action-mode", choices=ACTION_MODES, default=None, help="action mode (default: from model.json; else direct)"

@@ -17,7 +17,7 @@ from .common import load_policy, make_env
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m train.render", __doc__)
     ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
-    ap.add_argument("--policy", default="pid", help="pid, zero, full, random or an SB3 model .zip")
+    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random or an SB3 model .zip")
     cli.add_seed(ap)
     ap.add_argument("--out", type=cli.output_file, default="landing.png", help="PNG file")
     return cli.run(ap, lambda args: _main(args), argv)

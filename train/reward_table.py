@@ -34,7 +34,7 @@ def reward_rows(policy: str = "pid", env: str = "v1", seed: int = 0) -> list[dic
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m train.reward_table", __doc__)
-    ap.add_argument("--policy", default="pid", help="pid, zero, full, random, or an SB3 model .zip")
+    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random, or an SB3 model .zip")
     ap.add_argument("--env", choices=ENV_VERSIONS, default="v1", help="env version (default v1)")
     cli.add_seed(ap)
     return cli.run(ap, _main, argv)
