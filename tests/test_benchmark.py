@@ -33,7 +33,8 @@ def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     assert doc["pid_aggregate"]["stop_rate"]["iqm"] == 1.0
     assert 0.0 <= doc["probability_of_improvement_over_pid"]["return"]["p"] <= 1.0
     assert [r["family"] for r in doc["families"]][0] == "dry_asphalt" and len(doc["lifetimes"]) == 2
-    assert "IQM and mean over (seed, scenario) [95 % stratified bootstrap CI]" in printed and (out / "summary.md").read_text().strip() in printed
+    assert "IQM and mean over (seed, scenario) [95 % stratified bootstrap CI]" in printed
+    assert (out / "summary.md").read_text().strip() in printed
     # a second run finds the models and the records: nothing is redone, the numbers are the same
     mtime = (out / "seed0" / "model.zip").stat().st_mtime
     assert main(["--agent", "ppo_direct", "--quick", "--out", str(out), "--no-lifetime"]) == 0
