@@ -416,11 +416,15 @@ def summary_markdown(doc: dict) -> str:
     return "\n".join(parts)
 
 
-def _ci(v: dict, which: str = "iqm") -> str:
+def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
+    """``"point [low, high]"`` of an aggregate (``which``: ``"iqm"`` or ``"mean"``); ``-`` if undefined."""
     lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
-    if not np.isfinite(v.get(which, np.nan)):
+    if v is None or not np.isfinite(v.get(which, np.nan)):
         return "-"
-    return f"{v[which]:.4g} [{v[lo]:.4g}, {v[hi]:.4g}]"
+    return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
+
+
+_ci = format_ci
 
 
 def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:

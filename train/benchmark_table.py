@@ -13,14 +13,12 @@ import numpy as np
 from brake_env import cli
 from brake_env.files import read_json_file
 
+from .benchmark import format_ci
 from .common import markdown_table
 
 
-def _ci(v: dict, which: str = "iqm", fmt: str = ".3f") -> str:
-    lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
-    if v is None or not np.isfinite(v.get(which, np.nan)):
-        return "-"
-    return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
+def _ci(v: dict | None, which: str = "iqm", fmt: str = ".3f") -> str:
+    return format_ci(v, which, fmt)
 
 
 def row(doc: dict) -> dict:
