@@ -183,3 +183,24 @@ def test_committed_reference_results_are_consistent():
         assert len(doc["lifetimes"]) == 5 and all(x["false_alarms"] == 0 for x in doc["lifetimes"])
     _, summary = evaluate(str(root / "ppo_direct" / "seed0" / "model.zip"), "light/dry_asphalt", 100_000)
     assert summary["n_scenarios"] == 1
+
+
+def test_brake_train_config_sets_everything_and_refuses_contradictions(tmp_path, capsys):
+    from train.train_agent import main as train_main
+
+    out = tmp_path / "m"
+    args = ["--config", "ppo_direct", "--timesteps", "256", "--out", str(out), "--scenarios", "light/ice"]
+    assert train_main([*args, "--no-progress", "--eval-every", "0"]) == 0
+    meta = json.loads((out / "model.json").read_text())
+    assert (meta["algo"], meta["action_mode"], meta["env"], meta["n_envs"], meta["normalize"]) == (
+        "PPO",
+        "direct",
+        "v1",
+        64,
+        True,
+    )
+    assert meta["settings"]["hyperparams"] == {"n_steps": 64, "batch_size": 1024} and meta["gamma"] == 0.99
+    for bad in (["--action-mode", "slip"], ["--env", "v0"], ["--n-envs", "8"], ["--gamma", "0.9"], ["--no-normalize"]):
+        with pytest.raises(SystemExit) as e:
+            train_main(["--config", "ppo_direct", "--out", str(tmp_path / "x"), *bad])
+        assert e.value.code == 2 and "contradicts" in capsys.readouterr().err
