@@ -180,7 +180,7 @@ def test_committed_reference_results_are_consistent():
     for name in ("pid", "pid-adaptive", "ppo_slip", "ppo_direct"):
         doc = json.loads((root / name / "benchmark.json").read_text())
         assert doc["seeds"] == [0, 1, 2, 3, 4] and doc["episodes"] == 2 and doc["wear"] == [0.0, 0.5, 0.9]
-        assert len(doc["lifetimes"]) == 5 and all(x["false_alarms"] == 0 for x in doc["lifetimes"])
+        assert len(doc["lifetimes"]) == 5 and all(x["landings"] == x["life_landings"] > 250 for x in doc["lifetimes"])
     _, summary = evaluate(str(root / "ppo_direct" / "seed0" / "model.zip"), "light/dry_asphalt", 100_000)
     assert summary["n_scenarios"] == 1
 
