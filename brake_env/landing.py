@@ -163,9 +163,14 @@ class BrakeCampaign:
             s[K.S_ENERGY],
             interrupted=self.status == INTERRUPTED,
             d_tire=tire_wear_of(s[K.S_TIRE_E]),
-            lock_event=self.status == K.LOCKED or s[K.S_WHEEL_STOP_T] > 0.0,
+            lock_event=self.lock_event(),
         )
         self.in_landing = False
+
+    def lock_event(self) -> bool:
+        """The wheel locked in this landing: a lock that ended it, or a wheel standing still below
+        the lock speed (a flat-spot risk for the tire either way)."""
+        return self.status == K.LOCKED or bool(self.state[K.S_WHEEL_STOP_T] > 0.0)
 
     def interrupt_landing(self) -> dict[str, Any] | None:
         """Cut the running landing short (a reset before it ended); returns its summary, or None.
@@ -219,7 +224,7 @@ class BrakeCampaign:
             "low_speed_lock": bool(s[K.S_WHEEL_STOP_T] > 0.0) and self.status != K.LOCKED,
             "tire_wear": tire_wear_of(s[K.S_TIRE_E]),
             "tire_wear_cumulative": float(self.brake.tire_wear),
-            "lock_event": self.status == K.LOCKED or bool(s[K.S_WHEEL_STOP_T] > 0.0),
+            "lock_event": self.lock_event(),
             "end_of_life": bool(self.brake.worn_out),
             "family": family_of(self.scenario.runway.name),
             "wear_gamma": float(s[K.S_GAMMA]),

@@ -41,6 +41,11 @@ def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     assert (out / "seed0" / "model.zip").stat().st_mtime == mtime
     again = json.loads((out / "benchmark.json").read_text())
     assert again["aggregate"] == doc["aggregate"]
+    # the folder's models belong to ppo_direct: another configuration is refused, not mixed in
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main(["--agent", "ppo_slip", "--quick", "--out", str(out)])
+    assert e.value.code == 2 and "another configuration" in capsys.readouterr().err
 
 
 def test_bad_input_is_refused_before_any_work(tmp_path, capsys):

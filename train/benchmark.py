@@ -99,9 +99,30 @@ def _train_one(cfg_path: str, seed: int, out: str, timesteps: int | None) -> str
     return str(Path(out) / "model.zip")
 
 
-def _complete(model_dir: Path) -> bool:
+def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
+    """Whether ``model_dir`` holds a finished model of this configuration; ``ValueError`` if it holds
+    one of another (a resumed benchmark must not mix configurations)."""
     meta = read_model_meta(model_dir / "model.zip") if (model_dir / "model.zip").exists() else None
-    return bool(meta) and meta.get("status") == "complete"
+    if not meta or meta.get("status") != "complete":
+        return False
+    want = {
+        "algo": cfg.algo,
+        "action_mode": cfg.action_mode,
+        "env": cfg.env,
+        "n_envs": cfg.n_envs,
+        "timesteps": timesteps or cfg.timesteps,
+        "normalize": cfg.normalize,
+        "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
+        "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"},
+    }
+    have = {k: meta.get(k) for k in want if k != "hyperparams"}
+    have["hyperparams"] = (meta.get("settings") or {}).get("hyperparams", {})
+    if have != want:
+        diff = {k: (have[k], want[k]) for k in want if have[k] != want[k]}
+        raise ValueError(
+            f"{model_dir} holds a model of another configuration (trained, wanted: {diff}); use another --out"
+        )
+    return True
 
 
 def policies(agent: str, seeds: int, out: Path, workers: int, timesteps: int | None, log=print) -> dict[int, str]:
@@ -111,7 +132,7 @@ def policies(agent: str, seeds: int, out: Path, workers: int, timesteps: int | N
     from .agent_config import load_config
 
     cfg = load_config(agent)
-    todo = [s for s in range(seeds) if not _complete(out / f"seed{s}")]
+    todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
     specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
     if todo:
         log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
@@ -385,7 +406,13 @@ def summary_markdown(doc: dict) -> str:
     for n, v in doc["aggregate"].items():
         p = doc["pid_aggregate"].get(n, same)
         agg.append(
-            {"metric": n, "agent": _ci(v), "agent_mean": _ci(v, "mean"), "pid": _ci(p), "pid_mean": _ci(p, "mean")}
+            {
+                "metric": n,
+                "agent": format_ci(v),
+                "agent_mean": format_ci(v, "mean"),
+                "pid": format_ci(p),
+                "pid_mean": format_ci(p, "mean"),
+            }
         )
     parts = [
         f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
@@ -405,7 +432,8 @@ def summary_markdown(doc: dict) -> str:
     ]
     if doc["probability_of_improvement_over_pid"]:
         rows = [
-            {"metric": k, "p": _ci({"iqm": v["p"], **v})} for k, v in doc["probability_of_improvement_over_pid"].items()
+            {"metric": k, "p": format_ci({"iqm": v["p"], **v})}
+            for k, v in doc["probability_of_improvement_over_pid"].items()
         ]
         parts += ["", markdown_table(rows, [("metric", "P(agent better than PID)", ""), ("p", "P [95 % CI]", "")])]
     fam_cols = [("family", "runway family", "")] + [(n, n.replace("_", " "), ".3f") for n in METRICS]
@@ -422,9 +450,6 @@ def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
     if v is None or not np.isfinite(v.get(which, np.nan)):
         return "-"
     return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
-
-
-_ci = format_ci
 
 
 def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:
@@ -516,7 +541,10 @@ def _main(args) -> int:
     def log(msg: str) -> None:
         print(msg, file=sys.stderr)
 
-    doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
+    try:
+        doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
+    except ValueError as exc:  # e.g. --out holds models of another configuration
+        raise cli.UsageError(str(exc)) from None
     print(summary_markdown(doc))
     print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
     return 0

@@ -18,7 +18,7 @@ from .common import markdown_table
 
 
 def _ci(v: dict | None, which: str = "iqm", fmt: str = ".3f") -> str:
-    return format_ci(v, which, fmt)
+    return format_ci(v, which, fmt)  # three decimals in the headline table
 
 
 def row(doc: dict) -> dict:
