@@ -95,6 +95,8 @@ def _train_one(cfg_path: str, seed: int, out: str, timesteps: int | None) -> str
         env=cfg.env,
         history=cfg.history,
         hyperparams={k: v for k, v in cfg.hyperparams.items() if k != "gamma"},
+        health_obs=cfg.health_obs,
+        brake_age=cfg.brake_age,
     )
     return str(Path(out) / "model.zip")
 
@@ -114,8 +116,11 @@ def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
         "normalize": cfg.normalize,
         "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
         "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"},
+        "health_obs": cfg.health_obs,
+        "brake_age": cfg.brake_age,
     }
     have = {k: meta.get(k) for k in want if k != "hyperparams"}
+    have["health_obs"] = bool(meta.get("health_obs", False))  # models from before these settings: off
     have["hyperparams"] = (meta.get("settings") or {}).get("hyperparams", {})
     if have != want:
         diff = {k: (have[k], want[k]) for k in want if have[k] != want[k]}

@@ -92,14 +92,18 @@ def test_split_eval_env(settings: dict, seed: int):
 
     env = settings.get("env", "v0")
     kw = {} if settings.get("history") is None else {"history": settings["history"]}
-    if settings["action_mode"] == "direct":
+    health = bool(settings.get("health_obs"))
+    if settings["action_mode"] == "direct" and not health:
         venv = VecMonitor(
             BrakeSB3VecEnv(len(SCENARIO_NAMES), version=int(env[1:]), scenario=list(SCENARIO_NAMES), **kw)
         )
     else:
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        fns = [lambda s=s: make_env(settings["action_mode"], env, scenario=s, **kw) for s in SCENARIO_NAMES]
+        fns = [
+            lambda s=s: make_env(settings["action_mode"], env, health_obs=health, scenario=s, **kw)
+            for s in SCENARIO_NAMES
+        ]
         venv = VecMonitor(DummyVecEnv(fns))
     if settings["normalize"]:
         venv = VecNormalize(venv, training=False, norm_reward=False)
@@ -136,9 +140,11 @@ class TestSplitEvalCallback(BaseCallback):
         done = np.zeros(n, bool)
         ret = np.zeros(n)
         lands: list[dict | None] = [None] * n
+        state, start = None, np.ones(n, bool)  # the LSTM state of a recurrent policy
         while not done.all():
-            act, _ = self.model.predict(obs, deterministic=True)
+            act, state = self.model.predict(obs, state=state, episode_start=start, deterministic=True)
             obs, r, d, infos = env.step(act)
+            start = d
             ret += np.where(done, 0.0, r if not isinstance(env, VecNormalize) else env.get_original_reward())
             for i in np.flatnonzero(d & ~done):
                 lands[i] = infos[i].get("landing")

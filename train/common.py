@@ -26,12 +26,21 @@ def check_env_version(env: str) -> str:
     return env
 
 
-def make_env(action_mode: str = "direct", env: str = DEFAULT_ENV, **env_kwargs) -> gym.Env:
+def make_env(
+    action_mode: str = "direct",
+    env: str = DEFAULT_ENV,
+    health_obs: bool = False,
+    brake_age: dict | None = None,
+    **env_kwargs,
+) -> gym.Env:
     """The registered env of version ``env`` (``"v0"`` or ``"v1"``), optionally under a PID
-    action-mode wrapper."""
+    action-mode wrapper; ``brake_age`` (``RandomBrakeAge`` arguments) trains on brakes of every
+    age, ``health_obs`` appends the HUMS monitor's [RUL, mu_b estimate] to the observation
+    (``HUMSWrapper(health_obs=True)``, outermost)."""
     import warnings
 
     from baselines import ResidualPIDWrapper, SlipReferenceWrapper
+    from brake_env.wrappers import RandomBrakeAge
 
     if action_mode not in ACTION_MODES:
         raise ValueError(f"unknown action mode {action_mode!r}; expected one of {ACTION_MODES}")
@@ -39,15 +48,77 @@ def make_env(action_mode: str = "direct", env: str = DEFAULT_ENV, **env_kwargs) 
     with warnings.catch_warnings():  # v0 on purpose: not "out of date"
         warnings.filterwarnings("ignore", message=".*is out of date")
         env = gym.make(ENV_IDS[env], **env_kwargs)
+    if brake_age is not None:
+        env = RandomBrakeAge(env, **brake_age)
     if action_mode == "slip":
         env = SlipReferenceWrapper(env)
     elif action_mode == "residual":
         env = ResidualPIDWrapper(env)
+    if health_obs:
+        from monitor.wrappers import HUMSWrapper
+
+        env = HUMSWrapper(env, health_obs=True)
     return env
 
 
-SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
-"""The Stable-Baselines3 algorithms the tools train and load."""
+SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG", "RECURRENTPPO", "TQC")
+"""The Stable-Baselines3 (and ``sb3-contrib``: RecurrentPPO, TQC) algorithms the tools train and
+load, upper-cased as the tools spell them."""
+CONTRIB_ALGOS = {"RECURRENTPPO": "RecurrentPPO", "TQC": "TQC"}
+RECURRENT_ALGOS = ("RECURRENTPPO",)
+OFF_POLICY_ALGOS = ("SAC", "TD3", "DDPG", "TQC")
+
+
+def algo_class(algo: str):
+    """The SB3 / sb3-contrib class of an algorithm name (any case); ``ValueError`` if unknown."""
+    name = str(algo).upper()
+    if name not in SB3_ALGOS:
+        raise ValueError(f"unknown SB3 algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    if name in CONTRIB_ALGOS:
+        try:
+            import sb3_contrib
+        except ImportError:  # pragma: no cover - sb3-contrib is in the [train] extra
+            raise ValueError(f"{algo} needs sb3-contrib: pip install 'aircraft-brake-gym[train]'") from None
+        return getattr(sb3_contrib, CONTRIB_ALGOS[name])
+    import stable_baselines3 as sb3
+
+    return getattr(sb3, name)
+
+
+def policy_name(algo: str) -> str:
+    """The SB3 policy class name the tools use for ``algo`` (an LSTM one for recurrent algorithms)."""
+    return "MlpLstmPolicy" if str(algo).upper() in RECURRENT_ALGOS else "MlpPolicy"
+
+
+def sb3_actor(model, normalize, recurrent: bool):
+    """``(act, act_batch, reset)`` of an SB3 model: deterministic actions on normalized observations.
+
+    ``act(obs)`` acts in one env, ``act_batch(obs, episode_start)`` in K envs at once (a bool array
+    of the lanes whose landing starts now); a recurrent model keeps its LSTM state between calls
+    and ``reset()`` (called at every landing start) clears that of ``act``.
+    """
+    mem: dict[str, Any] = {"one": None, "batch": None}
+
+    def reset() -> None:
+        mem["one"] = None
+
+    def act(o):
+        if not recurrent:
+            return model.predict(normalize(o), deterministic=True)[0]
+        start = np.array([mem["one"] is None])
+        a, mem["one"] = model.predict(normalize(o), state=mem["one"], episode_start=start, deterministic=True)
+        return a
+
+    def act_batch(o, episode_start):
+        if not recurrent:
+            return model.predict(normalize(o), deterministic=True)[0]
+        a, mem["batch"] = model.predict(
+            normalize(o), state=mem["batch"], episode_start=np.asarray(episode_start, bool), deterministic=True
+        )
+        return a
+
+    return act, act_batch, reset
+
 
 BUILTIN_POLICIES = ("pid", "pid-adaptive", "zero", "full", "random")
 
@@ -65,7 +136,9 @@ class Policy:
         normalize: the observation normalization the model was trained with (identity if none).
         normalization_file: where that normalization came from (None if none).
         env: the env version it acts in (``"v0"``, ``"v1"``; a model's from its metadata).
-        env_kwargs: the env arguments it was trained with that shape its observation (``history``).
+        env_kwargs: the env arguments it was trained with that shape its observation (``history``,
+            ``health_obs``).
+        act_batch: ``act_batch(obs, episode_start)`` for K envs at once (SB3 models; None otherwise).
     """
 
     name: str
@@ -77,6 +150,7 @@ class Policy:
     normalization_file: Path | None = None
     env: str = DEFAULT_ENV
     env_kwargs: dict = None  # type: ignore[assignment]
+    act_batch: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if self.env_kwargs is None:
@@ -159,8 +233,6 @@ def _load_sb3(
 ) -> Policy:
     import zipfile
 
-    import stable_baselines3 as sb3
-
     meta = read_model_meta(path)
     env_kwargs: dict[str, Any] = {}
     if meta is not None:
@@ -175,6 +247,11 @@ def _load_sb3(
             if isinstance(hist, bool) or not isinstance(hist, int) or hist < 1:
                 raise ValueError(f"{path.with_suffix('.json')}: 'history' must be an integer >= 1, got {hist!r}")
             env_kwargs["history"] = hist
+        health = meta.get("health_obs", False)
+        if not isinstance(health, bool):
+            raise ValueError(f"{path.with_suffix('.json')}: 'health_obs' must be true or false, got {health!r}")
+        if health:
+            env_kwargs["health_obs"] = True
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
         if not isinstance(m_algo, str) or m_algo.upper() not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")
@@ -199,15 +276,14 @@ def _load_sb3(
         norm_file = _find_vecnormalize(path, vecnormalize, required=False)
         env = env or DEFAULT_ENV
     algo = algo.upper()
-    if algo not in SB3_ALGOS:
-        raise ValueError(f"unknown SB3 algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    cls = algo_class(algo)
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{path} is not a zip file (truncated or not an SB3 model)")
     try:
         with zipfile.ZipFile(path) as z:
             if "data" not in z.namelist():
                 raise ValueError(f"{path} is a zip but not an SB3 model (no 'data' entry)")
-        model = getattr(sb3, algo).load(path, device="cpu")
+        model = cls.load(path, device="cpu")
     except ValueError:
         raise
     except Exception as exc:  # SB3 raises many kinds on a corrupt or foreign archive
@@ -219,11 +295,8 @@ def _load_sb3(
             f"mode env gives {e.observation_space.shape} (give --env for a model without metadata)"
         )
     normalize = _normalizer(norm_file, e) if norm_file is not None else (lambda o: o)
-
-    def act(o):
-        return model.predict(normalize(o), deterministic=True)[0]
-
-    return Policy(str(path), action_mode, act, lambda: None, model, normalize, norm_file, env, env_kwargs)
+    act, act_batch, reset = sb3_actor(model, normalize, algo in RECURRENT_ALGOS)
+    return Policy(str(path), action_mode, act, reset, model, normalize, norm_file, env, env_kwargs, act_batch)
 
 
 def _find_vecnormalize(path: Path, given: str | Path | None, required: bool) -> Path | None:
@@ -233,9 +306,9 @@ def _find_vecnormalize(path: Path, given: str | Path | None, required: bool) -> 
         if not g.is_file():
             raise ValueError(f"--vecnormalize {g} is not a file")
         return g
-    beside = path.with_name("vecnormalize.pkl")
-    if beside.is_file():
-        return beside
+    for beside in (path.with_suffix(".vecnormalize.pkl"), path.with_name("vecnormalize.pkl")):
+        if beside.is_file():  # NAME.vecnormalize.pkl (several models in one folder) or brake-train's
+            return beside
     nested = sorted(path.parent.glob("*/vecnormalize.pkl"))
     if len(nested) == 1:
         return nested[0]

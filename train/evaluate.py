@@ -90,8 +90,10 @@ def _evaluate_batched(pol, scs, seed: int, profile: str, wear: float, split) -> 
     )
     obs, _ = venv.reset(seed=[seed] * n, options=_options(wear))
     records: list[dict[str, Any] | None] = [None] * n
+    start = np.ones(n, dtype=bool)
     while any(r is None for r in records):
-        obs, _, te, tr, info = venv.step(pol.model.predict(pol.normalize(obs), deterministic=True)[0])
+        obs, _, te, tr, info = venv.step(pol.act_batch(obs, start))
+        start = te | tr
         for i in np.flatnonzero(te | tr):
             if records[i] is None:
                 land = _row(info["landing"], i)
@@ -151,7 +153,8 @@ def evaluate(
     mode and with the normalization its metadata records (``algo``/``action_mode``/``vecnormalize``
     only confirm it, or give it for a model without metadata). SB3 models in the direct action
     mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
-    them); everything else runs the single env. ``env``: the env version (see
+    them) unless they observe the HUMS health (that needs the monitor on every landing); everything
+    else runs the single env. ``env``: the env version (see
     :func:`train.common.load_policy`); ``split``: a split name whose held-out scenarios the
     records flag (``held_out``).
     """
@@ -162,7 +165,7 @@ def evaluate(
     sp = None if split is None else get_split(split)
     pol = load_policy(policy, algo, seed, action_mode, vecnormalize, env)
     records: list[dict[str, Any]] = []
-    if pol.model is not None and pol.action_mode == "direct":
+    if pol.act_batch is not None and pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs"):
         for w in wear:
             records += _evaluate_batched(pol, scs, seed, profile, w, sp)
         return records, _summary(records, wear)

@@ -26,7 +26,18 @@ from brake_env.cli import Interrupted
 from brake_env.files import atomic_open, write_json
 from brake_env.splits import SPLITS
 
-from .common import ACTION_MODES, ENV_VERSIONS, SB3_ALGOS, check_env_version, make_env, markdown_table, read_model_meta
+from .common import (
+    ACTION_MODES,
+    ENV_VERSIONS,
+    OFF_POLICY_ALGOS,
+    SB3_ALGOS,
+    algo_class,
+    check_env_version,
+    make_env,
+    markdown_table,
+    policy_name,
+    read_model_meta,
+)
 from .evaluate import evaluate
 
 
@@ -57,7 +68,9 @@ CHECKPOINT_DIR = "checkpoint"
 """Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
 
 
-def _check_hyper(algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str):
+def _check_hyper(
+    algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str, wrapped: bool = False
+):
     if algo.upper() not in SB3_ALGOS:
         raise ValueError(f"unsupported algorithm {algo!r}; expected one of {SB3_ALGOS}")
     for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
@@ -71,6 +84,8 @@ def _check_hyper(algo: str, timesteps: int, n_envs: int, gamma: float, torch_thr
         raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
     if vec == "batched" and mode != "direct":
         raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
+    if vec == "batched" and wrapped:
+        raise ValueError("the batched adapter steps the raw env: use --vec dummy with --health-obs / --brake-age")
 
 
 def _make_venv(settings: dict):
@@ -83,12 +98,13 @@ def _make_venv(settings: dict):
         if settings.get(key) is not None:
             env_kwargs[key] = settings[key]
     n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
+    wrap = {"health_obs": bool(settings.get("health_obs")), "brake_age": settings.get("brake_age")}
     if settings["vec_env"] == "batched":
         from brake_env.sb3_vec import BrakeSB3VecEnv
 
         venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), **env_kwargs))
     else:
-        venv = make_vec_env(lambda: make_env(mode, env, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
+        venv = make_vec_env(lambda: make_env(mode, env, **wrap, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
     if settings["normalize"]:
         venv = VecNormalize(venv, gamma=settings["gamma"])
     return venv
@@ -167,6 +183,8 @@ def train(
     split: str | None = None,
     hyperparams: dict | None = None,
     eval_every: int = 0,
+    health_obs: bool = False,
+    brake_age: dict | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -177,7 +195,6 @@ def train(
     """
     import pickle
 
-    import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
@@ -191,7 +208,7 @@ def train(
             settings["timesteps"] = max(int(timesteps), int(settings["timesteps"]))
     else:
         if vec == "auto":
-            vec = "batched" if action_mode == "direct" else "dummy"
+            vec = "batched" if action_mode == "direct" and not (health_obs or brake_age) else "dummy"
         settings = {
             "algo": algo.upper(),
             "timesteps": timesteps,
@@ -209,12 +226,23 @@ def train(
             "split": split,
             "hyperparams": dict(hyperparams or {}),
             "eval_every": eval_every,
+            "health_obs": bool(health_obs),
+            "brake_age": None if brake_age is None else dict(brake_age),
         }
     s = settings
-    _check_hyper(s["algo"], s["timesteps"], s["n_envs"], s["gamma"], torch_threads, s["vec_env"], s["action_mode"])
+    _check_hyper(
+        s["algo"],
+        s["timesteps"],
+        s["n_envs"],
+        s["gamma"],
+        torch_threads,
+        s["vec_env"],
+        s["action_mode"],
+        bool(s.get("health_obs") or s.get("brake_age")),
+    )
     torch.set_num_threads(torch_threads)
-    cls = getattr(sb3, s["algo"])
-    off_policy = s["algo"] in ("SAC", "TD3", "DDPG")
+    cls = algo_class(s["algo"])
+    off_policy = s["algo"] in OFF_POLICY_ALGOS
     if resume:
         with (ck / "env.pkl").open("rb") as f:
             venv = _env_restore(_make_venv(s), pickle.load(f))
@@ -224,13 +252,19 @@ def train(
     else:
         venv = _make_venv(s)
         kw = {}
-        if s["algo"] == "PPO":
+        if s["algo"] in ("PPO", "RECURRENTPPO"):
             n_steps = max(64, 2048 // s["n_envs"])
             kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
         kw.update({"gamma": s["gamma"], **s.get("hyperparams", {})})
         try:
             model = cls(
-                "MlpPolicy", venv, seed=s["seed"], verbose=0, device="cpu", tensorboard_log=s.get("tensorboard"), **kw
+                policy_name(s["algo"]),
+                venv,
+                seed=s["seed"],
+                verbose=0,
+                device="cpu",
+                tensorboard_log=s.get("tensorboard"),
+                **kw,
             )
         except TypeError as exc:
             raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
@@ -246,6 +280,8 @@ def train(
             "split": s.get("split") or ("v1" if s.get("env") == "v1" else "paper32"),
             "vec_env": s["vec_env"],
             "normalize": s["normalize"],
+            "health_obs": bool(s.get("health_obs")),
+            "brake_age": s.get("brake_age"),
             "status": status,
             "num_timesteps": int(model.num_timesteps),
             "train_seconds": wall,
@@ -386,6 +422,20 @@ def main(argv: list[str] | None = None) -> int:
         help="evaluate on the 32 test scenarios every N steps (logged under eval/, the best model saved to "
         "OUT/best/; 0: never)",
     )
+    ap.add_argument(
+        "--health-obs",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="health-aware agent: append the HUMS monitor's [RUL, mu_b estimate] of the last landing to the "
+        "observation (monitor.HUMSWrapper(health_obs=True); DummyVecEnv)",
+    )
+    ap.add_argument(
+        "--brake-age",
+        type=_brake_age,
+        default=None,
+        help="LOW,HIGH,EVERY: train on brakes of random age, a brake at life fraction ~U[LOW, HIGH] installed "
+        "every EVERY landings (brake_env.wrappers.RandomBrakeAge; DummyVecEnv), e.g. 0,0.9,5",
+    )
     ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
     ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
     ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
@@ -396,10 +446,36 @@ def main(argv: list[str] | None = None) -> int:
     return cli.run(ap, _main, argv)
 
 
+def _brake_age(text: str) -> dict:
+    """``"0,0.9,5"`` -> RandomBrakeAge arguments (checked by the wrapper itself)."""
+    from brake_env.wrappers import RandomBrakeAge
+
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        low, high, every = float(parts[0]), float(parts[1]), int(parts[2])
+        if len(parts) != 3:
+            raise IndexError
+    except (IndexError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH,EVERY (e.g. 0,0.9,5), got {text!r}") from None
+    try:
+        RandomBrakeAge.check_args(low, high, every)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return {"low": low, "high": high, "every": every}
+
+
 def _apply_config(args) -> dict:
     """Fill the settings a ``--config`` gives (an explicit flag that contradicts it is an error) and the
     defaults of the rest; returns the algorithm hyperparameters of the config."""
-    given = {"algo": "PPO", "action_mode": "slip", "env": "v1", "n_envs": 64, "history": None}
+    given = {
+        "algo": "PPO",
+        "action_mode": "slip",
+        "env": "v1",
+        "n_envs": 64,
+        "history": None,
+        "health_obs": False,
+        "brake_age": None,
+    }
     hyper: dict = {}
     if args.config is not None:
         from .agent_config import load_config
@@ -410,8 +486,11 @@ def _apply_config(args) -> dict:
             raise cli.UsageError(str(exc)) from None
         from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
         from_cfg["history"] = cfg.history
+        from_cfg["health_obs"], from_cfg["brake_age"] = cfg.health_obs, cfg.brake_age
         for k, v in from_cfg.items():
             mine = getattr(args, k)
+            if k == "health_obs" and mine is not None and mine != v:
+                raise cli.UsageError(f"--{'' if mine else 'no-'}health-obs contradicts --config {cfg.name}")
             if mine is not None and v is not None and mine != v:
                 raise cli.UsageError(f"--{k.replace('_', '-')} {mine} contradicts --config {cfg.name} ({v})")
             given[k] = v if v is not None else given[k]
@@ -469,6 +548,8 @@ def _main(args) -> int:
             split=args.split,
             hyperparams=hyper,
             eval_every=args.eval_every,
+            health_obs=args.health_obs,
+            brake_age=args.brake_age,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
