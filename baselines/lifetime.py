@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,18 +25,23 @@ def iter_lifetime(
     record: bool = False,
     gamma_f: float | None = None,
     degradation=None,
+    faults=None,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """Yield (summary, LandingResult) for each landing of one brake life.
 
     The scenario sequence is drawn from ``np.random.default_rng(seed)``, the
     same generator as all per-landing randoms, as a Gym env reset with ``seed``
-    and then reset without a seed would do.
+    and then reset without a seed would do. ``faults``: a :mod:`brake_env.faults` spec.
     """
     from baselines.fastpath import simulate_landing
+    from brake_env.faults import parse_faults
 
+    fs = parse_faults(faults)
     prof = degradation or profile(profile_name)
+    fs.degradation(prof)  # ValueError: a profile with its own fault and accelerated_wear
     brake = BrakeState.new(prof.name) if gamma_f is None else BrakeState(gamma_f=gamma_f, profile=prof.name)
-    campaign = BrakeCampaign(model or ModelParams(), sim or SimulationParams(), brake, prof)
+    brake = replace(brake, faults=fs.spec)
+    campaign = BrakeCampaign(model or ModelParams(), sim or SimulationParams(), brake, prof, faults=fs)
     rng = np.random.default_rng(seed)
     while not campaign.brake.worn_out:
         if campaign.brake.landings >= MAX_LANDINGS:

@@ -10,12 +10,13 @@ import numpy as np
 from gymnasium import spaces
 
 from . import kernels as K
+from .faults import parse_faults
 from .landing import BrakeCampaign
 from .params import CONFIGS, SIM_V1, ModelParams, Scenario, SimulationParams, check_number, get_scenario
 from .splits import ScenarioSplit, get_split
 from .wear import PROFILE_NAMES, BrakeState, profile
 
-RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state", "wear_fraction"})
+RESET_OPTION_KEYS = frozenset({"scenario", "profile", "brake_state", "wear_fraction", "faults"})
 
 VERSIONS = (0, 1)
 HISTORY_V1 = 4
@@ -211,6 +212,7 @@ class AircraftBrakeEnv(gym.Env):
         version: int = 0,
         history: int | None = None,
         split: str | ScenarioSplit | None = None,
+        faults: Any = None,
     ):
         if isinstance(version, bool) or version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")
@@ -239,8 +241,15 @@ class AircraftBrakeEnv(gym.Env):
         self.render_mode = render_mode
         self.render_every = int(check_number(self, "render_every", 1, 10_000, integer=True, value=render_every))
         self.true_state_info = bool(true_state_info)
+        fault_set = parse_faults(faults)
+        fault_set.degradation(_profile(profile))  # a profile with its own fault cannot take accelerated_wear
         self.campaign = BrakeCampaign(
-            model or ModelParams(), sim, BrakeState.new(profile), _profile(profile), split=self.split
+            model or ModelParams(),
+            sim,
+            BrakeState.new(profile),
+            _profile(profile),
+            split=self.split,
+            faults=fault_set,
         )
         self.sim = self.campaign.sim
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
@@ -286,12 +295,21 @@ class AircraftBrakeEnv(gym.Env):
                 raise ValueError("options 'brake_state' and 'wear_fraction' both install a brake: give one")
             new_brake = BrakeState.at_wear_fraction(options["wear_fraction"], prof_name)
         seed = _seed_value(seed)
+        faults = None
+        if "faults" in options:
+            faults = parse_faults(options["faults"])
+        elif new_brake is not None and new_brake.faults:
+            faults = parse_faults(new_brake.faults)  # a saved brake brings its wheel's faults
+        if faults is not None:
+            faults.degradation(_profile(prof_name))
 
         camp = self.campaign
         cut = camp.interrupt_landing()  # a landing cut short still wore the brake
-        saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed)
+        saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed, camp.faults)
         try:
             super().reset(seed=seed)
+            if faults is not None:
+                camp.faults = faults
             replaced = False
             if seed is not None or new_brake is not None or prof_name != camp.degradation.name:
                 camp.brake = new_brake if new_brake is not None else BrakeState.new(prof_name)
@@ -304,9 +322,14 @@ class AircraftBrakeEnv(gym.Env):
             if camp.brake.worn_out:
                 camp.brake = BrakeState.new(self.profile_name)
                 replaced = True
+            if camp.brake.faults != camp.faults.spec:
+                from dataclasses import replace
+
+                camp.brake = replace(camp.brake, faults=camp.faults.spec)  # the record says what acts on it
             obs = camp.begin_landing(self.np_random, scenario)
         except Exception:  # never leave a half-installed brake behind
-            camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed = saved
+            (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed,
+             camp.faults) = saved  # fmt: skip
             self._needs_reset = True
             raise
         self._needs_reset = False
@@ -319,6 +342,8 @@ class AircraftBrakeEnv(gym.Env):
         info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
         if self.version >= 1:
             info["tire_replaced"] = bool(camp.tire_replaced)
+        if camp.faults:
+            info["faults"] = camp.active_faults()
         if cut is not None:
             info["interrupted_landing"] = cut
         if self.true_state_info:

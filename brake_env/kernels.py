@@ -85,7 +85,22 @@ P_VSCALE = 46  # observation speed scale, m/s
 P_WTIRE = 47  # reward tire-wear weight (0: no tire term, v0)
 P_TIRE_EREF = 48  # reward tire-wear normalization: tire slip energy of an average nominal landing, J
 P_EOL_ENDS = 49  # 1: reaching gamma_f ends the landing (v0); 0: the landing completes (v1)
-N_PARAMS = 50
+# faults (brake_env.faults packs them; all 0 on a healthy system, whose arithmetic they never touch)
+P_SF_FLAG = 50  # 1: a sensor fault acts in this landing
+P_SF_KEY = 51  # key of the counter-based random numbers of spikes and dropouts (an integer < 2^53)
+P_SF_BASE = 52  # per sensor j (0 v_ref, 1 omega, 2 P_b) a block of SF_N values at P_SF_BASE + SF_N j:
+SF_ON, SF_GAIN, SF_BIAS, SF_DRIFT, SF_NOISE, SF_STUCK, SF_SPIKE_P, SF_SPIKE_A, SF_DROP_P = range(9)
+SF_N = 9  # onset time s, gain, bias (SI), drift (SI/s), noise factor, stuck (0/1), spike prob, spike size, dropout prob
+P_AF_FLAG = 79  # 1: an actuator fault acts in this landing
+P_AF_ON = 80  # its onset time within the landing, s
+P_AF_GAIN = 81  # factor on the commanded pressure from the onset (a leak: 1 - loss)
+P_AF_STUCK = 82  # 0: valve free; 1: stuck at the last command before the onset; 2: stuck at P_AF_STUCKP
+P_AF_STUCKP = 83  # pressure command of a valve stuck at a fixed position, Pa
+P_AF_WN = 84  # valve bandwidth from the onset, rad/s (0: unchanged)
+P_RW_N = 85  # runway friction patches in this landing (0: one friction over the whole runway)
+P_RW_BASE = 86  # patch i at P_RW_BASE + 4 i: (x_start m, th1, th2, th3); sorted by x_start
+RW_MAX = 3
+N_PARAMS = P_RW_BASE + 4 * RW_MAX
 
 # ---- state vector layout -------------------------------------------------------
 S_X = 0
@@ -114,7 +129,10 @@ S_TIRE_E = 22  # tire slip energy of this landing, integral of F_x (v_a - omega 
 S_HIGH_SLIP_T = 23  # time with the true slip above HIGH_SLIP at the control instants, s
 S_WHEEL_STOP_T = 24  # time with the wheel standing still while the aircraft rolls, s
 S_TIRE_PREV = 25  # tire slip energy at the previous control instant, J (the reward's tire increment)
-S_DBUF = 26
+S_HOLD = 26  # 26-28: last sample each sensor delivered (what a stuck or dropped-out sensor repeats)
+S_HOLD_SET = 29  # bit j set once sensor j delivered a sample in this landing
+S_LAST_CMD = 30  # commanded pressure of the last control step, Pa (what a stuck valve keeps)
+S_DBUF = 31
 N_DELAY_MAX = 128
 N_STATE = S_DBUF + N_DELAY_MAX
 
@@ -289,6 +307,17 @@ def _delayed(s, k, nd, p_cmd):
     return p_cmd, k
 
 
+@nb.njit(**_JIT, inline="always")
+def _with_runway(q, p, x):
+    """The step parameters with the friction of the runway patch at position x (``P_RW_*``)."""
+    th1, th2, th3 = q[4], q[5], q[6]
+    for i in range(int(p[P_RW_N])):
+        b = P_RW_BASE + 4 * i
+        if x >= p[b]:
+            th1, th2, th3 = p[b + 1], p[b + 2], p[b + 3]
+    return q[:4] + (th1, th2, th3) + q[7:]
+
+
 @nb.njit(**_JIT)
 def advance(s, p, p_cmd, nsub):
     """``nsub`` physics steps with commanded pressure p_cmd (Pa), the state held in registers."""
@@ -296,9 +325,14 @@ def advance(s, p, p_cmd, nsub):
     st = _load(s)
     nd = int(p[P_NDELAY])
     k = int(s[S_DIDX])
-    for _ in range(nsub):
-        p_in, k = _delayed(s, k, nd, p_cmd)
-        st = _substep(st, q, p_in)
+    if p[P_RW_N] == 0.0:
+        for _ in range(nsub):
+            p_in, k = _delayed(s, k, nd, p_cmd)
+            st = _substep(st, q, p_in)
+    else:  # friction patches: the tire meets the friction of where it is at every physics step
+        for _ in range(nsub):
+            p_in, k = _delayed(s, k, nd, p_cmd)
+            st = _substep(st, _with_runway(q, p, st[0]), p_in)
     s[S_DIDX] = k
     _store(s, st)
 
@@ -307,6 +341,10 @@ def advance(s, p, p_cmd, nsub):
 def advance2(s0, p0, c0, n0, s1, p1, c1, n1):
     """:func:`advance` on two landings with their physics steps interleaved (two independent
     dependency chains keep the core busy); each landing gets exactly :func:`advance`'s operations."""
+    if p0[P_RW_N] != 0.0 or p1[P_RW_N] != 0.0:  # runway patches: one at a time (rare)
+        advance(s0, p0, c0, n0)
+        advance(s1, p1, c1, n1)
+        return
     q0 = _step_params(p0)
     q1 = _step_params(p1)
     st0 = _load(s0)
@@ -346,6 +384,70 @@ def action_to_current(p, a):
 
 
 @nb.njit(**_JIT)
+def _mix64(x):
+    """splitmix64's finalizer: a well-mixed 64-bit integer from a counter."""
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+@nb.njit(**_JIT)
+def fault_uniform(key, sample, j, k):
+    """A uniform number in [0, 1) for draw k of sensor j at sample index ``sample`` of a landing:
+    counter-based (no generator state), so faults never shift the sensor noise stream."""
+    c = np.uint64(key) + np.uint64(sample) * np.uint64(16) + np.uint64(4 * j + k)
+    return float(_mix64(c) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@nb.njit(**_JIT)
+def faulty_sensor(s, p, j, true_value, sigma, z):
+    """Sensor j's sample under its fault (``P_SF_BASE`` block): before the onset time the healthy
+    reading; from it on ``gain (x + noise_factor sigma z) + bias + drift (t - onset)``, plus a
+    spike of +-size with the spike probability, while a stuck sensor repeats its last healthy
+    sample and a dropped-out sample (dropout probability) repeats the last delivered one."""
+    b = P_SF_BASE + SF_N * j
+    bit = 1 << j
+    held = (int(s[S_HOLD_SET]) & bit) != 0
+    t = s[S_T]
+    if t < p[b + SF_ON]:
+        m = true_value + sigma * z
+    else:
+        if p[b + SF_STUCK] != 0.0 and held:
+            return s[S_HOLD + j]
+        m = p[b + SF_GAIN] * (true_value + sigma * p[b + SF_NOISE] * z) + p[b + SF_BIAS]
+        m += p[b + SF_DRIFT] * (t - p[b + SF_ON])
+        n = s[S_STEPS]
+        if p[b + SF_SPIKE_P] > 0.0 and fault_uniform(p[P_SF_KEY], n, j, 0) < p[b + SF_SPIKE_P]:
+            m += p[b + SF_SPIKE_A] if fault_uniform(p[P_SF_KEY], n, j, 1) < 0.5 else -p[b + SF_SPIKE_A]
+        if p[b + SF_DROP_P] > 0.0 and held and fault_uniform(p[P_SF_KEY], n, j, 2) < p[b + SF_DROP_P]:
+            return s[S_HOLD + j]
+        if p[b + SF_STUCK] != 0.0:
+            m = true_value + sigma * z  # stuck from the first sample: it repeats that one
+    s[S_HOLD + j] = m
+    s[S_HOLD_SET] = float(int(s[S_HOLD_SET]) | bit)
+    return m
+
+
+@nb.njit(**_JIT)
+def actuator_fault(s, p, p_cmd):
+    """The pressure command reaching the brake under an actuator fault (``P_AF_*``): from the
+    onset time a leak scales it, a stuck valve holds it, a slow valve lowers the bandwidth."""
+    if s[S_T] < p[P_AF_ON]:
+        s[S_LAST_CMD] = p_cmd
+        return p_cmd
+    if p[P_AF_WN] > 0.0:
+        p[P_WN] = p[P_AF_WN]  # read by the next advance(): the valve is slower from now on
+    if p[P_AF_STUCK] == 1.0:
+        p_cmd = s[S_LAST_CMD]
+    elif p[P_AF_STUCK] == 2.0:
+        p_cmd = p[P_AF_STUCKP]
+    else:
+        s[S_LAST_CMD] = p_cmd
+    return p_cmd * p[P_AF_GAIN]
+
+
+@nb.njit(**_JIT)
 def observe(s, p, noise, obs):
     """BCU measurements with sensor noise, normalized into ``obs`` (float32, clipped to the space).
 
@@ -353,9 +455,14 @@ def observe(s, p, noise, obs):
     r_est = r_bar - z_eq(v_ref) the loaded radius of the tire's static equilibrium under
     weight minus lift at the measured speed (the BCU knows the configuration).
     """
-    v_m = s[S_V] + p[P_SIG_V] * noise[0]
-    w_m = s[S_W] + p[P_SIG_W] * noise[1]
-    p_m = s[S_P] + p[P_SIG_P] * noise[2]
+    if p[P_SF_FLAG] == 0.0:
+        v_m = s[S_V] + p[P_SIG_V] * noise[0]
+        w_m = s[S_W] + p[P_SIG_W] * noise[1]
+        p_m = s[S_P] + p[P_SIG_P] * noise[2]
+    else:
+        v_m = faulty_sensor(s, p, 0, s[S_V], p[P_SIG_V], noise[0])
+        w_m = faulty_sensor(s, p, 1, s[S_W], p[P_SIG_W], noise[1])
+        p_m = faulty_sensor(s, p, 2, s[S_P], p[P_SIG_P], noise[2])
     vs = p[P_VSCALE]
     r_est = p[P_RBAR] - vertical_equilibrium(p, v_m)  # BCU's loaded radius with lift at v_ref
     slip_m = 1.0 - w_m * r_est / max(v_m, p[P_VSTOP])
@@ -374,6 +481,8 @@ def control_begin(s, p, a):
     a = min(max(a, -1.0), 1.0)
     i_b = action_to_current(p, a)
     p_cmd = commanded_pressure(p, i_b)
+    if p[P_AF_FLAG] != 0.0:
+        p_cmd = actuator_fault(s, p, p_cmd)
     s[S_CURRENT] = i_b
     return p_cmd, s[S_V], s[S_GAMMA], int(p[P_NSUB])
 

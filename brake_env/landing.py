@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import kernels as K
+from .faults import NO_FAULTS, FaultSet
 from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
 from .splits import family_of
@@ -71,6 +72,8 @@ class BrakeCampaign:
     degradation: DegradationProfile = field(default_factory=lambda: profile("nominal"))
     split: Any = None
     """A :class:`~brake_env.splits.ScenarioSplit` drawing the scenarios not fixed (None: the 32-scenario pool)."""
+    faults: FaultSet = NO_FAULTS
+    """The faults of :mod:`brake_env.faults` acting on this wheel (each on its landings)."""
 
     def __post_init__(self) -> None:
         validate_sim(self.sim)
@@ -110,20 +113,28 @@ class BrakeCampaign:
         draws = draw_landing(rng, scenario, self.split)
         self.scenario = draws.scenario
         landing = self.brake.landings + 1
+        self.rng = rng
+        self.noise[:] = rng.standard_normal((NOISE_BLOCK, 3))  # (packing draws nothing: same order)
+        deg = self.wear_profile()
+        mu_level = landing_mu_level(self.model.brake, self.brake, deg, draws.scatter)
+        key = 0
+        if self.faults:
+            key = int(self.noise[0, 0:1].view(np.uint64)[0]) & ((1 << 53) - 1)  # the faults' random key
+            mu_level *= self.faults.mu_factor(landing, key)
         pack_params(
             self.scenario,
             self.model,
             self.sim,
-            mu_level=landing_mu_level(self.model.brake, self.brake, self.degradation, draws.scatter),
-            wear_multiplier=self.degradation.wear_rate(landing),
+            mu_level=mu_level,
+            wear_multiplier=deg.wear_rate(landing),
             gamma0=self.brake.gamma,
             gamma_f=self.brake.gamma_f,
             gamma_ref=self.gamma_ref,
             out=self.params,
         )
+        if self.faults:
+            self.faults.pack(self.params, landing, key)
         K.init_state(self.state, self.params)
-        self.rng = rng
-        self.noise[:] = rng.standard_normal((NOISE_BLOCK, 3))
         self.row = 0
         self.status = K.RUNNING
         self.reward_sum = 0.0
@@ -131,6 +142,15 @@ class BrakeCampaign:
         self.row = 1
         self.in_landing = True
         return self.obs
+
+    def wear_profile(self) -> DegradationProfile:
+        """The degradation acting on the brake: the profile's, or an accelerated_wear fault's."""
+        return self.faults.degradation(self.degradation) if self.faults else self.degradation
+
+    def active_faults(self) -> list[str]:
+        """Names of the faults acting on the current landing."""
+        landing = self.brake.landings + (1 if self.in_landing else 0)
+        return [f.registry_name() for f in self.faults.active(landing)] if self.faults else []
 
     def refill_noise(self) -> None:
         """Draw the next noise block if the current one is used up."""
@@ -210,6 +230,7 @@ class BrakeCampaign:
             "runway": self.scenario.runway.name,
             "landing": int(self.brake.landings),
             "profile": self.degradation.name,
+            "faults": [f.registry_name() for f in self.faults.active(self.brake.landings)] if self.faults else [],
             "end_reason": END_REASONS[self.status],
             "stopped": self.status == K.STOPPED,
             "locked": self.status == K.LOCKED,

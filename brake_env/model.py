@@ -43,6 +43,7 @@ def pack_params(
 ) -> np.ndarray:
     """Parameter vector of one landing (layout ``kernels.P_*``)."""
     p = np.zeros(K.N_PARAMS) if out is None else out
+    p[K.P_SF_FLAG :] = 0.0  # no fault (brake_env.faults packs them after this)
     w, a, t, act, b, sen = model.wheel, model.aero, model.thrust, model.actuator, model.brake, model.sensors
     s = w.load_share
     dt = sim.control_period / sim.substeps

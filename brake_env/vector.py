@@ -220,6 +220,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
             single ``(config, runway)`` scenario).
         sim, model, true_state_info, control_period, substeps, wear_weight, version, history,
             split: as for the single env (shared by all sub-envs).
+        faults: as for the single env (:mod:`brake_env.faults`), shared, or a ``list`` of
+            ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``).
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
             :data:`PARALLEL_MIN_ENVS` sub-envs on a multi-core machine.
@@ -247,6 +249,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         version: int = 0,
         history: int | None = None,
         split=None,
+        faults=None,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -266,6 +269,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
 
         scenarios = _per_env(scenario, n, "scenario")
         profiles = _per_env(profile, n, "profile")
+        fault_sets = _per_env(faults, n, "faults")
         # sub-envs: the single env's reset logic, on rows of the batch arrays
         self.envs: list[AircraftBrakeEnv] = [
             AircraftBrakeEnv(
@@ -279,6 +283,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 version=version,
                 history=history,
                 split=split,
+                faults=fault_sets[i],
             )
             for i in range(n)
         ]

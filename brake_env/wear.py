@@ -23,10 +23,11 @@ from .files import atomic_write_text, read_json_file
 from .params import BrakeParams
 
 STATE_FORMAT = "aircraft-brake-gym/brake-state"
-STATE_VERSION = 3
+STATE_VERSION = 4
 """Version 2 added ``interrupted``, version 3 the tire (``tire_wear``, ``tire_landings``,
-``tire_locks``, ``tire_replacements``). Older files are migrated on load: 0 interrupted
-landings for version 1, a new tire for versions 1 and 2 (their tire history was not recorded)."""
+``tire_locks``, ``tire_replacements``), version 4 ``faults``. Older files are migrated on load: 0
+interrupted landings for version 1, a new tire for versions 1 and 2 (their tire history was not
+recorded), no fault for versions 1 to 3."""
 
 _TIRE_FIELDS = {"tire_wear": 0.0, "tire_landings": 0, "tire_locks": 0, "tire_replacements": 0}
 
@@ -117,6 +118,7 @@ class BrakeState:
         tire_landings: landings flown on the current tire.
         tire_locks: lock events of the current tire (landings with a locked wheel: flat-spot risk).
         tire_replacements: tires worn out and replaced during this brake's life.
+        faults: the :mod:`brake_env.faults` installed on this wheel (``FaultSet.spec``; "" none).
     """
 
     gamma: float = 0.0
@@ -129,6 +131,7 @@ class BrakeState:
     tire_landings: int = 0
     tire_locks: int = 0
     tire_replacements: int = 0
+    faults: str = ""
 
     def __post_init__(self) -> None:
         if self.gamma_f is None:
@@ -224,13 +227,15 @@ class BrakeState:
         if data.get("format") != STATE_FORMAT:
             raise ValueError(f"not a brake state (format {data.get('format')!r}, expected {STATE_FORMAT!r})")
         version = data.get("version")
-        if isinstance(version, bool) or version not in (1, 2, STATE_VERSION):
+        if isinstance(version, bool) or version not in (1, 2, 3, STATE_VERSION):
             raise ValueError(f"unsupported brake state version {version!r} (this build reads 1 to {STATE_VERSION})")
         if version == 1:  # migration: version 1 had no interrupted-landing counter
             data = {**data, "interrupted": 0}
         if version in (1, 2):  # migration: no tire before version 3 (a new tire)
             data = {**data, **{k: v for k, v in _TIRE_FIELDS.items() if k not in data}, "version": STATE_VERSION}
-        fields = {"gamma", "gamma_f", "landings", "energy", "profile", "interrupted", *_TIRE_FIELDS}
+        if version in (1, 2, 3):  # migration: no faults before version 4
+            data = {**data, "faults": data.get("faults", ""), "version": STATE_VERSION}
+        fields = {"gamma", "gamma_f", "landings", "energy", "profile", "interrupted", "faults", *_TIRE_FIELDS}
         missing = fields - data.keys()
         extra = data.keys() - fields - {"format", "version"}
         if missing or extra:
@@ -247,6 +252,7 @@ class BrakeState:
                 tire_landings=_integer(data["tire_landings"], "tire_landings"),
                 tire_locks=_integer(data["tire_locks"], "tire_locks"),
                 tire_replacements=_integer(data["tire_replacements"], "tire_replacements"),
+                faults=_string(data["faults"], "faults"),
             )
         except (TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"corrupt brake state: {exc}") from None
@@ -320,6 +326,8 @@ def _validate(s: BrakeState) -> None:
         raise ValueError(f"energy must be finite and >= 0, got {s.energy}")
     if s.profile not in PROFILE_NAMES:
         raise ValueError(f"unknown degradation profile {s.profile!r}; expected one of {PROFILE_NAMES}")
+    if not isinstance(s.faults, str):  # (its content is checked where it is installed: the env's reset)
+        raise ValueError(f"faults must be a fault spec string, got {s.faults!r}")
 
 
 def landing_mu_level(brake: BrakeParams, state: BrakeState, prof: DegradationProfile, scatter: float) -> float:

@@ -193,7 +193,7 @@ def test_version_1_brake_state_files_are_migrated(tmp_path):
     p.write_text(json.dumps(d))
     s = BrakeState.load(p)
     assert s == _good_state() and s.interrupted == 0
-    assert s.to_dict()["version"] == 3  # migrated on to the current version (tire added in 3)
+    assert s.to_dict()["version"] == 4  # migrated on to the current version (tire added in 3, faults in 4)
 
 
 SEQ = st.lists(

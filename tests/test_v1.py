@@ -182,7 +182,7 @@ def test_brake_state_v3_round_trip_and_v2_migration(tmp_path):
                    tire_replacements=2)  # fmt: skip
     p = tmp_path / "b.json"
     s.save(p)
-    assert BrakeState.load(p) == s and json.loads(p.read_text())["version"] == 3
+    assert BrakeState.load(p) == s and json.loads(p.read_text())["version"] == 4
     d = s.to_dict()
     for k in ("tire_wear", "tire_landings", "tire_locks", "tire_replacements"):
         del d[k]

@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import JsonLinesLog, write_json
+from brake_env.files import JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
@@ -66,6 +66,7 @@ METRICS = {
     "return": ("return", True),
 }
 STOPPED_ONLY = ("stopping_distance_m", "stopping_time_s")
+WEAR_METRICS = ("stop_rate", "lock_rate", "stopping_distance_m", "brake_life_used_pct", "tire_life_used_pct", "return")
 RELATIVE = ("stopping_distance_m", "stopping_time_s", "brake_life_used_pct", "tire_life_used_pct")
 
 
@@ -355,7 +356,22 @@ def run_benchmark(
         rs = [r for r in records if r["seed"] == s]
         per_seed.append({"seed": s, "policy": specs[s], "landings": len(rs), **{n: _metric(rs, n) for n in METRICS}})
     families = family_rows(records, seed_list)
+    by_wear = {}
+    for w in wear:  # the same aggregates on the new, the mid-life and the worn brake alone
+        rw = [r for r in records if r["wear_fraction"] == w]
+        pw = [r for r in pid_records if r["wear_fraction"] == w]
+        mw = {name: score_matrix(rw, seed_list, name, scs) for name in WEAR_METRICS}
+        agg_w = {name: iqm_ci(m, reps) for name, m in mw.items()}
+        for name in ("stopping_distance_m", "brake_life_used_pct", "tire_life_used_pct"):
+            agg_w[f"{name}_vs_pid"] = iqm_ci(relative_to(mw[name], score_matrix(pw, seed_list, name, scs)), reps)
+        by_wear[str(w)] = agg_w
+    # the acceptance count: seeds whose every test landing stopped with no lock
+    clean = [p["seed"] for p in per_seed if p["stop_rate"] == 1.0 and p["lock_rate"] == 0.0]
     life = lifetime_rows(specs, lifetime_landings, log, out) if lifetime else []
+    wall = time.perf_counter() - t0
+    before = read_json_file(out / "benchmark.json", "benchmark results") if (out / "benchmark.json").is_file() else {}
+    same_run = before.get("agent") == agent and before.get("seeds") == seed_list and before.get("wear") == list(wear)
+    wall_total = wall + float(before.get("wall_s_total", before.get("wall_s", 0.0))) if same_run else wall
     doc = {
         "agent": agent,
         "seeds": seed_list,
@@ -368,8 +384,11 @@ def run_benchmark(
         "probability_of_improvement_over_pid": improvement,
         "per_seed": per_seed,
         "families": families,
+        "by_wear": by_wear,
+        "seeds_all_stopped_no_lock": clean,
         "lifetimes": life,
-        "wall_s": time.perf_counter() - t0,
+        "wall_s": wall,
+        "wall_s_total": wall_total,
     }
     write_json(out / "benchmark.json", doc)
     write_csv(out / "seeds.csv", per_seed)
@@ -441,12 +460,53 @@ def summary_markdown(doc: dict) -> str:
             for k, v in doc["probability_of_improvement_over_pid"].items()
         ]
         parts += ["", markdown_table(rows, [("metric", "P(agent better than PID)", ""), ("p", "P [95 % CI]", "")])]
+    if doc.get("by_wear"):
+        parts += ["", wear_table(doc)]
+    if "seeds_all_stopped_no_lock" in doc:
+        clean = doc["seeds_all_stopped_no_lock"]
+        parts += ["", f"Seeds with every test landing stopped and no lock: {len(clean)} of {len(doc['seeds'])} {clean}"]
     fam_cols = [("family", "runway family", "")] + [(n, n.replace("_", " "), ".3f") for n in METRICS]
     parts += ["", markdown_table(doc["families"], fam_cols)]
     if doc["lifetimes"]:
         cols = [(k, k.replace("_", " "), "") for k in doc["lifetimes"][0]]
         parts += ["", markdown_table(doc["lifetimes"], cols)]
     return "\n".join(parts)
+
+
+WEAR_COLUMNS = [
+    ("agent", "agent", ""),
+    ("wear", "brake wear", ""),
+    ("stop", "stop rate (mean)", ""),
+    ("lock", "lock rate (mean)", ""),
+    ("dist", "distance / PID (IQM)", ""),
+    ("brake", "brake wear / PID (IQM)", ""),
+    ("tire", "tire wear / PID (IQM)", ""),
+    ("ret", "return (mean)", ""),
+]
+
+
+def wear_rows(doc: dict) -> list[dict]:
+    """One row per evaluation brake wear (new, mid-life, worn) of a benchmark document."""
+    rows = []
+    for w, a in doc.get("by_wear", {}).items():
+        rows.append(
+            {
+                "agent": doc["agent"],
+                "wear": w,
+                "stop": format_ci(a["stop_rate"], "mean", ".3f"),
+                "lock": format_ci(a["lock_rate"], "mean", ".3f"),
+                "dist": format_ci(a["stopping_distance_m_vs_pid"], "iqm", ".3f"),
+                "brake": format_ci(a["brake_life_used_pct_vs_pid"], "iqm", ".3f"),
+                "tire": format_ci(a["tire_life_used_pct_vs_pid"], "iqm", ".3f"),
+                "ret": format_ci(a["return"], "mean", ".3f"),
+            }
+        )
+    return rows
+
+
+def wear_table(*docs: dict) -> str:
+    """The per-wear rows of one or more benchmark documents as one markdown table."""
+    return markdown_table([r for d in docs for r in wear_rows(d)], WEAR_COLUMNS)
 
 
 def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
@@ -551,7 +611,7 @@ def _main(args) -> int:
     except ValueError as exc:  # e.g. --out holds models of another configuration
         raise cli.UsageError(str(exc)) from None
     print(summary_markdown(doc))
-    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
+    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s; {doc['wall_s_total']:.0f} s over every run into it)")
     return 0
 
 

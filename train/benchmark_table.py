@@ -13,7 +13,7 @@ import numpy as np
 from brake_env import cli
 from brake_env.files import read_json_file
 
-from .benchmark import format_ci
+from .benchmark import format_ci, wear_table
 from .common import markdown_table
 
 
@@ -41,7 +41,9 @@ def row(doc: dict) -> dict:
         "tires": f"{np.mean([x['tire_replacements'] for x in life]):.1f}" if life else "-",
         "locks": f"{np.mean([x['lock_events'] for x in life]):.0f}" if life else "-",
         "alarms": f"{sum(x['false_alarms'] for x in life)}" if life else "-",
-    }
+        "clean": "-" if "seeds_all_stopped_no_lock" not in doc else
+                 f"{len(doc['seeds_all_stopped_no_lock'])} of {len(doc['seeds'])}",
+    }  # fmt: skip
 
 
 COLUMNS = [
@@ -49,6 +51,7 @@ COLUMNS = [
     ("runs", "seeds x episodes x wears", ""),
     ("stop", "stop rate", ""),
     ("lock", "lock rate", ""),
+    ("clean", "seeds with 0 locks, all stopped", ""),
     ("dist", "distance / PID (IQM)", ""),
     ("brake", "brake wear / PID", ""),
     ("tire", "tire wear / PID", ""),
@@ -64,17 +67,24 @@ COLUMNS = [
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m train.benchmark_table", __doc__)
     ap.add_argument("folders", nargs="+", help="brake-benchmark output folders")
+    ap.add_argument(
+        "--by-wear", action="store_true", help="one row per agent and evaluation brake wear (new, mid-life, worn)"
+    )
     return cli.run(ap, _main, argv)
 
 
 def _main(args) -> int:
-    rows = []
+    docs = []
     for f in args.folders:
         try:
-            rows.append(row(read_json_file(f"{f}/benchmark.json", "benchmark results")))
+            doc = read_json_file(f"{f}/benchmark.json", "benchmark results")
+            docs.append(doc)
+            if args.by_wear and "by_wear" not in doc:
+                raise ValueError("no per-wear results: rerun brake-benchmark into it (it resumes, nothing is redone)")
+            rows = [row(d) for d in docs] if not args.by_wear else None
         except (ValueError, KeyError) as exc:
             raise cli.UsageError(f"{f}: {exc}") from None
-    print(markdown_table(rows, COLUMNS))
+    print(wear_table(*docs) if args.by_wear else markdown_table(rows, COLUMNS))
     return 0
 
 

@@ -26,14 +26,14 @@ from brake_env import cli
 from brake_env.files import JsonLinesLog, atomic_open, jsonable, write_json
 
 from .common import ACTION_MODES
-from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, finish_record, new_record
+from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, fault_onset, finish_record, new_record
 from .policy_lifetime import run_policy_lifetime
 
 DEFAULT_SEED = 0
 
 
 def run_lifetime_with_hums(
-    profile: str, seed: int, progress: bool = False, detector_params=None, pipeline=None
+    profile: str, seed: int, progress: bool = False, detector_params=None, pipeline=None, faults=None
 ) -> dict[str, Any]:
     """One brake life of ``profile`` with seed ``seed`` and the HUMS pipeline; returns the JSON record.
 
@@ -41,7 +41,9 @@ def run_lifetime_with_hums(
     (NaN -> null in JSON until the window is full), ``mu_b_true`` (the bench
     statistic with the true torque), ``mu_b_est``, ``c_e_est``, ``c_e_true`` (J),
     ``component``, ``flag``, ``tested`` (the pair entered the anomaly window), ``scenario``.
-    The mu_b error statistics use the tested landings only.
+    The mu_b error statistics use the tested landings only. ``faults``: a :mod:`brake_env.faults`
+    spec acting on the brake's wheel (``faults``/``fault_names`` in the record; ``onset_landing``
+    the landing before the earliest fault's onset).
     """
     from baselines.fastpath import T_PM, T_TB
     from baselines.lifetime import iter_lifetime
@@ -52,7 +54,10 @@ def run_lifetime_with_hums(
 
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
-    prof = get_profile(profile)
+    from brake_env.faults import parse_faults
+
+    fs = parse_faults(faults)
+    get_profile(profile)
     pipe = pipeline or HUMSPipeline(detector_params=detector_params)
     pipe.reset()
     kb = pipe.model.brake.torque_gain
@@ -63,7 +68,7 @@ def run_lifetime_with_hums(
 
         bar = tqdm(total=303 if profile == "nominal" else 154, desc=f"{profile} seed {seed}", unit="landing")
     t0 = time.perf_counter()
-    for summ, res in iter_lifetime(profile, seed, record=True):
+    for summ, res in iter_lifetime(profile, seed, record=True, faults=fs):
         rep = pipe.process(res.trace, get_scenario(summ["scenario"]))
         mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
         append_landing(rec, summ, rep.to_dict(), mu_true)
@@ -71,7 +76,9 @@ def run_lifetime_with_hums(
             bar.update(1)
     if bar is not None:
         bar.close()
-    return finish_record(rec, profile, seed, prof.onset_landing, pipe.detector, t0)
+    out = finish_record(rec, profile, seed, fault_onset(profile, fs), pipe.detector, t0)
+    out["faults"], out["fault_names"] = fs.spec, fs.names()
+    return out
 
 
 def write_csv(r: dict[str, Any], path: Path) -> None:
@@ -163,19 +170,33 @@ _SUMMARY_KEYS = (
 
 
 def _mc_task(args: tuple) -> dict[str, Any]:
-    profile, seed, dparams = args
-    r = run_lifetime_with_hums(profile, seed, detector_params=dparams)
+    label, profile, faults, seed, dparams = args
+    r = run_lifetime_with_hums(profile, seed, detector_params=dparams, faults=faults)
     # through JSON, so that a life read back from the log on --resume is the very same value
-    return json.loads(json.dumps(jsonable({k: r.get(k) for k in _SUMMARY_KEYS})))
+    return json.loads(json.dumps(jsonable({"group": label, **{k: r.get(k) for k in _SUMMARY_KEYS}})))
+
+
+def mc_groups(faults=None) -> list[tuple[str, str, str]]:
+    """The Monte Carlo's groups of lives: (label, profile, fault spec). Without ``faults`` the
+    paper's nominal and faulty profiles; with them nominal lives and lives with those faults."""
+    from brake_env.faults import parse_faults
+
+    fs = parse_faults(faults)
+    if not fs:
+        return [("nominal", "nominal", ""), ("faulty", "faulty", "")]
+    return [("nominal", "nominal", ""), ("+".join(fs.names()), "nominal", fs.spec)]
 
 
 def _ignore_sigint() -> None:  # workers: Ctrl-C is the parent's to handle (one message, no tracebacks)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _mc_header(detector_params) -> dict[str, Any]:
+def _mc_header(detector_params, groups=None) -> dict[str, Any]:
     d = detector_params
-    return {"kind": "brake-lifetime monte carlo", "window": d.window, "alternative": d.alternative, "alpha": d.alpha}
+    h = {"kind": "brake-lifetime monte carlo", "window": d.window, "alternative": d.alternative, "alpha": d.alpha}
+    if groups is not None and groups != mc_groups():
+        h["groups"] = [list(g) for g in groups]  # (logs of the paper's two profiles keep their header)
+    return h
 
 
 def monte_carlo(
@@ -185,8 +206,10 @@ def monte_carlo(
     detector_params=None,
     log: Path | None = None,
     resume: bool = False,
+    faults=None,
 ) -> dict[str, Any]:
-    """Seeds 0..k-1 of both profiles in parallel; per-life summaries and per-profile statistics.
+    """Seeds 0..k-1 of both profiles (or, with ``faults``, of nominal lives and lives with those
+    faults, :func:`mc_groups`) in parallel; per-life summaries and per-group statistics.
 
     With ``log`` every finished life is appended to that JSON Lines file as it finishes; with
     ``resume`` the lives already in it are kept and only the missing ones are run (the log's
@@ -197,11 +220,12 @@ def monte_carlo(
     from monitor import DetectorParams
 
     dparams = detector_params or DetectorParams()
-    tasks = [(p, s, dparams) for p in PROFILES for s in range(k)]
+    groups = mc_groups(faults)
+    tasks = [(g, p, f, s, dparams) for g, p, f in groups for s in range(k)]
     done: dict[tuple[str, int], dict[str, Any]] = {}
     jl = JsonLinesLog(log) if log is not None else None
     if jl is not None:
-        header = _mc_header(dparams)
+        header = _mc_header(dparams, groups)
         if resume:
             old, lives = jl.read()
             if old is None and lives:
@@ -210,12 +234,12 @@ def monte_carlo(
                 raise ValueError(
                     f"{log} was written with other detector settings ({old}); cannot resume it with {header}"
                 )
-            done = {(x["profile"], int(x["seed"])): x for x in lives}
+            done = {(x.get("group", x["profile"]), int(x["seed"])): x for x in lives}
             if old is None:
                 jl.start(header)
         else:
             jl.start(header)
-    todo = [t for t in tasks if (t[0], t[1]) not in done]
+    todo = [t for t in tasks if (t[0], t[3]) not in done]
     processes = processes or os.cpu_count() or 1
     t0 = time.perf_counter()
     bar = None
@@ -228,7 +252,7 @@ def monte_carlo(
     pool = get_context("fork").Pool(processes, initializer=_ignore_sigint)
     try:
         for life in pool.imap_unordered(_mc_task, todo, chunksize=1):
-            done[(life["profile"], life["seed"])] = life
+            done[(life["group"], life["seed"])] = life
             if jl is not None:
                 jl.append(life)
             if bar is not None:
@@ -243,9 +267,17 @@ def monte_carlo(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
-    lives = [done[(p, s)] for p, s, _ in tasks]
-    stats = {p: profile_stats([x for x in lives if x["profile"] == p]) for p in PROFILES}
-    return {"k": k, "processes": processes, "wall_s": wall, "stats": stats, "lives": lives}
+    lives = [done[(g, s)] for g, _, _, s, _ in tasks]
+    stats = {g: profile_stats([x for x in lives if x.get("group", x["profile"]) == g]) for g, _, _ in groups}
+    return {
+        "k": k,
+        "processes": processes,
+        "wall_s": wall,
+        "groups": [g for g, _, _ in groups],
+        "faults": groups[1][2],
+        "stats": stats,
+        "lives": lives,
+    }
 
 
 def mean_ci(x, confidence: float = 0.95) -> list[float] | None:
@@ -318,7 +350,8 @@ def _life(s: dict[str, Any]) -> str:
 
 
 def markdown_table(mc: dict[str, Any]) -> str:
-    n, f = mc["stats"]["nominal"], mc["stats"]["faulty"]
+    second = mc.get("groups", ["nominal", "faulty"])[1]
+    n, f = mc["stats"]["nominal"], mc["stats"][second]
     rows = [
         ("lives", n["n"], f["n"]),
         ("life, landings: mean [95 % bootstrap CI] (min-max)", _life(n), _life(f)),
@@ -363,7 +396,7 @@ def markdown_table(mc: dict[str, Any]) -> str:
             f"{f['mu_b_err_max']:.4f} / {f['mu_b_err_rms']:.4f}",
         ),
     ]
-    cols = [("what", "", ""), ("nominal", "nominal", ""), ("faulty", "faulty", "")]
+    cols = [("what", "", ""), ("nominal", "nominal", ""), ("faulty", second, "")]
     out = [cli.markdown_table([dict(zip(("what", "nominal", "faulty"), r, strict=True)) for r in rows], cols)]
     out.append(f"\n{mc['k']} seeds per profile, {mc['processes']} processes, wall {mc['wall_s']:.1f} s")
     return "\n".join(out)
@@ -377,6 +410,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plot", type=cli.output_file, default=None, help="PNG in the style of the paper's Fig. 6/7")
     ap.add_argument("--csv", type=cli.output_file, default=None, help="per-landing CSV")
     ap.add_argument("--monte-carlo", type=cli.positive_int, default=None, metavar="K", help="K seeds of both profiles")
+    ap.add_argument(
+        "--fault",
+        action="append",
+        default=None,
+        metavar="NAME[:key=value,...]",
+        help="a fault of brake_env.faults acting on the brake's wheel (repeat, or join with +, for several; "
+        "@FILE.json for a profile file), e.g. pressure_bias:bias=1e5,onset_landing=41,end_landing=50; with "
+        "--monte-carlo: nominal lives against lives with the fault",
+    )
     ap.add_argument(
         "--lives",
         type=cli.output_file,
@@ -418,6 +460,20 @@ def _main(args) -> int:
         dparams = DetectorParams(alternative=args.alternative, window=args.window)
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
+    faults = None
+    if args.fault:
+        from brake_env.faults import parse_faults
+
+        try:
+            faults = (
+                parse_faults("+".join(args.fault))
+                if not any(f.startswith("@") for f in args.fault)
+                else parse_faults([x for f in args.fault for x in parse_faults(f).faults])
+            )
+        except ValueError as exc:
+            raise cli.UsageError(f"--fault: {exc}") from None
+        if args.profile != "nominal" and any(f.name == "accelerated_wear" for f in faults.faults):
+            raise cli.UsageError("--fault accelerated_wear is the faulty profile's fault: use --profile nominal")
     if args.monte_carlo is not None:
         if args.policy != "pid":
             raise cli.UsageError("--monte-carlo runs the reference PID only")
@@ -441,6 +497,7 @@ def _main(args) -> int:
                 detector_params=dparams,
                 log=log,
                 resume=args.resume,
+                faults=faults,
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
@@ -458,13 +515,19 @@ def _main(args) -> int:
                 progress=not args.no_progress,
                 detector_params=dparams,
                 vecnormalize=args.vecnormalize,
+                faults=faults,
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
     else:
         if args.action_mode not in (None, "direct") or args.algo or args.vecnormalize:
             raise cli.UsageError("--action-mode, --algo and --vecnormalize apply to --policy models only")
-        r = run_lifetime_with_hums(args.profile, args.seed, progress=not args.no_progress, detector_params=dparams)
+        try:
+            r = run_lifetime_with_hums(
+                args.profile, args.seed, progress=not args.no_progress, detector_params=dparams, faults=faults
+            )
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
     if args.json:
         write_json(args.json, r, indent=1)
     if args.csv:

@@ -50,6 +50,18 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     rec["lock_event"].append(bool(summary["lock_event"]))
 
 
+def fault_onset(profile: str, faults) -> int | None:
+    """The landing after which a life is faulty (``onset_landing`` of the record: flags up to it
+    are false alarms), from the profile or the earliest fault; None for a healthy life."""
+    from brake_env.faults import parse_faults
+    from brake_env.wear import profile as get_profile
+
+    fs = parse_faults(faults)
+    if fs:
+        return min(f.onset_landing for f in fs.faults) - 1
+    return get_profile(profile).onset_landing
+
+
 def finish_record(rec: dict[str, list], profile: str, seed: int, onset: int | None, det, t0: float) -> dict[str, Any]:
     """The lifetime record: header (profile, seed, detector settings, flags), lists, metrics."""
     flags = [i + 1 for i, f in enumerate(rec["flag"]) if f]

@@ -31,6 +31,7 @@ def run_policy_lifetime(
     detector_params=None,
     vecnormalize=None,
     env: str | None = None,
+    faults=None,
 ) -> dict[str, Any]:
     """One brake life under ``policy`` (see :func:`train.common.load_policy`: a model runs in the
     mode and normalization of its metadata; ``pid-env`` = the PID through the env); stops at end of
@@ -41,7 +42,7 @@ def run_policy_lifetime(
     from monitor.wrappers import HUMSWrapper
 
     from .common import load_policy
-    from .lifetime_record import PROFILES, append_landing, finish_record, new_record
+    from .lifetime_record import PROFILES, append_landing, fault_onset, finish_record, new_record
 
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
@@ -53,8 +54,11 @@ def run_policy_lifetime(
     env_version = env or ("v0" if builtin else None)
     pol = load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize, env_version)
     act, reset_policy = pol, pol.reset
+    from brake_env.faults import parse_faults
+
+    fs = parse_faults(faults)
     pipe = HUMSPipeline(detector_params=detector_params)
-    env = HUMSWrapper(pol.make_env(profile=profile, split="paper32"), pipeline=pipe)
+    env = HUMSWrapper(pol.make_env(profile=profile, split="paper32", faults=fs), pipeline=pipe)
     camp = env.unwrapped.campaign
     kb = camp.model.brake.torque_gain
     rec = new_record()
@@ -91,7 +95,8 @@ def run_policy_lifetime(
         bar.close()
     n = len(rec["flag"])
     out: dict[str, Any] = {"policy": policy, "action_mode": pol.action_mode}
-    out.update(finish_record(rec, profile, seed, camp.degradation.onset_landing, pipe.detector, t0))
+    out.update(finish_record(rec, profile, seed, fault_onset(profile, fs), pipe.detector, t0))
+    out["faults"], out["fault_names"] = fs.spec, fs.names()
     out["worn_out"] = worn
     reasons = rec["end_reason"]
     out["landings_stopped"] = sum(r == "stopped" for r in reasons)
