@@ -245,6 +245,52 @@ def _store(s, st):
 
 
 @nb.njit(**_JIT, inline="always")
+def _actuator_step(P, Pd, p_in, dt, wn, zeta, pmax):
+    """The actuator over one physics step: second-order lag, semi-implicit Euler, P in [0, P_max]."""
+    Pd += dt * (wn * wn * (p_in - P) - 2.0 * zeta * wn * Pd)
+    if abs(Pd) < 1e-150:
+        Pd = 0.0  # a settled pressure: keep the rate out of subnormal floats (3x slower arithmetic)
+    P += dt * Pd
+    if P < 0.0:
+        P = 0.0
+        Pd = max(Pd, 0.0)
+    elif P > pmax:
+        P = pmax
+        Pd = min(Pd, 0.0)
+    return P, Pd
+
+
+@nb.njit(**_JIT)
+def replay_pressure(p, currents, out):
+    """The brake pressure the healthy actuator model gives for the servo currents of a landing.
+
+    ``currents[k]`` is the current held over control step k (k >= 1; ``currents[0]``, touchdown,
+    is unused); ``out[k]`` the pressure at control instant k (``out[0]`` = 0, the brake released at
+    touchdown). The same operations as the simulator's actuator (delay line, lag, limits), so on a
+    healthy system ``out`` is the true pressure and P_meas - out is the sensor noise alone.
+    """
+    dt, wn, zeta, pmax = p[P_DT], p[P_WN], p[P_ZETA], p[P_PMAX]
+    nd = int(p[P_NDELAY])
+    nsub = int(p[P_NSUB])
+    buf = np.zeros(max(nd, 1))
+    k = 0
+    P = 0.0
+    Pd = 0.0
+    out[0] = 0.0
+    for i in range(1, currents.shape[0]):
+        p_cmd = commanded_pressure(p, currents[i])
+        for _ in range(nsub):
+            if nd > 0:
+                p_in = buf[k]
+                buf[k] = p_cmd
+                k = k + 1 if k + 1 < nd else 0
+            else:
+                p_in = p_cmd
+            P, Pd = _actuator_step(P, Pd, p_in, dt, wn, zeta, pmax)
+        out[i] = P
+
+
+@nb.njit(**_JIT, inline="always")
 def _substep(st, q, p_in):
     """One physics step dt on the state tuple ``st`` with delayed commanded pressure p_in (Pa)."""
     x, v, w, z, zd, P, Pd, t, gam, arch, en, _, _, _, et = st
@@ -266,17 +312,7 @@ def _substep(st, q, p_in):
     en += tb * w * dt
     et += fx * (v - w * r) * dt  # dissipated in the tire's contact patch (slip energy)
 
-    # actuator: second-order lag, semi-implicit Euler, pressure kept in [0, P_max]
-    Pd += dt * (wn * wn * (p_in - P) - 2.0 * zeta * wn * Pd)
-    if abs(Pd) < 1e-150:
-        Pd = 0.0  # a settled pressure: keep the rate out of subnormal floats (3x slower arithmetic)
-    P += dt * Pd
-    if P < 0.0:
-        P = 0.0
-        Pd = max(Pd, 0.0)
-    elif P > pmax:
-        P = pmax
-        Pd = min(Pd, 0.0)
+    P, Pd = _actuator_step(P, Pd, p_in, dt, wn, zeta, pmax)
 
     # wheel: linearly implicit in omega on the stabilizing part of the Jacobian
     f = r * fx - tb

@@ -218,8 +218,9 @@ def _design_gain_cached(vehicle: VehicleConstants, dt: float, params: ObserverPa
 
 
 @nb.njit(cache=True)
-def _observe_torque(v_meas, w_meas, p_s, c, L, dt, guard, mu0, out_v, out_w, out_f, out_t):
-    """PI observer over a trace; writes the state estimates per sample (row 0: initial guess)."""
+def _observe_torque(v_meas, w_meas, p_s, c, L, dt, guard, mu0, out_v, out_w, out_f, out_t, out_ew):
+    """PI observer over a trace; writes the state estimates per sample (row 0: initial guess) and
+    the wheel-speed innovation omega_meas - omega_predicted (row 0: 0)."""
     m, J, rbar, kz, lift, drag, th0, vt, g, kb = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
     v = v_meas[0]
     w = w_meas[0]
@@ -229,6 +230,7 @@ def _observe_torque(v_meas, w_meas, p_s, c, L, dt, guard, mu0, out_v, out_w, out
     out_w[0] = w
     out_f[0] = f
     out_t[0] = t
+    out_ew[0] = 0.0
     for k in range(1, v_meas.shape[0]):
         vp = max(v, 0.0)
         r = rbar - max(0.0, (m * g - lift * vp * vp) / kz)
@@ -243,6 +245,7 @@ def _observe_torque(v_meas, w_meas, p_s, c, L, dt, guard, mu0, out_v, out_w, out
         wpred = w + dt * (r * f - t) / J
         ev = v_meas[k] - vpred
         ew = w_meas[k] - wpred
+        out_ew[k] = ew
         v = vpred + L[0, 0] * ev + L[0, 1] * ew
         w = wpred + L[1, 0] * ev + L[1, 1] * ew
         f = f + L[2, 0] * ev + L[2, 1] * ew
@@ -317,6 +320,9 @@ class TorqueEstimate:
         mu_b_mean_unweighted: plain mean of mu_b_hat over the same samples
             (weights the torque noise by 1/P_b: about 2.5 x the error on snow and ice).
         n_guarded: number of samples in these means.
+        wheel_innovation: omega_meas minus the observer's one-step prediction per sample, rad/s
+            (row 0: 0): white noise of the wheel-speed sensor plus what the model misses; the
+            sensor checks (:mod:`monitor.sensor_checks`) look for spikes and excess noise in it.
     """
 
     torque: np.ndarray
@@ -326,6 +332,7 @@ class TorqueEstimate:
     mu_b_mean: float
     mu_b_mean_unweighted: float
     n_guarded: int
+    wheel_innovation: np.ndarray | None = None
 
 
 class TorqueObserver:
@@ -359,7 +366,7 @@ class TorqueObserver:
             raise ValueError("the measured signals contain NaN or infinite values")
         veh = self.vehicle(config)
         L = design_gain(veh, dt, self.params, self.model.sensors)
-        out = [np.empty(n) for _ in range(4)]
+        out = [np.empty(n) for _ in range(5)]
         p_s = _centred_mean(p_meas, self.params.pressure_window) if self.params.pressure_window else p_meas
         pr = self.params
         _observe_torque(v_meas, omega_meas, p_s, veh.as_array(), L, float(dt), pr.pressure_guard, pr.mu_prior, *out)
@@ -369,7 +376,7 @@ class TorqueObserver:
         e, wmean, mean, ng = _landing_estimates(
             t_hat, omega_meas, p_s, veh.torque_gain, float(dt), self.params.pressure_guard, k0, mu
         )
-        return TorqueEstimate(t_hat, out[2], mu, float(e), float(wmean), float(mean), int(ng))
+        return TorqueEstimate(t_hat, out[2], mu, float(e), float(wmean), float(mean), int(ng), out[4])
 
 
 def bench_mu_b_mean(

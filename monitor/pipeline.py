@@ -24,9 +24,11 @@ from .detector import AnomalyDetector, DetectorParams
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueObserver
 from .rul import archard_increment, default_gamma_f, rul_from_gamma
-from .trace_checks import energy_problem, trace_problem
+from .sensor_checks import SENSOR_NAMES
+from .trace_checks import energy_problem, format_problem, sample_problem
 
 TRACE_FIELDS = ("t", "v_meas", "omega_meas", "p_meas")
+"""The BCU signals of a trace (and, optionally, ``current``: the commanded servo current, A)."""
 ON_INVALID = ("raise", "skip")
 
 
@@ -40,10 +42,19 @@ class SensorTrace:
     p_meas: np.ndarray
     landing: int | None = None
     """1-based index of the landing in the brake's life, if the recorder knows it (checked for order)."""
+    current: np.ndarray | None = None
+    """The servo current the BCU commanded at each sample, A (optional: the pressure-chain checks
+    of :mod:`monitor.sensor_checks` need it)."""
 
     def __post_init__(self) -> None:
         if self.landing is not None:
             check_number(self, "landing", 1, MAX_LANDINGS, integer=True)
+        if self.current is not None:
+            c = np.ascontiguousarray(self.current, dtype=np.float64)
+            if c.shape != np.shape(self.t) or not np.all(np.isfinite(c)):
+                raise ValueError("the trace's current column must be finite and as long as its time column")
+            c.setflags(write=False)
+            object.__setattr__(self, "current", c)
         arrs = [np.ascontiguousarray(getattr(self, f), dtype=np.float64) for f in TRACE_FIELDS]
         n = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
         if n < 2 or any(a.shape != (n,) for a in arrs):
@@ -143,6 +154,12 @@ class LandingReport:
             runs with ``on_invalid="skip"``: nothing was estimated from it (``energy``
             0, ``mu_b``/``z`` NaN, no flag) and the brake's estimates are unchanged.
         invalid_reason: what was wrong with the trace ("" when valid).
+        sensor_fault: the sensor validation (:mod:`monitor.sensor_checks`) found a faulty sensor
+            (or pressure chain): the landing is not tested (no brake-anomaly flag can come from
+            it) and the wear and energy estimates take a nominal landing's increments instead
+            of the faulty measurements (see :class:`HUMSPipeline`).
+        suspected: the suspected sensors, most evidence first (``speed``, ``wheel``, ``pressure``).
+        sensor_reasons: the sensor statistics above their thresholds.
     """
 
     landing: int
@@ -159,9 +176,14 @@ class LandingReport:
     tested: bool = True
     valid: bool = True
     invalid_reason: str = ""
+    sensor_fault: bool = False
+    suspected: tuple[str, ...] = ()
+    sensor_reasons: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        d["suspected"], d["sensor_reasons"] = list(self.suspected), list(self.sensor_reasons)
+        return d
 
 
 class HUMSPipeline:
@@ -181,6 +203,14 @@ class HUMSPipeline:
             order): ``"raise"`` (default) a ``ValueError`` saying what is wrong, or
             ``"skip"``: return a report with ``valid=False`` and the reason, leaving the
             brake's estimates and the anomaly window untouched.
+        sensor_validator: the sensor checks run on every plausible trace (default ``"default"``:
+            the shipped :class:`~monitor.sensor_checks.SensorValidator`; ``None``: none, the
+            paper's pipeline). A landing with a suspected sensor fault is reported with
+            ``sensor_fault=True`` and the suspects, does not enter the anomaly window, and adds a
+            healthy landing's mean wear and brake energy in its configuration (fitted with the
+            thresholds, ``train.sensor_fit``) to the estimates: a faulty sensor neither raises a brake
+            alarm nor corrupts the RUL. Every channel repeating samples at once is a corrupt
+            recording: an invalid trace (``on_invalid``).
     """
 
     def __init__(
@@ -192,6 +222,7 @@ class HUMSPipeline:
         detector_params: DetectorParams | None = None,
         min_braking_time: float = 2.0,
         on_invalid: str = "raise",
+        sensor_validator: Any = "default",
     ):
         self.min_braking_time = check_number(self, "min_braking_time", 0, 1e4, value=min_braking_time)
         if on_invalid not in ON_INVALID:
@@ -202,6 +233,18 @@ class HUMSPipeline:
         self.detector = detector or AnomalyDetector.from_model(NominalWearModel.load(), detector_params)
         self.gamma_f = default_gamma_f() if gamma_f is None else float(gamma_f)
         rul_from_gamma(0.0, self.gamma_f)  # validates gamma_f
+        if isinstance(sensor_validator, str) and sensor_validator == "default":
+            from .sensor_checks import SensorValidator
+
+            sensor_validator = SensorValidator.load()
+        if sensor_validator is not None and not hasattr(sensor_validator, "check"):
+            raise ValueError(f"sensor_validator must be a SensorValidator, 'default' or None, got {sensor_validator!r}")
+        self.sensor_validator = sensor_validator
+        from brake_env.tire import tire_calibration
+        from brake_env.wear import calibration
+
+        self.nominal_gamma = self.gamma_f / float(calibration()["target_nominal_life"])
+        self.nominal_energy = float(tire_calibration()["brake_energy_per_landing_J"])
         self.reset()
 
     def reset(self, gamma: float = 0.0, c_e: float = 0.0, landings: int = 0) -> None:
@@ -236,12 +279,22 @@ class HUMSPipeline:
         an implausible one raises ``ValueError`` or, with ``on_invalid="skip"``, gives an
         invalid report (see :class:`LandingReport`).
         """
-        if hasattr(trace, "trace") and hasattr(trace, "summary"):
-            trace = trace.trace
+        if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
+            trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
         if not isinstance(trace, SensorTrace):
             trace = SensorTrace.from_array(trace)
         cfg = get_config(config)
         problem, counts = self._problem(trace, landing)
+        check = None
+        if problem is None and self.sensor_validator is not None:
+            check = self.sensor_validator.check(trace, cfg)
+            stuck_all = all(any(r.startswith(f"{s}_repeats=") for r in check.reasons) for s in SENSOR_NAMES)
+            if stuck_all:  # every channel repeating samples at once: the recorder, not a sensor
+                problem = f"every sensor repeats samples at once (a corrupt recording): {', '.join(check.reasons)}"
+            elif check.fault:
+                return self._sensor_fault(trace, check, cfg)
+        if problem is None:
+            problem = sample_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
         if problem is None:
             est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
             problem = energy_problem(est.energy, float(trace.t[-1] - trace.t[0]))
@@ -287,6 +340,23 @@ class HUMSPipeline:
         self.last_report = rep
         return rep
 
+    def _sensor_fault(self, trace: SensorTrace, check, cfg) -> LandingReport:
+        """The report of a landing with a suspected sensor fault (the policy of the class docstring)."""
+        gamma, energy = getattr(self.sensor_validator, "nominal_landing_", {}).get(
+            cfg.name, (self.nominal_gamma, self.nominal_energy)
+        )
+        self.gamma += gamma * self.gamma_f / default_gamma_f()
+        self.c_e += energy
+        self.landings += 1
+        self._seen[trace.fingerprint()] = self.landings
+        nan = float("nan")
+        rep = LandingReport(
+            self.landings, self.rul, self.gamma, energy, nan, self.c_e, nan, -1, False,
+            int(self.detector.window_), nan, False, True, "", True, tuple(check.suspected), tuple(check.reasons),
+        )  # fmt: skip
+        self.last_report = rep
+        return rep
+
     def _problem(self, trace: SensorTrace, landing: int | None) -> tuple[str | None, bool]:
         """(what is wrong with the trace or None, whether a skipped landing still counts as flown)."""
         if landing is not None:
@@ -300,4 +370,4 @@ class HUMSPipeline:
         if index is not None and index != self.landings + 1:
             order = "out of order" if index <= self.landings else "landings missing"
             return f"landing {index} arrives after landing {self.landings} ({order})", False
-        return trace_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model), True
+        return format_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model), True

@@ -42,33 +42,28 @@ ENERGY_SLACK_PER_S = 500.0
 
 
 def trace_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
-    """What makes the trace (columns t, v_meas, omega_meas, p_meas) implausible, or ``None``."""
+    """What makes the trace (columns t, v_meas, omega_meas, p_meas) implausible, or ``None``:
+    :func:`format_problem` or :func:`sample_problem`."""
+    return format_problem(t, v, w, p, model) or sample_problem(t, v, w, p, model)
+
+
+def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
+    """A trace in the wrong units or sign (no sensor fault looks like that), or ``None``."""
     dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
     if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
         return (
             f"sample interval {dt:g} s is outside {DT_RANGE[0]:g}-{DT_RANGE[1]:g} s: the time column must be in seconds"
         )
-    vmin, vmax = float(v.min()), float(v.max())
-    if vmax > SPEED_RANGE[1] or vmin < SPEED_RANGE[0]:
-        return (
-            f"v_meas spans {vmin:.3g}..{vmax:.3g}, outside {SPEED_RANGE[0]:g}..{SPEED_RANGE[1]:g} m/s: "
-            "the ground speed must be in m/s"
-        )
+    vmax = float(v.max())
+    if vmax > SPEED_RANGE[1]:
+        return f"v_meas reaches {vmax:.3g}, above {SPEED_RANGE[1]:g} m/s: the ground speed must be in m/s"
     r = model.wheel.radius
     w_max = 1.5 * max(vmax, 1.0) / (0.7 * r) + 30.0
-    if float(w.max()) > w_max or float(w.min()) < WHEEL_SPEED_MIN:
+    if float(w.max()) > w_max:
         return (
-            f"omega_meas spans {w.min():.3g}..{w.max():.3g}, implausible for a {r} m wheel at up to "
+            f"omega_meas reaches {w.max():.3g}, implausible for a {r} m wheel at up to "
             f"{vmax:.3g} m/s: the wheel speed must be in rad/s"
         )
-    dv = float(np.abs(np.diff(v)).max())
-    if dv > MAX_SPEED_STEP + 20.0 * dt:
-        k = int(np.abs(np.diff(v)).argmax())
-        return f"v_meas jumps by {dv:.3g} m/s between samples {k} and {k + 1} (dropout or corrupt samples)"
-    dw = float(np.abs(np.diff(w)).max())
-    if dw > MAX_WHEEL_ACCEL * dt + 30.0:
-        k = int(np.abs(np.diff(w)).argmax())
-        return f"omega_meas jumps by {dw:.3g} rad/s between samples {k} and {k + 1} (dropout or corrupt samples)"
     p_max = model.actuator.max_pressure
     peak = float(np.abs(p).max())
     if 0.0 < peak < PRESSURE_UNIT_FLOOR:
@@ -80,6 +75,26 @@ def trace_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, mo
         return f"p_meas reaches {p.max():.3g} Pa, above twice P_max = {p_max:.3g} Pa: the pressure must be in Pa"
     if float(p.min()) < -0.1 * p_max:
         return f"p_meas falls to {p.min():.3g} Pa: the pressure is negative (sign flipped?)"
+    return None
+
+
+def sample_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
+    """Samples no healthy sensor gives (negative speeds, jumps), or ``None``: a faulty sensor or a
+    corrupt recording (:mod:`monitor.sensor_checks` tells which sensor)."""
+    dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
+    vmin = float(v.min())
+    if vmin < SPEED_RANGE[0]:
+        return f"v_meas falls to {vmin:.3g}, below {SPEED_RANGE[0]:g} m/s"
+    if float(w.min()) < WHEEL_SPEED_MIN:
+        return f"omega_meas falls to {w.min():.3g}, below {WHEEL_SPEED_MIN:g} rad/s"
+    dv = float(np.abs(np.diff(v)).max())
+    if dv > MAX_SPEED_STEP + 20.0 * dt:
+        k = int(np.abs(np.diff(v)).argmax())
+        return f"v_meas jumps by {dv:.3g} m/s between samples {k} and {k + 1} (dropout or corrupt samples)"
+    dw = float(np.abs(np.diff(w)).max())
+    if dw > MAX_WHEEL_ACCEL * dt + 30.0:
+        k = int(np.abs(np.diff(w)).argmax())
+        return f"omega_meas jumps by {dw:.3g} rad/s between samples {k} and {k + 1} (dropout or corrupt samples)"
     return None
 
 

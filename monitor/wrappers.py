@@ -1,7 +1,8 @@
 """``HUMSWrapper``: the HUMS pipeline on a live :class:`brake_env.AircraftBrakeEnv`.
 
 The wrapper records the BCU measurements of every control instant
-(``env.unwrapped.campaign.last_measurement``: v_meas, omega_meas, P_meas in SI)
+(``env.unwrapped.campaign.last_measurement``: v_meas, omega_meas, P_meas in SI, and the servo
+current the BCU commanded, for the sensor checks)
 whatever chooses the actions (PID, random, an SB3 agent), runs
 :class:`monitor.HUMSPipeline` at the end of every landing and puts the
 landing report into ``info["hums"]`` (a dict, see :class:`monitor.LandingReport`).
@@ -28,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from brake_env.kernels import S_T
+from brake_env.kernels import S_CURRENT, S_T
 
 from .pipeline import HUMSPipeline, SensorTrace
 
@@ -59,7 +60,7 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 (base.shape[0] + 2,),
                 np.float32,
             )
-        self._rows: list[tuple[float, float, float, float]] = []
+        self._rows: list[tuple[float, float, float, float, float]] = []
         self._brake_id: int | None = None
         self._health = np.array([1.0, 0.0], dtype=np.float32)
         self._open = False  # a landing is being recorded and was not processed yet
@@ -68,7 +69,7 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def _record(self) -> None:
         camp = self.env.unwrapped.campaign
         vm, wm, pm = camp.last_measurement
-        self._rows.append((float(camp.state[S_T]), vm, wm, pm))
+        self._rows.append((float(camp.state[S_T]), vm, wm, pm, float(camp.state[S_CURRENT])))
 
     def _sync_brake(self) -> None:
         camp = self.env.unwrapped.campaign
@@ -91,7 +92,8 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """The HUMS report of the landing recorded so far."""
         camp = self.env.unwrapped.campaign
         rows = np.array(self._rows)
-        rep = self.pipeline.process(SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]), camp.scenario.config)
+        trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
+        rep = self.pipeline.process(trace, camp.scenario.config)
         mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
         self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
         self._open = False

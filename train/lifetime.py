@@ -69,7 +69,7 @@ def run_lifetime_with_hums(
         bar = tqdm(total=303 if profile == "nominal" else 154, desc=f"{profile} seed {seed}", unit="landing")
     t0 = time.perf_counter()
     for summ, res in iter_lifetime(profile, seed, record=True, faults=fs):
-        rep = pipe.process(res.trace, get_scenario(summ["scenario"]))
+        rep = pipe.process(res, get_scenario(summ["scenario"]))  # (with the commanded current)
         mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
         append_landing(rec, summ, rep.to_dict(), mu_true)
         if bar is not None:
@@ -365,7 +365,9 @@ def markdown_table(mc: dict[str, Any]) -> str:
         (
             "detection delay after onset: mean [95 % CI] / median / max",
             "-",
-            f"{f['detection_delay_mean']:.2f} {_ci(f['detection_delay_mean_ci95'])} / "
+            "-"
+            if f.get("detection_delay_mean") is None
+            else f"{f['detection_delay_mean']:.2f} {_ci(f['detection_delay_mean_ci95'])} / "
             f"{f['detection_delay_median']:.0f} / {f['detection_delay_max']:.0f}",
         ),
         ("first flag within 7 landings of onset", "-", f"{100 * f['detected_within_7_frac']:.0f} %"),
