@@ -160,6 +160,11 @@ class LandingReport:
             of the faulty measurements (see :class:`HUMSPipeline`).
         suspected: the suspected sensors, most evidence first (``speed``, ``wheel``, ``pressure``).
         sensor_reasons: the sensor statistics above their thresholds.
+        rul_archard: the paper's Archard RUL (``rul`` is the health-state estimator's when the
+            pipeline has one, :mod:`monitor.prognostics`: the same until the first brake flag).
+        rul_low, rul_high: the 90 % interval of ``rul``.
+        wear_rate: the estimated wear-rate multiplier (1: healthy).
+        rul_landings, rul_landings_low, rul_landings_high: the RUL in landings, its 90 % interval.
     """
 
     landing: int
@@ -179,6 +184,13 @@ class LandingReport:
     sensor_fault: bool = False
     suspected: tuple[str, ...] = ()
     sensor_reasons: tuple[str, ...] = ()
+    rul_archard: float = float("nan")
+    rul_low: float = float("nan")
+    rul_high: float = float("nan")
+    wear_rate: float = 1.0
+    rul_landings: float = float("nan")
+    rul_landings_low: float = float("nan")
+    rul_landings_high: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -223,6 +235,7 @@ class HUMSPipeline:
         min_braking_time: float = 2.0,
         on_invalid: str = "raise",
         sensor_validator: Any = "default",
+        prognostics: Any = "default",
     ):
         self.min_braking_time = check_number(self, "min_braking_time", 0, 1e4, value=min_braking_time)
         if on_invalid not in ON_INVALID:
@@ -240,6 +253,13 @@ class HUMSPipeline:
         if sensor_validator is not None and not hasattr(sensor_validator, "check"):
             raise ValueError(f"sensor_validator must be a SensorValidator, 'default' or None, got {sensor_validator!r}")
         self.sensor_validator = sensor_validator
+        if isinstance(prognostics, str) and prognostics == "default":
+            from .prognostics import HealthEstimator
+
+            prognostics = HealthEstimator.load()
+        if prognostics is not None and not hasattr(prognostics, "update"):
+            raise ValueError(f"prognostics must be a HealthEstimator, 'default' or None, got {prognostics!r}")
+        self.prognostics = prognostics
         from brake_env.tire import tire_calibration
         from brake_env.wear import calibration
 
@@ -259,6 +279,8 @@ class HUMSPipeline:
         self.last_report: LandingReport | None = None
         self._seen: dict[str, int] = {}
         self.detector.reset()
+        if getattr(self, "prognostics", None) is not None:
+            self.prognostics.reset(self.gamma / self.gamma_f)
 
     @property
     def rul(self) -> float:
@@ -312,7 +334,8 @@ class HUMSPipeline:
             self.last_report = rep
             return rep
         dt = trace.dt
-        self.gamma += float(archard_increment(trace.p_meas, trace.omega_meas, self.model.brake.effective_radius, dt))
+        d_gamma = float(archard_increment(trace.p_meas, trace.omega_meas, self.model.brake.effective_radius, dt))
+        self.gamma += d_gamma
         self.c_e += est.energy
         self.landings += 1
         self._seen[trace.fingerprint()] = self.landings
@@ -337,6 +360,7 @@ class HUMSPipeline:
             expected,
             tested,
         )
+        rep = self._with_health(rep, d_gamma, mu if tested else None)
         self.last_report = rep
         return rep
 
@@ -345,7 +369,8 @@ class HUMSPipeline:
         gamma, energy = getattr(self.sensor_validator, "nominal_landing_", {}).get(
             cfg.name, (self.nominal_gamma, self.nominal_energy)
         )
-        self.gamma += gamma * self.gamma_f / default_gamma_f()
+        d_gamma = gamma * self.gamma_f / default_gamma_f()
+        self.gamma += d_gamma
         self.c_e += energy
         self.landings += 1
         self._seen[trace.fingerprint()] = self.landings
@@ -354,8 +379,34 @@ class HUMSPipeline:
             self.landings, self.rul, self.gamma, energy, nan, self.c_e, nan, -1, False,
             int(self.detector.window_), nan, False, True, "", True, tuple(check.suspected), tuple(check.reasons),
         )  # fmt: skip
+        rep = self._with_health(rep, d_gamma, None)
         self.last_report = rep
         return rep
+
+    def _with_health(self, rep: LandingReport, d_gamma: float, mu: float | None) -> LandingReport:
+        """The report with the health-state estimator's RUL (and the Archard one kept)."""
+        from dataclasses import replace
+
+        if self.prognostics is None:
+            return replace(rep, rul_archard=rep.rul, rul_low=rep.rul, rul_high=rep.rul)
+        h = self.prognostics.update(d_gamma / self.gamma_f, mu, rep.flag)
+        if not h.filtering:  # no brake flag yet: Archard's RUL itself (not a re-summed copy)
+            n = h.rul_landings
+            return replace(
+                rep, rul_archard=rep.rul, rul_low=rep.rul, rul_high=rep.rul, rul_landings=n, rul_landings_low=n,
+                rul_landings_high=n,
+            )  # fmt: skip
+        return replace(
+            rep,
+            rul=h.rul,
+            rul_archard=rep.rul,
+            rul_low=h.rul_low,
+            rul_high=h.rul_high,
+            wear_rate=h.wear_rate,
+            rul_landings=h.rul_landings,
+            rul_landings_low=h.rul_landings_low,
+            rul_landings_high=h.rul_landings_high,
+        )
 
     def _problem(self, trace: SensorTrace, landing: int | None) -> tuple[str | None, bool]:
         """(what is wrong with the trace or None, whether a skipped landing still counts as flown)."""

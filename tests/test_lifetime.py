@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from train.lifetime import DEFAULT_SEED, main, markdown_table, monte_carlo, run_lifetime_with_hums
@@ -40,9 +41,13 @@ def test_faulty_default_seed_meets_paper_targets(faulty):
     assert all(f > 50 for f in r["flags"])
     assert r["missed_after_first_flag"] == 0
     assert r["flags"] == list(range(r["first_flag"], r["life_landings"] + 1)) or r["tested"][-1] is False
-    # the fault's extra wear is invisible to Archard on the measured signals: the estimate diverges
-    # (measured 1.6e-5 before the onset, 0.438 at the end)
-    assert r["rul_err_max_before_onset"] < 1e-4 and 0.35 < r["rul_err_max"] < 0.5
+    # the fault's extra wear is invisible to Archard on the measured signals: its estimate diverges
+    # (measured 1.6e-5 before the onset, 0.438 at the end); the health-state estimator, started at
+    # the first flag, follows the true wear (monitor.prognostics)
+    arch = np.abs(np.asarray(r["rul_archard"]) - np.asarray(r["rul_true"]))
+    assert r["rul_err_max_before_onset"] < 1e-4 and 0.35 < arch.max() < 0.5
+    assert r["rul_err_max"] < 0.05 and r["rul_err_max_after_detection"] < 0.05
+    assert r["rul_interval_coverage"] >= 0.9
 
 
 def test_cli_writes_json_csv_png(tmp_path):

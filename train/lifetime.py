@@ -166,6 +166,14 @@ _SUMMARY_KEYS = (
     "tires_used",
     "lock_events",
     "elapsed_s",
+    "faults",
+    "fault_names",
+    "sensor_fault_landings",
+    "rul_err_max_after_detection",
+    "rul_interval_coverage",
+    "alpha_lambda",
+    "prognostic_horizon",
+    "mean_relative_error",
 )
 
 

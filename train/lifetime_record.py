@@ -24,6 +24,15 @@ RECORD_KEYS = (
     "tire_wear",
     "tire_wear_cumulative",
     "lock_event",
+    "rul_archard",
+    "rul_low",
+    "rul_high",
+    "wear_rate",
+    "rul_landings",
+    "rul_landings_low",
+    "rul_landings_high",
+    "sensor_fault",
+    "suspected",
 )
 """Per-landing lists of a lifetime record (index i = landing i + 1)."""
 
@@ -48,6 +57,18 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     rec["tire_wear"].append(summary["tire_wear"])
     rec["tire_wear_cumulative"].append(summary["tire_wear_cumulative"])
     rec["lock_event"].append(bool(summary["lock_event"]))
+    for k in (
+        "rul_archard",
+        "rul_low",
+        "rul_high",
+        "wear_rate",
+        "rul_landings",
+        "rul_landings_low",
+        "rul_landings_high",
+    ):
+        rec[k].append(hums.get(k, hums["rul"] if k.startswith("rul") and "landings" not in k else float("nan")))
+    rec["sensor_fault"].append(bool(hums.get("sensor_fault", False)))
+    rec["suspected"].append(",".join(hums.get("suspected", [])))
 
 
 def fault_onset(profile: str, faults) -> int | None:
@@ -106,6 +127,7 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
         "mu_b_err_max": float(np.max(np.abs(me[ok] - mt[ok]))) if ok.any() else float("nan"),
         "mu_b_err_rms": float(np.sqrt(np.mean((me[ok] - mt[ok]) ** 2))) if ok.any() else float("nan"),
     }
+    m.update(prognostics_summary(r))
     z = np.array([np.nan if v is None else v for v in r["z"]], float)
     healthy = z[: min(onset, n)] if onset is not None else z
     m["max_abs_z_healthy"] = float(np.nanmax(np.abs(healthy))) if np.isfinite(healthy).any() else float("nan")
@@ -115,3 +137,34 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
         after = z[first:] if first is not None else z[:0]
         m["min_abs_z_after_first_flag"] = float(np.nanmin(np.abs(after))) if np.isfinite(after).any() else None
     return m
+
+
+def prognostics_summary(r: dict[str, Any]) -> dict[str, Any]:
+    """The health-state estimator's record over a life: the RUL error from 10 landings after the
+    first brake flag to the end of life, the 90 % interval's coverage of the true RUL from the
+    first flag on, alpha-lambda accuracy (alpha = 0.2) and prognostic horizon of the RUL in
+    landings from the first flag, and the sensor-fault landings (None where undefined)."""
+    from monitor.prognostics import prognostics_metrics
+
+    n = r["life_landings"]
+    first = r["first_flag"]
+    out: dict[str, Any] = {
+        "sensor_fault_landings": [i + 1 for i, f in enumerate(r.get("sensor_fault", [])) if f],
+        "rul_err_max_after_detection": None,
+        "rul_interval_coverage": None,
+        "alpha_lambda": None,
+        "prognostic_horizon": None,
+    }
+    if first is None or not n or "rul_low" not in r or len(r["rul_low"]) != n:
+        return out
+    rt, re_ = np.asarray(r["rul_true"], float), np.asarray(r["rul_est"], float)
+    lo, hi = np.asarray(r["rul_low"], float), np.asarray(r["rul_high"], float)
+    k = first - 1
+    if k + 9 < n:
+        out["rul_err_max_after_detection"] = float(np.max(np.abs(re_[k + 9 :] - rt[k + 9 :])))
+    out["rul_interval_coverage"] = float(np.mean((lo[k:] <= rt[k:] + 1e-12) & (rt[k:] <= hi[k:] + 1e-12)))
+    worn = bool(rt[-1] <= 0.0)
+    if worn:  # the true RUL in landings is known only for a life flown to its end
+        true_l = n - np.arange(1, n + 1, dtype=float)
+        out.update(prognostics_metrics(np.asarray(r["rul_landings"], float), true_l, k, alpha=0.2))
+    return out

@@ -1,0 +1,54 @@
+"""Fit the health-state estimator's calibration: ``python -m train.prognostics_fit`` (``--check``).
+
+Healthy PID lives (nominal profile) and run-to-failure lives of the paper's faulty brake
+(accelerated wear) of the seeds :data:`FIT_SEEDS`, disjoint from every evaluation seed, are flown
+with the HUMS (Archard RUL, no health estimator); :meth:`monitor.prognostics.HealthEstimator.fit`
+learns the observer-vs-law calibration from the first and the flagged brakes' wear-rate prior from
+the second; the result goes to ``monitor/data/prognostics.json``, which the pipeline loads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from importlib import resources
+from pathlib import Path
+
+FIT_SEEDS = range(1000, 1012)
+
+
+def fit_records(seeds=FIT_SEEDS) -> tuple[list[dict], list[dict]]:
+    from monitor import HUMSPipeline
+
+    from .lifetime import run_lifetime_with_hums
+
+    healthy = [run_lifetime_with_hums("nominal", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
+    faulty = [run_lifetime_with_hums("faulty", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
+    return healthy, faulty
+
+
+def main(argv: list[str] | None = None) -> int:
+    from monitor.prognostics import HealthEstimator
+
+    ap = argparse.ArgumentParser(prog="python -m train.prognostics_fit", description=__doc__)
+    ap.add_argument("--check", action="store_true", help="exit 1 unless the shipped calibration is reproduced")
+    ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
+    args = ap.parse_args(argv)
+    healthy, faulty = fit_records()
+    est = HealthEstimator().fit(healthy, faulty)
+    doc = {**est.to_dict(), "fit_seeds": [FIT_SEEDS.start, FIT_SEEDS.stop]}
+    path = args.out or Path(str(resources.files("monitor").joinpath("data/prognostics.json")))
+    text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
+    if args.check:
+        same = path.is_file() and json.loads(path.read_text()) == json.loads(text)
+        print("prognostics calibration reproduced" if same else f"{path} differs from a fresh fit")
+        return 0 if same else 1
+    from brake_env.files import atomic_write_text
+
+    atomic_write_text(path, text)
+    print(f"{path}: {doc['params']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
