@@ -56,7 +56,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numba as nb
 import numpy as np
 
 from brake_env import kernels as K
@@ -107,18 +106,14 @@ SIGNED = ("slip_touchdown", "slip_released")
 """Statistics with a sign: > 0 suspects v_ref first (it reads high), < 0 the wheel speed."""
 
 
-@nb.njit(cache=True)
-def _median5_residual(x):
-    """x minus the median of its 5-sample neighbourhood (the ends: 0)."""
-    n = x.shape[0]
-    out = np.zeros(n)
-    w = np.empty(5)
-    for i in range(2, n - 2):
-        for j in range(5):
-            w[j] = x[i - 2 + j]
-        w.sort()
-        out[i] = x[i] - w[2]
-    return out
+def _median5_residual(x: np.ndarray) -> np.ndarray:
+    """x minus the median of its 5-sample neighbourhood (the 2 samples at each end: 0)."""
+    from scipy.ndimage import median_filter
+
+    r = x - median_filter(x, size=5, mode="nearest")
+    r[:2] = 0.0
+    r[-2:] = 0.0
+    return r
 
 
 def _config_params(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
@@ -206,10 +201,9 @@ def sensor_statistics(
     off = cols["pressure"] < guard
     if p_model is not None:
         off &= p_model < guard
-    run = np.zeros(n, int)
-    for i in range(n):
-        run[i] = run[i - 1] + 1 if off[i] and i > 0 else int(off[i])
-    m = (run > RELAX) & (cols["speed"] > 5.0)
+    # more than RELAX released samples in a row up to and including sample i
+    run = np.convolve(off.astype(float), np.ones(RELAX + 1))[:n] >= RELAX + 1 - 1e-9
+    m = run & (cols["speed"] > 5.0)
     out["slip_released"] = float(np.mean(slip[m])) if m.sum() >= 3 else float("nan")  # (slip, not z: long runs)
     fast = cols["speed"] > 5.0
     out["slip_negative"] = float(np.sum(slip[fast] < -6.0 * sig_slip[fast]))  # a braked wheel never drives

@@ -33,7 +33,13 @@ DEFAULT_SEED = 0
 
 
 def run_lifetime_with_hums(
-    profile: str, seed: int, progress: bool = False, detector_params=None, pipeline=None, faults=None
+    profile: str,
+    seed: int,
+    progress: bool = False,
+    detector_params=None,
+    pipeline=None,
+    faults=None,
+    max_landings: int | None = None,
 ) -> dict[str, Any]:
     """One brake life of ``profile`` with seed ``seed`` and the HUMS pipeline; returns the JSON record.
 
@@ -43,7 +49,8 @@ def run_lifetime_with_hums(
     ``component``, ``flag``, ``tested`` (the pair entered the anomaly window), ``scenario``.
     The mu_b error statistics use the tested landings only. ``faults``: a :mod:`brake_env.faults`
     spec acting on the brake's wheel (``faults``/``fault_names`` in the record; ``onset_landing``
-    the landing before the earliest fault's onset).
+    the landing before the earliest fault's onset). ``max_landings``: stop there (the record then
+    covers those landings only; ``worn_out`` says whether the life ended).
     """
     from baselines.fastpath import T_PM, T_TB
     from baselines.lifetime import iter_lifetime
@@ -68,7 +75,11 @@ def run_lifetime_with_hums(
 
         bar = tqdm(total=303 if profile == "nominal" else 154, desc=f"{profile} seed {seed}", unit="landing")
     t0 = time.perf_counter()
-    for summ, res in iter_lifetime(profile, seed, record=True, faults=fs):
+    worn = True
+    for k, (summ, res) in enumerate(iter_lifetime(profile, seed, record=True, faults=fs)):
+        if max_landings is not None and k >= max_landings:
+            worn = False
+            break
         rep = pipe.process(res, get_scenario(summ["scenario"]))  # (with the commanded current)
         mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
         append_landing(rec, summ, rep.to_dict(), mu_true)
@@ -77,7 +88,7 @@ def run_lifetime_with_hums(
     if bar is not None:
         bar.close()
     out = finish_record(rec, profile, seed, fault_onset(profile, fs), pipe.detector, t0)
-    out["faults"], out["fault_names"] = fs.spec, fs.names()
+    out["faults"], out["fault_names"], out["worn_out"] = fs.spec, fs.names(), worn
     return out
 
 

@@ -2,7 +2,7 @@
 # at life fraction ~U[0, 0.9] is installed every 5 landings. The control arm of ppo_direct_health.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: true
   env_wrapper:

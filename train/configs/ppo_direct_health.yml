@@ -3,7 +3,7 @@
 # future work: the monitor feeding the anti-skid). Same brakes, steps and hyperparameters.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: true
   env_wrapper:
