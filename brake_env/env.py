@@ -133,7 +133,9 @@ class AircraftBrakeEnv(gym.Env):
       `"brake_state"` (a `BrakeState`, its dict, or a path to its JSON file),
       `"wear_fraction"` (w in [0, 1): install a brake w of the way through a nominal life,
       `BrakeState.at_wear_fraction`: gamma = w gamma_f, so mu_b follows its trend, with the
-      landings, energy and tire of an average nominal history). Unknown keys, or both
+      landings, energy and tire of an average nominal history), `"faults"` (a
+      `brake_env.faults` spec acting on this wheel from now on, None to clear; a
+      `brake_state` that records faults brings them). Unknown keys, or both
       `brake_state` and `wear_fraction`, raise `ValueError`.
 
     ## Episode End
@@ -147,7 +149,8 @@ class AircraftBrakeEnv(gym.Env):
     * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
 
     `info` at a reset holds `"scenario"`, `"landing_number"` (1-based index of the
-    landing on this brake) and `"brake_replaced"`.
+    landing on this brake) and `"brake_replaced"` (and `"faults"`, the faults acting on
+    this landing, when any are installed).
     `info` on the last step holds `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
     energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates),
@@ -181,9 +184,15 @@ class AircraftBrakeEnv(gym.Env):
     * `render_every`: draw a new frame every this many control steps (default 5; the frames in
       between repeat the last one, which keeps a video of a landing to a few seconds of work).
     * `true_state_info`: put the true state into every step's `info`.
+    * `faults`: faults of the sensors, actuator, brake or runway (`brake_env.faults`: a name
+      spec such as `"pressure_bias:bias=1e5,onset_landing=41,end_landing=50"`, a list of
+      dicts, a `FaultSet`, or `"@file.json"`); each acts on its landings, recorded in
+      `info["landing"]["faults"]` and the brake state. Default: none.
 
     ## Version History
 
+    * Since 0.3 (both versions): `faults` (the fault library); without faults every
+      trajectory is unchanged. Brake-state version 4 records them.
     * v1: the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
       landings per tire, persisted in brake-state version 3, lock events counted); the reward
       above (time 40 s, brake wear 0.2, tire wear 0.05, lock 4) in which skidding does not

@@ -33,6 +33,13 @@ def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     assert doc["pid_aggregate"]["stop_rate"]["iqm"] == 1.0
     assert 0.0 <= doc["probability_of_improvement_over_pid"]["return"]["p"] <= 1.0
     assert [r["family"] for r in doc["families"]][0] == "dry_asphalt" and len(doc["lifetimes"]) == 2
+    assert set(doc["by_wear"]) == {"0.0"} and "stopping_distance_m_vs_pid" in doc["by_wear"]["0.0"]
+    assert set(doc["seeds_all_stopped_no_lock"]) <= {0, 1} and doc["wall_s_total"] >= doc["wall_s"]
+    from train.benchmark_table import main as table_main
+
+    capsys.readouterr()
+    assert table_main([str(out), "--by-wear"]) == 0
+    assert "| ppo_direct | 0.0 |" in capsys.readouterr().out
     assert "IQM and mean over (seed, scenario) [95 % stratified bootstrap CI]" in printed
     assert (out / "summary.md").read_text().strip() in printed
     # a second run finds the models and the records: nothing is redone, the numbers are the same

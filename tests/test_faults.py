@@ -292,3 +292,46 @@ def test_fault_set_refuses_conflicts():
         FaultSet((make_fault("accelerated_wear"), make_fault("accelerated_wear")))
     with pytest.raises(ValueError, match="same onset_time"):
         parse_faults("pressure_loss:onset_time=1+stuck_valve:onset_time=2")
+
+
+@pytest.mark.slow
+def test_brake_faults_table_end_to_end(tmp_path, capsys):
+    from train.fault_table import main
+
+    out = tmp_path / "f"
+    assert main(["--seeds", "1", "--faults", "pressure_bias,wheel_stuck,accelerated_wear", "--out", str(out),
+                 "--no-progress", "--processes", "2"]) == 0  # fmt: skip
+    doc = json.loads((out / "faults.json").read_text())
+    rows = {r["fault"]: r for r in doc["faults"]}
+    assert set(rows) == {"nominal", "pressure_bias", "wheel_stuck", "accelerated_wear"}
+    assert rows["pressure_bias"]["detection_rate"] == 1.0 and rows["pressure_bias"]["brake_flags_in_window"] == 0
+    assert rows["pressure_bias"]["suspect_accuracy"] == 1.0 and rows["pressure_bias"]["detection_delay"] == 0
+    aw = rows["accelerated_wear"]
+    assert aw["detection_rate"] == 1.0 and aw["detection_delay"] <= 7 and aw["rul_err_after_detection"] <= 0.1
+    assert rows["nominal"]["brake_alarms_per_life"] == 0
+    assert {r["window"] for r in doc["roc"]} >= {1, 3} and all("accelerated_wear_detected_within_7" in r
+                                                              for r in doc["roc"])  # fmt: skip
+    for name in ("faults.csv", "faults.md", "roc.csv", "faults.png", "roc.png", "lives.jsonl"):
+        assert (out / name).is_file()
+    assert (out / "faults.md").read_text().strip() in capsys.readouterr().out
+    # a rerun resumes: nothing is flown again
+    mtime = (out / "lives.jsonl").stat().st_mtime_ns
+    assert main(["--seeds", "1", "--faults", "pressure_bias,wheel_stuck,accelerated_wear", "--out", str(out),
+                 "--no-progress"]) == 0  # fmt: skip
+    assert json.loads((out / "faults.json").read_text())["faults"] == doc["faults"]
+    assert (out / "lives.jsonl").stat().st_mtime_ns == mtime
+    with pytest.raises(SystemExit):
+        main(["--faults", "no_such", "--out", str(out)])
+
+
+def test_vector_env_takes_a_fault_per_sub_env():
+    import gymnasium as gym
+
+    from brake_env import ENV_ID
+
+    venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", scenario=SC,
+                        faults=["pressure_bias:bias=2e5", None, "runway_patches:patches=20/ice"])  # fmt: skip
+    _, info = venv.reset(seed=[1, 1, 1])
+    assert list(info["faults"][:1]) == [["pressure_bias"]] and not info["_faults"][1] and info["_faults"][2]
+    with pytest.raises(ValueError, match="num_envs"):
+        gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", faults=["mu_step"])

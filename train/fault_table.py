@@ -284,10 +284,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/faults"), help="output folder")
     cli.add_processes(ap)
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--show", type=Path, default=None, metavar="DIR", help="print the table of a finished run in DIR")
     return cli.run(ap, _main, argv)
 
 
 def _main(args) -> int:
+    if args.show is not None:
+        from brake_env.files import read_json_file
+
+        try:
+            doc = read_json_file(args.show / "faults.json", "brake-faults results")
+            print(markdown_table(doc["faults"], COLUMNS))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise cli.UsageError(f"--show {args.show}: {exc}") from None
+        return 0
     names = list(FAULT_NAMES) if args.faults == "all" else [f.strip() for f in args.faults.split(",") if f.strip()]
     bad = [n for n in names if n not in FAULT_NAMES]
     if bad:
