@@ -12,7 +12,8 @@ Directives, an HTML comment on the line before a block or table:
   ``benchmarks/``).
 
 Python blocks run in a fresh interpreter, bash blocks in ``bash -euo pipefail``, both in a
-temporary folder (so files they write land there).
+temporary folder (so files they write land there) that links the committed ``benchmarks/`` and
+``models/``, as the repository root has them.
 """
 
 from __future__ import annotations
@@ -85,6 +86,8 @@ def _block_params():
 
 @pytest.mark.parametrize("lang, code", _block_params())
 def test_code_block_runs_as_written(lang, code, tmp_path):
+    for shipped in ("benchmarks", "models"):  # the README runs from the repository root
+        (tmp_path / shipped).symlink_to(ROOT / shipped)
     if lang == "python":
         cmd = [sys.executable, "-c", code]
     else:

@@ -1,8 +1,10 @@
 # PPO direct current on AircraftBrake-v1, trained on brakes of every age (RL Zoo format): a brake
 # at life fraction ~U[0, 0.9] is installed every 5 landings. The control arm of ppo_direct_health.
+# 1M steps per seed (the 6M of ppo_direct did not fit the reference run's budget with the HUMS in
+# the loop): compare it with ppo_direct_health, trained identically, not with ppo_direct.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: true
   env_wrapper:
