@@ -56,13 +56,22 @@ ALPHAS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2)
 WINDOWS = (1, 2, 3, 5, 8)
 
 
+def _base(name: str) -> str:
+    return name.split(":", 1)[0]
+
+
 def fault_spec(name: str) -> str:
-    """The fault's standard scenario (see the module docstring)."""
+    """The fault's standard scenario (see the module docstring); ``name`` may carry its own
+    magnitudes (``pressure_bias:bias=-5e5``), the onsets are the standard ones."""
     if name == "nominal":
         return ""
-    if fault_class(name) == "brake":
-        return name if name == "accelerated_wear" else f"{name}:onset_landing={BRAKE_ONSET}"
-    return f"{name}:onset_landing={WINDOW[0]},end_landing={WINDOW[1]}"
+    base, _, args = name.partition(":")
+    extra = f"{args}," if args else ""
+    if fault_class(base) == "brake":
+        if base == "accelerated_wear":
+            return f"{base}:{args}" if args else base
+        return f"{base}:{extra}onset_landing={BRAKE_ONSET}"
+    return f"{base}:{extra}onset_landing={WINDOW[0]},end_landing={WINDOW[1]}"
 
 
 def _life(args: tuple) -> dict[str, Any]:
@@ -70,7 +79,7 @@ def _life(args: tuple) -> dict[str, Any]:
     name, seed, window_end = args
     from .lifetime import run_lifetime_with_hums
 
-    cls = "nominal" if name == "nominal" else fault_class(name)
+    cls = "nominal" if name == "nominal" else fault_class(_base(name))
     short = cls in ("sensor", "actuator", "runway")
     r = run_lifetime_with_hums("nominal", seed, faults=fault_spec(name), max_landings=window_end if short else None)
     n = len(r["flag"])
@@ -104,7 +113,7 @@ def _life(args: tuple) -> dict[str, Any]:
     out["detected"] = bool(hit)
     out["delay"] = (hit[0] - (onset - 1)) if hit else None
     if cls in ("sensor", "actuator"):
-        target = name.split("_")[0] if cls == "sensor" else "pressure"
+        target = _base(name).split("_")[0] if cls == "sensor" else "pressure"
         out["right_suspect"] = int(sum(1 for k in inside if sensor[k] and sus[k] == target))
     if name == "nominal" or cls == "brake":  # the pairs for the detector replay
         out["pairs"] = [[c, m] for c, m, t in zip(r["c_e_est"], r["mu_b_est"], r["tested"], strict=True) if t]
@@ -127,6 +136,7 @@ def _aggregate(name: str, lives: list[dict[str, Any]]) -> dict[str, Any]:
         "class": cls,
         "lives": k,
         "detection_rate": (sum(x["detected"] for x in lives) / k) if want else None,
+        "detected_within_7": (sum(x["delay"] is not None and x["delay"] <= 6 for x in lives) / k) if want else None,
         "detection_delay": float(np.mean(delays)) if delays else None,
         "detection_delay_max": int(max(delays)) if delays else None,
         "false_alarm_rate": sum(x["false_alarms_before_onset"] for x in lives) / before if before else None,
@@ -224,6 +234,7 @@ COLUMNS = [
     ("fault", "fault", ""),
     ("class", "class", ""),
     ("detection_rate", "detected", ".2f"),
+    ("detected_within_7", "within 7 landings", ".2f"),
     ("detection_delay", "delay [landings]", ".2f"),
     ("false_alarm_rate", "false alarms / landing before onset", ".4f"),
     ("classification_accuracy", "sensor-vs-brake accuracy", ".3f"),
@@ -279,7 +290,16 @@ def plot(doc: dict, out: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-faults", __doc__)
     ap.add_argument("--seeds", type=cli.positive_int, default=50, help="lives per fault (seeds 0..K-1; default 50)")
-    ap.add_argument("--faults", default="all", help="comma-separated fault names (default: every fault)")
+    ap.add_argument(
+        "--faults", default="all", help="comma-separated fault names (default: every fault, unless --fault is given)"
+    )
+    ap.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME:key=value,...",
+        help="a fault with its own magnitudes, in the standard scenario (repeatable), e.g. pressure_bias:bias=-5e5",
+    )
     ap.add_argument("--window-end", type=cli.positive_int, default=80, help="last landing of the short lives")
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/faults"), help="output folder")
     cli.add_processes(ap)
@@ -299,7 +319,17 @@ def _main(args) -> int:
             raise cli.UsageError(f"--show {args.show}: {exc}") from None
         return 0
     names = list(FAULT_NAMES) if args.faults == "all" else [f.strip() for f in args.faults.split(",") if f.strip()]
-    bad = [n for n in names if n not in FAULT_NAMES]
+    if args.fault and args.faults == "all":
+        names = []
+    for spec in args.fault:
+        try:
+            from brake_env.faults import parse_faults
+
+            parse_faults(fault_spec(spec))
+        except ValueError as exc:
+            raise cli.UsageError(f"--fault {spec}: {exc}") from None
+        names.append(spec)
+    bad = [n for n in names if _base(n) not in FAULT_NAMES]
     if bad:
         raise cli.UsageError(f"unknown fault(s) {bad}; expected some of {', '.join(FAULT_NAMES)}")
     if args.window_end < WINDOW[1] + 1:
