@@ -13,8 +13,8 @@ statistic              what it measures                                         
 ``pressure_rms``       RMS of P_meas - P_model over the pressure noise std          pressure
 ``{s}_repeats``        samples equal to the one before (a healthy noisy sensor     s
                        never repeats a float64): stuck sensors, dropouts
-``{s}_spikes``         samples further than ``SPIKE_SIGMA`` noise stds from the     s
-                       median of their 5 neighbours
+``{s}_spikes``         the rate of samples (over at least ``SPIKE_SPAN``) further  s
+                       than ``SPIKE_SIGMA`` noise stds from their 5-sample median
 ``{s}_noise``          robust std of the second difference over sqrt(6) noise      s
                        stds (1 for white noise; a linear trend cancels)
 =====================  ==========================================================  =========
@@ -88,7 +88,7 @@ FLOORS = {
     "slip_released": 0.02,
     "slip_negative": 1.0,
     **{f"{s}_repeats": 1.0 for s in SENSOR_NAMES},
-    **{f"{s}_spikes": 1.0 for s in SENSOR_NAMES},
+    **{f"{s}_spikes": 0.002 for s in SENSOR_NAMES},
     **{f"{s}_noise": 1.5 for s in SENSOR_NAMES},
     "speed_jump": 1.0,
     "wheel_jump": 1.0,
@@ -96,6 +96,8 @@ FLOORS = {
 """Smallest threshold of each statistic (what a healthy landing can never plausibly reach)."""
 SPIKE_SIGMA = 8.0
 """A sample further than this many noise stds from its neighbours' median is a spike."""
+SPIKE_SPAN = 500
+"""Spike rates are counted over at least this many samples (a short landing's one spike is no rate)."""
 TOUCHDOWN_SAMPLES = 4
 """Samples at touchdown before the brake pressure can rise (transport delay and lag)."""
 RELAX = 5
@@ -170,11 +172,12 @@ def sensor_statistics(
         if s == "wheel":  # on the innovation: spikes off its running median, its robust std
             if innov is None:
                 continue
-            out["wheel_spikes"] = float(np.sum(np.abs(_median5_residual(innov)) > SPIKE_SIGMA * sig[s]))
+            hits = np.sum(np.abs(_median5_residual(innov)) > SPIKE_SIGMA * sig[s])
+            out["wheel_spikes"] = float(hits / max(innov.size, SPIKE_SPAN))
             out["wheel_noise"] = float(1.4826 * np.median(np.abs(innov - np.median(innov))) / sig[s])
             continue
         r = _median5_residual(x)
-        out[f"{s}_spikes"] = float(np.sum(np.abs(r) > SPIKE_SIGMA * sig[s]))
+        out[f"{s}_spikes"] = float(np.sum(np.abs(r) > SPIKE_SIGMA * sig[s]) / max(n, SPIKE_SPAN))
         d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]  # white noise: std sqrt(6) sigma; a linear trend: 0
         out[f"{s}_noise"] = float(1.4826 * np.median(np.abs(d2)) / (np.sqrt(6.0) * sig[s])) if d2.size else float("nan")
     # jumps beyond the physics (monitor.trace_checks' bounds), in units of those bounds

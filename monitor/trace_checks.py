@@ -66,7 +66,7 @@ def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, m
         )
     p_max = model.actuator.max_pressure
     peak = float(np.abs(p).max())
-    if 0.0 < peak < PRESSURE_UNIT_FLOOR:
+    if 0.0 < peak < PRESSURE_UNIT_FLOOR and float(np.ptp(p)) > 0.0:  # (a constant channel: a stuck sensor)
         return (
             f"|p_meas| never exceeds {peak:.3g}: the brake pressure must be in Pa (bar, psi or MPa given?); "
             "the pressure sensor's noise alone is larger in pascals"

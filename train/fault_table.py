@@ -81,9 +81,14 @@ def _life(args: tuple) -> dict[str, Any]:
 
     cls = "nominal" if name == "nominal" else fault_class(_base(name))
     short = cls in ("sensor", "actuator", "runway")
-    r = run_lifetime_with_hums("nominal", seed, faults=fault_spec(name), max_landings=window_end if short else None)
+    from monitor import HUMSPipeline
+
+    pipe = HUMSPipeline(on_invalid="skip")  # a trace the monitor cannot use is counted, not fatal
+    r = run_lifetime_with_hums(
+        "nominal", seed, faults=fault_spec(name), max_landings=window_end if short else None, pipeline=pipe
+    )
     n = len(r["flag"])
-    onset = WINDOW[0] if short else BRAKE_ONSET
+    onset = WINDOW[0] if short else BRAKE_ONSET if cls == "brake" else n + 1  # nominal: every landing is "before"
     end = WINDOW[1] if short else n
     brake = [bool(f) for f in r["flag"]]
     sensor = [bool(f) for f in r["sensor_fault"]]
@@ -103,6 +108,7 @@ def _life(args: tuple) -> dict[str, Any]:
         "brake_flags_after_onset": int(sum(brake[onset - 1 :])),
         "sensor_flags_after_onset": int(sum(sensor[onset - 1 :])),
         "right_suspect": 0,
+        "invalid_landings": int(sum(1 for v in r.get("valid", []) if not v)),
         "rul_err_max": float(r["rul_err_max"]),
         "rul_err_after_detection": r.get("rul_err_max_after_detection"),
         "rul_coverage": r.get("rul_interval_coverage"),

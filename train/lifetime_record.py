@@ -33,6 +33,7 @@ RECORD_KEYS = (
     "rul_landings_high",
     "sensor_fault",
     "suspected",
+    "valid",
 )
 """Per-landing lists of a lifetime record (index i = landing i + 1)."""
 
@@ -68,6 +69,7 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     ):
         rec[k].append(hums.get(k, hums["rul"] if k.startswith("rul") and "landings" not in k else float("nan")))
     rec["sensor_fault"].append(bool(hums.get("sensor_fault", False)))
+    rec["valid"].append(bool(hums.get("valid", True)))
     rec["suspected"].append(",".join(hums.get("suspected", [])))
 
 
