@@ -317,8 +317,11 @@ class SensorValidator:
             if np.isfinite(x) and abs(x) > self.thresholds_[name]:
                 reasons.append(f"{name}={x:.3g}>{self.thresholds_[name]:.3g}")
                 sus = SUSPECTS[name] if not (name in SIGNED and x < 0) else SUSPECTS[name][::-1]
+                # a sensor's own statistics name it; the slip consistency checks only say "v_ref or omega"
+                # (a faulty sensor upsets the closed loop and the other's slip): they rank after them
+                weight = 1.0 if len(SUSPECTS[name]) == 1 else 1e-6
                 for rank, s in enumerate(sus):  # the first suspect of a statistic gets its evidence
-                    votes[s] = max(votes.get(s, 0.0), abs(x) / self.thresholds_[name] / (1 + rank))
+                    votes[s] = max(votes.get(s, 0.0), weight * abs(x) / self.thresholds_[name] / (1 + rank))
         suspected = tuple(sorted(votes, key=lambda s: -votes[s]))
         return SensorCheck(bool(reasons), suspected, tuple(reasons), st)
 
