@@ -102,6 +102,34 @@ def _evaluate_batched(pol, scs, seed: int, profile: str, wear: float, split) -> 
     return records  # type: ignore[return-value]
 
 
+def _evaluate_lockstep(pol, scs, seed: int, profile: str, wear: float, split) -> list[dict[str, Any]]:
+    """One single env per scenario (the policy's env: action-mode wrappers, the HUMS), stepped in
+    lockstep so that the model predicts for all of them in one call; each env is exactly the one
+    the sequential loop would reset with ``seed`` on that scenario."""
+    gamma_f = float(calibration()["gamma_f"])
+    envs = [pol.make_env() for _ in scs]
+    obs = []
+    for e, sc in zip(envs, scs, strict=True):
+        o, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(wear) or {})})
+        obs.append(o)
+    live = list(range(len(scs)))
+    records: list[dict[str, Any] | None] = [None] * len(scs)
+    start = np.ones(len(scs), dtype=bool)
+    o = np.stack(obs)
+    while live:
+        act = pol.act_batch(o, start)
+        start = np.zeros(len(scs), dtype=bool)
+        for i in list(live):
+            o_i, _, te, tr, info = envs[i].step(act[i])
+            o[i] = o_i
+            if te or tr:
+                records[i] = _record(scs[i], info["landing"], gamma_f, wear, _held(split, scs[i]))
+                live.remove(i)
+    for e in envs:
+        e.close()
+    return records  # type: ignore[return-value]
+
+
 def _row(d: dict[str, Any], i: int) -> dict[str, Any]:
     """Sub-env i's entry of a vector env's info dict (nested dicts included, ``_key`` masks dropped)."""
     return {k: _row(v, i) if isinstance(v, dict) else v[i] for k, v in d.items() if not k.startswith("_")}
@@ -168,6 +196,10 @@ def evaluate(
     if pol.act_batch is not None and pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs"):
         for w in wear:
             records += _evaluate_batched(pol, scs, seed, profile, w, sp)
+        return records, _summary(records, wear)
+    if pol.act_batch is not None:  # single envs (wrappers, the monitor) in lockstep: one predict for all
+        for w in wear:
+            records += _evaluate_lockstep(pol, scs, seed, profile, w, sp)
         return records, _summary(records, wear)
     e = pol.make_env()
     gamma_f = float(calibration()["gamma_f"])
