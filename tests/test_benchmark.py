@@ -189,7 +189,7 @@ def test_committed_reference_results_are_consistent():
     from train.evaluate import evaluate
 
     root = Path(__file__).resolve().parents[1] / "benchmarks"
-    for name in ("pid", "pid-adaptive", "ppo_slip", "ppo_direct"):
+    for name in ("pid", "pid-adaptive", "ppo_slip", "ppo_residual", "ppo_direct"):
         doc = json.loads((root / name / "benchmark.json").read_text())
         assert doc["seeds"] == [0, 1, 2, 3, 4] and doc["episodes"] == 2 and doc["wear"] == [0.0, 0.5, 0.9]
         assert len(doc["lifetimes"]) == 5 and all(x["landings"] == x["life_landings"] > 250 for x in doc["lifetimes"])
