@@ -114,6 +114,28 @@ def add_processes(ap: argparse.ArgumentParser, default: int | None = None) -> No
     )
 
 
+def add_backend(ap: argparse.ArgumentParser) -> None:
+    """``--backend local|ray`` and ``--address`` (where a run's independent tasks go; ``train.backends``)."""
+    ap.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local processes, or Ray tasks on a cluster (pip install 'aircraft-brake-gym[ray]')",
+    )
+    ap.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster (auto, HOST:6379 from a node, ray://HOST:10001 from outside; "
+        "default: a local Ray instance of --processes CPUs)",
+    )
+
+
+def check_backend_args(args) -> None:
+    """``UsageError`` for ``--address`` without ``--backend ray``."""
+    if getattr(args, "address", None) is not None and args.backend != "ray":
+        raise UsageError("--address needs --backend ray")
+
+
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, Any]]) -> str:
     """The one markdown table writer of the kit: ``columns`` are (key, header, format), the format a
     format spec (``".1f"``), a function of the value, or ``""`` (``str``); None prints empty, bools yes/no."""

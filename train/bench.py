@@ -405,7 +405,55 @@ def bench_fastpath(quick: bool) -> list[Figure]:
     return out
 
 
-# ---- 5. import and JIT -----------------------------------------------------------------------
+# ---- 5. Ray backend ----------------------------------------------------------------------------
+def bench_ray(quick: bool) -> list[Figure]:
+    """N nominal brake lives with the HUMS (the Monte Carlo's task) on the local backend (fork
+    processes) and on Ray tasks (a local Ray instance of as many CPUs, started before the clock)."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        print("[ray: skipped, Ray not installed (pip install 'aircraft-brake-gym[ray]')]", file=sys.stderr)
+        return []
+    import os
+
+    from monitor import DetectorParams
+    from train.backends import imap_unordered, ray_init
+    from train.lifetime import _mc_task
+
+    n = 4 if quick else 200
+    cpus = os.cpu_count() or 1
+    tasks = [("nominal", "nominal", "", s, DetectorParams()) for s in range(n)]
+    t0 = time.perf_counter()
+    ray_init(None, cpus)
+    t_start = time.perf_counter() - t0
+    list(imap_unordered(_mc_task, tasks[:cpus], "ray"))  # warm the workers (imports, JIT caches)
+    t0 = time.perf_counter()
+    local = list(imap_unordered(_mc_task, tasks, "local", processes=cpus))
+    t_local = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    remote = list(imap_unordered(_mc_task, tasks, "ray"))
+    t_ray = time.perf_counter() - t0
+    ray.shutdown()
+
+    def strip(lives):
+        return sorted(({k: v for k, v in x.items() if k != "elapsed_s"} for x in lives), key=lambda x: x["seed"])
+
+    same = strip(local) == strip(remote)
+    return [
+        Figure(
+            f"{n} nominal lives with HUMS, Ray tasks (local instance, {cpus} CPUs)",
+            n / t_ray,
+            "lives/s",
+            f"same lives, local backend ({cpus} fork processes)",
+            n / t_local,
+            t_ray / t_local,
+            f"ratio = Ray wall / local wall (overhead {100 * (t_ray / t_local - 1):+.0f} %); "
+            f"{'identical lives' if same else 'LIVES DIFFER'}; Ray start {t_start:.1f} s not counted",
+        )
+    ]
+
+
+# ---- 6. import and JIT -----------------------------------------------------------------------
 _IMPORT_PROBE = r"""
 import json, sys, time
 t0 = time.perf_counter()
@@ -584,6 +632,7 @@ SECTIONS = {
     "ppo": bench_ppo,
     "fastpath": bench_fastpath,
     "import": bench_import,
+    "ray": bench_ray,
 }
 
 

@@ -51,6 +51,7 @@ from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
 from .common import markdown_table, read_model_meta, write_csv
+from .train_agent import train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
 EVAL_SEED_BASE = 100_000
@@ -73,33 +74,6 @@ RELATIVE = ("stopping_distance_m", "stopping_time_s", "brake_life_used_pct", "ti
 def eval_seeds(seed: int, episodes: int) -> list[int]:
     """The evaluation seeds of training (or classical) seed ``seed``."""
     return [EVAL_SEED_BASE + 100 * seed + e for e in range(episodes)]
-
-
-def _train_one(cfg_path: str, seed: int, out: str, timesteps: int | None) -> str:
-    """Train one seed (in a worker process); returns the model path."""
-    from .agent_config import load_config
-    from .train_agent import train
-
-    cfg = load_config(cfg_path)
-    train(
-        cfg.algo,
-        timesteps or cfg.timesteps,
-        cfg.n_envs,
-        seed,
-        Path(out),
-        cfg.action_mode,
-        None,
-        progress=False,
-        gamma=float(cfg.hyperparams.get("gamma", 0.99)),
-        normalize=cfg.normalize,
-        checkpoint_every=0,
-        env=cfg.env,
-        history=cfg.history,
-        hyperparams={k: v for k, v in cfg.hyperparams.items() if k != "gamma"},
-        health_obs=cfg.health_obs,
-        brake_age=cfg.brake_age,
-    )
-    return str(Path(out) / "model.zip")
 
 
 def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
@@ -131,8 +105,36 @@ def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
     return True
 
 
-def policies(agent: str, seeds: int, out: Path, workers: int, timesteps: int | None, log=print) -> dict[int, str]:
-    """The policy spec of every seed, training the learned ones that are not complete yet."""
+def _announce(tasks: list, seed_at: int, msg: str, log):
+    """The tasks, logging ``msg`` with each task's seed as it is taken (run, or sent to Ray)."""
+    for t in tasks:
+        log(msg.format(t[seed_at]))
+        yield t
+
+
+def _map(fn, items, backend: str, workers: int, address: str | None):
+    """``fn`` over ``items``: one after the other in this process (``local``), or as Ray tasks,
+    yielded as each finishes (``ray``, :mod:`train.backends`)."""
+    if backend == "local":
+        return (fn(x) for x in items)
+    from .backends import imap_unordered
+
+    return imap_unordered(fn, items, "ray", processes=workers, address=address, chunk=1)
+
+
+def policies(
+    agent: str,
+    seeds: int,
+    out: Path,
+    workers: int,
+    timesteps: int | None,
+    log=print,
+    backend: str = "local",
+    address: str | None = None,
+    storage: str | None = None,
+) -> dict[int, str]:
+    """The policy spec of every seed, training the learned ones that are not complete yet
+    (``local``: in ``workers`` processes; ``ray``: as Ray Tune trials, :func:`train.tuning.train_seeds`)."""
     if agent in CLASSICAL:
         return {s: agent for s in range(seeds)}
     from .agent_config import load_config
@@ -140,10 +142,15 @@ def policies(agent: str, seeds: int, out: Path, workers: int, timesteps: int | N
     cfg = load_config(agent)
     todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
     specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
-    if todo:
+    if todo and backend == "ray":
+        from .tuning import train_seeds
+
+        log(f"brake-benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
+        train_seeds(cfg.path, todo, out, timesteps, workers, address, storage)
+    elif todo:
         log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
         with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo)))) as pool:
-            futs = [pool.submit(_train_one, cfg.path, s, str(out / f"seed{s}"), timesteps) for s in todo]
+            futs = [pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps) for s in todo]
             for f in futs:
                 f.result()
     return specs
@@ -266,11 +273,35 @@ def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
     return rows
 
 
-def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print, out: Path | None = None) -> list[dict]:
-    """A whole nominal brake life with the HUMS for every seed's policy (appended to
-    ``out/lifetimes.jsonl`` as each finishes; a rerun of the same experiment resumes)."""
+def _life_row(task: tuple) -> dict:
+    s, spec, max_landings = task
     from .policy_lifetime import run_policy_lifetime
 
+    pol = "pid-env" if spec == "pid" else spec  # (pid-adaptive and models fly the env)
+    r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
+    return {
+        "seed": s,
+        "landings": len(r["flag"]),
+        "life_landings": r["life_landings"],
+        "tire_replacements": r["tire_replacements"],
+        "lock_events": r["lock_events"],
+        "hums_alarms": len(r["flags"]),
+        "false_alarms": r["false_alarms"],
+        "rul_err_max": r["rul_err_max"],
+    }
+
+
+def lifetime_rows(
+    specs: dict[int, str],
+    max_landings: int | None,
+    log=print,
+    out: Path | None = None,
+    backend: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+) -> list[dict]:
+    """A whole nominal brake life with the HUMS for every seed's policy (appended to
+    ``out/lifetimes.jsonl`` as each finishes; a rerun of the same experiment resumes)."""
     jl = JsonLinesLog(out / "lifetimes.jsonl") if out is not None else None
     key = json.loads(json.dumps({"policies": specs, "max_landings": max_landings}))
     done: dict[int, dict] = {}
@@ -280,29 +311,13 @@ def lifetime_rows(specs: dict[int, str], max_landings: int | None, log=print, ou
             jl.start(key)
             old = []
         done = {int(r["seed"]): r for r in old}
-    rows = []
-    for s, spec in specs.items():
-        if s in done:
-            rows.append(done[s])
-            continue
-        log(f"brake-benchmark: brake life of seed {s} with the HUMS ({max_landings or 'all'} landings)")
-        pol = "pid-env" if spec == "pid" else spec  # (pid-adaptive and models fly the env)
-        r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
-        rows.append(
-            {
-                "seed": s,
-                "landings": len(r["flag"]),
-                "life_landings": r["life_landings"],
-                "tire_replacements": r["tire_replacements"],
-                "lock_events": r["lock_events"],
-                "hums_alarms": len(r["flags"]),
-                "false_alarms": r["false_alarms"],
-                "rul_err_max": r["rul_err_max"],
-            }
-        )
+    todo = [(s, spec, max_landings) for s, spec in specs.items() if s not in done]
+    msg = "brake-benchmark: brake life of seed {} with the HUMS (" + f"{max_landings or 'all'} landings)"
+    for row in _map(_life_row, _announce(todo, 0, msg, log), backend, workers, address):
+        done[int(row["seed"])] = row
         if jl is not None:
-            jl.append(rows[-1])
-    return rows
+            jl.append(row)
+    return [done[s] for s in specs]
 
 
 def run_benchmark(
@@ -319,14 +334,28 @@ def run_benchmark(
     log=print,
     reps: int = 2000,
     pi_reps: int = 500,
+    backend: str = "local",
+    address: str | None = None,
+    storage: str | None = None,
 ) -> dict[str, Any]:
-    """The protocol of the module docstring; writes DIR's files and returns the JSON document."""
+    """The protocol of the module docstring; writes DIR's files and returns the JSON document.
+
+    ``backend="ray"``: training seeds as Ray Tune trials, evaluations and brake lives as Ray tasks on
+    the cluster at ``address`` (a local Ray instance when None); the same numbers as ``local``."""
+    from .backends import check_backend
+
+    check_backend(backend)
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    specs = policies(agent, seeds, out, workers, timesteps, log)
-    records = _evaluated(agent, specs, episodes, wear, scenarios, out, log)
-    pid_records = records if agent == "pid" else _evaluated("pid", dict.fromkeys(specs, "pid"), episodes, wear,
-                                                            scenarios, out, log, name="pid_records.jsonl")  # fmt: skip
+    where = {"backend": backend, "workers": workers, "address": address}
+    specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage)
+    records = _evaluated(agent, specs, episodes, wear, scenarios, out, log, **where)
+    pid_specs = dict.fromkeys(specs, "pid")
+    pid_records = (
+        records
+        if agent == "pid"
+        else _evaluated("pid", pid_specs, episodes, wear, scenarios, out, log, "pid_records.jsonl", **where)
+    )
     seed_list = sorted(specs)
     scs = [s for s in SCENARIO_NAMES if any(r["scenario"] == s for r in records)]
     mats = {name: score_matrix(records, seed_list, name, scs) for name in METRICS}
@@ -367,7 +396,7 @@ def run_benchmark(
         by_wear[str(w)] = agg_w
     # the acceptance count: seeds whose every test landing stopped with no lock
     clean = [p["seed"] for p in per_seed if p["stop_rate"] == 1.0 and p["lock_rate"] == 0.0]
-    life = lifetime_rows(specs, lifetime_landings, log, out) if lifetime else []
+    life = lifetime_rows(specs, lifetime_landings, log, out, **where) if lifetime else []
     wall = time.perf_counter() - t0
     before = read_json_file(out / "benchmark.json", "benchmark results") if (out / "benchmark.json").is_file() else {}
     same_run = before.get("agent") == agent and before.get("seeds") == seed_list and before.get("wear") == list(wear)
@@ -403,7 +432,24 @@ def run_benchmark(
     return doc
 
 
-def _evaluated(agent, specs, episodes, wear, scenarios, out: Path, log, name: str = "records.jsonl") -> list[dict]:
+def _eval_task(task: tuple) -> dict:
+    spec, s, episodes, wear, scenarios = task
+    return {"seed": s, "records": evaluate_seed(spec, s, episodes, wear, scenarios)}
+
+
+def _evaluated(
+    agent,
+    specs,
+    episodes,
+    wear,
+    scenarios,
+    out: Path,
+    log,
+    name: str = "records.jsonl",
+    backend: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+) -> list[dict]:
     """Evaluate every seed not yet in ``out/name`` (appended as each seed finishes) and return all."""
     jl = JsonLinesLog(out / name)
     key = {"agent": agent, "episodes": episodes, "wear": list(wear), "scenarios": scenarios, "policies": specs}
@@ -412,11 +458,9 @@ def _evaluated(agent, specs, episodes, wear, scenarios, out: Path, log, name: st
         jl.start(key)
         rows = []
     done = {int(r["seed"]) for r in rows}
-    for s, spec in specs.items():
-        if s in done:
-            continue
-        log(f"brake-benchmark: evaluating {agent} seed {s} ({episodes} episode(s) x {len(wear)} wear(s))")
-        rec = {"seed": s, "records": evaluate_seed(spec, s, episodes, wear, scenarios)}
+    todo = [(spec, s, episodes, tuple(wear), scenarios) for s, spec in specs.items() if s not in done]
+    msg = f"brake-benchmark: evaluating {agent} seed {{}} ({episodes} episode(s) x {len(wear)} wear(s))"
+    for rec in _map(_eval_task, _announce(todo, 1, msg, log), backend, workers, address):
         jl.append(rec)
         rows.append(rec)
     by_seed = {int(r["seed"]): r["records"] for r in rows}
@@ -576,12 +620,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
     ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
     ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    cli.add_backend(ap)
+    ap.add_argument(
+        "--storage", default=None, help="with --backend ray: Tune storage every node reaches (NFS path, s3://...)"
+    )
     return cli.run(ap, _main, argv)
 
 
 def _main(args) -> int:
     from .evaluate import parse_wear
 
+    cli.check_backend_args(args)
+    if args.storage is not None and args.backend != "ray":
+        raise cli.UsageError("--storage needs --backend ray")
     try:
         wear = parse_wear(args.wear)
         if args.agent not in CLASSICAL:
@@ -597,6 +648,9 @@ def _main(args) -> int:
         "timesteps": args.timesteps,
         "lifetime_landings": args.lifetime_landings,
         "lifetime": not args.no_lifetime,
+        "backend": args.backend,
+        "address": args.address,
+        "storage": args.storage,
     }
     seeds = args.seeds
     if args.quick:

@@ -33,9 +33,7 @@ Outputs in ``--out``: ``faults.json``, ``faults.csv``, ``faults.md``, ``roc.csv`
 from __future__ import annotations
 
 import json
-import os
 import time
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +43,7 @@ from brake_env import cli
 from brake_env.faults import FAULT_NAMES, fault_class
 from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, write_json
 
+from .backends import imap_unordered
 from .common import markdown_table, write_csv
 
 WINDOW = (41, 50)
@@ -196,7 +195,16 @@ def roc(lives: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
-def run(names: list[str], seeds: int, out: Path, processes: int | None, window_end: int, progress: bool) -> dict:
+def run(
+    names: list[str],
+    seeds: int,
+    out: Path,
+    processes: int | None,
+    window_end: int,
+    progress: bool,
+    backend: str = "local",
+    address: str | None = None,
+) -> dict:
     """The fault table (module docstring); resumes from ``out/lives.jsonl``."""
     out.mkdir(parents=True, exist_ok=True)
     jl = JsonLinesLog(out / "lives.jsonl")
@@ -213,15 +221,17 @@ def run(names: list[str], seeds: int, out: Path, processes: int | None, window_e
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake-faults", unit="life")
-    procs = processes or os.cpu_count() or 1
-    with get_context("fork").Pool(procs) as pool:
-        for life in pool.imap_unordered(_life, tasks, chunksize=1):
+    lives_iter = imap_unordered(_life, tasks, backend, processes=processes, address=address)
+    try:
+        for life in lives_iter:
             done[(life["fault"], life["seed"])] = life
             jl.append(life)
             if bar is not None:
                 bar.update(1)
-    if bar is not None:
-        bar.close()
+    finally:
+        lives_iter.close()
+        if bar is not None:
+            bar.close()
     lives = [done[(n, s)] for n in names for s in range(seeds)]
     rows = [_aggregate(n, [x for x in lives if x["fault"] == n]) for n in names]
     roc_rows = roc(lives)
@@ -309,12 +319,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window-end", type=cli.positive_int, default=80, help="last landing of the short lives")
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/faults"), help="output folder")
     cli.add_processes(ap)
+    cli.add_backend(ap)
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--show", type=Path, default=None, metavar="DIR", help="print the table of a finished run in DIR")
     return cli.run(ap, _main, argv)
 
 
 def _main(args) -> int:
+    cli.check_backend_args(args)
     if args.show is not None:
         from brake_env.files import read_json_file
 
@@ -340,7 +352,8 @@ def _main(args) -> int:
         raise cli.UsageError(f"unknown fault(s) {bad}; expected some of {', '.join(FAULT_NAMES)}")
     if args.window_end < WINDOW[1] + 1:
         raise cli.UsageError(f"--window-end must be after the fault window (> {WINDOW[1]})")
-    doc = run(["nominal", *names], args.seeds, args.out, args.processes, args.window_end, not args.no_progress)
+    doc = run(["nominal", *names], args.seeds, args.out, args.processes, args.window_end, not args.no_progress,
+              args.backend, args.address)  # fmt: skip
     print(markdown_table(doc["faults"], COLUMNS))
     print(f"\n{args.seeds} lives per fault, wall {doc['wall_s']:.0f} s; written to {args.out}")
     return 0

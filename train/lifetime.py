@@ -13,10 +13,8 @@ from __future__ import annotations
 import csv
 import json
 import os
-import signal
 import sys
 import time
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -206,10 +204,6 @@ def mc_groups(faults=None) -> list[tuple[str, str, str]]:
     return [("nominal", "nominal", ""), ("+".join(fs.names()), "nominal", fs.spec)]
 
 
-def _ignore_sigint() -> None:  # workers: Ctrl-C is the parent's to handle (one message, no tracebacks)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _mc_header(detector_params, groups=None) -> dict[str, Any]:
     d = detector_params
     h = {"kind": "brake-lifetime monte carlo", "window": d.window, "alternative": d.alternative, "alpha": d.alpha}
@@ -226,6 +220,8 @@ def monte_carlo(
     log: Path | None = None,
     resume: bool = False,
     faults=None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Seeds 0..k-1 of both profiles (or, with ``faults``, of nominal lives and lives with those
     faults, :func:`mc_groups`) in parallel; per-life summaries and per-group statistics.
@@ -234,9 +230,15 @@ def monte_carlo(
     ``resume`` the lives already in it are kept and only the missing ones are run (the log's
     detector settings must match). Ctrl-C stops the workers and raises :class:`brake_env.cli.Interrupted`
     with what was kept. The result does not depend on how often the run was interrupted.
+
+    ``backend``: ``"local"`` (``processes`` fork workers) or ``"ray"`` (Ray tasks over chunks of
+    lives on the cluster at ``address``, :mod:`train.backends`; a local Ray instance of ``processes``
+    CPUs when ``address`` is None). Both give the same lives.
     """
     from brake_env.cli import Interrupted
     from monitor import DetectorParams
+
+    from .backends import check_backend, imap_unordered
 
     dparams = detector_params or DetectorParams()
     groups = mc_groups(faults)
@@ -259,30 +261,29 @@ def monte_carlo(
         else:
             jl.start(header)
     todo = [t for t in tasks if (t[0], t[3]) not in done]
+    check_backend(backend)
     processes = processes or os.cpu_count() or 1
     t0 = time.perf_counter()
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(
-            total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({processes} processes)", unit="life"
-        )
-    pool = get_context("fork").Pool(processes, initializer=_ignore_sigint)
+        where = f"{processes} processes" if backend == "local" else f"Ray {address or 'local'}"
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({where})", unit="life")
+    lives_iter = imap_unordered(_mc_task, todo, backend, processes=processes, address=address)
     try:
-        for life in pool.imap_unordered(_mc_task, todo, chunksize=1):
+        for life in lives_iter:
             done[(life["group"], life["seed"])] = life
             if jl is not None:
                 jl.append(life)
             if bar is not None:
                 bar.update(1)
-        pool.close()
     except KeyboardInterrupt:
-        pool.terminate()
+        lives_iter.close()
         kept = f"{len(done)}/{len(tasks)} lives saved in {log}; continue with --resume" if jl else "no --lives log"
         raise Interrupted(kept) from None
     finally:
-        pool.join()
+        lives_iter.close()
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
@@ -291,6 +292,7 @@ def monte_carlo(
     return {
         "k": k,
         "processes": processes,
+        "backend": backend,
         "wall_s": wall,
         "groups": [g for g, _, _ in groups],
         "faults": groups[1][2],
@@ -451,6 +453,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--overwrite", action="store_true", help="Monte Carlo: start the --lives log afresh")
     ap.add_argument("--markdown", type=cli.output_file, default=None, help="Monte Carlo markdown table")
     cli.add_processes(ap)
+    cli.add_backend(ap)
     ap.add_argument("--window", type=cli.positive_int, default=None, help="window N (default: from the power analysis)")
     ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
     ap.add_argument(
@@ -495,6 +498,9 @@ def _main(args) -> int:
             raise cli.UsageError(f"--fault: {exc}") from None
         if args.profile != "nominal" and any(f.name == "accelerated_wear" for f in faults.faults):
             raise cli.UsageError("--fault accelerated_wear is the faulty profile's fault: use --profile nominal")
+    cli.check_backend_args(args)
+    if args.backend == "ray" and args.monte_carlo is None:
+        raise cli.UsageError("--backend ray spreads the lives of --monte-carlo K; one life runs here")
     if args.monte_carlo is not None:
         if args.policy != "pid":
             raise cli.UsageError("--monte-carlo runs the reference PID only")
@@ -519,6 +525,8 @@ def _main(args) -> int:
                 log=log,
                 resume=args.resume,
                 faults=faults,
+                backend=args.backend,
+                address=args.address,
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None

@@ -18,6 +18,7 @@ import argparse
 import shutil
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -328,7 +329,10 @@ def train(
     if progress:
         callbacks.append(_progress_callback(s["timesteps"]))
     if remaining > 0:
-        previous = signal.signal(signal.SIGINT, on_sigint)
+        # Ctrl-C saves a checkpoint; only the main thread may handle signals (a Ray Tune trial
+        # trains in a worker thread, where Tune itself handles the stop)
+        main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, on_sigint) if main_thread else None
         try:
             model.learn(
                 total_timesteps=remaining,
@@ -337,7 +341,8 @@ def train(
                 tb_log_name=f"{s['algo']}_{s['action_mode']}_seed{s['seed']}",
             )
         finally:
-            signal.signal(signal.SIGINT, previous)
+            if main_thread:
+                signal.signal(signal.SIGINT, previous)
         if stop["requested"]:
             save_checkpoint()
             raise Interrupted(
@@ -359,6 +364,35 @@ def default_timesteps(args) -> int:
     PPO stopped 30/32 landings with 2 locks at 3M steps and 32/32 with none at 6M, seed 0),
     1M otherwise (the PID modes run the Python wrappers, ~10x slower per step)."""
     return 6_000_000 if args.action_mode == "direct" and args.env == "v1" else 1_000_000
+
+
+def train_config(cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None) -> str:
+    """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
+    ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
+    ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial)."""
+    from .agent_config import load_config
+
+    cfg = load_config(cfg_path)
+    hp = {**cfg.hyperparams, **{k: v for k, v in (overrides or {}).items() if k != "n_envs"}}
+    train(
+        cfg.algo,
+        timesteps or cfg.timesteps,
+        int((overrides or {}).get("n_envs", cfg.n_envs)),
+        seed,
+        Path(out),
+        cfg.action_mode,
+        None,
+        progress=False,
+        gamma=float(hp.get("gamma", 0.99)),
+        normalize=cfg.normalize,
+        checkpoint_every=0,
+        env=cfg.env,
+        history=cfg.history,
+        hyperparams={k: v for k, v in hp.items() if k != "gamma"},
+        health_obs=cfg.health_obs,
+        brake_age=cfg.brake_age,
+    )
+    return str(Path(out) / "model.zip")
 
 
 def main(argv: list[str] | None = None) -> int:
