@@ -320,7 +320,8 @@ class HUMSPipeline:
         if problem is None:
             est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
             problem = energy_problem(est.energy, float(trace.t[-1] - trace.t[0]))
-            if problem is None and np.isfinite(est.mu_b_mean) and not 0.0 < est.mu_b_mean < 2.0:
+            judged = est.n_guarded * trace.dt >= self.min_braking_time  # (a shorter estimate is not used)
+            if problem is None and judged and np.isfinite(est.mu_b_mean) and not 0.0 < est.mu_b_mean < 2.0:
                 problem = f"the estimated brake friction {est.mu_b_mean:.3g} is outside (0, 2): inconsistent channels"
         if problem is not None:
             if self.on_invalid == "raise":

@@ -99,3 +99,15 @@ def test_detector_claims_hold_over_ten_seeds():
     assert abs(nom["life_mean"] - 303) < 5 and abs(fau["life_mean"] - 154) < 5  # measured 303.2, 152.0
     assert nom["rul_err_max"] < 2e-4  # measured 6.7e-5
     assert nom["max_abs_z_healthy"] < nom["z_critical"]  # measured 4.01 < 4.42
+
+
+def test_a_life_whose_last_landing_is_cut_short_by_the_end_of_life_is_monitored():
+    """Seeds 164 and 191 end their lives 0.09 s into landing 301 (gamma_f reached): 9 braked
+    samples, whose torque-observer friction estimate (about -0.04) is meaningless. The landing is
+    too short to be tested; it once made the pipeline refuse the trace and the Monte Carlo of
+    200 seeds crash."""
+    from train.lifetime import run_lifetime_with_hums
+
+    r = run_lifetime_with_hums("nominal", 164)
+    assert r["life_landings"] == 301 and r["tested"][-1] is False and not r["flag"][-1]
+    assert r["false_alarms"] == 0

@@ -363,3 +363,21 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 markdown_table = cli.markdown_table
+
+
+def write_or_check_fit(doc: dict, path: Path, check: bool, what: str, done: str) -> int:
+    """The end of a calibration script: with ``check``, exit status 0 only if ``path`` holds ``doc``
+    (as JSON values: a fresh fit reproduces the shipped file); else write ``doc`` there atomically
+    and print ``done``. ``what`` names the file's content in the messages."""
+    import json
+
+    from brake_env.files import atomic_write_text
+
+    text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
+    if check:
+        same = path.is_file() and json.loads(path.read_text()) == json.loads(text)
+        print(f"{what} reproduced" if same else f"{path} differs from a fresh fit")
+        return 0 if same else 1
+    atomic_write_text(path, text)
+    print(f"{path}: {done}")
+    return 0

@@ -10,9 +10,10 @@ the second; the result goes to ``monitor/data/prognostics.json``, which the pipe
 from __future__ import annotations
 
 import argparse
-import json
 from importlib import resources
 from pathlib import Path
+
+from .common import write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
 
@@ -38,16 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     est = HealthEstimator().fit(healthy, faulty)
     doc = {**est.to_dict(), "fit_seeds": [FIT_SEEDS.start, FIT_SEEDS.stop]}
     path = args.out or Path(str(resources.files("monitor").joinpath("data/prognostics.json")))
-    text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
-    if args.check:
-        same = path.is_file() and json.loads(path.read_text()) == json.loads(text)
-        print("prognostics calibration reproduced" if same else f"{path} differs from a fresh fit")
-        return 0 if same else 1
-    from brake_env.files import atomic_write_text
-
-    atomic_write_text(path, text)
-    print(f"{path}: {doc['params']}")
-    return 0
+    return write_or_check_fit(doc, path, args.check, "prognostics calibration", str(doc["params"]))
 
 
 if __name__ == "__main__":

@@ -10,11 +10,12 @@ the pipeline loads by default. A test reruns it.
 from __future__ import annotations
 
 import argparse
-import json
 from importlib import resources
 from pathlib import Path
 
 from monitor.sensor_checks import SensorValidator
+
+from .common import write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
 """The healthy PID lives the shipped thresholds are fitted on (disjoint from every evaluation seed)."""
@@ -104,16 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         "nominal_landing": nominal_landing(traces, configs),
     }
     path = args.out or Path(str(resources.files("monitor").joinpath("data/sensor_checks.json")))
-    text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
-    if args.check:
-        same = path.is_file() and json.loads(path.read_text()) == json.loads(text)
-        print("sensor-check thresholds reproduced" if same else f"{path} differs from a fresh fit")
-        return 0 if same else 1
-    from brake_env.files import atomic_write_text
-
-    atomic_write_text(path, text)
-    print(f"{path}: thresholds from {len(traces)} healthy landings")
-    return 0
+    done = f"thresholds from {len(traces)} healthy landings"
+    return write_or_check_fit(doc, path, args.check, "sensor-check thresholds", done)
 
 
 if __name__ == "__main__":
