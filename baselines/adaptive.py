@@ -18,10 +18,11 @@ hill-climbing law of maximum-power-point trackers, applied to the braking fricti
   scaled by ``release`` so that the pressure falls at once.
 
 The controller sees only the BCU observation (the newest sample of an observation with history).
-It is deterministic given the observations. Measured on the 32 test scenarios (``brake-benchmark
---agent pid-adaptive``, docs/benchmark.md): it stops about 40 % shorter than the PID on dry
-cobblestone, 1-2 % shorter on wet cobblestone, but 2 % longer on snow, whose friction peak (0.06)
-the PID's 0.07 already sits on.
+It is deterministic given the observations. ``step``, ``window`` and ``lock_margin`` were chosen
+by ``python -m train.adaptive_tune`` (a grid scored on 128 validation landings from the training
+split, never on the test scenarios; ``--check`` verifies the defaults are still its best): step
+0.02 (was 0.03), window 0.3 s (was 0.5 s), lock margin 0.1 (was 0.05). Measured on the 32 test
+scenarios: ``brake-benchmark --agent pid-adaptive`` (docs/benchmark.md, the README's table).
 """
 
 from __future__ import annotations
@@ -53,13 +54,13 @@ class PeakSeekingParams:
     """
 
     start: float = 0.07
-    step: float = 0.03
-    window: float = 0.5
+    step: float = 0.02
+    window: float = 0.3
     epsilon: float = 0.01
     low: float = 0.05
     high: float = 0.4
     v_min: float = 8.0
-    lock_margin: float = 0.05
+    lock_margin: float = 0.1
     release: float = 0.5
 
     def __post_init__(self) -> None:

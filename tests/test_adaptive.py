@@ -52,3 +52,14 @@ def test_deterministic_and_validated():
     for bad in ({"step": 0.0}, {"low": 0.2, "start": 0.07}, {"window": float("nan")}):
         with pytest.raises(ValueError):
             PeakSeekingParams(**bad)
+
+
+def test_the_settings_search_scores_on_validation_landings_and_ranks_them():
+    from train.adaptive_tune import GRID, score, search
+
+    rows = search(4, {"step": (0.02, 0.03), "window": (0.3,), "lock_margin": (0.1,)}, log=lambda m: None)
+    assert [r["settings"]["step"] for r in rows] != [] and len(rows) == 2
+    assert rows[0]["score"] <= rows[1]["score"] or np.isnan(rows[1]["score"])
+    r = score({"step": 0.02}, 2)
+    assert r["failures"] == 0 and set(r["families"]) and np.isfinite(r["score"])
+    assert set(GRID) <= set(PeakSeekingParams.__dataclass_fields__)
