@@ -556,7 +556,7 @@ def wear_table(*docs: dict) -> str:
 def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
     """``"point [low, high]"`` of an aggregate (``which``: ``"iqm"`` or ``"mean"``); ``-`` if undefined."""
     lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
-    if v is None or not np.isfinite(v.get(which, np.nan)):
+    if v is None or v.get(which) is None or not np.isfinite(v[which]):  # (JSON null: NaN written out)
         return "-"
     return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
 
