@@ -22,7 +22,7 @@ from brake_env.numba_cache import drop_stale_cache, kernel_sources
 from brake_env.params import Scenario
 
 # run_pid_block inlines kernels.control_step and pid.pid_update: drop its cache when they change
-drop_stale_cache(__file__, (*kernel_sources("kernels"), _pid_module.__file__))
+drop_stale_cache(__file__, (*kernel_sources("kernels", "fastexp"), _pid_module.__file__))
 
 # sensor-trace columns (one row per control instant, row 0 = touchdown)
 TRACE_COLUMNS = (

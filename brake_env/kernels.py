@@ -29,10 +29,14 @@ pulled back.
 
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
+
+from .fastexp import exp as _exp
+from .numba_cache import drop_stale_cache, kernel_sources
+
+# the kernels inline brake_env.fastexp: drop their cache when it changes
+drop_stale_cache(__file__, kernel_sources("fastexp"))
 
 # ---- parameter vector layout -------------------------------------------------
 P_MASS = 0  # equivalent mass m_eq = s m_a, kg
@@ -167,7 +171,7 @@ def burckhardt(lam, th1, th2, th3):
     One exponential for both; the slope is 0 at |lambda| = 1 (the clip of the slip).
     """
     a = abs(lam)
-    ex = math.exp(-th2 * a)
+    ex = _exp(-th2 * a)
     m = th1 * (1.0 - ex) - th3 * a
     slope = th1 * th2 * ex - th3 if a < 1.0 else 0.0
     return (m if lam >= 0.0 else -m), slope
@@ -291,8 +295,34 @@ def replay_pressure(p, currents, out):
 
 
 @nb.njit(**_JIT, inline="always")
+def _friction_arg(st, q):
+    """The argument of the tire friction's exponential at the start of a physics step, -theta2 |lambda|."""
+    return -q[5] * abs(true_slip(st[1], st[2], q[3] - st[3]))
+
+
+@nb.njit(**_JIT, inline="always")
+def _friction_exp(st, q):
+    """exp(-theta2 |lambda|) (:func:`brake_env.fastexp.exp`: the C library's exponential, bit for bit).
+
+    Split from the rest of the step (:func:`_substep_ex`) so that the batched lane kernel
+    (:mod:`brake_env.lanes`) can compute it vectorized across lanes; the single env composes the
+    two, in the same order.
+    """
+    return _exp(_friction_arg(st, q))
+
+
+@nb.njit(**_JIT, inline="always")
 def _substep(st, q, p_in):
     """One physics step dt on the state tuple ``st`` with delayed commanded pressure p_in (Pa)."""
+    return _substep_ex(st, q, p_in, _friction_exp(st, q))
+
+
+@nb.njit(**_JIT, inline="always")
+def _substep_ex(st, q, p_in, ex):
+    """:func:`_substep` given the step's friction exponential ``ex`` (:func:`_friction_exp`).
+
+    Branch-free in effect (every ``if`` is a select), so it vectorizes across lanes.
+    """
     x, v, w, z, zd, P, Pd, t, gam, arch, en, _, _, _, et = st
     (dt, kz, cz, rbar, th1, th2, th3, kb, reff, wmult, wn, zeta, pmax, J, thr0, vt, drag, mass, g, lift,
      v0, mub0, sha, shb) = q  # fmt: skip
@@ -300,7 +330,11 @@ def _substep(st, q, p_in):
     fz = max(0.0, kz * z + cz * zd)
     r = rbar - z
     lam = true_slip(v, w, r)
-    mu, slope = burckhardt(lam, th1, th2, th3)
+    # Burckhardt friction and slope (burckhardt(), with the exponential given)
+    a = abs(lam)
+    m = th1 * (1.0 - ex) - th3 * a
+    slope = th1 * th2 * ex - th3 if a < 1.0 else 0.0
+    mu = m if lam >= 0.0 else -m
     fx = fz * mu
     mub = brake_friction(v, v0, mub0, sha, shb)
     tb = kb * mub * P
@@ -371,40 +405,6 @@ def advance(s, p, p_cmd, nsub):
             st = _substep(st, _with_runway(q, p, st[0]), p_in)
     s[S_DIDX] = k
     _store(s, st)
-
-
-@nb.njit(**_JIT)
-def advance2(s0, p0, c0, n0, s1, p1, c1, n1):
-    """:func:`advance` on two landings with their physics steps interleaved (two independent
-    dependency chains keep the core busy); each landing gets exactly :func:`advance`'s operations."""
-    if p0[P_RW_N] != 0.0 or p1[P_RW_N] != 0.0:  # runway patches: one at a time (rare)
-        advance(s0, p0, c0, n0)
-        advance(s1, p1, c1, n1)
-        return
-    q0 = _step_params(p0)
-    q1 = _step_params(p1)
-    st0 = _load(s0)
-    st1 = _load(s1)
-    nd0 = int(p0[P_NDELAY])
-    nd1 = int(p1[P_NDELAY])
-    k0 = int(s0[S_DIDX])
-    k1 = int(s1[S_DIDX])
-    m = min(n0, n1)
-    for _ in range(m):
-        pi0, k0 = _delayed(s0, k0, nd0, c0)
-        pi1, k1 = _delayed(s1, k1, nd1, c1)
-        st0 = _substep(st0, q0, pi0)
-        st1 = _substep(st1, q1, pi1)
-    for _ in range(m, n0):
-        pi0, k0 = _delayed(s0, k0, nd0, c0)
-        st0 = _substep(st0, q0, pi0)
-    for _ in range(m, n1):
-        pi1, k1 = _delayed(s1, k1, nd1, c1)
-        st1 = _substep(st1, q1, pi1)
-    s0[S_DIDX] = k0
-    s1[S_DIDX] = k1
-    _store(s0, st0)
-    _store(s1, st1)
 
 
 @nb.njit(**_JIT)
@@ -483,7 +483,7 @@ def actuator_fault(s, p, p_cmd):
     return p_cmd * p[P_AF_GAIN]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_JIT, inline="always")
 def observe(s, p, noise, obs):
     """BCU measurements with sensor noise, normalized into ``obs`` (float32, clipped to the space).
 
@@ -511,7 +511,7 @@ def observe(s, p, noise, obs):
     return v_m, w_m, p_m
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_JIT, inline="always")
 def control_begin(s, p, a):
     """First part of a control step: clip ``a``, set the current; returns (p_cmd, v, gamma, substeps)."""
     a = min(max(a, -1.0), 1.0)
@@ -523,7 +523,7 @@ def control_begin(s, p, a):
     return p_cmd, s[S_V], s[S_GAMMA], int(p[P_NSUB])
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_JIT, inline="always")
 def control_end(s, p, noise, obs, v_before, g_before, nsub):
     """Last part of a control step after the physics: statistics, reward, events, observation.
 

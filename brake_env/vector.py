@@ -54,10 +54,11 @@ from gymnasium.vector.utils import batch_space  # noqa: E402
 from . import kernels as K  # noqa: E402
 from .env import AircraftBrakeEnv, _seed_value  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
+from .lanes import LANE_BLOCK, advance_block, scratch  # noqa: E402
 from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
-drop_stale_cache(__file__, kernel_sources("kernels", "landing"))
+drop_stale_cache(__file__, kernel_sources("kernels", "landing", "lanes", "fastexp"))
 
 SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
 """Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
@@ -88,23 +89,12 @@ _TRUE_STATE_KEYS = (
 
 # ---- the batch kernel ----------------------------------------------------------------------
 # kernels.control_step is a long chain of dependent floating-point operations (each physics
-# sub-step needs the previous one), so one landing at a time leaves most of the core idle.
-# _control_step2 advances two landings with their physics sub-steps interleaved: the CPU
-# overlaps the two independent chains (about 1.7x on the physics). Each landing still sees
-# exactly the operations of kernels.control_step, in the same order, so the results are bit
-# for bit those of the single env: it is built from control_step's own parts
-# (kernels.control_begin, advance2 = two interleaved kernels.advance, control_end).
-
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _control_step2(s0, p0, a0, n0, o0, s1, p1, a1, n1, o1):
-    """kernels.control_step on two landings at once, their physics sub-steps interleaved."""
-    c0, v0, g0, m0 = K.control_begin(s0, p0, a0)
-    c1, v1, g1, m1 = K.control_begin(s1, p1, a1)
-    K.advance2(s0, p0, c0, m0, s1, p1, c1, m1)
-    r0, st0 = K.control_end(s0, p0, n0, o0, v0, g0, m0)[:2]
-    r1, st1 = K.control_end(s1, p1, n1, o1, v1, g1, m1)[:2]
-    return r0, st0, r1, st1
+# sub-step needs the previous one), so one landing at a time leaves most of the core idle. The
+# batch kernel takes the active sub-envs in blocks of lanes.LANE_BLOCK: kernels.control_begin on
+# each, the block's physics through brake_env.lanes.advance_block (struct of arrays, vectorized
+# across the block's landings), kernels.control_end on each. Each landing still sees exactly the
+# operations of kernels.control_step, in the same order, so the results are bit for bit those of
+# the single env (tests/test_lanes.py, tests/test_vector.py).
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -122,29 +112,27 @@ def _compact_active(active, reward, status, idx):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _step_pair(q, idx, S, P, A, noise, row, obs, reward, status, rsum):
-    i = idx[2 * q]
-    j = idx[2 * q + 1]
-    r0, st0, r1, st1 = _control_step2(
-        S[i], P[i], A[i], noise[i, row[i]], obs[i], S[j], P[j], A[j], noise[j, row[j]], obs[j]
-    )
-    row[i] += 1
-    row[j] += 1
-    reward[i] = r0
-    reward[j] = r1
-    status[i] = st0
-    status[j] = st1
-    rsum[i] += r0
-    rsum[j] += r1
-
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _step_single(i, S, P, A, noise, row, obs, reward, status, rsum):
-    r, st, _vm, _wm, _pm = K.control_step(S[i], P[i], A[i], noise[i, row[i]], obs[i])
-    row[i] += 1
-    reward[i] = r
-    status[i] = st
-    rsum[i] += r
+def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb, gb, W):
+    """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W."""
+    nsub = int(P[idx[b0], K.P_NSUB])
+    same = True
+    for j in range(b0, b0 + n):
+        i = idx[j]
+        pcmd[j], vb[j], gb[j], ns = K.control_begin(S[i], P[i], A[i])
+        same = same and ns == nsub
+    if same:
+        advance_block(S, P, idx, b0, n, pcmd, nsub, W)
+    else:  # sub-envs with different substeps in one block: one at a time
+        for j in range(b0, b0 + n):
+            i = idx[j]
+            K.advance(S[i], P[i], pcmd[j], int(P[i, K.P_NSUB]))
+    for j in range(b0, b0 + n):
+        i = idx[j]
+        r, st = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j], int(P[i, K.P_NSUB]))[:2]
+        row[i] += 1
+        reward[i] = r
+        status[i] = st
+        rsum[i] += r
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -160,32 +148,34 @@ def _collect_events(row, status, active, events, n_rows):
 
 # Two functions, not one compiled twice: numba's on-disk cache is keyed by the function's
 # source, not by the ``parallel`` flag, so one body compiled both ways would share a cache entry.
-# ``events`` doubles as the scratch list of active sub-envs before it receives the events.
+# ``events`` doubles as the list of active sub-envs before it receives the events.
 @nb.njit(cache=True, error_model="numpy")
-def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events):
+def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W):
     m = _compact_active(active, reward, status, events)
-    for q in range(m // 2):
-        _step_pair(q, events, S, P, A, noise, row, obs, reward, status, rsum)
-    if m % 2:
-        _step_single(events[m - 1], S, P, A, noise, row, obs, reward, status, rsum)
+    for b0 in range(0, m, LANE_BLOCK):
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb,
+                    gb, W[0])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events):
+def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W):
     m = _compact_active(active, reward, status, events)
-    for q in nb.prange(m // 2):
-        _step_pair(q, events, S, P, A, noise, row, obs, reward, status, rsum)
-    if m % 2:
-        _step_single(events[m - 1], S, P, A, noise, row, obs, reward, status, rsum)
+    nblocks = (m + LANE_BLOCK - 1) // LANE_BLOCK
+    for q in nb.prange(nblocks):
+        b0 = q * LANE_BLOCK
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb,
+                    gb, W[q])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 def batch_step(parallel: bool, *args) -> int:
     """One control step of every active sub-env; returns how many entries of ``events`` it wrote.
 
-    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events)``:
-    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns.
+    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W)``:
+    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns;
+    ``pcmd``, ``vb``, ``gb`` (K,) float64 scratch, ``W`` the lane-block scratch
+    (:func:`brake_env.lanes.scratch`, one block per ``LANE_BLOCK`` sub-envs for the parallel kernel).
     """
     return (batch_step_parallel if parallel else batch_step_serial)(*args)
 
@@ -302,6 +292,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.active = np.ones(n, dtype=np.bool_)
         self._events = np.zeros(n, dtype=np.int64)
         self._actions = np.zeros(n)
+        self._scratch = (np.zeros(n), np.zeros(n), np.zeros(n), scratch(-(-n // LANE_BLOCK)))
         self._bind_rows()
         self.sim = self.envs[0].sim
 
@@ -473,6 +464,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.rsum,
             self.active,
             self._events,
+            *self._scratch,
         )
         if resets:
             self.active[resets] = True
