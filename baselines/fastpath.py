@@ -43,7 +43,7 @@ T_T, T_VM, T_WM, T_PM, T_I, T_X, T_V, T_W, T_P, T_TB, T_MUB, T_SLIP = range(len(
 N_TRACE = len(TRACE_COLUMNS)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _record(trace, k, s, vm, wm, pm):
     trace[k, T_T] = s[K.S_T]
     trace[k, T_VM] = vm

@@ -16,6 +16,30 @@ MAX_LANDINGS = 2000
 """Safety stop of a lifetime, landings."""
 
 
+def new_life(
+    profile_name: str,
+    seed: int,
+    *,
+    model: ModelParams | None = None,
+    sim: SimulationParams | None = None,
+    gamma_f: float | None = None,
+    degradation=None,
+    faults=None,
+) -> tuple[BrakeCampaign, np.random.Generator]:
+    """A new brake of ``profile_name`` (or ``degradation``) with ``faults`` and the generator of
+    its life, ``np.random.default_rng(seed)``: where :func:`iter_lifetime` and the lockstep
+    lives (:mod:`baselines.lockstep`) start."""
+    from brake_env.faults import parse_faults
+
+    fs = parse_faults(faults)
+    prof = degradation or profile(profile_name)
+    fs.degradation(prof)  # ValueError: a profile with its own fault and accelerated_wear
+    brake = BrakeState.new(prof.name) if gamma_f is None else BrakeState(gamma_f=gamma_f, profile=prof.name)
+    brake = replace(brake, faults=fs.spec)
+    campaign = BrakeCampaign(model or ModelParams(), sim or SimulationParams(), brake, prof, faults=fs)
+    return campaign, np.random.default_rng(seed)
+
+
 def iter_lifetime(
     profile_name: str,
     seed: int,
@@ -34,15 +58,10 @@ def iter_lifetime(
     and then reset without a seed would do. ``faults``: a :mod:`brake_env.faults` spec.
     """
     from baselines.fastpath import simulate_landing
-    from brake_env.faults import parse_faults
 
-    fs = parse_faults(faults)
-    prof = degradation or profile(profile_name)
-    fs.degradation(prof)  # ValueError: a profile with its own fault and accelerated_wear
-    brake = BrakeState.new(prof.name) if gamma_f is None else BrakeState(gamma_f=gamma_f, profile=prof.name)
-    brake = replace(brake, faults=fs.spec)
-    campaign = BrakeCampaign(model or ModelParams(), sim or SimulationParams(), brake, prof, faults=fs)
-    rng = np.random.default_rng(seed)
+    campaign, rng = new_life(
+        profile_name, seed, model=model, sim=sim, gamma_f=gamma_f, degradation=degradation, faults=faults
+    )
     while not campaign.brake.worn_out:
         if campaign.brake.landings >= MAX_LANDINGS:
             raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")

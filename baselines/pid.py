@@ -77,7 +77,7 @@ class PIDParams:
 _JIT = dict(cache=True)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_JIT, inline="always")
 def pid_update(c, g, obs, slip_ref):
     """One PID sample; ``c`` state, ``g`` PIDParams array, ``obs`` the BCU observation.
 

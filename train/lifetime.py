@@ -15,6 +15,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,50 @@ from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, fault_onset,
 from .policy_lifetime import run_policy_lifetime
 
 DEFAULT_SEED = 0
+
+
+class HumsLife:
+    """The HUMS record of one brake life, built landing by landing (:meth:`add`, then :meth:`finish`).
+
+    Arguments as :func:`run_lifetime_with_hums`; the landings come from any flight of the life's
+    seed: :func:`baselines.lifetime.iter_lifetime` or the lockstep lives of :mod:`baselines.lockstep`.
+    """
+
+    def __init__(self, profile: str, seed: int, detector_params=None, pipeline=None, faults=None):
+        from brake_env.faults import parse_faults
+        from brake_env.wear import profile as get_profile
+        from monitor import HUMSPipeline
+
+        if profile not in PROFILES:
+            raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
+        self.faults = parse_faults(faults)
+        get_profile(profile)
+        self.profile, self.seed = profile, seed
+        self.pipe = pipeline or HUMSPipeline(detector_params=detector_params)
+        self.pipe.reset()
+        self.rec = new_record()
+        self.t0 = time.perf_counter()
+
+    def add(self, summ: dict[str, Any], res) -> None:
+        """One landing: its summary and :class:`~baselines.fastpath.LandingResult` (with the trace)."""
+        from baselines.fastpath import T_PM, T_TB
+        from brake_env.params import get_scenario
+        from monitor.observer import bench_mu_b_mean
+
+        pipe = self.pipe
+        rep = pipe.process(res, get_scenario(summ["scenario"]))  # (with the commanded current)
+        kb = pipe.model.brake.torque_gain
+        mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
+        append_landing(self.rec, summ, rep.to_dict(), mu_true)
+
+    def finish(self, worn: bool = True) -> dict[str, Any]:
+        """The life's JSON record (``worn``: whether the brake reached its end of life)."""
+        fs = self.faults
+        out = finish_record(
+            self.rec, self.profile, self.seed, fault_onset(self.profile, fs), self.pipe.detector, self.t0
+        )
+        out["faults"], out["fault_names"], out["worn_out"] = fs.spec, fs.names(), worn
+        return out
 
 
 def run_lifetime_with_hums(
@@ -50,44 +95,62 @@ def run_lifetime_with_hums(
     the landing before the earliest fault's onset). ``max_landings``: stop there (the record then
     covers those landings only; ``worn_out`` says whether the life ended).
     """
-    from baselines.fastpath import T_PM, T_TB
     from baselines.lifetime import iter_lifetime
-    from brake_env.params import get_scenario
-    from brake_env.wear import profile as get_profile
-    from monitor import HUMSPipeline
-    from monitor.observer import bench_mu_b_mean
 
-    if profile not in PROFILES:
-        raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
-    from brake_env.faults import parse_faults
-
-    fs = parse_faults(faults)
-    get_profile(profile)
-    pipe = pipeline or HUMSPipeline(detector_params=detector_params)
-    pipe.reset()
-    kb = pipe.model.brake.torque_gain
-    rec = new_record()
+    life = HumsLife(profile, seed, detector_params, pipeline, faults)
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=303 if profile == "nominal" else 154, desc=f"{profile} seed {seed}", unit="landing")
-    t0 = time.perf_counter()
     worn = True
-    for k, (summ, res) in enumerate(iter_lifetime(profile, seed, record=True, faults=fs)):
+    for k, (summ, res) in enumerate(iter_lifetime(profile, seed, record=True, faults=life.faults)):
         if max_landings is not None and k >= max_landings:
             worn = False
             break
-        rep = pipe.process(res, get_scenario(summ["scenario"]))  # (with the commanded current)
-        mu_true = bench_mu_b_mean(res.trace[:, T_TB], res.trace[:, T_PM], kb, pipe.observer.params)
-        append_landing(rec, summ, rep.to_dict(), mu_true)
+        life.add(summ, res)
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    out = finish_record(rec, profile, seed, fault_onset(profile, fs), pipe.detector, t0)
-    out["faults"], out["fault_names"], out["worn_out"] = fs.spec, fs.names(), worn
-    return out
+    return life.finish(worn)
+
+
+def run_lives_with_hums(
+    lives: list[tuple[str, int, Any]],
+    lanes: int | None = None,
+    detector_params=None,
+    max_landings: int | None = None,
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Brake lives ``(profile, seed, faults)`` with the HUMS, flown ``lanes`` at a time in lockstep
+    (:func:`baselines.lockstep.iter_lives`); yields ``(index, record)`` as each life ends. Every
+    record is that of ``run_lifetime_with_hums(profile, seed, faults=faults)`` (its ``elapsed_s``
+    aside: the wall time since the life's first landing, shared with the other lanes)."""
+    import copy
+
+    from baselines.lockstep import DEFAULT_LANES, Life, iter_lives
+    from brake_env.faults import parse_faults
+    from monitor import HUMSPipeline
+
+    template = HUMSPipeline(detector_params=detector_params)  # (a fresh one per life: its deep copy)
+    for p, _, _ in lives:
+        if p not in PROFILES:
+            raise ValueError(f"profile must be one of {PROFILES}, got {p!r}")
+    specs = [Life(p, s, parse_faults(f)) for p, s, f in lives]
+    hums: dict[int, HumsLife] = {}
+
+    def life(j: int) -> HumsLife:
+        if j not in hums:  # created at the life's first landing: the pipelines of running lives only
+            p, s, _ = lives[j]
+            hums[j] = HumsLife(p, s, pipeline=copy.deepcopy(template), faults=specs[j].faults)
+        return hums[j]
+
+    for j, summ, res in iter_lives(specs, lanes=lanes or DEFAULT_LANES, max_landings=max_landings):
+        if summ is None:  # the life ended: res is its brake
+            yield j, life(j).finish(bool(res.worn_out))
+            del hums[j]
+            continue
+        life(j).add(summ, res)
 
 
 def write_csv(r: dict[str, Any], path: Path) -> None:
@@ -186,11 +249,32 @@ _SUMMARY_KEYS = (
 )
 
 
-def _mc_task(args: tuple) -> dict[str, Any]:
-    label, profile, faults, seed, dparams = args
-    r = run_lifetime_with_hums(profile, seed, detector_params=dparams, faults=faults)
+def _mc_summary(label: str, r: dict[str, Any]) -> dict[str, Any]:
     # through JSON, so that a life read back from the log on --resume is the very same value
     return json.loads(json.dumps(jsonable({"group": label, **{k: r.get(k) for k in _SUMMARY_KEYS}})))
+
+
+def _mc_task(args: tuple) -> dict[str, Any]:
+    """One life of the Monte Carlo, alone (the path every life took before the lockstep lives)."""
+    label, profile, faults, seed, dparams = args
+    return _mc_summary(label, run_lifetime_with_hums(profile, seed, detector_params=dparams, faults=faults))
+
+
+def _mc_chunk(chunk: list[tuple]) -> list[dict[str, Any]]:
+    """A chunk of the Monte Carlo's lives flown together in lockstep (:func:`run_lives_with_hums`)."""
+    dparams = chunk[0][4]
+    lives = [(p, s, f) for _, p, f, s, _ in chunk]
+    out: list[dict[str, Any] | None] = [None] * len(chunk)
+    for j, r in run_lives_with_hums(lives, lanes=len(chunk), detector_params=dparams):
+        out[j] = _mc_summary(chunk[j][0], r)
+    return out
+
+
+def mc_chunks(todo: list, lanes: int, workers: int) -> list[list]:
+    """The lives in chunks of at most ``lanes`` (each flown in lockstep by one worker), at least
+    one per worker where there are enough lives."""
+    size = max(1, min(lanes, -(-len(todo) // max(1, workers))))
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
 def mc_groups(faults=None) -> list[tuple[str, str, str]]:
@@ -222,6 +306,7 @@ def monte_carlo(
     faults=None,
     backend: str = "local",
     address: str | None = None,
+    lanes: int | None = None,
 ) -> dict[str, Any]:
     """Seeds 0..k-1 of both profiles (or, with ``faults``, of nominal lives and lives with those
     faults, :func:`mc_groups`) in parallel; per-life summaries and per-group statistics.
@@ -234,6 +319,10 @@ def monte_carlo(
     ``backend``: ``"local"`` (``processes`` fork workers) or ``"ray"`` (Ray tasks over chunks of
     lives on the cluster at ``address``, :mod:`train.backends`; a local Ray instance of ``processes``
     CPUs when ``address`` is None). Both give the same lives.
+
+    ``lanes``: lives each worker flies at once in lockstep (:mod:`baselines.lockstep`; default
+    :data:`baselines.lockstep.DEFAULT_LANES`); every chunk of lives is saved to the log when it ends.
+    ``lanes=1`` flies them one by one. The lives are the same either way.
     """
     from brake_env.cli import Interrupted
     from monitor import DetectorParams
@@ -270,14 +359,30 @@ def monte_carlo(
 
         where = f"{processes} processes" if backend == "local" else f"Ray {address or 'local'}"
         bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({where})", unit="life")
-    lives_iter = imap_unordered(_mc_task, todo, backend, processes=processes, address=address)
+    from baselines.lockstep import DEFAULT_LANES
+
+    lanes = DEFAULT_LANES if lanes is None else check_lanes(lanes)
+    if lanes == 1:
+        lives_iter = imap_unordered(_mc_task, todo, backend, processes=processes, address=address)
+        batches = ([life] for life in lives_iter)
+    else:
+        workers = processes
+        if backend == "ray" and address is not None:  # the cluster's CPUs share the chunks
+            from .backends import cluster_cpus, ray_init
+
+            ray_init(address)
+            workers = cluster_cpus()
+        chunks = mc_chunks(todo, lanes, workers)
+        lives_iter = imap_unordered(_mc_chunk, chunks, backend, processes=processes, address=address, chunk=1)
+        batches = lives_iter
     try:
-        for life in lives_iter:
-            done[(life["group"], life["seed"])] = life
-            if jl is not None:
-                jl.append(life)
-            if bar is not None:
-                bar.update(1)
+        for batch in batches:
+            for life in batch:
+                done[(life["group"], life["seed"])] = life
+                if jl is not None:
+                    jl.append(life)
+                if bar is not None:
+                    bar.update(1)
     except KeyboardInterrupt:
         lives_iter.close()
         kept = f"{len(done)}/{len(tasks)} lives saved in {log}; continue with --resume" if jl else "no --lives log"
@@ -292,6 +397,7 @@ def monte_carlo(
     return {
         "k": k,
         "processes": processes,
+        "lanes": lanes,
         "backend": backend,
         "wall_s": wall,
         "groups": [g for g, _, _ in groups],
@@ -299,6 +405,13 @@ def monte_carlo(
         "stats": stats,
         "lives": lives,
     }
+
+
+def check_lanes(lanes) -> int:
+    """``lanes`` as an int >= 1, or ``ValueError``."""
+    if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
+        raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
+    return int(lanes)
 
 
 def mean_ci(x, confidence: float = 0.95) -> list[float] | None:
@@ -454,6 +567,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown", type=cli.output_file, default=None, help="Monte Carlo markdown table")
     cli.add_processes(ap)
     cli.add_backend(ap)
+    ap.add_argument(
+        "--lanes",
+        type=cli.positive_int,
+        default=None,
+        help="Monte Carlo: lives each worker flies at once in lockstep (default 64; 1: one by one; same lives)",
+    )
     ap.add_argument("--window", type=cli.positive_int, default=None, help="window N (default: from the power analysis)")
     ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
     ap.add_argument(
@@ -501,6 +620,8 @@ def _main(args) -> int:
     cli.check_backend_args(args)
     if args.backend == "ray" and args.monte_carlo is None:
         raise cli.UsageError("--backend ray spreads the lives of --monte-carlo K; one life runs here")
+    if args.lanes is not None and args.monte_carlo is None:
+        raise cli.UsageError("--lanes sets how many lives of --monte-carlo K fly at once; one life runs here")
     if args.monte_carlo is not None:
         if args.policy != "pid":
             raise cli.UsageError("--monte-carlo runs the reference PID only")
@@ -527,6 +648,7 @@ def _main(args) -> int:
                 faults=faults,
                 backend=args.backend,
                 address=args.address,
+                lanes=args.lanes,
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None

@@ -135,7 +135,8 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
     m["max_abs_z_healthy"] = float(np.nanmax(np.abs(healthy))) if np.isfinite(healthy).any() else float("nan")
     if onset is not None:
         pre = slice(0, min(onset, n))
-        m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre])))
+        # (a fault from the first landing leaves no landing before its onset)
+        m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre]))) if min(onset, n) else float("nan")
         after = z[first:] if first is not None else z[:0]
         m["min_abs_z_after_first_flag"] = float(np.nanmin(np.abs(after))) if np.isfinite(after).any() else None
     return m

@@ -1,0 +1,82 @@
+"""Lockstep lives (baselines.lockstep, train.lifetime.run_lives_with_hums): each life is the single run's."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.lifetime import iter_lifetime
+from baselines.lockstep import Life, iter_lives
+from brake_env.params import SimulationParams
+from train.lifetime import monte_carlo, run_lifetime_with_hums, run_lives_with_hums
+
+
+def _strip(r):
+    return json.dumps({k: v for k, v in r.items() if k != "elapsed_s"}, sort_keys=True, default=str)
+
+
+def test_lockstep_lives_equal_single_lives_landing_by_landing():
+    lives = [
+        Life("nominal", 11),
+        Life("faulty", 4),
+        Life("nominal", 5, "wheel_spikes:probability=0.01+slow_valve:factor=0.5,onset_landing=30"),
+        Life("nominal", 6, "runway_patches:patches=200/ice"),
+        Life("nominal", 7, gamma_f=2e9),
+    ]
+    got = {j: [] for j in range(len(lives))}
+    brakes = {}
+    for j, summ, res in iter_lives(lives, lanes=3, max_landings=60):  # fewer lanes than lives: lanes reused
+        if summ is None:
+            brakes[j] = res
+        else:
+            got[j].append((summ, res.trace))
+    assert sorted(brakes) == list(range(len(lives)))
+    for j, life in enumerate(lives):
+        ref = iter_lifetime(life.profile, life.seed, record=True, faults=life.faults, gamma_f=life.gamma_f)
+        ref = [next(ref) for _ in range(len(got[j]))]
+        assert len(got[j]) == (60 if not brakes[j].worn_out else brakes[j].landings)
+        for (a, ta), (b, rb) in zip(got[j], ref, strict=True):
+            assert a == b
+            assert np.array_equal(ta, rb.trace)
+
+
+def test_lockstep_lives_with_the_hums_equal_single_runs():
+    lives = [("nominal", 2, None), ("faulty", 1, None), ("nominal", 3, "pressure_bias:bias=2e5")]
+    got = dict(run_lives_with_hums(lives, lanes=2))
+    for j, (p, s, f) in enumerate(lives):
+        assert _strip(got[j]) == _strip(run_lifetime_with_hums(p, s, faults=f))
+    short = dict(run_lives_with_hums(lives[:1], max_landings=40))
+    ref = run_lifetime_with_hums("nominal", 2, max_landings=40)
+    assert _strip(short[0]) == _strip(ref) and not short[0]["worn_out"] and short[0]["life_landings"] == 40
+
+
+def test_monte_carlo_in_lockstep_equals_one_by_one():
+    a = monte_carlo(2, processes=2, progress=False, lanes=1)
+    b = monte_carlo(2, processes=2, progress=False, lanes=3)
+    assert [_strip(x) for x in a["lives"]] == [_strip(x) for x in b["lives"]]
+    assert a["stats"] == b["stats"] and b["lanes"] == 3
+
+
+def test_lockstep_argument_errors():
+    with pytest.raises(ValueError, match="lanes"):
+        list(iter_lives([Life()], lanes=0))
+    with pytest.raises(ValueError, match="profile"):
+        list(run_lives_with_hums([("worn", 0, None)]))
+    with pytest.raises(ValueError, match="lanes"):
+        monte_carlo(1, progress=False, lanes=0)
+    assert list(iter_lives([], lanes=4)) == []
+
+
+def test_lockstep_lives_with_other_simulation_settings():
+    lives = [Life("nominal", 1), Life("nominal", 2, sim=SimulationParams(control_period=0.02, substeps=20))]
+    got = {0: [], 1: []}
+    for j, summ, res in iter_lives(lives, lanes=1, max_landings=5):  # one lane: the second life reuses it
+        if summ is not None:
+            got[j].append((summ, res.trace))
+    for j, life in enumerate(lives):
+        ref = iter_lifetime(life.profile, life.seed, record=True, sim=life.sim)
+        for a, ta in got[j]:
+            b = next(ref)
+            assert a == b[0] and np.array_equal(ta, b[1].trace)
