@@ -123,10 +123,14 @@ class SensorTrace:
 
     def fingerprint(self) -> str:
         """A digest of the samples: the same landing recorded twice has the same fingerprint."""
-        h = hashlib.blake2b(digest_size=16)
-        for f in TRACE_FIELDS:
-            h.update(getattr(self, f).tobytes())
-        return h.hexdigest()
+        fp = self.__dict__.get("_fingerprint")
+        if fp is None:  # (computed once: the columns are read-only)
+            h = hashlib.blake2b(digest_size=16)
+            for f in TRACE_FIELDS:
+                h.update(getattr(self, f).tobytes())
+            fp = h.hexdigest()
+            object.__setattr__(self, "_fingerprint", fp)
+        return fp
 
 
 @dataclass(frozen=True)
@@ -253,6 +257,15 @@ class HUMSPipeline:
         if sensor_validator is not None and not hasattr(sensor_validator, "check"):
             raise ValueError(f"sensor_validator must be a SensorValidator, 'default' or None, got {sensor_validator!r}")
         self.sensor_validator = sensor_validator
+        from .sensor_checks import SensorValidator
+
+        # the sensor checks run the default observer on the validator's model: this pipeline's, if equal
+        self._shares_observer = (
+            sensor_validator is not None
+            and type(sensor_validator).statistics is SensorValidator.statistics
+            and self.observer.params == ObserverParams()
+            and sensor_validator.model == self.model
+        )
         if isinstance(prognostics, str) and prognostics == "default":
             from .prognostics import HealthEstimator
 
@@ -308,8 +321,15 @@ class HUMSPipeline:
         cfg = get_config(config)
         problem, counts = self._problem(trace, landing)
         check = None
+        est = None
         if problem is None and self.sensor_validator is not None:
-            check = self.sensor_validator.check(trace, cfg)
+            if self._shares_observer:  # the validator's observer is this one: run it once for both
+                est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
+            check = (
+                self.sensor_validator.check(trace, cfg, est)
+                if est is not None
+                else self.sensor_validator.check(trace, cfg)
+            )
             stuck_all = all(any(r.startswith(f"{s}_repeats=") for r in check.reasons) for s in SENSOR_NAMES)
             if stuck_all:  # every channel repeating samples at once: the recorder, not a sensor
                 problem = f"every sensor repeats samples at once (a corrupt recording): {', '.join(check.reasons)}"
@@ -318,7 +338,8 @@ class HUMSPipeline:
         if problem is None:
             problem = sample_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
         if problem is None:
-            est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
+            if est is None:
+                est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
             problem = energy_problem(est.energy, float(trace.t[-1] - trace.t[0]))
             judged = est.n_guarded * trace.dt >= self.min_braking_time  # (a shorter estimate is not used)
             if problem is None and judged and np.isfinite(est.mu_b_mean) and not 0.0 < est.mu_b_mean < 2.0:

@@ -62,6 +62,8 @@ from brake_env import kernels as K
 from brake_env.model import pack_params
 from brake_env.params import AircraftConfig, ModelParams, SimulationParams, get_config
 
+from .robust import median, median5_residual
+
 SENSOR_NAMES = ("speed", "wheel", "pressure")
 STATISTICS = (
     "pressure_z",
@@ -110,12 +112,7 @@ SIGNED = ("slip_touchdown", "slip_released")
 
 def _median5_residual(x: np.ndarray) -> np.ndarray:
     """x minus the median of its 5-sample neighbourhood (the 2 samples at each end: 0)."""
-    from scipy.ndimage import median_filter
-
-    r = x - median_filter(x, size=5, mode="nearest")
-    r[:2] = 0.0
-    r[-2:] = 0.0
-    return r
+    return median5_residual(np.ascontiguousarray(x, dtype=np.float64))
 
 
 def _config_params(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
@@ -136,8 +133,14 @@ def sensor_statistics(
     current: np.ndarray | None = None,
     model: ModelParams | None = None,
     sim: SimulationParams | None = None,
+    innovation: np.ndarray | None = None,
 ) -> dict[str, float]:
-    """The statistics of the module docstring for one landing (SI columns; NaN where undefined)."""
+    """The statistics of the module docstring for one landing (SI columns; NaN where undefined).
+
+    ``innovation``: the wheel innovation of the default torque observer over these signals
+    (``TorqueObserver(model=model).estimate(v, w, p, dt, config).wheel_innovation``), if the caller
+    already ran it (the HUMS pipeline does); else it is computed here.
+    """
     model = model or ModelParams()
     sens = model.sensors
     sig = {"speed": sens.speed_noise, "wheel": sens.wheel_speed_noise, "pressure": sens.pressure_noise}
@@ -164,7 +167,9 @@ def sensor_statistics(
     k0 = int(round(obs.params.settle_time / dt)) + 1
     innov = None
     if n - k0 >= MIN_SETTLED:
-        innov = obs.estimate(cols["speed"], cols["wheel"], cols["pressure"], dt, cfg).wheel_innovation[k0:]
+        if innovation is None:
+            innovation = obs.estimate(cols["speed"], cols["wheel"], cols["pressure"], dt, cfg).wheel_innovation
+        innov = np.ascontiguousarray(innovation[k0:], dtype=np.float64)
     for s, x in cols.items():
         out[f"{s}_repeats"] = float(np.sum(x[1:] == x[:-1]))
         if s == "pressure" and p_model is not None:  # the pressure's own dynamics removed: P - P_model
@@ -174,12 +179,12 @@ def sensor_statistics(
                 continue
             hits = np.sum(np.abs(_median5_residual(innov)) > SPIKE_SIGMA * sig[s])
             out["wheel_spikes"] = float(hits / max(innov.size, SPIKE_SPAN))
-            out["wheel_noise"] = float(1.4826 * np.median(np.abs(innov - np.median(innov))) / sig[s])
+            out["wheel_noise"] = float(1.4826 * median(np.abs(innov - median(innov))) / sig[s])
             continue
         r = _median5_residual(x)
         out[f"{s}_spikes"] = float(np.sum(np.abs(r) > SPIKE_SIGMA * sig[s]) / max(n, SPIKE_SPAN))
         d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]  # white noise: std sqrt(6) sigma; a linear trend: 0
-        out[f"{s}_noise"] = float(1.4826 * np.median(np.abs(d2)) / (np.sqrt(6.0) * sig[s])) if d2.size else float("nan")
+        out[f"{s}_noise"] = float(1.4826 * median(np.abs(d2)) / (np.sqrt(6.0) * sig[s])) if d2.size else float("nan")
     # jumps beyond the physics (monitor.trace_checks' bounds), in units of those bounds
     from .trace_checks import MAX_SPEED_STEP, MAX_WHEEL_ACCEL
 
@@ -286,10 +291,13 @@ class SensorValidator:
         v.nominal_landing_ = {c: (float(x["gamma"]), float(x["energy"])) for c, x in nominal.items()}
         return v
 
-    def statistics(self, trace, config) -> dict[str, float]:
+    def statistics(self, trace, config, estimate=None) -> dict[str, float]:
+        """:func:`sensor_statistics` of a trace; ``estimate``: the default torque observer's
+        :class:`~monitor.observer.TorqueEstimate` of it, if already computed."""
         return sensor_statistics(
-            trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, config, getattr(trace, "current", None), self.model
-        )
+            trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, config, getattr(trace, "current", None), self.model,
+            innovation=None if estimate is None else estimate.wheel_innovation,
+        )  # fmt: skip
 
     def fit(self, traces, configs) -> SensorValidator:
         """Learn the thresholds from healthy landings (``SensorTrace``s and their configurations)."""
@@ -306,11 +314,11 @@ class SensorValidator:
         self.n_fitted_ = len(stats)
         return self
 
-    def check(self, trace, config) -> SensorCheck:
-        """The verdict on one landing (a fitted or loaded validator)."""
+    def check(self, trace, config, estimate=None) -> SensorCheck:
+        """The verdict on one landing (a fitted or loaded validator); ``estimate`` as :meth:`statistics`."""
         if not hasattr(self, "thresholds_"):
             raise RuntimeError("SensorValidator: fit() or load() first")
-        st = self.statistics(trace, config)
+        st = self.statistics(trace, config, estimate)
         reasons, votes = [], {}
         for name in STATISTICS:
             x = st[name]

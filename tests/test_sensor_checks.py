@@ -143,3 +143,44 @@ def test_shipped_thresholds_are_reproduced():
     from train.sensor_fit import main
 
     assert main(["--check"]) == 0
+
+
+def test_compiled_medians_equal_numpy_and_scipy():
+    from scipy.ndimage import median_filter
+
+    from monitor.robust import median, median5_residual
+
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 2, 4, 5, 6, 7, 50, 1001):
+        x = rng.standard_normal(n) * 10.0 ** rng.uniform(-3, 3, n)
+        if n > 10:
+            x[::7] = x[1]  # ties
+        if n:
+            assert median(x) == np.median(x)
+            ref = x - median_filter(x, size=5, mode="nearest")
+            ref[:2] = 0.0
+            ref[-2:] = 0.0
+            assert np.array_equal(median5_residual(x), ref)
+        else:
+            assert np.isnan(median(x)) and median5_residual(x).size == 0
+
+
+def test_pipeline_runs_the_observer_once_with_the_same_reports():
+    from baselines.lifetime import iter_lifetime
+    from brake_env.params import get_scenario
+
+    landings = []
+    for k, (summ, res) in enumerate(
+        iter_lifetime("nominal", 8, record=True, faults="wheel_noise:factor=4,onset_landing=3")
+    ):
+        landings.append((summ, res))
+        if k == 5:
+            break
+    once, twice = HUMSPipeline(), HUMSPipeline()
+    assert once._shares_observer
+    twice._shares_observer = False
+    for summ, res in landings:
+        cfg = get_scenario(summ["scenario"])
+        a, b = once.process(res, cfg), twice.process(res, cfg)
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
+    assert once.sensor_validator.check(SensorTrace.from_array(landings[-1][1].trace), "heavy").statistics

@@ -405,7 +405,72 @@ def bench_fastpath(quick: bool) -> list[Figure]:
     return out
 
 
-# ---- 5. Ray backend ----------------------------------------------------------------------------
+# ---- 5. brake lives in lockstep ------------------------------------------------------------------
+def bench_lockstep(quick: bool) -> list[Figure]:
+    """Nominal brake lives flown in lockstep (baselines.lockstep) against one by one, in one run:
+    the PID alone on one core, and the Monte Carlo's lives with the HUMS on every core."""
+    import os
+
+    from baselines.lifetime import lifetime_length
+    from baselines.lockstep import DEFAULT_LANES, Life, iter_lives
+    from monitor import DetectorParams
+    from train.backends import imap_unordered
+    from train.lifetime import _mc_chunk, _mc_task, mc_chunks
+
+    n_pid = 4 if quick else 64
+    list(iter_lives([Life("nominal", 0)], lanes=1, record=False, max_landings=2))  # (JIT caches)
+    t0 = time.perf_counter()
+    for _ in iter_lives([Life("nominal", s) for s in range(n_pid)], lanes=DEFAULT_LANES, record=False):
+        pass
+    t_lock = time.perf_counter() - t0
+    n_one = max(2, n_pid // 8)
+    t0 = time.perf_counter()
+    for s in range(n_one):
+        lifetime_length("nominal", s)
+    t_one = (time.perf_counter() - t0) / n_one
+    out = [
+        Figure(
+            f"{n_pid} nominal lives, PID only, lockstep ({DEFAULT_LANES} lanes, 1 core)",
+            n_pid / t_lock,
+            "lives/s",
+            "one by one (lifetime_length)",
+            1.0 / t_one,
+            t_one * n_pid / t_lock,
+            f"ratio = speed-up; one by one timed on {n_one} of the lives",
+        )
+    ]
+    cpus = os.cpu_count() or 1
+    n = 4 if quick else 256
+    tasks = [("nominal", "nominal", "", s, DetectorParams()) for s in range(n)]
+    t0 = time.perf_counter()
+    lock = [x for b in imap_unordered(_mc_chunk, mc_chunks(tasks, DEFAULT_LANES, cpus), processes=cpus) for x in b]
+    t_mc_lock = time.perf_counter() - t0
+    n_ref = n if quick else 64
+    t0 = time.perf_counter()
+    one = list(imap_unordered(_mc_task, tasks[:n_ref], processes=cpus))
+    t_mc_one = time.perf_counter() - t0
+
+    def strip(lives):
+        return sorted(({k: v for k, v in x.items() if k != "elapsed_s"} for x in lives), key=lambda x: x["seed"])
+
+    same = strip(lock)[:n_ref] == strip(one)
+    rate, rate_one = n / t_mc_lock, n_ref / t_mc_one
+    out.append(
+        Figure(
+            f"{n} nominal lives with HUMS, lockstep ({cpus} processes)",
+            rate,
+            "lives/s",
+            f"one by one ({cpus} processes, the Monte Carlo's path before)",
+            rate_one,
+            rate / rate_one,
+            f"ratio = speed-up; {'identical lives' if same else 'LIVES DIFFER'} (the {n_ref} timed both ways); "
+            f"1,000 lives: {1000 / rate:.0f} s (target < 60 s; one by one {1000 / rate_one:.0f} s)",
+        )
+    )
+    return out
+
+
+# ---- 6. Ray backend ----------------------------------------------------------------------------
 def bench_ray(quick: bool) -> list[Figure]:
     """N nominal brake lives with the HUMS (the Monte Carlo's task) on the local backend (fork
     processes) and on Ray tasks (a local Ray instance of as many CPUs, started before the clock)."""
@@ -453,7 +518,7 @@ def bench_ray(quick: bool) -> list[Figure]:
     ]
 
 
-# ---- 6. import and JIT -----------------------------------------------------------------------
+# ---- 7. import and JIT -----------------------------------------------------------------------
 _IMPORT_PROBE = r"""
 import json, sys, time
 t0 = time.perf_counter()
@@ -631,6 +696,7 @@ SECTIONS = {
     "vector": bench_vector,
     "ppo": bench_ppo,
     "fastpath": bench_fastpath,
+    "lockstep": bench_lockstep,
     "import": bench_import,
     "ray": bench_ray,
 }
