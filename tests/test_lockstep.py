@@ -80,3 +80,16 @@ def test_lockstep_lives_with_other_simulation_settings():
         for a, ta in got[j]:
             b = next(ref)
             assert a == b[0] and np.array_equal(ta, b[1].trace)
+
+
+def test_cli_lanes(tmp_path, capsys):
+    from train.lifetime import main
+
+    for bad in (["--lanes", "4"], ["--monte-carlo", "1", "--lanes", "0"]):  # (a single life: --lanes is for K lives)
+        with pytest.raises(SystemExit) as e:
+            main(bad)
+        assert e.value.code == 2
+    assert "--monte-carlo" in capsys.readouterr().err
+    out = tmp_path / "mc.json"
+    assert main(["--monte-carlo", "1", "--lanes", "2", "--json", str(out), "--no-progress", "--processes", "1"]) == 0
+    assert json.loads(out.read_text())["lanes"] == 2

@@ -17,7 +17,7 @@ import itertools
 
 import numpy as np
 
-from .tuning import VALIDATION_SEED_BASE
+from .tuning import VALIDATION_SEED_BASE, validation_landings
 
 GRID = {"step": (0.005, 0.01, 0.02, 0.03), "window": (0.3, 0.5, 1.0), "lock_margin": (0.05, 0.1)}
 """The settings searched (every combination); the others keep their defaults."""
@@ -25,14 +25,7 @@ GRID = {"step": (0.005, 0.01, 0.02, 0.03), "window": (0.3, 0.5, 1.0), "lock_marg
 
 def _fly(policy, seeds, env) -> dict[int, tuple[str, float, bool]]:
     out = {}
-    for s in seeds:
-        obs, _ = env.reset(seed=s)
-        policy.reset()
-        while True:
-            obs, _, te, tr, info = env.step(policy(obs))
-            if te or tr:
-                break
-        land = info["landing"]
+    for s, land in validation_landings(policy, env, seeds):
         d = float(land["stopping_distance_m"]) if land["stopped"] else float("nan")
         out[s] = (str(land["family"]), d, bool(land["locked"]) or not land["stopped"])
     return out

@@ -27,6 +27,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,19 @@ TUNABLE_FIELDS = ("n_envs", "gamma")
 # ---- validation --------------------------------------------------------------------------------
 
 
+def validation_landings(policy, env, seeds) -> Iterator[tuple[int, dict]]:
+    """Fly ``policy`` (``obs -> action`` with ``reset()``) one landing per reset seed of ``seeds`` on
+    ``env`` (a new brake each); yields ``(seed, the landing's summary)``."""
+    for s in seeds:
+        obs, _ = env.reset(seed=s)
+        policy.reset()
+        while True:
+            obs, _, te, tr, info = env.step(policy(obs))
+            if te or tr:
+                break
+        yield s, info["landing"]
+
+
 def validate(spec: str, landings: int = 32, seed_base: int = VALIDATION_SEED_BASE) -> dict[str, float]:
     """The policy ``spec`` on ``landings`` validation landings (new brake each; the scenario drawn
     by the env from its training split with reset seed ``seed_base + i``): mean return, stop and
@@ -58,14 +72,7 @@ def validate(spec: str, landings: int = 32, seed_base: int = VALIDATION_SEED_BAS
     env = pol.make_env()
     returns, stops, locks = [], [], []
     try:
-        for i in range(landings):
-            obs, _ = env.reset(seed=seed_base + i)
-            pol.reset()
-            while True:
-                obs, _, te, tr, info = env.step(pol(obs))
-                if te or tr:
-                    break
-            s = info["landing"]
+        for _, s in validation_landings(pol, env, range(seed_base, seed_base + landings)):
             returns.append(float(s["return"]))
             stops.append(bool(s["stopped"]))
             locks.append(bool(s["locked"]))
