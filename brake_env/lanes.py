@@ -11,16 +11,17 @@ physical states and step parameters are copied into one scratch vector, one row 
 compile-time constant, so the compiler sees that no two rows overlap). Each physics step of a
 block is then two loops over its lanes:
 
-1. a scalar pass: the transport delay (each landing's ring buffer in its own state row), the
-   runway patch under each tire (selects, no branch), and the friction exponential
-   ``exp(-theta2 |lambda|)``, one call of the C library's ``exp`` per lane (numba has no
-   vector math library here, and a vector ``exp`` would round differently from the single env);
-2. the rest of the step, branch-free, which the compiler vectorizes across lanes (AVX2: 4
-   landings per instruction).
+1. a scalar pass: the transport delay (each landing's ring buffer in its own state row; only
+   for blocks with a friction argument beyond :data:`brake_env.fastexp.FAST_MIN`, also the
+   C library's exponential);
+2. the step itself, branch-free (every ``if`` a select, the runway patch under each tire too),
+   with the exponential :func:`brake_env.fastexp.exp_fast` (the C library's, bit for bit, as
+   plain arithmetic), which the compiler vectorizes across lanes (AVX2: 4 landings per
+   instruction).
 
-The state leaves the block at the end of the control period. Measured (``brake-bench``) on
-this 2-core machine: about 3x fewer nanoseconds per landing physics step than one landing at a
-time, the exponential being most of what is left.
+The state leaves the block at the end of the control period. Measured on this 2-core machine
+(docs/speed.md): 13-18 ns per landing physics step against 39-41 ns one landing at a time; the
+seven divisions of a step, each rounded as the single env rounds it, are now the limit.
 """
 
 from __future__ import annotations
@@ -50,13 +51,13 @@ PARAM_IDX = np.array(_PARAMS, dtype=np.int64)
 NS = len(_STATE)
 NQ = len(_PARAMS)
 R_Q = NS  # first parameter row
-R_TH = R_Q + NQ  # 3 rows: the friction coefficients under the tire in this physics step
-R_EX = R_TH + 3  # the friction exponential of this physics step
+R_EX = R_Q + NQ  # the friction exponential of this physics step (the C library's, when not fast)
 R_PIN = R_EX + 1  # the delayed commanded pressure of this physics step, Pa
 R_ND = R_PIN + 1  # transport delay, physics steps
 R_K = R_ND + 1  # ring-buffer index
 R_RWN = R_K + 1  # runway patches of the landing
 R_RW = R_RWN + 1  # 4 * RW_MAX rows: patch i (x_start, th1, th2, th3)
+assert K.RW_MAX == 3, "_runway is unrolled over three patches"
 N_ROWS = R_RW + 4 * K.RW_MAX
 BLOCK_SIZE = N_ROWS * LANE_BLOCK
 """Length of one block's scratch vector, float64."""
@@ -101,11 +102,34 @@ def _state(W, lane):
 
 
 @nb.njit(**_JIT, inline="always")
+def _patch(W, lane, j, x, nrw, th):
+    """Runway patch j's friction coefficients if it applies at x, else ``th`` (loads, then selects)."""
+    b = (R_RW + 4 * j) * B + lane
+    start, a1, a2, a3 = W[b], W[b + B], W[b + 2 * B], W[b + 3 * B]
+    take = (j < nrw) & (x >= start)
+    return (a1 if take else th[0], a2 if take else th[1], a3 if take else th[2])
+
+
+@nb.njit(**_JIT, inline="always")
+def _runway(W, lane):
+    """kernels._with_runway as selects: the friction coefficients of the last patch whose start
+    the tire (at x, row 0) has passed, else the landing's own (unrolled over the RW_MAX = 3
+    patches, no branch: it vectorizes)."""
+    x = W[lane]
+    nrw = W[R_RWN * B + lane]
+    th = (W[(R_Q + 4) * B + lane], W[(R_Q + 5) * B + lane], W[(R_Q + 6) * B + lane])
+    th = _patch(W, lane, 0, x, nrw, th)
+    th = _patch(W, lane, 1, x, nrw, th)
+    return _patch(W, lane, 2, x, nrw, th)
+
+
+@nb.njit(**_JIT, inline="always")
 def _params(W, lane):
-    """The step parameters of a lane, with the friction coefficients under its tire (rows R_TH)."""
+    """The step parameters of a lane, with the friction coefficients under its tire (:func:`_runway`)."""
+    th1, th2, th3 = _runway(W, lane)
     return (
         W[(R_Q + 0) * B + lane], W[(R_Q + 1) * B + lane], W[(R_Q + 2) * B + lane], W[(R_Q + 3) * B + lane],
-        W[(R_TH + 0) * B + lane], W[(R_TH + 1) * B + lane], W[(R_TH + 2) * B + lane],
+        th1, th2, th3,
         W[(R_Q + 7) * B + lane], W[(R_Q + 8) * B + lane], W[(R_Q + 9) * B + lane], W[(R_Q + 10) * B + lane],
         W[(R_Q + 11) * B + lane], W[(R_Q + 12) * B + lane], W[(R_Q + 13) * B + lane], W[(R_Q + 14) * B + lane],
         W[(R_Q + 15) * B + lane], W[(R_Q + 16) * B + lane], W[(R_Q + 17) * B + lane], W[(R_Q + 18) * B + lane],
@@ -116,8 +140,8 @@ def _params(W, lane):
 
 @nb.njit(**_JIT)
 def _scalar_pass(S, idx, b0, n, W, pcmd, with_exp):
-    """Per lane: the delayed pressure (ring buffer in S), the runway patch under the tire, and
-    (``with_exp``) the friction exponential of the C library."""
+    """Per lane: the delayed pressure (ring buffer in S) and (``with_exp``) the friction
+    exponential of the C library."""
     for lane in range(n):
         i = idx[b0 + lane]
         nd = int(W[R_ND * B + lane])
@@ -129,16 +153,6 @@ def _scalar_pass(S, idx, b0, n, W, pcmd, with_exp):
             W[R_K * B + lane] = k + 1 if k + 1 < nd else 0
         else:
             W[R_PIN * B + lane] = c
-        # kernels._with_runway: the last patch whose start the tire has passed
-        x = W[lane]
-        th1, th2, th3 = W[(R_Q + 4) * B + lane], W[(R_Q + 5) * B + lane], W[(R_Q + 6) * B + lane]
-        for j in range(int(W[R_RWN * B + lane])):
-            b = (R_RW + 4 * j) * B + lane
-            if x >= W[b]:
-                th1, th2, th3 = W[b + B], W[b + 2 * B], W[b + 3 * B]
-        W[R_TH * B + lane] = th1
-        W[(R_TH + 1) * B + lane] = th2
-        W[(R_TH + 2) * B + lane] = th3
         if with_exp:
             W[R_EX * B + lane] = K._friction_exp(_state(W, lane), _params(W, lane))
 

@@ -37,6 +37,8 @@ def test_bench_quick_writes_table_and_json(tmp_path):
     for f in doc["results"]:
         assert set(f) >= {"name", "value", "unit", "reference", "ratio"}
         assert f["value"] > 0
+    lock = [f for f in doc["results"] if "lockstep" in f["name"]]
+    assert len(lock) == 2 and "identical lives" in lock[1]["note"]  # lockstep lives == one by one
 
 
 def test_markdown_table():

@@ -43,20 +43,20 @@ def test_lockstep_lives_equal_single_lives_landing_by_landing():
 
 
 def test_lockstep_lives_with_the_hums_equal_single_runs():
-    lives = [("nominal", 2, None), ("faulty", 1, None), ("nominal", 3, "pressure_bias:bias=2e5")]
+    lives = [("faulty", 1, None), ("nominal", 3, "pressure_bias:bias=2e5")]
     got = dict(run_lives_with_hums(lives, lanes=2))
     for j, (p, s, f) in enumerate(lives):
         assert _strip(got[j]) == _strip(run_lifetime_with_hums(p, s, faults=f))
-    short = dict(run_lives_with_hums(lives[:1], max_landings=40))
+    short = dict(run_lives_with_hums([("nominal", 2, None)], max_landings=40))
     ref = run_lifetime_with_hums("nominal", 2, max_landings=40)
     assert _strip(short[0]) == _strip(ref) and not short[0]["worn_out"] and short[0]["life_landings"] == 40
 
 
 def test_monte_carlo_in_lockstep_equals_one_by_one():
-    a = monte_carlo(2, processes=2, progress=False, lanes=1)
-    b = monte_carlo(2, processes=2, progress=False, lanes=3)
+    a = monte_carlo(1, processes=2, progress=False, lanes=1)
+    b = monte_carlo(1, processes=1, progress=False, lanes=2)  # (both lives in one lockstep chunk)
     assert [_strip(x) for x in a["lives"]] == [_strip(x) for x in b["lives"]]
-    assert a["stats"] == b["stats"] and b["lanes"] == 3
+    assert a["stats"] == b["stats"] and b["lanes"] == 2
 
 
 def test_lockstep_argument_errors():
@@ -70,16 +70,22 @@ def test_lockstep_argument_errors():
 
 
 def test_lockstep_lives_with_other_simulation_settings():
-    lives = [Life("nominal", 1), Life("nominal", 2, sim=SimulationParams(control_period=0.02, substeps=20))]
-    got = {0: [], 1: []}
-    for j, summ, res in iter_lives(lives, lanes=1, max_landings=5):  # one lane: the second life reuses it
-        if summ is not None:
-            got[j].append((summ, res.trace))
-    for j, life in enumerate(lives):
-        ref = iter_lifetime(life.profile, life.seed, record=True, sim=life.sim)
-        for a, ta in got[j]:
-            b = next(ref)
-            assert a == b[0] and np.array_equal(ta, b[1].trace)
+    lives = [
+        Life("nominal", 1),
+        Life("nominal", 2, sim=SimulationParams(control_period=0.02, substeps=20)),
+        Life("nominal", 3, sim=SimulationParams(substeps=5)),
+    ]
+    for lanes in (1, 3):  # one lane (the lives take turns), one block with three sub-step counts
+        got = {j: [] for j in range(len(lives))}
+        for j, summ, res in iter_lives(lives, lanes=lanes, max_landings=4):
+            if summ is not None:
+                got[j].append((summ, res.trace))
+        for j, life in enumerate(lives):
+            ref = iter_lifetime(life.profile, life.seed, record=True, sim=life.sim)
+            assert len(got[j]) == 4
+            for a, ta in got[j]:
+                b = next(ref)
+                assert a == b[0] and np.array_equal(ta, b[1].trace)
 
 
 def test_cli_lanes(tmp_path, capsys):

@@ -417,7 +417,7 @@ def bench_lockstep(quick: bool) -> list[Figure]:
     from train.backends import imap_unordered
     from train.lifetime import _mc_chunk, _mc_task, mc_chunks
 
-    n_pid = 4 if quick else 64
+    n_pid = 2 if quick else 64
     list(iter_lives([Life("nominal", 0)], lanes=1, record=False, max_landings=2))  # (JIT caches)
     t0 = time.perf_counter()
     for _ in iter_lives([Life("nominal", s) for s in range(n_pid)], lanes=DEFAULT_LANES, record=False):
@@ -440,7 +440,7 @@ def bench_lockstep(quick: bool) -> list[Figure]:
         )
     ]
     cpus = os.cpu_count() or 1
-    n = 4 if quick else 256
+    n = 2 if quick else 256
     tasks = [("nominal", "nominal", "", s, DetectorParams()) for s in range(n)]
     t0 = time.perf_counter()
     lock = [x for b in imap_unordered(_mc_chunk, mc_chunks(tasks, DEFAULT_LANES, cpus), processes=cpus) for x in b]
