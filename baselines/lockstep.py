@@ -124,9 +124,20 @@ def iter_lives(
     of every life (default :class:`~baselines.pid.PIDParams` at each life's control period)."""
     from baselines.lifetime import MAX_LANDINGS, new_life
 
-    if not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
+    if isinstance(lanes, bool) or not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
         raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
+    if max_landings is not None and (
+        isinstance(max_landings, bool) or not isinstance(max_landings, (int, np.integer)) or max_landings < 1
+    ):
+        raise ValueError(f"max_landings must be an integer >= 1 or None, got {max_landings!r}")
     queue = list(enumerate(lives))
+    from brake_env.faults import parse_faults
+    from brake_env.wear import profile
+
+    for j, life in queue:  # (every life checked before the first flies: no error after hours of others)
+        if not isinstance(life, Life):
+            raise TypeError(f"lives[{j}] must be a baselines.lockstep.Life, got {type(life).__name__}")
+        parse_faults(life.faults).degradation(profile(life.profile))
     n = min(int(lanes), len(queue))
     if n == 0:
         return

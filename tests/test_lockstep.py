@@ -62,6 +62,12 @@ def test_monte_carlo_in_lockstep_equals_one_by_one():
 def test_lockstep_argument_errors():
     with pytest.raises(ValueError, match="lanes"):
         list(iter_lives([Life()], lanes=0))
+    with pytest.raises(ValueError, match="max_landings"):
+        list(iter_lives([Life()], max_landings=0))
+    with pytest.raises(TypeError, match="Life"):
+        list(iter_lives([("nominal", 0)]))
+    with pytest.raises(ValueError, match="fault"):
+        list(iter_lives([Life("nominal", 0, "no_such_fault")]))
     with pytest.raises(ValueError, match="profile"):
         list(run_lives_with_hums([("worn", 0, None)]))
     with pytest.raises(ValueError, match="lanes"):
