@@ -50,6 +50,7 @@ for all of them.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field
 from importlib import resources
@@ -64,6 +65,7 @@ from brake_env.params import AircraftConfig, ModelParams, SimulationParams, get_
 
 from .robust import median, median5_residual
 
+_DEFAULT_SIM = SimulationParams()
 SENSOR_NAMES = ("speed", "wheel", "pressure")
 STATISTICS = (
     "pressure_z",
@@ -116,6 +118,12 @@ def _median5_residual(x: np.ndarray) -> np.ndarray:
 
 
 def _config_params(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
+    """The kernel parameters of a configuration's actuator replay (a fresh copy of the cached vector)."""
+    return _packed_config(config, model, sim).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_config(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
     from brake_env.params import RUNWAYS, Scenario
 
     return pack_params(
@@ -151,9 +159,9 @@ def sensor_statistics(
     p_model = None
     cfg = get_config(config)
     if current is not None and len(current) == n and sim is None:
-        sim = SimulationParams(control_period=dt) if abs(dt - SimulationParams().control_period) > 1e-9 else None
+        sim = SimulationParams(control_period=dt) if abs(dt - _DEFAULT_SIM.control_period) > 1e-9 else None
     if current is not None and len(current) == n:
-        par = _config_params(cfg, model, sim or SimulationParams())
+        par = _config_params(cfg, model, sim or _DEFAULT_SIM)
         p_model = np.zeros(n)
         K.replay_pressure(par, np.asarray(current, float), p_model)
         res = cols["pressure"] - p_model
