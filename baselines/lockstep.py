@@ -47,6 +47,8 @@ class Life:
     gamma_f: float | None = None
     model: Any = None
     sim: Any = None
+    max_landings: int | None = None
+    """Stop this life after that many landings (None: at the end of the brake's life)."""
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -118,10 +120,11 @@ def iter_lives(
     """Fly ``lives`` with the PID, ``lanes`` at a time; yields ``(life index, summary, result)``
     for every landing as it ends (lives interleaved; each life's landings in order), and
     ``(life index, None, brake)`` once a life ended (its brake worn out, or ``max_landings``
-    flown), ``brake`` its final :class:`~brake_env.wear.BrakeState`. ``result`` is the fast
-    path's :class:`~baselines.fastpath.LandingResult` (with the sensor trace if ``record``). The
-    landings of life j are those of ``iter_lifetime`` with life j's arguments. ``pid``: the gains
-    of every life (default :class:`~baselines.pid.PIDParams` at each life's control period)."""
+    flown, or the life's own ``max_landings``), ``brake`` its final
+    :class:`~brake_env.wear.BrakeState`. ``result`` is the fast path's
+    :class:`~baselines.fastpath.LandingResult` (with the sensor trace if ``record``). The landings
+    of life j are those of ``iter_lifetime`` with life j's arguments. ``pid``: the gains of every
+    life (default :class:`~baselines.pid.PIDParams` at each life's control period)."""
     from baselines.lifetime import MAX_LANDINGS, new_life
 
     if isinstance(lanes, bool) or not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
@@ -138,11 +141,19 @@ def iter_lives(
         if not isinstance(life, Life):
             raise TypeError(f"lives[{j}] must be a baselines.lockstep.Life, got {type(life).__name__}")
         parse_faults(life.faults).degradation(profile(life.profile))
+        m = life.max_landings
+        if m is not None and (isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1):
+            raise ValueError(f"lives[{j}].max_landings must be an integer >= 1 or None, got {m!r}")
     n = min(int(lanes), len(queue))
     if n == 0:
         return
     queue.reverse()
-    cap = MAX_LANDINGS if max_landings is None else int(max_landings)
+
+    def cap_of(life: Life) -> tuple[int, bool]:
+        """(landings after which the life stops, whether that stop is asked for)."""
+        caps = [int(m) for m in (max_landings, life.max_landings) if m is not None]
+        return (min(caps), True) if caps else (MAX_LANDINGS, False)
+
     S, P = np.zeros((n, K.N_STATE)), np.zeros((n, K.N_PARAMS))
     noise, obs = np.zeros((n, NOISE_BLOCK, 3)), np.zeros((n, K.N_OBS), dtype=np.float32)
     C, row, rsum = np.zeros((n, N_CSTATE)), np.zeros(n, dtype=np.int64), np.zeros(n)
@@ -216,8 +227,9 @@ def iter_lives(
             res = LandingResult(summ, trace[i, : tk[i]].copy() if record else None)
             active[i] = False
             yield lane.index, summ, res
+            cap, asked = cap_of(lane.life)
             if c.brake.worn_out or c.brake.landings >= cap:
-                if not c.brake.worn_out and max_landings is None:
+                if not c.brake.worn_out and not asked:
                     raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")
                 ended.append((i, lane.index))
             else:

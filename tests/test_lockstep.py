@@ -105,3 +105,13 @@ def test_cli_lanes(tmp_path, capsys):
     out = tmp_path / "mc.json"
     assert main(["--monte-carlo", "1", "--lanes", "2", "--json", str(out), "--no-progress", "--processes", "1"]) == 0
     assert json.loads(out.read_text())["lanes"] == 2
+
+
+def test_fault_table_lives_in_lockstep_equal_one_by_one():
+    from train.fault_table import _life, _lives
+
+    chunk = [("pressure_bias", 0, 55), ("wheel_stuck", 1, 55), ("nominal", 2, 55), ("mu_step", 0, 55)]
+    lock = _lives([chunk[0], chunk[1], chunk[3]])
+    one = [_life(x) for x in (chunk[0], chunk[1], chunk[3])]
+    assert lock == one
+    assert [r["landings"] for r in lock][:2] == [55, 55]  # the short lives stop at window_end

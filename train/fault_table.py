@@ -33,6 +33,7 @@ Outputs in ``--out``: ``faults.json``, ``faults.csv``, ``faults.md``, ``roc.csv`
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -73,19 +74,45 @@ def fault_spec(name: str) -> str:
     return f"{base}:{extra}onset_landing={WINDOW[0]},end_landing={WINDOW[1]}"
 
 
+def _cap(name: str, window_end: int) -> int | None:
+    """Landings flown of a life of fault ``name``: a sensor, actuator or runway fault's life stops
+    at ``window_end``; the others run to the end of the brake's life."""
+    cls = "nominal" if name == "nominal" else fault_class(_base(name))
+    return window_end if cls in ("sensor", "actuator", "runway") else None
+
+
+def _pipeline():
+    from monitor import HUMSPipeline
+
+    return HUMSPipeline(on_invalid="skip")  # a trace the monitor cannot use is counted, not fatal
+
+
 def _life(args: tuple) -> dict[str, Any]:
-    """One life of one fault (in a worker): the compact per-life result."""
+    """One life of one fault (in a worker), alone: the compact per-life result."""
     name, seed, window_end = args
     from .lifetime import run_lifetime_with_hums
 
+    r = run_lifetime_with_hums(
+        "nominal", seed, faults=fault_spec(name), max_landings=_cap(name, window_end), pipeline=_pipeline()
+    )
+    return _row(name, seed, r)
+
+
+def _lives(chunk: list[tuple]) -> list[dict[str, Any]]:
+    """A chunk of (fault, seed) lives flown together in lockstep (:func:`train.lifetime.run_lives_with_hums`)."""
+    from .lifetime import run_lives_with_hums
+
+    lives = [("nominal", seed, fault_spec(name), _cap(name, end)) for name, seed, end in chunk]
+    out: list[dict[str, Any] | None] = [None] * len(chunk)
+    for j, r in run_lives_with_hums(lives, lanes=len(chunk), pipeline=_pipeline()):
+        out[j] = _row(chunk[j][0], chunk[j][1], r)
+    return out
+
+
+def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
+    """The compact per-life result of one life's record ``r`` (fault ``name``, seed ``seed``)."""
     cls = "nominal" if name == "nominal" else fault_class(_base(name))
     short = cls in ("sensor", "actuator", "runway")
-    from monitor import HUMSPipeline
-
-    pipe = HUMSPipeline(on_invalid="skip")  # a trace the monitor cannot use is counted, not fatal
-    r = run_lifetime_with_hums(
-        "nominal", seed, faults=fault_spec(name), max_landings=window_end if short else None, pipeline=pipe
-    )
     n = len(r["flag"])
     onset = WINDOW[0] if short else BRAKE_ONSET if cls == "brake" else n + 1  # nominal: every landing is "before"
     end = WINDOW[1] if short else n
@@ -204,8 +231,11 @@ def run(
     progress: bool,
     backend: str = "local",
     address: str | None = None,
+    lanes: int | None = None,
 ) -> dict:
-    """The fault table (module docstring); resumes from ``out/lives.jsonl``."""
+    """The fault table (module docstring); resumes from ``out/lives.jsonl``. ``lanes``: lives each
+    worker flies at once in lockstep (default :data:`baselines.lockstep.DEFAULT_LANES`; 1: one by
+    one); the lives are the same either way."""
     out.mkdir(parents=True, exist_ok=True)
     jl = JsonLinesLog(out / "lives.jsonl")
     header = {"kind": "brake-faults", "window_end": window_end, "specs": {n: fault_spec(n) for n in names}}
@@ -221,13 +251,25 @@ def run(
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake-faults", unit="life")
-    lives_iter = imap_unordered(_life, tasks, backend, processes=processes, address=address)
+    from baselines.lockstep import DEFAULT_LANES
+
+    from .lifetime import check_lanes, mc_chunks
+
+    lanes = DEFAULT_LANES if lanes is None else check_lanes(lanes)
+    if lanes == 1:
+        lives_iter = imap_unordered(_life, tasks, backend, processes=processes, address=address)
+        batches = ([life] for life in lives_iter)
+    else:
+        chunks = mc_chunks(tasks, lanes, processes or os.cpu_count() or 1)
+        lives_iter = imap_unordered(_lives, chunks, backend, processes=processes, address=address, chunk=1)
+        batches = lives_iter
     try:
-        for life in lives_iter:
-            done[(life["fault"], life["seed"])] = life
-            jl.append(life)
-            if bar is not None:
-                bar.update(1)
+        for batch in batches:
+            for life in batch:
+                done[(life["fault"], life["seed"])] = life
+                jl.append(life)
+                if bar is not None:
+                    bar.update(1)
     finally:
         lives_iter.close()
         if bar is not None:
@@ -320,6 +362,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/faults"), help="output folder")
     cli.add_processes(ap)
     cli.add_backend(ap)
+    ap.add_argument(
+        "--lanes",
+        type=cli.positive_int,
+        default=None,
+        help="lives each worker flies at once in lockstep (default 64; 1: one by one; the same lives)",
+    )
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--show", type=Path, default=None, metavar="DIR", help="print the table of a finished run in DIR")
     return cli.run(ap, _main, argv)
@@ -353,7 +401,7 @@ def _main(args) -> int:
     if args.window_end < WINDOW[1] + 1:
         raise cli.UsageError(f"--window-end must be after the fault window (> {WINDOW[1]})")
     doc = run(["nominal", *names], args.seeds, args.out, args.processes, args.window_end, not args.no_progress,
-              args.backend, args.address)  # fmt: skip
+              args.backend, args.address, args.lanes)  # fmt: skip
     print(markdown_table(doc["faults"], COLUMNS))
     print(f"\n{args.seeds} lives per fault, wall {doc['wall_s']:.0f} s; written to {args.out}")
     return 0

@@ -117,32 +117,39 @@ def run_lifetime_with_hums(
 
 
 def run_lives_with_hums(
-    lives: list[tuple[str, int, Any]],
+    lives: list[tuple],
     lanes: int | None = None,
     detector_params=None,
     max_landings: int | None = None,
+    pipeline=None,
 ) -> Iterator[tuple[int, dict[str, Any]]]:
-    """Brake lives ``(profile, seed, faults)`` with the HUMS, flown ``lanes`` at a time in lockstep
-    (:func:`baselines.lockstep.iter_lives`); yields ``(index, record)`` as each life ends. Every
-    record is that of ``run_lifetime_with_hums(profile, seed, faults=faults)`` (its ``elapsed_s``
-    aside: the wall time since the life's first landing, shared with the other lanes)."""
+    """Brake lives ``(profile, seed, faults)`` or ``(profile, seed, faults, max_landings)`` with the
+    HUMS, flown ``lanes`` at a time in lockstep (:func:`baselines.lockstep.iter_lives`); yields
+    ``(index, record)`` as each life ends. Every record is that of
+    ``run_lifetime_with_hums(profile, seed, faults=faults, max_landings=...)`` (its ``elapsed_s``
+    aside: the wall time since the life's first landing, shared with the other lanes).
+    ``pipeline``: the monitor of every life (a deep copy each; default
+    ``HUMSPipeline(detector_params=detector_params)``)."""
     import copy
 
     from baselines.lockstep import DEFAULT_LANES, Life, iter_lives
     from brake_env.faults import parse_faults
     from monitor import HUMSPipeline
 
-    template = HUMSPipeline(detector_params=detector_params)  # (a fresh one per life: its deep copy)
-    for p, _, _ in lives:
-        if p not in PROFILES:
-            raise ValueError(f"profile must be one of {PROFILES}, got {p!r}")
-    specs = [Life(p, s, parse_faults(f)) for p, s, f in lives]
+    template = pipeline or HUMSPipeline(detector_params=detector_params)  # (a fresh one per life: its deep copy)
+    template.reset()
+    specs = []
+    for x in lives:
+        if len(x) not in (3, 4) or x[0] not in PROFILES:
+            raise ValueError(f"a life is (profile, seed, faults[, max_landings]) with profile in {PROFILES}, got {x!r}")
+        specs.append(Life(x[0], x[1], parse_faults(x[2]), max_landings=x[3] if len(x) == 4 else None))
     hums: dict[int, HumsLife] = {}
 
     def life(j: int) -> HumsLife:
         if j not in hums:  # created at the life's first landing: the pipelines of running lives only
-            p, s, _ = lives[j]
-            hums[j] = HumsLife(p, s, pipeline=copy.deepcopy(template), faults=specs[j].faults)
+            hums[j] = HumsLife(
+                specs[j].profile, specs[j].seed, pipeline=copy.deepcopy(template), faults=specs[j].faults
+            )
         return hums[j]
 
     for j, summ, res in iter_lives(specs, lanes=lanes or DEFAULT_LANES, max_landings=max_landings):
