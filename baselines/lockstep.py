@@ -27,7 +27,7 @@ from baselines.fastpath import N_TRACE, LandingResult, _record
 from baselines.pid import N_CSTATE, PIDParams, pid_update
 from brake_env import kernels as K
 from brake_env.landing import NOISE_BLOCK
-from brake_env.lanes import LANE_BLOCK, advance_block, scratch
+from brake_env.lanes import LANE_BLOCK, advance_block_own, scratch
 from brake_env.numba_cache import drop_stale_cache, kernel_sources
 
 # the step inlines the kernels, the lane kernel and the PID: drop its cache when they change
@@ -71,18 +71,11 @@ def lockstep_pid(S, P, C, G, noise, row, obs, rsum, trace, tk, status, active, r
             return 0
         for b0 in range(0, m, LANE_BLOCK):
             n = min(LANE_BLOCK, m - b0)
-            nsub = int(P[idx[b0], K.P_NSUB])
-            same = True
             for j in range(b0, b0 + n):
                 i = idx[j]
                 a = np.float32(pid_update(C[i], G[i], obs[i], G[i, 0]))
-                pcmd[j], vb[j], gb[j], ns = K.control_begin(S[i], P[i], np.float64(a))
-                same = same and ns == nsub
-            if same:
-                advance_block(S, P, idx, b0, n, pcmd, nsub, W)
-            else:
-                for j in range(b0, b0 + n):
-                    K.advance(S[idx[j]], P[idx[j]], pcmd[j], int(P[idx[j], K.P_NSUB]))
+                pcmd[j], vb[j], gb[j], _ = K.control_begin(S[i], P[i], np.float64(a))
+            advance_block_own(S, P, idx, b0, n, pcmd, W)
             for j in range(b0, b0 + n):
                 i = idx[j]
                 r, st, vm, wm, pm = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j],
@@ -101,6 +94,15 @@ def lockstep_pid(S, P, C, G, noise, row, obs, rsum, trace, tk, status, active, r
                 e += 1
         if e:
             return e
+
+
+def check_count(name: str, value, allow_none: bool = False):
+    """``value`` as an int >= 1 (or None if ``allow_none``), else ``ValueError`` naming ``name``."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1{' or None' if allow_none else ''}, got {value!r}")
+    return int(value)
 
 
 class _Lane:
@@ -126,25 +128,19 @@ def iter_lives(
     of life j are those of ``iter_lifetime`` with life j's arguments. ``pid``: the gains of every
     life (default :class:`~baselines.pid.PIDParams` at each life's control period)."""
     from baselines.lifetime import MAX_LANDINGS, new_life
-
-    if isinstance(lanes, bool) or not (isinstance(lanes, (int, np.integer)) and lanes >= 1):
-        raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
-    if max_landings is not None and (
-        isinstance(max_landings, bool) or not isinstance(max_landings, (int, np.integer)) or max_landings < 1
-    ):
-        raise ValueError(f"max_landings must be an integer >= 1 or None, got {max_landings!r}")
-    queue = list(enumerate(lives))
     from brake_env.faults import parse_faults
+    from brake_env.params import SimulationParams
     from brake_env.wear import profile
 
+    lanes = check_count("lanes", lanes)
+    check_count("max_landings", max_landings, allow_none=True)
+    queue = list(enumerate(lives))
     for j, life in queue:  # (every life checked before the first flies: no error after hours of others)
         if not isinstance(life, Life):
             raise TypeError(f"lives[{j}] must be a baselines.lockstep.Life, got {type(life).__name__}")
         parse_faults(life.faults).degradation(profile(life.profile))
-        m = life.max_landings
-        if m is not None and (isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1):
-            raise ValueError(f"lives[{j}].max_landings must be an integer >= 1 or None, got {m!r}")
-    n = min(int(lanes), len(queue))
+        check_count(f"lives[{j}].max_landings", life.max_landings, allow_none=True)
+    n = min(lanes, len(queue))
     if n == 0:
         return
     queue.reverse()
@@ -158,8 +154,6 @@ def iter_lives(
     noise, obs = np.zeros((n, NOISE_BLOCK, 3)), np.zeros((n, K.N_OBS), dtype=np.float32)
     C, row, rsum = np.zeros((n, N_CSTATE)), np.zeros(n, dtype=np.int64), np.zeros(n)
     status, active = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_)
-    from brake_env.params import SimulationParams
-
     sims = [life.sim or SimulationParams() for _, life in queue]
     n_max = max(int(np.ceil(sim.max_time / sim.control_period)) + 2 for sim in sims)  # (trace rows)
     trace = np.empty((n, n_max if record else 1, N_TRACE))

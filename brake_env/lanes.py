@@ -205,6 +205,21 @@ def advance_block(S, P, idx, b0, n, pcmd, nsub, W):
 
 
 @nb.njit(**_JIT)
+def advance_block_own(S, P, idx, b0, n, pcmd, W):
+    """:func:`advance_block` with each landing's own physics steps per control step (``P_NSUB``):
+    the block in lanes when they all agree, else one landing at a time (:func:`kernels.advance`)."""
+    nsub = P[idx[b0], K.P_NSUB]
+    same = True
+    for j in range(b0, b0 + n):
+        same = same and P[idx[j], K.P_NSUB] == nsub
+    if same:
+        advance_block(S, P, idx, b0, n, pcmd, int(nsub), W)
+    else:
+        for j in range(b0, b0 + n):
+            K.advance(S[idx[j]], P[idx[j]], pcmd[j], int(P[idx[j], K.P_NSUB]))
+
+
+@nb.njit(**_JIT)
 def advance_lanes(S, P, idx, m, pcmd, nsub, W):
     """:func:`brake_env.kernels.advance` of the m landings ``idx[:m]`` (rows of S and P), landing
     ``idx[j]`` with commanded pressure ``pcmd[j]``, all for ``nsub`` physics steps; bit for bit the
@@ -218,4 +233,4 @@ def scratch(blocks: int = 1) -> np.ndarray:
     return np.zeros((blocks, BLOCK_SIZE))
 
 
-__all__ = ["BLOCK_SIZE", "LANE_BLOCK", "advance_block", "advance_lanes", "scratch"]
+__all__ = ["BLOCK_SIZE", "LANE_BLOCK", "advance_block", "advance_block_own", "advance_lanes", "scratch"]

@@ -54,7 +54,7 @@ from gymnasium.vector.utils import batch_space  # noqa: E402
 from . import kernels as K  # noqa: E402
 from .env import AircraftBrakeEnv, _seed_value  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
-from .lanes import LANE_BLOCK, advance_block, scratch  # noqa: E402
+from .lanes import LANE_BLOCK, advance_block_own, scratch  # noqa: E402
 from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
 from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
 
@@ -114,18 +114,10 @@ def _compact_active(active, reward, status, idx):
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb, gb, W):
     """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W."""
-    nsub = int(P[idx[b0], K.P_NSUB])
-    same = True
     for j in range(b0, b0 + n):
         i = idx[j]
-        pcmd[j], vb[j], gb[j], ns = K.control_begin(S[i], P[i], A[i])
-        same = same and ns == nsub
-    if same:
-        advance_block(S, P, idx, b0, n, pcmd, nsub, W)
-    else:  # sub-envs with different substeps in one block: one at a time
-        for j in range(b0, b0 + n):
-            i = idx[j]
-            K.advance(S[i], P[i], pcmd[j], int(P[i, K.P_NSUB]))
+        pcmd[j], vb[j], gb[j], _ = K.control_begin(S[i], P[i], A[i])
+    advance_block_own(S, P, idx, b0, n, pcmd, W)
     for j in range(b0, b0 + n):
         i = idx[j]
         r, st = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j], int(P[i, K.P_NSUB]))[:2]

@@ -33,7 +33,6 @@ Outputs in ``--out``: ``faults.json``, ``faults.csv``, ``faults.md``, ``roc.csv`
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -44,7 +43,6 @@ from brake_env import cli
 from brake_env.faults import FAULT_NAMES, fault_class
 from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, write_json
 
-from .backends import imap_unordered
 from .common import markdown_table, write_csv
 
 WINDOW = (41, 50)
@@ -251,20 +249,11 @@ def run(
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake-faults", unit="life")
-    from baselines.lockstep import DEFAULT_LANES
+    from .lifetime import imap_lives
 
-    from .lifetime import check_lanes, mc_chunks
-
-    lanes = DEFAULT_LANES if lanes is None else check_lanes(lanes)
-    if lanes == 1:
-        lives_iter = imap_unordered(_life, tasks, backend, processes=processes, address=address)
-        batches = ([life] for life in lives_iter)
-    else:
-        chunks = mc_chunks(tasks, lanes, processes or os.cpu_count() or 1)
-        lives_iter = imap_unordered(_lives, chunks, backend, processes=processes, address=address, chunk=1)
-        batches = lives_iter
+    lives_iter = imap_lives(_life, _lives, tasks, lanes, backend, processes, address)
     try:
-        for batch in batches:
+        for batch in lives_iter:
             for life in batch:
                 done[(life["fault"], life["seed"])] = life
                 jl.append(life)

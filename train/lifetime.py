@@ -284,6 +284,41 @@ def mc_chunks(todo: list, lanes: int, workers: int) -> list[list]:
     return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
+def imap_lives(
+    one, chunk, todo: list, lanes: int | None, backend: str, processes: int | None, address: str | None
+) -> Iterator[list]:
+    """The results of the lives ``todo`` as they finish, in batches: ``one(task)`` per life with
+    ``lanes == 1``, else ``chunk(tasks)`` over chunks of at most ``lanes`` lives
+    (:func:`mc_chunks`; default :data:`baselines.lockstep.DEFAULT_LANES`), each flown in lockstep by
+    one worker of ``backend`` (:func:`train.backends.imap_unordered`). Closing the iterator stops
+    the workers."""
+    from baselines.lockstep import DEFAULT_LANES, check_count
+
+    from .backends import imap_unordered
+
+    lanes = DEFAULT_LANES if lanes is None else check_count("lanes", lanes)
+    if lanes == 1:
+        it = imap_unordered(one, todo, backend, processes=processes, address=address)
+    else:
+        workers = processes or os.cpu_count() or 1
+        if backend == "ray" and address is not None:  # the cluster's CPUs share the chunks
+            from .backends import cluster_cpus, ray_init
+
+            ray_init(address)
+            workers = cluster_cpus()
+        it = imap_unordered(chunk, mc_chunks(todo, lanes, workers), backend, processes=processes, address=address,
+                            chunk=1)  # fmt: skip
+
+    def batches():
+        try:
+            for x in it:
+                yield [x] if lanes == 1 else x
+        finally:
+            it.close()
+
+    return batches()
+
+
 def mc_groups(faults=None) -> list[tuple[str, str, str]]:
     """The Monte Carlo's groups of lives: (label, profile, fault spec). Without ``faults`` the
     paper's nominal and faulty profiles; with them nominal lives and lives with those faults."""
@@ -334,7 +369,7 @@ def monte_carlo(
     from brake_env.cli import Interrupted
     from monitor import DetectorParams
 
-    from .backends import check_backend, imap_unordered
+    from .backends import check_backend
 
     dparams = detector_params or DetectorParams()
     groups = mc_groups(faults)
@@ -368,22 +403,9 @@ def monte_carlo(
         bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({where})", unit="life")
     from baselines.lockstep import DEFAULT_LANES
 
-    lanes = DEFAULT_LANES if lanes is None else check_lanes(lanes)
-    if lanes == 1:
-        lives_iter = imap_unordered(_mc_task, todo, backend, processes=processes, address=address)
-        batches = ([life] for life in lives_iter)
-    else:
-        workers = processes
-        if backend == "ray" and address is not None:  # the cluster's CPUs share the chunks
-            from .backends import cluster_cpus, ray_init
-
-            ray_init(address)
-            workers = cluster_cpus()
-        chunks = mc_chunks(todo, lanes, workers)
-        lives_iter = imap_unordered(_mc_chunk, chunks, backend, processes=processes, address=address, chunk=1)
-        batches = lives_iter
+    lives_iter = imap_lives(_mc_task, _mc_chunk, todo, lanes, backend, processes, address)
     try:
-        for batch in batches:
+        for batch in lives_iter:
             for life in batch:
                 done[(life["group"], life["seed"])] = life
                 if jl is not None:
@@ -404,7 +426,7 @@ def monte_carlo(
     return {
         "k": k,
         "processes": processes,
-        "lanes": lanes,
+        "lanes": lanes or DEFAULT_LANES,
         "backend": backend,
         "wall_s": wall,
         "groups": [g for g, _, _ in groups],
@@ -412,13 +434,6 @@ def monte_carlo(
         "stats": stats,
         "lives": lives,
     }
-
-
-def check_lanes(lanes) -> int:
-    """``lanes`` as an int >= 1, or ``ValueError``."""
-    if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
-        raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
-    return int(lanes)
 
 
 def mean_ci(x, confidence: float = 0.95) -> list[float] | None:
