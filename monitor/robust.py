@@ -39,3 +39,77 @@ def median5_residual(x: np.ndarray) -> np.ndarray:
             w[a], w[b] = lo, hi
         r[i] = x[i] - w[2]
     return r
+
+
+PW_BLOCK = 128
+"""NumPy's pairwise-summation block (``PW_BLOCKSIZE`` of its ``loops_utils.h``)."""
+
+
+@nb.njit(cache=True)
+def _block_sum(x, lo, n):
+    """NumPy's sum of one block of at most PW_BLOCK values (8 partial sums, then the rest)."""
+    if n < 8:
+        s = 0.0
+        for i in range(lo, lo + n):
+            s += x[i]
+        return s
+    r0, r1, r2, r3 = x[lo], x[lo + 1], x[lo + 2], x[lo + 3]
+    r4, r5, r6, r7 = x[lo + 4], x[lo + 5], x[lo + 6], x[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = lo + i
+        r0 += x[j]
+        r1 += x[j + 1]
+        r2 += x[j + 2]
+        r3 += x[j + 3]
+        r4 += x[j + 4]
+        r5 += x[j + 5]
+        r6 += x[j + 6]
+        r7 += x[j + 7]
+        i += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        s += x[lo + i]
+        i += 1
+    return s
+
+
+@nb.njit(cache=True)
+def pairwise_sum(x: np.ndarray, lo: int, n: int) -> float:
+    """``np.sum(x[lo:lo + n])`` of a float64 array, bit for bit: NumPy's pairwise summation (8
+    partial sums in a block of up to 128 values; a longer range is halved at a multiple of 8 and
+    the halves' sums added). The recursion runs on an explicit stack (numba cannot cache a
+    recursive kernel called from another module)."""
+    if n <= PW_BLOCK:
+        return _block_sum(x, lo, n)
+    los, ns, stage = np.empty(64, np.int64), np.empty(64, np.int64), np.zeros(64, np.int64)
+    vals = np.empty(64)
+    sp, vp = 0, 0
+    los[0], ns[0] = lo, n
+    while sp >= 0:
+        m = ns[sp]
+        if m <= PW_BLOCK:
+            vals[vp] = _block_sum(x, los[sp], m)
+            vp += 1
+            sp -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        if stage[sp] == 2:  # both halves summed: left + right
+            vals[vp - 2] = vals[vp - 2] + vals[vp - 1]
+            vp -= 1
+            sp -= 1
+            continue
+        half = stage[sp]
+        stage[sp] += 1
+        los[sp + 1], ns[sp + 1], stage[sp + 1] = (los[sp], n2, 0) if half == 0 else (los[sp] + n2, m - n2, 0)
+        sp += 1
+    return vals[0]
+
+
+@nb.njit(cache=True)
+def mean(x: np.ndarray, n: int) -> float:
+    """``np.mean(x[:n])`` of a float64 array, bit for bit (NaN for n = 0)."""
+    if n == 0:
+        return np.nan
+    return (0.0 + pairwise_sum(x, 0, n)) / n

@@ -52,18 +52,24 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from brake_env import kernels as K
 from brake_env.model import pack_params
+from brake_env.numba_cache import drop_stale_cache
 from brake_env.params import AircraftConfig, ModelParams, SimulationParams, get_config
 
-from .robust import median, median5_residual
+from .robust import mean, median, median5_residual
+
+# the statistics kernel compiles the robust module's kernels into it: drop its cache when that changes
+drop_stale_cache(__file__, (str(Path(__file__).with_name("robust.py")),))
 
 _DEFAULT_SIM = SimulationParams()
 SENSOR_NAMES = ("speed", "wheel", "pressure")
@@ -77,6 +83,7 @@ STATISTICS = (
     "slip_released",
     "slip_negative",
 )
+N_STATISTICS = len(STATISTICS)
 SUSPECTS = {
     "pressure_z": ("pressure",),
     "pressure_rms": ("pressure",),
@@ -112,11 +119,6 @@ SIGNED = ("slip_touchdown", "slip_released")
 """Statistics with a sign: > 0 suspects v_ref first (it reads high), < 0 the wheel speed."""
 
 
-def _median5_residual(x: np.ndarray) -> np.ndarray:
-    """x minus the median of its 5-sample neighbourhood (the 2 samples at each end: 0)."""
-    return median5_residual(np.ascontiguousarray(x, dtype=np.float64))
-
-
 def _config_params(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
     """The kernel parameters of a configuration's actuator replay (a fresh copy of the cached vector)."""
     return _packed_config(config, model, sim).copy()
@@ -147,90 +149,150 @@ def sensor_statistics(
 
     ``innovation``: the wheel innovation of the default torque observer over these signals
     (``TorqueObserver(model=model).estimate(v, w, p, dt, config).wheel_innovation``), if the caller
-    already ran it (the HUMS pipeline does); else it is computed here.
+    already ran it (the HUMS pipeline does); else it is computed here. The arithmetic is one
+    compiled kernel (:func:`_statistics`) that rounds as NumPy does (its pairwise sums and
+    medians, :mod:`monitor.robust`): the values are bit for bit those of the NumPy formulation
+    the shipped thresholds were fitted with (``tests/test_sensor_checks.py`` compares them).
     """
     model = model or ModelParams()
-    sens = model.sensors
-    sig = {"speed": sens.speed_noise, "wheel": sens.wheel_speed_noise, "pressure": sens.pressure_noise}
-    cols = {"speed": np.asarray(v, float), "wheel": np.asarray(w, float), "pressure": np.asarray(p, float)}
+    v, w, p = (np.ascontiguousarray(x, dtype=np.float64) for x in (v, w, p))
     n = len(t)
     dt = float((t[-1] - t[0]) / max(n - 1, 1))
-    out: dict[str, float] = dict.fromkeys(STATISTICS, float("nan"))
-    p_model = None
     cfg = get_config(config)
+    p_model = _EMPTY
     if current is not None and len(current) == n and sim is None:
         sim = SimulationParams(control_period=dt) if abs(dt - _DEFAULT_SIM.control_period) > 1e-9 else None
     if current is not None and len(current) == n:
-        par = _config_params(cfg, model, sim or _DEFAULT_SIM)
         p_model = np.zeros(n)
-        K.replay_pressure(par, np.asarray(current, float), p_model)
-        res = cols["pressure"] - p_model
-        out["pressure_z"] = float(abs(res.mean()) / (sig["pressure"] / np.sqrt(n)))
-        out["pressure_rms"] = float(np.sqrt(np.mean(res**2)) / sig["pressure"])
+        K.replay_pressure(_config_params(cfg, model, sim or _DEFAULT_SIM), np.asarray(current, float), p_model)
     # the wheel's own dynamics (which any controller excites) removed: the observer's innovation,
     # once the observer settled, on landings long enough to judge (else those statistics are NaN)
     from .observer import TorqueObserver
 
     obs = TorqueObserver(model=model)
     k0 = int(round(obs.params.settle_time / dt)) + 1
-    innov = None
+    innov = _EMPTY
     if n - k0 >= MIN_SETTLED:
         if innovation is None:
-            innovation = obs.estimate(cols["speed"], cols["wheel"], cols["pressure"], dt, cfg).wheel_innovation
+            innovation = obs.estimate(v, w, p, dt, cfg).wheel_innovation
         innov = np.ascontiguousarray(innovation[k0:], dtype=np.float64)
-    for s, x in cols.items():
-        out[f"{s}_repeats"] = float(np.sum(x[1:] == x[:-1]))
-        if s == "pressure" and p_model is not None:  # the pressure's own dynamics removed: P - P_model
-            x = x - p_model
-        if s == "wheel":  # on the innovation: spikes off its running median, its robust std
-            if innov is None:
-                continue
-            hits = np.sum(np.abs(_median5_residual(innov)) > SPIKE_SIGMA * sig[s])
-            out["wheel_spikes"] = float(hits / max(innov.size, SPIKE_SPAN))
-            out["wheel_noise"] = float(1.4826 * median(np.abs(innov - median(innov))) / sig[s])
-            continue
-        r = _median5_residual(x)
-        out[f"{s}_spikes"] = float(np.sum(np.abs(r) > SPIKE_SIGMA * sig[s]) / max(n, SPIKE_SPAN))
-        d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]  # white noise: std sqrt(6) sigma; a linear trend: 0
-        out[f"{s}_noise"] = float(1.4826 * median(np.abs(d2)) / (np.sqrt(6.0) * sig[s])) if d2.size else float("nan")
-    # jumps beyond the physics (monitor.trace_checks' bounds), in units of those bounds
+    out = _statistics(v, w, p, p_model, p_model.size == n, innov, innov.size > 0, _constants(cfg, model, dt))
+    return dict(zip(STATISTICS, out.tolist(), strict=True))
+
+
+_EMPTY = np.zeros(0)
+
+
+def _constants(cfg: AircraftConfig, model: ModelParams, dt: float) -> np.ndarray:
+    """The scalars of :func:`_statistics`, each computed as the NumPy formulation computes it."""
     from .trace_checks import MAX_SPEED_STEP, MAX_WHEEL_ACCEL
 
-    out["speed_jump"] = float(np.abs(np.diff(cols["speed"])).max() / (MAX_SPEED_STEP + 20.0 * dt))
-    out["wheel_jump"] = float(np.abs(np.diff(cols["wheel"])).max() / (MAX_WHEEL_ACCEL * dt + 30.0))
+    sens, wheel = model.sensors, model.wheel
+    return np.array([
+        sens.speed_noise, sens.wheel_speed_noise, sens.pressure_noise,
+        MAX_SPEED_STEP + 20.0 * dt, MAX_WHEEL_ACCEL * dt + 30.0,
+        wheel.radius, cfg.mass * wheel.load_share * 9.81, _lift(model), wheel.vertical_stiffness,
+        sens.wheel_speed_noise * wheel.radius,
+    ])  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _count_repeats(x):
+    c = 0
+    for i in range(1, x.shape[0]):
+        c += x[i] == x[i - 1]
+    return float(c)
+
+
+@nb.njit(cache=True)
+def _spike_rate(x, sig):
+    """Samples further than SPIKE_SIGMA noise stds from their 5-sample median, per sample
+    (over at least SPIKE_SPAN samples)."""
+    r = median5_residual(x)
+    c = 0
+    for i in range(r.shape[0]):
+        c += abs(r[i]) > SPIKE_SIGMA * sig
+    return c / max(x.shape[0], SPIKE_SPAN)
+
+
+@nb.njit(cache=True)
+def _noise(x, sig):
+    """Robust std of the second difference over sqrt(6) noise stds (NaN under 3 samples)."""
+    n = x.shape[0]
+    if n < 3:
+        return np.nan
+    d2 = np.empty(n - 2)
+    for i in range(n - 2):
+        d2[i] = abs(x[i + 2] - 2.0 * x[i + 1] + x[i])  # white noise: std sqrt(6) sigma; a trend: 0
+    return 1.4826 * median(d2) / (np.sqrt(6.0) * sig)
+
+
+@nb.njit(cache=True)
+def _max_step(x):
+    m = 0.0
+    for i in range(1, x.shape[0]):
+        m = max(m, abs(x[i] - x[i - 1]))
+    return m
+
+
+@nb.njit(cache=True, inline="always")
+def _slip_sigma(v, sig_v, sig_wr):
+    """The noise std of the measured slip at speed ``v`` (``sig_wr``: the wheel speed's noise std
+    times the wheel radius)."""
+    vs = max(v, 1.0)
+    return math.hypot(sig_v / vs, sig_wr / vs)
+
+
+@nb.njit(cache=True)
+def _statistics(v, w, p, p_model, has_model, innov, has_innov, c):
+    """The statistics, in :data:`STATISTICS` order, of the measured columns ``v``, ``w``, ``p``
+    (with the replayed pressure ``p_model`` if ``has_model``, the settled wheel innovation
+    ``innov`` if ``has_innov``); ``c``: :func:`_constants`."""
+    sig_v, sig_w, sig_p = c[0], c[1], c[2]
+    n = v.shape[0]
+    out = np.full(N_STATISTICS, np.nan)
+    x = p
+    if has_model:
+        x = p - p_model  # the pressure's own dynamics removed
+        out[0] = abs(mean(x, n)) / (sig_p / np.sqrt(n))
+        out[1] = np.sqrt(mean(x * x, n)) / sig_p
+    out[2], out[3], out[4] = _count_repeats(v), _spike_rate(v, sig_v), _noise(v, sig_v)
+    out[5] = _count_repeats(w)
+    if has_innov:  # on the innovation: spikes off its running median, its robust std
+        out[6] = _spike_rate(innov, sig_w)
+        out[7] = 1.4826 * median(np.abs(innov - median(innov))) / sig_w
+    out[8], out[9], out[10] = _count_repeats(p), _spike_rate(x, sig_p), _noise(x, sig_p)
+    # jumps beyond the physics (monitor.trace_checks' bounds), in units of those bounds
+    out[11], out[12] = _max_step(v) / c[3], _max_step(w) / c[4]
     # slip: the tire rolls freely at touchdown, and a wheel that still turns at the stop rolls
-    r_est = model.wheel.radius - np.maximum(
-        0.0,
-        (cfg.mass * model.wheel.load_share * 9.81 - _lift(model) * cols["speed"] ** 2) / model.wheel.vertical_stiffness,
-    )
-    slip = 1.0 - cols["wheel"] * r_est / np.maximum(cols["speed"], 1.0)
-    vs = np.maximum(cols["speed"], 1.0)
-    sig_slip = np.hypot(sig["speed"] / vs, sig["wheel"] * model.wheel.radius / vs)  # per sample
-    guard = 4.0 * sig["pressure"]
-    free = cols["pressure"][:TOUCHDOWN_SAMPLES] < guard  # touchdown samples before the brake acts
-    if p_model is not None:
-        free &= p_model[:TOUCHDOWN_SAMPLES] < guard
-    if free.sum() >= 2:
-        out["slip_touchdown"] = _signed_z(slip[:TOUCHDOWN_SAMPLES][free], sig_slip[:TOUCHDOWN_SAMPLES][free])
-    # released brake (P_meas and the model's P below 4 noise stds) for more than RELAX samples
-    # (the tire's spin-up after a release), above 5 m/s: the tire rolls freely there too
-    off = cols["pressure"] < guard
-    if p_model is not None:
-        off &= p_model < guard
-    # more than RELAX released samples in a row up to and including sample i
-    run = np.convolve(off.astype(float), np.ones(RELAX + 1))[:n] >= RELAX + 1 - 1e-9
-    m = run & (cols["speed"] > 5.0)
-    out["slip_released"] = float(np.mean(slip[m])) if m.sum() >= 3 else float("nan")  # (slip, not z: long runs)
-    fast = cols["speed"] > 5.0
-    out["slip_negative"] = float(np.sum(slip[fast] < -6.0 * sig_slip[fast]))  # a braked wheel never drives
+    slip = np.empty(n)
+    for i in range(n):
+        r_est = c[5] - max(0.0, (c[6] - c[7] * (v[i] * v[i])) / c[8])
+        slip[i] = 1.0 - w[i] * r_est / max(v[i], 1.0)
+    guard = 4.0 * sig_p
+    sel, sel2 = np.empty(n), np.empty(n)
+    m = 0
+    for i in range(min(TOUCHDOWN_SAMPLES, n)):  # touchdown samples before the brake acts
+        if p[i] < guard and (not has_model or p_model[i] < guard):
+            s = _slip_sigma(v[i], sig_v, c[9])
+            sel[m], sel2[m] = slip[i], s * s
+            m += 1
+    if m >= 2:  # the mean slip in standard errors, signed (> 0: v_ref reads high or omega low)
+        out[13] = mean(sel, m) / (np.sqrt(mean(sel2, m)) / np.sqrt(m))
+    # released brake (P_meas and the model's P below 4 noise stds) for more than RELAX samples in a
+    # row up to and including the sample (the tire's spin-up after a release), above 5 m/s
+    run, m, neg = 0, 0, 0
+    for i in range(n):
+        run = run + 1 if p[i] < guard and (not has_model or p_model[i] < guard) else 0
+        if run >= RELAX + 1 and v[i] > 5.0:
+            sel[m] = slip[i]
+            m += 1
+        if v[i] > 5.0 and slip[i] < 0.0 and slip[i] < -6.0 * _slip_sigma(v[i], sig_v, c[9]):  # (never drives)
+            neg += 1
+    if m >= 3:  # (slip, not z: long runs)
+        out[14] = mean(sel, m)
+    out[15] = neg
     return out
-
-
-def _signed_z(slip: np.ndarray, sig: np.ndarray) -> float:
-    """Mean slip in standard errors, signed (> 0: v_ref reads high or omega low)."""
-    if slip.size == 0:
-        return float("nan")
-    return float(np.mean(slip) / (np.sqrt(np.mean(sig**2)) / np.sqrt(slip.size)))
 
 
 def _lift(model: ModelParams) -> float:

@@ -165,6 +165,88 @@ def test_compiled_medians_equal_numpy_and_scipy():
             assert np.isnan(median(x)) and median5_residual(x).size == 0
 
 
+def _numpy_statistics(v, w, p, p_model, innov, c):
+    """The statistics in the NumPy formulation the shipped thresholds were fitted with (the oracle
+    of the compiled kernel): ``p_model``/``innov`` None when absent, ``c`` the kernel's constants."""
+    from scipy.ndimage import median_filter
+
+    from monitor.sensor_checks import RELAX, SPIKE_SIGMA, SPIKE_SPAN, TOUCHDOWN_SAMPLES
+
+    def resid(x):
+        r = x - median_filter(x, size=5, mode="nearest")
+        r[:2] = r[-2:] = 0.0
+        return r
+
+    def noise(x, sig):
+        d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+        return 1.4826 * np.median(np.abs(d2)) / (np.sqrt(6.0) * sig) if d2.size else np.nan
+
+    sig_v, sig_w, sig_p = c[0], c[1], c[2]
+    n = len(v)
+    out = dict.fromkeys(STATISTICS, np.nan)
+    x = p if p_model is None else p - p_model
+    if p_model is not None:
+        out["pressure_z"] = abs(x.mean()) / (sig_p / np.sqrt(n))
+        out["pressure_rms"] = np.sqrt(np.mean(x**2)) / sig_p
+    for s, y, sig in (("speed", v, sig_v), ("pressure", x, sig_p)):
+        out[f"{s}_spikes"] = np.sum(np.abs(resid(y)) > SPIKE_SIGMA * sig) / max(n, SPIKE_SPAN)
+        out[f"{s}_noise"] = noise(y, sig)
+    for s, y in (("speed", v), ("wheel", w), ("pressure", p)):
+        out[f"{s}_repeats"] = float(np.sum(y[1:] == y[:-1]))
+    if innov is not None:
+        out["wheel_spikes"] = np.sum(np.abs(resid(innov)) > SPIKE_SIGMA * sig_w) / max(innov.size, SPIKE_SPAN)
+        out["wheel_noise"] = 1.4826 * np.median(np.abs(innov - np.median(innov))) / sig_w
+    out["speed_jump"], out["wheel_jump"] = np.abs(np.diff(v)).max() / c[3], np.abs(np.diff(w)).max() / c[4]
+    r_est = c[5] - np.maximum(0.0, (c[6] - c[7] * v**2) / c[8])
+    vs = np.maximum(v, 1.0)
+    slip = 1.0 - w * r_est / vs
+    sig_slip = np.hypot(sig_v / vs, c[9] / vs)
+    guard = 4.0 * sig_p
+    free = (p < guard) if p_model is None else (p < guard) & (p_model < guard)
+    t0 = free[:TOUCHDOWN_SAMPLES]
+    if t0.sum() >= 2:
+        sl, sg = slip[:TOUCHDOWN_SAMPLES][t0], sig_slip[:TOUCHDOWN_SAMPLES][t0]
+        out["slip_touchdown"] = np.mean(sl) / (np.sqrt(np.mean(sg**2)) / np.sqrt(sl.size))
+    run = np.convolve(free.astype(float), np.ones(RELAX + 1))[:n] >= RELAX + 1 - 1e-9
+    m = run & (v > 5.0)
+    if m.sum() >= 3:
+        out["slip_released"] = np.mean(slip[m])
+    fast = v > 5.0
+    out["slip_negative"] = float(np.sum(slip[fast] < -6.0 * sig_slip[fast]))
+    return out
+
+
+@pytest.mark.parametrize("faults", [None, "speed_spikes", "wheel_dropout", "pressure_bias", "pressure_noise",
+                                    "wheel_stuck", "slow_valve", "speed_drift"])  # fmt: skip
+def test_compiled_statistics_equal_the_numpy_formulation(faults):
+    from brake_env import kernels as K
+    from brake_env.params import ModelParams, get_config
+    from monitor.observer import ObserverParams, TorqueObserver
+    from monitor.sensor_checks import _DEFAULT_SIM, _config_params, _constants, sensor_statistics
+
+    model = ModelParams()
+    for seed in (1, 2):
+        res = _landing(faults, seed)
+        cols = [res.column(k) for k in ("t", "v_meas", "omega_meas", "p_meas")]
+        cfg = get_config(res.summary["config"])
+        for cut in (None, 3, 40, 150):  # a whole landing, too short for the slip, for the settled wheel
+            t, v, w, p = (x[:cut] for x in cols)
+            cur = res.column("current")[:cut]
+            dt = float((t[-1] - t[0]) / (len(t) - 1))
+            est = TorqueObserver(model=model).estimate(v, w, p, dt, cfg)
+            k0 = int(round(ObserverParams().settle_time / dt)) + 1
+            innov = est.wheel_innovation[k0:] if len(t) - k0 >= 50 else None
+            for current in (cur, None):
+                got = sensor_statistics(t, v, w, p, cfg, current, model)
+                p_model = None
+                if current is not None:
+                    p_model = np.zeros(len(t))
+                    K.replay_pressure(_config_params(cfg, model, _DEFAULT_SIM), current, p_model)
+                want = _numpy_statistics(v, w, p, p_model, innov, _constants(cfg, model, dt))
+                for k in STATISTICS:
+                    assert np.array_equal(got[k], want[k], equal_nan=True), (faults, seed, cut, k, got[k], want[k])
+
+
 def test_pipeline_runs_the_observer_once_with_the_same_reports():
     from baselines.lifetime import iter_lifetime
     from brake_env.params import get_scenario
