@@ -8,12 +8,12 @@ the BCU); it never needs the simulator.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from brake_env.files import atomic_open
@@ -59,10 +59,10 @@ class SensorTrace:
         n = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
         if n < 2 or any(a.shape != (n,) for a in arrs):
             raise ValueError("a sensor trace needs 1-D columns t, v_meas, omega_meas, p_meas of equal length >= 2")
-        if not all(np.all(np.isfinite(a)) for a in arrs):
+        bad = _column_problem(*arrs)
+        if bad == 1:
             raise ValueError("the sensor trace contains NaN or infinite values")
-        d = np.diff(arrs[0])
-        if np.any(d <= 0) or (d.max() - d.min()) > 1e-6 * max(1.0, d.mean()) + 1e-9:
+        if bad == 2:
             raise ValueError("the trace's time column must be uniformly sampled and increasing")
         for f, a in zip(TRACE_FIELDS, arrs, strict=True):
             a.setflags(write=False)
@@ -122,15 +122,65 @@ class SensorTrace:
             np.savetxt(f, np.column_stack(cols), delimiter=",", header=",".join(names), comments="")
 
     def fingerprint(self) -> str:
-        """A digest of the samples: the same landing recorded twice has the same fingerprint."""
+        """A 128-bit digest of the samples (32 hex digits): the same landing recorded twice has
+        the same fingerprint, and two recordings that differ in any bit of any sample differ in it
+        but with probability about 2^-128 (:func:`_digest`; not a cryptographic hash)."""
         fp = self.__dict__.get("_fingerprint")
         if fp is None:  # (computed once: the columns are read-only)
-            h = hashlib.blake2b(digest_size=16)
-            for f in TRACE_FIELDS:
-                h.update(getattr(self, f).tobytes())
-            fp = h.hexdigest()
+            h1, h2 = _digest(*(getattr(self, f) for f in TRACE_FIELDS))
+            fp = f"{int(h1):016x}{int(h2):016x}"
             object.__setattr__(self, "_fingerprint", fp)
         return fp
+
+
+@nb.njit(cache=True)
+def _column_problem(t, v, w, p):
+    """0 for plausible columns of a trace, 1 if any value is NaN or infinite, 2 if the time steps
+    are not all positive and equal (to 1e-6 of their mean, or 1e-9 s)."""
+    for col in (t, v, w, p):
+        for x in col:
+            if not np.isfinite(x):
+                return 1
+    n = t.shape[0]
+    lo, hi, total = np.inf, -np.inf, 0.0
+    for i in range(n - 1):
+        d = t[i + 1] - t[i]
+        if not d > 0.0:
+            return 2
+        lo, hi, total = min(lo, d), max(hi, d), total + d
+    return 2 if hi - lo > 1e-6 * max(1.0, total / (n - 1)) + 1e-9 else 0
+
+
+_U = np.uint64
+_GOLD, _M1, _M2 = _U(0x9E3779B97F4A7C15), _U(0xBF58476D1CE4E5B9), _U(0x94D049BB133111EB)
+_SEEDS = (_U(0x243F6A8885A308D3), _U(0x13198A2E03707344), _U(0xA4093822299F31D0), _U(0x082EFA98EC4E6C89))
+
+
+@nb.njit(cache=True, inline="always")
+def _mix(z):
+    """SplitMix64's finalizer: a bijection of uint64 in which every input bit flips about half
+    the output bits."""
+    z = (z ^ (z >> _U(30))) * _M1
+    z = (z ^ (z >> _U(27))) * _M2
+    return z ^ (z >> _U(31))
+
+
+@nb.njit(cache=True)
+def _digest(t, v, w, p):
+    """Two 64-bit hashes of the four float64 columns' bits and lengths. Each word, mixed with its
+    position (:func:`_mix`, a bijection), enters each hash as h = (h ^ word) * odd: a bijection of
+    h, so two recordings that differ in one word always differ in both hashes."""
+    h0, h1 = _SEEDS[0], _SEEDS[1]
+    pos = _SEEDS[2]
+    for col in (t, v, w, p):
+        bits = col.view(np.uint64)
+        for i in range(bits.shape[0]):
+            pos += _GOLD
+            a = _mix(bits[i] ^ pos)
+            h0 = (h0 ^ a) * _M1
+            h1 = (h1 ^ _mix(a + _SEEDS[3])) * _M2
+        pos ^= _mix(_U(bits.shape[0]))
+    return _mix(h0 ^ pos), _mix(h1 + pos)
 
 
 @dataclass(frozen=True)
