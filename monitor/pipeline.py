@@ -9,7 +9,7 @@ the BCU); it never needs the simulator.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -247,9 +247,14 @@ class LandingReport:
     rul_landings_high: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        """Every field by name (the tuples as lists); the values are plain numbers and strings,
+        so a shallow copy is ``dataclasses.asdict``'s result without its recursive deep copy."""
+        d = {f: getattr(self, f) for f in _REPORT_FIELDS}
         d["suspected"], d["sensor_reasons"] = list(self.suspected), list(self.sensor_reasons)
         return d
+
+
+_REPORT_FIELDS = tuple(f.name for f in fields(LandingReport))
 
 
 class HUMSPipeline:
