@@ -13,11 +13,90 @@ import numpy as np
 
 
 @nb.njit(cache=True)
+def _select(a, k):
+    """The k-th smallest value of ``a`` (0-based), reordering ``a``: Hoare's quickselect with a
+    median-of-three pivot (an order statistic: the same value whatever the algorithm)."""
+    lo, hi = 0, a.shape[0] - 1
+    while hi > lo:
+        mid = (lo + hi) // 2
+        if a[mid] < a[lo]:
+            a[mid], a[lo] = a[lo], a[mid]
+        if a[hi] < a[lo]:
+            a[hi], a[lo] = a[lo], a[hi]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+        pivot = a[mid]
+        i, j = lo, hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return a[k]
+    return a[k]
+
+
+@nb.njit(cache=True)
+def _kth(a, k):
+    """The k-th smallest value of ``a`` (0-based, ``a`` reordered), and for k > 0 the (k-1)-th."""
+    hi = _select(a, k)  # a[:k] now holds the k smallest values
+    lo = hi
+    if k > 0:
+        lo = a[0]
+        for i in range(1, k):
+            lo = max(lo, a[i])
+    return lo, hi
+
+
+SAMPLE = 128
+"""Evenly spaced samples whose order statistics bracket the median (:func:`median`)."""
+
+
+@nb.njit(cache=True)
 def median(x: np.ndarray) -> float:
-    """``np.median(x)`` of a finite 1-D float64 array (NaN for an empty one)."""
-    if x.size == 0:
+    """``np.median(x)`` of a finite 1-D float64 array, bit for bit (NaN for an empty one): the
+    middle order statistic, or for an even count the mean of the two, as NumPy takes it.
+
+    Order statistics do not depend on the algorithm: two values of an evenly spaced sample
+    bracket the median, one branch-free pass counts the values below the bracket and keeps those
+    inside it (about a fifth), and quickselect finds the middle ones among those. Should the
+    bracket miss them, quickselect runs on all of ``x``.
+    """
+    n = x.size
+    if n == 0:
         return np.nan
-    return np.median(x)
+    k = n // 2
+    if n < 4 * SAMPLE:
+        lo, hi = _kth(x.copy(), k)
+    else:
+        smp = np.empty(SAMPLE)
+        for i in range(SAMPLE):
+            smp[i] = x[(i * n) // SAMPLE]
+        smp.sort()
+        p_lo, p_hi = smp[SAMPLE // 2 - 16], smp[SAMPLE // 2 + 15]  # (about 3 sample stds about the middle)
+        mid = np.empty(n)
+        below, m = 0, 0
+        for i in range(n):
+            v = x[i]
+            below += v < p_lo
+            mid[m] = v
+            m += (v >= p_lo) & (v <= p_hi)
+        if below <= k - 1 and k < below + m:
+            lo, hi = _kth(mid[:m], k - below)
+        else:
+            lo, hi = _kth(x.copy(), k)
+    if n % 2:
+        return 0.0 + hi  # (np.mean of one value: 0 + x, so -0.0 reads 0.0)
+    return (0.0 + lo + hi) / 2.0  # (np.mean of the two: 0 + a + b, over the count)
 
 
 # a sorting network of 5 values (9 compare-exchanges): min and max only pick values, never change them

@@ -151,12 +151,13 @@ def test_compiled_medians_equal_numpy_and_scipy():
     from monitor.robust import median, median5_residual
 
     rng = np.random.default_rng(3)
-    for n in (0, 1, 2, 4, 5, 6, 7, 50, 1001):
+    for n in (0, 1, 2, 4, 5, 6, 7, 50, 511, 512, 1001, 2000, 6001):
         x = rng.standard_normal(n) * 10.0 ** rng.uniform(-3, 3, n)
         if n > 10:
             x[::7] = x[1]  # ties
         if n:
-            assert median(x) == np.median(x)
+            for y in (x, np.sort(x), np.round(x, 1), np.abs(x), np.where(x > 0, 2.5, -0.0)):  # (sorted, signed 0)
+                assert np.array_equal(median(y), np.median(y)) and np.signbit(median(y)) == np.signbit(np.median(y))
             ref = x - median_filter(x, size=5, mode="nearest")
             ref[:2] = 0.0
             ref[-2:] = 0.0
