@@ -98,6 +98,12 @@ def sb3_actor(model, normalize, recurrent: bool):
     and ``reset()`` (called at every landing start) clears that of ``act``.
     """
     mem: dict[str, Any] = {"one": None, "batch": None}
+    pol = getattr(model, "policy", None)
+    if pol is not None and hasattr(pol, "set_training_mode"):
+        # evaluation only: eval mode once, then predict's per-call switch (a recursive walk over the
+        # torch modules, a third of a small network's prediction time) has nothing left to do
+        pol.set_training_mode(False)
+        pol.set_training_mode = lambda mode: None
 
     def reset() -> None:
         mem["one"] = None
@@ -112,8 +118,11 @@ def sb3_actor(model, normalize, recurrent: bool):
     def act_batch(o, episode_start):
         if not recurrent:
             return model.predict(normalize(o), deterministic=True)[0]
+        state = mem["batch"]
+        if state is not None and state[0].shape[1] != len(o):  # another number of lanes: fresh states
+            state = None
         a, mem["batch"] = model.predict(
-            normalize(o), state=mem["batch"], episode_start=np.asarray(episode_start, bool), deterministic=True
+            normalize(o), state=state, episode_start=np.asarray(episode_start, bool), deterministic=True
         )
         return a
 

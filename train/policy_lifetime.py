@@ -13,11 +13,20 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from brake_env import kernels as K
+
+DEFAULT_POLICY_LANES = 64
+"""Lives a batched policy flies at once by default (:func:`run_policy_lives`)."""
+MIN_ROWS = 4
+"""Rows of every batched prediction at least (idle lanes repeat an observation): from 4 rows on,
+PyTorch's CPU matrix products give each row the same result whatever the other rows and their
+number (:func:`rows_independent` checks it); with 1 to 3 rows they take other kernels."""
+RUNNING, NEW_LANDING, ENDED = 0, 1, 2
 
 
 def run_policy_lifetime(
@@ -35,77 +44,224 @@ def run_policy_lifetime(
 ) -> dict[str, Any]:
     """One brake life under ``policy`` (see :func:`train.common.load_policy`: a model runs in the
     mode and normalization of its metadata; ``pid-env`` = the PID through the env); stops at end of
-    life or after ``max_landings`` (``life_landings`` is then None).
+    life or after ``max_landings`` (``life_landings`` is then None). The life of
+    :func:`run_policy_lives` with one lane.
     """
-    from monitor import HUMSPipeline
-    from monitor.observer import bench_mu_b_mean
-    from monitor.wrappers import HUMSWrapper
+    (_, r), = run_policy_lives(
+        policy, [(profile, seed, faults)], 1, action_mode, algo, max_landings, detector_params, vecnormalize, env,
+        progress="landings" if progress else None, pad=False,
+    )  # fmt: skip
+    return r
+
+
+def run_policy_lives(
+    policy: str,
+    lives: list[tuple],
+    lanes: int = DEFAULT_POLICY_LANES,
+    action_mode: str | None = None,
+    algo: str | None = None,
+    max_landings: int = 1000,
+    detector_params=None,
+    vecnormalize=None,
+    env: str | None = None,
+    progress: str | None = None,
+    pad: bool = True,
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Brake lives ``(profile, seed[, faults])`` under ``policy``, ``lanes`` of them at once;
+    yields ``(index, record)`` as each life ends (the record of :func:`run_policy_lifetime`).
+
+    Every lane is its own env (the policy's, under :class:`monitor.HUMSWrapper`), reset with the
+    life's seed; the lanes step in lockstep. An SB3 model acts for all of them in one batched
+    prediction per control step (a recurrent one keeps one LSTM state per lane); a built-in policy
+    (one per life: the PID keeps its own state) acts lane by lane.
+
+    A built-in policy's lives are bit for bit :func:`run_policy_lifetime`'s whatever ``lanes``.
+    An SB3 model predicts in batches of at least :data:`MIN_ROWS` rows (``pad``), where each row's
+    action depends on that row alone: every life is then the same whatever ``lanes``, the other
+    lives and the workers that fly them (checked on the model first, :func:`rows_independent`; a
+    ``RuntimeWarning`` says so if not). It is not :func:`run_policy_lifetime`'s life of the same
+    seed: PyTorch rounds a one-row prediction differently (by about 1e-7 of the action), and once
+    that changes a landing's length by a noise block the life draws other landings: the same
+    distribution of lives, not the same lives. ``pad=False``: batches of ``lanes`` rows (with one
+    lane, :func:`run_policy_lifetime` itself). ``progress``: ``"landings"`` or ``"lives"`` (a tqdm
+    bar on stderr), or None.
+    """
+    from baselines.lockstep import check_count
+    from brake_env.faults import parse_faults
 
     from .common import load_policy
-    from .lifetime_record import PROFILES, append_landing, fault_onset, finish_record, new_record
+    from .lifetime_record import PROFILES
 
-    if profile not in PROFILES:
-        raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
-    if max_landings < 1:
-        raise ValueError("max_landings must be >= 1")
+    lanes = check_count("lanes", lanes)
+    max_landings = check_count("max_landings", max_landings)
+    specs = []
+    for x in lives:
+        if not isinstance(x, (tuple, list)) or len(x) not in (2, 3) or x[0] not in PROFILES:
+            raise ValueError(f"a life is (profile, seed[, faults]) with profile in {PROFILES}, got {x!r}")
+        specs.append((x[0], x[1], parse_faults(x[2] if len(x) == 3 else None)))
     builtin = policy == "pid-env" or not str(policy).endswith(".zip")
     # the paper's run-to-failure: landings drawn from its 32 scenarios; built-in policies fly v0
     # (so "pid-env" is the compiled PID lifetime bit for bit), a model flies the env it was trained on
     env_version = env or ("v0" if builtin else None)
-    pol = load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize, env_version)
-    act, reset_policy = pol, pol.reset
-    from brake_env.faults import parse_faults
 
-    fs = parse_faults(faults)
-    pipe = HUMSPipeline(detector_params=detector_params)
-    env = HUMSWrapper(pol.make_env(profile=profile, split="paper32", faults=fs), pipeline=pipe)
-    camp = env.unwrapped.campaign
-    kb = camp.model.brake.torque_gain
-    rec = new_record()
-    rec.update(stopping_distance_m=[], end_reason=[])
+    def load(seed: int):
+        return load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize, env_version)
+
+    shared = None if builtin else load(0)  # (a model is the same for every life)
+    batched = shared is not None and shared.act_batch is not None
+    queue = list(enumerate(specs))[::-1]
+    n = min(lanes, len(queue))
+    slots: list[_PolicyLife | None] = [None] * n
     bar = None
-    if progress:
+    if progress is not None:
         from tqdm import tqdm
 
-        bar = tqdm(total=max_landings, desc=f"{policy} {profile} seed {seed}", unit="landing", file=sys.stderr)
-    t0 = time.perf_counter()
-    obs, _ = env.reset(seed=seed)
-    worn = False
-    while len(rec["flag"]) < max_landings:
-        reset_policy()
-        torque, p_meas = [camp.state[K.S_TB]], [camp.last_measurement[2]]
-        while True:
-            obs, _, te, tr, info = env.step(act(obs))
-            torque.append(camp.state[K.S_TB])
-            p_meas.append(camp.last_measurement[2])
-            if te or tr:
-                break
-        s = info["landing"]
-        mu_true = bench_mu_b_mean(np.array(torque), np.array(p_meas), kb, pipe.observer.params)
-        append_landing(rec, s, info["hums"], mu_true)
-        rec["stopping_distance_m"].append(s["stopping_distance_m"])
-        rec["end_reason"].append(s["end_reason"])
+        total = max_landings if progress == "landings" and len(specs) == 1 else len(specs)
+        unit = "landing" if progress == "landings" and len(specs) == 1 else "life"
+        desc = f"{policy} {specs[0][0]} seed {specs[0][1]}" if len(specs) == 1 else f"{policy}: {len(specs)} lives"
+        bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr)
+
+    def start(i: int) -> None:
+        slots[i] = None
+        if queue:
+            j, (profile, seed, fs) = queue.pop()
+            pol = shared or load(seed)
+            slots[i] = _PolicyLife(j, pol, profile, seed, fs, detector_params, max_landings, policy)
+
+    for i in range(n):
+        start(i)
+    if n == 0:
+        return
+    rows = max(n, MIN_ROWS) if pad else n
+    obs = np.stack([s.obs for s in slots] + [slots[0].obs] * (rows - n))
+    if batched and pad and not rows_independent(shared, obs):
+        import warnings
+
+        warnings.warn(
+            f"{policy}: this PyTorch build's batched predictions depend on the other rows; the lives "
+            "flown now depend on which lives share a batch",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    first = np.ones(rows, dtype=bool)  # the lanes whose landing starts at this step
+    try:
+        while any(s is not None for s in slots):
+            act = shared.act_batch(obs, first) if batched else None  # (an idle lane: its last observation)
+            first[:] = False
+            for i, life in enumerate(slots):
+                if life is None:
+                    continue
+                st = life.step(act[i] if batched else life.pol(life.obs))
+                if st == RUNNING:
+                    obs[i] = life.obs
+                    continue
+                if bar is not None and unit == "landing":
+                    bar.update(1)
+                if st == ENDED:
+                    yield life.index, life.finish()
+                    if bar is not None and unit == "life":
+                        bar.update(1)
+                    start(i)
+                    life = slots[i]
+                if life is not None:
+                    obs[i] = life.obs
+                first[i] = True
+    finally:
         if bar is not None:
-            bar.update(1)
+            bar.close()
+
+
+def rows_independent(pol, obs: np.ndarray) -> bool:
+    """Whether ``pol``'s batched prediction (``act_batch``) gives a row the same action whatever the
+    other rows and their number from :data:`MIN_ROWS` rows on: checked on ``obs`` (its first row
+    with the others, reversed, and among copies of another row), at the start of a landing."""
+    obs = np.asarray(obs, np.float32)
+    if obs.shape[0] < MIN_ROWS:
+        obs = np.concatenate([obs] + [obs[:1]] * (MIN_ROWS - obs.shape[0]))
+    tries = (
+        obs,
+        np.concatenate([obs[:1], obs[:0:-1]]),
+        np.concatenate([obs[:1], np.repeat(obs[-1:], 2 * obs.shape[0], 0)]),
+    )
+    acts = [np.asarray(pol.act_batch(o, np.ones(o.shape[0], bool)))[0] for o in tries]
+    return all(np.array_equal(a, acts[0]) for a in acts[1:])
+
+
+class _PolicyLife:
+    """One brake life flying under a policy: its env (with the HUMS), record and landing's bench
+    signals (:func:`run_policy_lives`)."""
+
+    def __init__(self, index: int, pol, profile: str, seed: int, faults, detector_params, max_landings: int,
+                 name: str):  # fmt: skip
+        from monitor import HUMSPipeline
+        from monitor.wrappers import HUMSWrapper
+
+        from .lifetime_record import new_record
+
+        self.index, self.pol, self.profile, self.seed, self.faults = index, pol, profile, seed, faults
+        self.max_landings, self.name = max_landings, name
+        self.pipe = HUMSPipeline(detector_params=detector_params)
+        self.env = HUMSWrapper(pol.make_env(profile=profile, split="paper32", faults=faults), pipeline=self.pipe)
+        self.camp = self.env.unwrapped.campaign
+        self.kb = self.camp.model.brake.torque_gain
+        self.rec = new_record()
+        self.rec.update(stopping_distance_m=[], end_reason=[])
+        self.worn = False
+        self.t0 = time.perf_counter()
+        self.obs, _ = self.env.reset(seed=seed)
+        self._begin()
+
+    def _begin(self) -> None:
+        """A landing starts: the policy's state cleared, the bench signals from touchdown."""
+        self.pol.reset()
+        self.torque, self.p_meas = [self.camp.state[K.S_TB]], [self.camp.last_measurement[2]]
+
+    def step(self, action) -> int:
+        """One control step: RUNNING, NEW_LANDING (the landing ended; the next one began) or ENDED."""
+        from monitor.observer import bench_mu_b_mean
+
+        from .lifetime_record import append_landing
+
+        camp = self.camp
+        self.obs, _, te, tr, info = self.env.step(action)
+        self.torque.append(camp.state[K.S_TB])
+        self.p_meas.append(camp.last_measurement[2])
+        if not (te or tr):
+            return RUNNING
+        s = info["landing"]
+        mu_true = bench_mu_b_mean(np.array(self.torque), np.array(self.p_meas), self.kb, self.pipe.observer.params)
+        append_landing(self.rec, s, info["hums"], mu_true)
+        self.rec["stopping_distance_m"].append(s["stopping_distance_m"])
+        self.rec["end_reason"].append(s["end_reason"])
         if camp.brake.worn_out:
-            worn = True
-            break
-        obs, _ = env.reset()
-    if bar is not None:
-        bar.close()
-    n = len(rec["flag"])
-    out: dict[str, Any] = {"policy": policy, "action_mode": pol.action_mode}
-    out.update(finish_record(rec, profile, seed, fault_onset(profile, fs), pipe.detector, t0))
-    out["faults"], out["fault_names"] = fs.spec, fs.names()
-    out["worn_out"] = worn
-    reasons = rec["end_reason"]
-    out["landings_stopped"] = sum(r == "stopped" for r in reasons)
-    out["landings_locked"] = sum(r == "locked" for r in reasons)
-    out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
-    # over the stopped landings only: a locked or time-limited landing has no stopping distance
-    stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
-    out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
-    if not worn:
-        out["life_landings"] = None
-        out["landings_flown"] = n
-    return out
+            self.worn = True
+            return ENDED
+        if len(self.rec["flag"]) >= self.max_landings:
+            return ENDED
+        self.obs, _ = self.env.reset()
+        self._begin()
+        return NEW_LANDING
+
+    def finish(self) -> dict[str, Any]:
+        """The life's record."""
+        from .lifetime_record import fault_onset, finish_record
+
+        rec, fs = self.rec, self.faults
+        self.env.close()
+        n = len(rec["flag"])
+        out: dict[str, Any] = {"policy": self.name, "action_mode": self.pol.action_mode}
+        out.update(finish_record(rec, self.profile, self.seed, fault_onset(self.profile, fs), self.pipe.detector,
+                                 self.t0))  # fmt: skip
+        out["faults"], out["fault_names"] = fs.spec, fs.names()
+        out["worn_out"] = self.worn
+        reasons = rec["end_reason"]
+        out["landings_stopped"] = sum(r == "stopped" for r in reasons)
+        out["landings_locked"] = sum(r == "locked" for r in reasons)
+        out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
+        # over the stopped landings only: a locked or time-limited landing has no stopping distance
+        stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
+        out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
+        if not self.worn:
+            out["life_landings"] = None
+            out["landings_flown"] = n
+        return out
