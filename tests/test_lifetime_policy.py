@@ -34,3 +34,64 @@ def test_policy_lifetime_rejects_bad_arguments():
         run_policy_lifetime("pid-env", "melting", 0)
     with pytest.raises(SystemExit):
         lifetime_main(["--policy", "telepathy", "--no-progress"])
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Two life records equal but for their wall time (NaN equal to NaN: compared as JSON)."""
+    strip = [json.dumps({k: v for k, v in r.items() if k != "elapsed_s"}, sort_keys=True) for r in (a, b)]
+    return strip[0] == strip[1]
+
+
+def test_lives_of_a_builtin_policy_in_lockstep_are_its_single_lives():
+    from train.policy_lifetime import run_policy_lives
+
+    lives = [("nominal", 3), ("faulty", 4, "pressure_bias"), ("nominal", 5)]
+    got = dict(run_policy_lives("pid-env", lives, lanes=2, max_landings=4))
+    for j, (profile, seed, *faults) in enumerate(lives):
+        assert _same(
+            got[j], run_policy_lifetime("pid-env", profile, seed, max_landings=4, faults=(faults or [None])[0])
+        )
+
+
+def test_sb3_lives_are_the_same_whatever_the_lanes():
+    from train.policy_lifetime import run_policy_lives
+
+    model = "models/ppo_direct.zip"
+    lives = [("nominal", s) for s in (11, 12, 13)]
+    three = dict(run_policy_lives(model, lives, lanes=3, max_landings=1))
+    one = dict(run_policy_lives(model, lives, lanes=1, max_landings=1))
+    assert all(_same(three[j], one[j]) for j in range(3))
+    assert three[0]["policy"] == model and three[0]["landings_flown"] == 1
+    # one lane, one-row predictions: run_policy_lifetime itself
+    (_, alone), = run_policy_lives(model, lives[:1], lanes=1, max_landings=1, pad=False)  # fmt: skip
+    assert _same(alone, run_policy_lifetime(model, "nominal", 11, max_landings=1))
+
+
+def test_rows_independent_tells_a_batch_dependent_policy():
+    from train.policy_lifetime import MIN_ROWS, rows_independent
+
+    class Stub:
+        def __init__(self, mix: bool):
+            self.mix = mix
+
+        def act_batch(self, obs, start):
+            a = obs[:, :1] + (obs.mean() if self.mix else 0.0)  # mix: each row's action depends on the others
+            return a.astype(np.float32)
+
+    obs = np.random.default_rng(0).uniform(size=(2, 5)).astype(np.float32)
+    assert rows_independent(Stub(False), obs) and not rows_independent(Stub(True), obs)
+    assert MIN_ROWS >= 4
+
+
+def test_monte_carlo_of_a_policy(tmp_path):
+    from train.lifetime import monte_carlo, policy_args
+
+    pol = policy_args("pid-env", max_landings=2)
+    log = tmp_path / "mc.lives.jsonl"
+    mc = monte_carlo(1, 1, progress=False, log=log, policy=pol, lanes=2)
+    assert mc["policy"] == pol and [x["group"] for x in mc["lives"]] == ["nominal", "faulty"]
+    st = mc["stats"]["nominal"]
+    assert st["lives_not_worn_out"] == 1 and st["life_mean"] is None and st["landings"] == 2
+    assert st["landings_locked_frac"] == 0.0 and st["mean_stopping_distance_m"] > 100.0
+    with pytest.raises(ValueError, match="other settings"):  # the log is this policy's
+        monte_carlo(1, 1, progress=False, log=log, resume=True, policy=policy_args("zero", max_landings=2))

@@ -441,7 +441,7 @@ def bench_lockstep(quick: bool) -> list[Figure]:
     ]
     cpus = os.cpu_count() or 1
     n = 2 if quick else 256
-    tasks = [("nominal", "nominal", "", s, DetectorParams()) for s in range(n)]
+    tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
     t0 = time.perf_counter()
     lock = [x for b in imap_unordered(_mc_chunk, mc_chunks(tasks, DEFAULT_LANES, cpus), processes=cpus) for x in b]
     t_mc_lock = time.perf_counter() - t0
@@ -487,7 +487,7 @@ def bench_ray(quick: bool) -> list[Figure]:
 
     n = 4 if quick else 200
     cpus = os.cpu_count() or 1
-    tasks = [("nominal", "nominal", "", s, DetectorParams()) for s in range(n)]
+    tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
     t0 = time.perf_counter()
     ray_init(None, cpus)
     t_start = time.perf_counter() - t0

@@ -254,27 +254,54 @@ _SUMMARY_KEYS = (
     "prognostic_horizon",
     "mean_relative_error",
 )
+_POLICY_KEYS = ("policy", "action_mode", "worn_out", "landings_flown", "landings_stopped", "landings_locked",
+                "landings_time_limit", "mean_stopping_distance_m")  # fmt: skip
+"""What a life under a --policy adds to its Monte Carlo summary (the controller's landings)."""
 
 
 def _mc_summary(label: str, r: dict[str, Any]) -> dict[str, Any]:
     # through JSON, so that a life read back from the log on --resume is the very same value
-    return json.loads(json.dumps(jsonable({"group": label, **{k: r.get(k) for k in _SUMMARY_KEYS}})))
+    keys = (*_SUMMARY_KEYS, *(_POLICY_KEYS if "policy" in r else ()))
+    return json.loads(json.dumps(jsonable({"group": label, **{k: r.get(k) for k in keys}})))
 
 
 def _mc_task(args: tuple) -> dict[str, Any]:
     """One life of the Monte Carlo, alone (the path every life took before the lockstep lives)."""
-    label, profile, faults, seed, dparams = args
+    return _mc_chunk([args])[0] if args[5] is not None else _mc_life(args)
+
+
+def _mc_life(args: tuple) -> dict[str, Any]:
+    label, profile, faults, seed, dparams, _ = args
     return _mc_summary(label, run_lifetime_with_hums(profile, seed, detector_params=dparams, faults=faults))
 
 
 def _mc_chunk(chunk: list[tuple]) -> list[dict[str, Any]]:
-    """A chunk of the Monte Carlo's lives flown together in lockstep (:func:`run_lives_with_hums`)."""
-    dparams = chunk[0][4]
-    lives = [(p, s, f) for _, p, f, s, _ in chunk]
+    """A chunk of the Monte Carlo's lives flown together in lockstep: the compiled PID's
+    (:func:`run_lives_with_hums`) or a policy's (:func:`train.policy_lifetime.run_policy_lives`,
+    ``policy``: its :func:`policy_args`)."""
+    dparams, pol = chunk[0][4], chunk[0][5]
+    lives = [(p, s, f) for _, p, f, s, _, _ in chunk]
     out: list[dict[str, Any] | None] = [None] * len(chunk)
-    for j, r in run_lives_with_hums(lives, lanes=len(chunk), detector_params=dparams):
+    if pol is None:
+        it = run_lives_with_hums(lives, lanes=len(chunk), detector_params=dparams)
+    else:
+        from .policy_lifetime import run_policy_lives
+
+        it = run_policy_lives(pol["policy"], lives, len(chunk), pol["action_mode"], pol["algo"], pol["max_landings"],
+                              dparams, pol["vecnormalize"], pol["env"])  # fmt: skip
+    for j, r in it:
         out[j] = _mc_summary(chunk[j][0], r)
     return out
+
+
+def policy_args(
+    policy: str, action_mode=None, algo=None, vecnormalize=None, env=None, max_landings: int = 1000
+) -> dict[str, Any]:
+    """The Monte Carlo's controller other than the compiled PID (:func:`monte_carlo`'s ``policy``):
+    a :func:`train.common.load_policy` spec and its options, JSON-ready (the log's header names it)."""
+    return {"policy": str(policy), "action_mode": action_mode, "algo": algo,
+            "vecnormalize": None if vecnormalize is None else str(vecnormalize), "env": env,
+            "max_landings": int(max_landings)}  # fmt: skip
 
 
 def mc_chunks(todo: list, lanes: int, workers: int) -> list[list]:
@@ -330,11 +357,13 @@ def mc_groups(faults=None) -> list[tuple[str, str, str]]:
     return [("nominal", "nominal", ""), ("+".join(fs.names()), "nominal", fs.spec)]
 
 
-def _mc_header(detector_params, groups=None) -> dict[str, Any]:
+def _mc_header(detector_params, groups=None, policy=None) -> dict[str, Any]:
     d = detector_params
     h = {"kind": "brake-lifetime monte carlo", "window": d.window, "alternative": d.alternative, "alpha": d.alpha}
     if groups is not None and groups != mc_groups():
         h["groups"] = [list(g) for g in groups]  # (logs of the paper's two profiles keep their header)
+    if policy is not None:
+        h["policy"] = policy  # (logs of the compiled PID keep their header)
     return h
 
 
@@ -349,6 +378,7 @@ def monte_carlo(
     backend: str = "local",
     address: str | None = None,
     lanes: int | None = None,
+    policy: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Seeds 0..k-1 of both profiles (or, with ``faults``, of nominal lives and lives with those
     faults, :func:`mc_groups`) in parallel; per-life summaries and per-group statistics.
@@ -365,6 +395,11 @@ def monte_carlo(
     ``lanes``: lives each worker flies at once in lockstep (:mod:`baselines.lockstep`; default
     :data:`baselines.lockstep.DEFAULT_LANES`); every chunk of lives is saved to the log when it ends.
     ``lanes=1`` flies them one by one. The lives are the same either way.
+
+    ``policy``: fly another controller than the compiled PID (:func:`policy_args`: a built-in
+    policy or an SB3 model, whose predictions are batched across the lanes,
+    :func:`train.policy_lifetime.run_policy_lives`); a life stops at end of life or after its
+    ``max_landings``. Its lives too are the same whatever the lanes, processes and backend.
     """
     from brake_env.cli import Interrupted
     from monitor import DetectorParams
@@ -373,18 +408,19 @@ def monte_carlo(
 
     dparams = detector_params or DetectorParams()
     groups = mc_groups(faults)
-    tasks = [(g, p, f, s, dparams) for g, p, f in groups for s in range(k)]
+    tasks = [(g, p, f, s, dparams, policy) for g, p, f in groups for s in range(k)]
     done: dict[tuple[str, int], dict[str, Any]] = {}
     jl = JsonLinesLog(log) if log is not None else None
     if jl is not None:
-        header = _mc_header(dparams, groups)
+        header = _mc_header(dparams, groups, policy)
         if resume:
             old, lives = jl.read()
             if old is None and lives:
                 raise ValueError(f"{log} has no header: not a Monte Carlo log of brake-lifetime")
             if old is not None and old != header:
                 raise ValueError(
-                    f"{log} was written with other detector settings ({old}); cannot resume it with {header}"
+                    f"{log} was written with other settings (detector, groups or policy: {old}); "
+                    f"cannot resume it with {header}"
                 )
             done = {(x.get("group", x["profile"]), int(x["seed"])): x for x in lives}
             if old is None:
@@ -421,7 +457,7 @@ def monte_carlo(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
-    lives = [done[(g, s)] for g, _, _, s, _ in tasks]
+    lives = [done[(g, s)] for g, _, _, s, _, _ in tasks]
     stats = {g: profile_stats([x for x in lives if x.get("group", x["profile"]) == g]) for g, _, _ in groups}
     return {
         "k": k,
@@ -431,6 +467,7 @@ def monte_carlo(
         "wall_s": wall,
         "groups": [g for g, _, _ in groups],
         "faults": groups[1][2],
+        "policy": policy,
         "stats": stats,
         "lives": lives,
     }
@@ -457,15 +494,27 @@ def _num(v) -> float:
 
 
 def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
-    life = np.array([x["life_landings"] for x in lives])
+    """A group's statistics. The life statistics are over the lives that wore out (``life_n`` of
+    them): a life a policy flew to its ``max_landings`` without wearing the brake out has no life
+    length, and counts in ``lives_not_worn_out`` (None where every life wore out), not in the mean."""
+    import warnings
+
+    with warnings.catch_warnings():  # (lives too short to fill the window: NaN statistics, said as NaN)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _profile_stats(lives)
+
+
+def _profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
+    life = np.array([x["life_landings"] for x in lives if x["life_landings"] is not None], float)
     fa = np.array([x["false_alarms"] for x in lives])
     s: dict[str, Any] = {
         "n": len(lives),
-        "life_mean": float(life.mean()),
-        "life_std": float(life.std()),
+        "life_n": int(life.size),
+        "life_mean": float(life.mean()) if life.size else None,
+        "life_std": float(life.std()) if life.size else None,
         "life_mean_ci95": mean_ci(life),
-        "life_min": int(life.min()),
-        "life_max": int(life.max()),
+        "life_min": int(life.min()) if life.size else None,
+        "life_max": int(life.max()) if life.size else None,
         "false_alarms_total": int(fa.sum()),
         "lives_with_false_alarm": int((fa > 0).sum()),
         "false_alarms_per_life": float(fa.mean()),
@@ -481,6 +530,18 @@ def profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "tire_replacements_per_life": float(np.mean([_num(x.get("tire_replacements")) for x in lives])),
         "lock_events_total": int(np.nansum([_num(x.get("lock_events")) for x in lives])),
     }
+    if lives and "landings_flown" in lives[0]:  # a policy's lives: what the controller did
+        flown = sum(x["landings_flown"] or x["life_landings"] or 0 for x in lives)
+        stopped = [x for x in lives if x["landings_stopped"]]
+        s["lives_not_worn_out"] = len(lives) - int(life.size)
+        s["landings"] = int(flown)
+        s["landings_locked_frac"] = float(sum(x["landings_locked"] for x in lives) / max(flown, 1))
+        s["landings_time_limit_frac"] = float(sum(x["landings_time_limit"] for x in lives) / max(flown, 1))
+        # over the stopped landings only (a life's mean weighted by its stopped landings)
+        s["mean_stopping_distance_m"] = (
+            float(sum(x["mean_stopping_distance_m"] * x["landings_stopped"] for x in stopped)
+                  / sum(x["landings_stopped"] for x in stopped)) if stopped else None
+        )  # fmt: skip
     if lives and lives[0]["onset_landing"] is not None:
         d = [x["detection_delay"] for x in lives]
         dd = np.array([v for v in d if v is not None], float)
@@ -502,7 +563,10 @@ def _ci(c) -> str:
 
 
 def _life(s: dict[str, Any]) -> str:
-    return f"{s['life_mean']:.1f} {_ci(s['life_mean_ci95'])} ({s['life_min']}-{s['life_max']})"
+    if s["life_mean"] is None:
+        return "- (no life wore out)"
+    txt = f"{s['life_mean']:.1f} {_ci(s['life_mean_ci95'])} ({s['life_min']}-{s['life_max']})"
+    return txt if s["life_n"] == s["n"] else f"{txt} over {s['life_n']} worn-out lives"
 
 
 def markdown_table(mc: dict[str, Any]) -> str:
@@ -554,9 +618,23 @@ def markdown_table(mc: dict[str, Any]) -> str:
             f"{f['mu_b_err_max']:.4f} / {f['mu_b_err_rms']:.4f}",
         ),
     ]
+    if "landings" in n:  # a policy's lives: what the controller did, and the lives still flying
+        dist = [
+            "-" if x["mean_stopping_distance_m"] is None else f"{x['mean_stopping_distance_m']:.1f}" for x in (n, f)
+        ]
+        ends = [
+            f"{100 * x['landings_locked_frac']:.1f} % / {100 * x['landings_time_limit_frac']:.1f} %" for x in (n, f)
+        ]
+        rows[1:1] = [
+            ("lives not worn out after the landing cap", n["lives_not_worn_out"], f["lives_not_worn_out"]),
+            ("landings flown", n["landings"], f["landings"]),
+            ("landings locked / time limit", *ends),
+            ("mean stopping distance (stopped landings), m", *dist),
+        ]
     cols = [("what", "", ""), ("nominal", "nominal", ""), ("faulty", second, "")]
     out = [cli.markdown_table([dict(zip(("what", "nominal", "faulty"), r, strict=True)) for r in rows], cols)]
-    out.append(f"\n{mc['k']} seeds per profile, {mc['processes']} processes, wall {mc['wall_s']:.1f} s")
+    who = f"policy {mc['policy']['policy']}, " if mc.get("policy") else ""
+    out.append(f"\n{who}{mc['k']} seeds per profile, {mc['processes']} processes, wall {mc['wall_s']:.1f} s")
     return "\n".join(out)
 
 
@@ -593,7 +671,8 @@ def main(argv: list[str] | None = None) -> int:
         "--lanes",
         type=cli.positive_int,
         default=None,
-        help="Monte Carlo: lives each worker flies at once in lockstep (default 64; 1: one by one; same lives)",
+        help="Monte Carlo: lives each worker flies at once in lockstep (default 64; 1: one by one; same lives); "
+        "with --policy an SB3 model predicts for them in one batch",
     )
     ap.add_argument("--window", type=cli.positive_int, default=None, help="window N (default: from the power analysis)")
     ap.add_argument("--alternative", choices=("two-sided", "less"), default="two-sided", help="Z-test alternative")
@@ -612,7 +691,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--algo", default=None, help="SB3 algorithm of the --policy .zip (default: from its metadata)")
     ap.add_argument("--vecnormalize", type=Path, default=None, help="VecNormalize statistics of the --policy model")
     ap.add_argument(
-        "--max-landings", type=cli.positive_int, default=1000, help="with --policy: stop after this many landings"
+        "--max-landings",
+        type=cli.positive_int,
+        default=1000,
+        help="with --policy: stop a life after this many landings (a Monte Carlo counts such lives apart)",
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return cli.run(ap, _main, argv)
@@ -644,9 +726,12 @@ def _main(args) -> int:
         raise cli.UsageError("--backend ray spreads the lives of --monte-carlo K; one life runs here")
     if args.lanes is not None and args.monte_carlo is None:
         raise cli.UsageError("--lanes sets how many lives of --monte-carlo K fly at once; one life runs here")
+    if args.policy == "pid" and (args.action_mode not in (None, "direct") or args.algo or args.vecnormalize):
+        raise cli.UsageError("--action-mode, --algo and --vecnormalize apply to --policy models only")
     if args.monte_carlo is not None:
-        if args.policy != "pid":
-            raise cli.UsageError("--monte-carlo runs the reference PID only")
+        pol = None
+        if args.policy != "pid":  # another controller: its lives through the env, predictions batched
+            pol = policy_args(args.policy, args.action_mode, args.algo, args.vecnormalize, None, args.max_landings)
         if args.resume and args.overwrite:
             raise cli.UsageError("--resume and --overwrite exclude each other")
         log = args.lives
@@ -671,6 +756,7 @@ def _main(args) -> int:
                 backend=args.backend,
                 address=args.address,
                 lanes=args.lanes,
+                policy=pol,
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
@@ -693,8 +779,6 @@ def _main(args) -> int:
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
     else:
-        if args.action_mode not in (None, "direct") or args.algo or args.vecnormalize:
-            raise cli.UsageError("--action-mode, --algo and --vecnormalize apply to --policy models only")
         try:
             r = run_lifetime_with_hums(
                 args.profile, args.seed, progress=not args.no_progress, detector_params=dparams, faults=faults
