@@ -112,15 +112,17 @@ def _compact_active(active, reward, status, idx):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb, gb, W):
-    """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W."""
+def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd, vb, gb, W):
+    """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W; ``meas[i]``
+    the BCU's measurements of the step (v_meas, omega_meas, P_meas in SI)."""
     for j in range(b0, b0 + n):
         i = idx[j]
         pcmd[j], vb[j], gb[j], _ = K.control_begin(S[i], P[i], A[i])
     advance_block_own(S, P, idx, b0, n, pcmd, W)
     for j in range(b0, b0 + n):
         i = idx[j]
-        r, st = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j], int(P[i, K.P_NSUB]))[:2]
+        r, st, meas[i, 0], meas[i, 1], meas[i, 2] = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j],
+                                                                  int(P[i, K.P_NSUB]))  # fmt: skip
         row[i] += 1
         reward[i] = r
         status[i] = st
@@ -142,30 +144,32 @@ def _collect_events(row, status, active, events, n_rows):
 # source, not by the ``parallel`` flag, so one body compiled both ways would share a cache entry.
 # ``events`` doubles as the list of active sub-envs before it receives the events.
 @nb.njit(cache=True, error_model="numpy")
-def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W):
+def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W):
     m = _compact_active(active, reward, status, events)
     for b0 in range(0, m, LANE_BLOCK):
-        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb,
-                    gb, W[0])  # fmt: skip
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd,
+                    vb, gb, W[0])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W):
+def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W):
     m = _compact_active(active, reward, status, events)
     nblocks = (m + LANE_BLOCK - 1) // LANE_BLOCK
     for q in nb.prange(nblocks):
         b0 = q * LANE_BLOCK
-        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, pcmd, vb,
-                    gb, W[q])  # fmt: skip
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd,
+                    vb, gb, W[q])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 def batch_step(parallel: bool, *args) -> int:
     """One control step of every active sub-env; returns how many entries of ``events`` it wrote.
 
-    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events, pcmd, vb, gb, W)``:
-    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns;
+    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W)``:
+    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns,
+    ``meas`` (K, 3) the step's measurements (v_meas, omega_meas, P_meas; the single env's
+    ``campaign.last_measurement``);
     ``pcmd``, ``vb``, ``gb`` (K,) float64 scratch, ``W`` the lane-block scratch
     (:func:`brake_env.lanes.scratch`, one block per ``LANE_BLOCK`` sub-envs for the parallel kernel).
     """
@@ -283,6 +287,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.status = np.zeros(n, dtype=np.int64)
         self.active = np.ones(n, dtype=np.bool_)
         self._events = np.zeros(n, dtype=np.int64)
+        self.measurements = np.zeros((n, 3))
+        """The BCU's measurements of each sub-env's last step (v_meas, omega_meas, P_meas in SI; the
+        single env's ``campaign.last_measurement``; at a reset, the touchdown sample)."""
         self._actions = np.zeros(n)
         self._scratch = (np.zeros(n), np.zeros(n), np.zeros(n), scratch(-(-n // LANE_BLOCK)))
         self._bind_rows()
@@ -307,6 +314,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickle and deepcopy restore the sub-envs' arrays as copies: bind them to the batch rows again
         self.__dict__.update(state)
+        if "measurements" not in state:  # (pickled before the vector env kept them)
+            self.measurements = np.zeros((self.num_envs, 3))
         self._bind_rows()
 
     # ---- properties ------------------------------------------------------------------
@@ -330,6 +339,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             camp.reward_sum = float(self.rsum[i])
         _, info = env.reset(seed=seed, options=options)
         self.row[i] = env.campaign.row
+        self.measurements[i] = env.campaign.last_measurement
         self.rsum[i] = 0.0
         self._ended.discard(i)
         if self.true_state_info:
@@ -360,6 +370,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         seeds = [_seed_value(s) for s in seeds]
         opts = options or None
         infos = [self._reset_sub(i, seeds[i], opts) for i in idx]
+        self.active[idx] = True  # (a parked sub-env steps again)
         self._fill_history(idx)
         if mask is None:
             self._pending = []
@@ -369,6 +380,15 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self._initialized |= mask
         self._all_initialized = bool(self._initialized.all())
         return idx, infos
+
+    def park(self, i: int) -> None:
+        """Stop stepping sub-env ``i`` (its landing ended, or is abandoned) until it is reset with
+        ``options["reset_mask"]``: a caller done with one sub-env keeps stepping the others."""
+        if not 0 <= i < self.num_envs:
+            raise ValueError(f"sub-env {i} out of range(0, {self.num_envs})")
+        self.active[i] = False
+        self._ended.discard(i)
+        self._pending = [x for x in self._pending if x != i]
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
@@ -456,6 +476,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.rsum,
             self.active,
             self._events,
+            self.measurements,
             *self._scratch,
         )
         if resets:

@@ -95,3 +95,15 @@ def test_monte_carlo_of_a_policy(tmp_path):
     assert st["landings_locked_frac"] == 0.0 and st["mean_stopping_distance_m"] > 100.0
     with pytest.raises(ValueError, match="other settings"):  # the log is this policy's
         monte_carlo(1, 1, progress=False, log=log, resume=True, policy=policy_args("zero", max_landings=2))
+
+
+def test_sb3_lives_in_the_vector_env_are_those_of_single_envs(monkeypatch):
+    import train.policy_lifetime as pl
+
+    model = "models/ppo_direct.zip"  # (direct mode, no env options: its lanes run in the vector env)
+    lives = [("nominal", 21), ("faulty", 22, "wheel_bias"), ("nominal", 23)]  # (lane 0 takes the third life)
+    vec = dict(pl.run_policy_lives(model, lives, lanes=2, max_landings=2))
+    monkeypatch.setattr(pl, "_vector_ready", lambda pol: False)
+    single = dict(pl.run_policy_lives(model, lives, lanes=2, max_landings=2))
+    assert all(_same(vec[j], single[j]) for j in range(3))
+    assert vec[1]["fault_names"] == ["wheel_bias"] and vec[2]["landings_flown"] == 2

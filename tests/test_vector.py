@@ -302,3 +302,28 @@ def _assert_info_equal(a, b):
                     np.testing.assert_array_equal(x, y)
             else:
                 np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_parked_sub_env_waits_and_measurements_are_the_single_envs():
+    from gymnasium.vector import AutoresetMode
+
+    from brake_env.env import AircraftBrakeEnv
+    from brake_env.vector import AircraftBrakeVectorEnv
+
+    v = AircraftBrakeVectorEnv(2, autoreset_mode=AutoresetMode.DISABLED)
+    v.reset(seed=[4, 5])
+    single = AircraftBrakeEnv()
+    single.reset(seed=5)
+    v.park(0)
+    state0 = v.S[0].copy()
+    a = np.full((2, 1), 0.4, np.float32)
+    for _ in range(5):
+        v.step(a)
+        single.step(a[1])
+        assert np.array_equal(v.measurements[1], single.campaign.last_measurement)
+    assert np.array_equal(v.S[0], state0)  # parked: not stepped
+    v.reset(seed=[6, None], options={"reset_mask": np.array([True, False])})
+    v.step(a)
+    assert not np.array_equal(v.S[0], state0) and v.active.all()
+    with pytest.raises(ValueError):
+        v.park(2)

@@ -115,9 +115,18 @@ def sb3_actor(model, normalize, recurrent: bool):
         a, mem["one"] = model.predict(normalize(o), state=mem["one"], episode_start=start, deterministic=True)
         return a
 
+    mean = None if recurrent else _gaussian_mean(model)
+
     def act_batch(o, episode_start):
         if not recurrent:
-            return model.predict(normalize(o), deterministic=True)[0]
+            x = normalize(o)
+            if mean is not None and mem.get("mean_ok") is not False:
+                a = mean(x)
+                if mem.get("mean_ok") is None:  # the first batch: the shortcut must be predict's action
+                    mem["mean_ok"] = bool(np.array_equal(a, model.predict(x, deterministic=True)[0]))
+                if mem["mean_ok"]:
+                    return a
+            return model.predict(x, deterministic=True)[0]
         state = mem["batch"]
         if state is not None and state[0].shape[1] != len(o):  # another number of lanes: fresh states
             state = None
@@ -127,6 +136,38 @@ def sb3_actor(model, normalize, recurrent: bool):
         return a
 
     return act, act_batch, reset
+
+
+def _gaussian_mean(model):
+    """For an actor-critic policy with a Gaussian action distribution (PPO, A2C on a Box): its
+    deterministic action as ``predict`` computes it (the same layers on the same tensors, the mean
+    clipped to the action space) without building the distribution objects, half of a small
+    network's prediction time; None for other policies. ``sb3_actor`` checks it against
+    ``predict`` on its first batch."""
+    import torch as th
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy, BaseModel
+
+    pol = getattr(model, "policy", None)
+    if not (
+        isinstance(pol, ActorCriticPolicy)
+        and type(pol).get_distribution is ActorCriticPolicy.get_distribution
+        and isinstance(pol.action_dist, DiagGaussianDistribution)
+        and isinstance(pol.action_space, spaces.Box)
+        and not pol.squash_output
+    ):
+        return None
+    low, high = pol.action_space.low, pol.action_space.high
+
+    def mean(obs: np.ndarray) -> np.ndarray:
+        with th.no_grad():
+            t, _ = pol.obs_to_tensor(obs)
+            features = BaseModel.extract_features(pol, t, pol.pi_features_extractor)
+            a = pol.action_net(pol.mlp_extractor.forward_actor(features))
+        return np.clip(a.cpu().numpy().reshape((-1, *pol.action_space.shape)), low, high)
+
+    return mean
 
 
 BUILTIN_POLICIES = ("pid", "pid-adaptive", "zero", "full", "random")

@@ -128,10 +128,15 @@ def run_policy_lives(
             pol = shared or load(seed)
             slots[i] = _PolicyLife(j, pol, profile, seed, fs, detector_params, max_landings, policy)
 
-    for i in range(n):
-        start(i)
     if n == 0:
         return
+    if batched and pad and _vector_ready(shared):  # the compiled vector env: no Python per lane and step
+        yield from _vector_lives(shared, queue, n, max_landings, detector_params, policy, bar)
+        if bar is not None:
+            bar.close()
+        return
+    for i in range(n):
+        start(i)
     rows = max(n, MIN_ROWS) if pad else n
     obs = np.stack([s.obs for s in slots] + [slots[0].obs] * (rows - n))
     if batched and pad and not rows_independent(shared, obs):
@@ -169,6 +174,124 @@ def run_policy_lives(
     finally:
         if bar is not None:
             bar.close()
+
+
+def _vector_ready(pol) -> bool:
+    """Whether ``pol``'s env is the plain env in the direct mode (a history at most): then its lanes
+    can be the sub-envs of the compiled vector env, bit for bit the single envs."""
+    return pol.action_mode == "direct" and set(pol.env_kwargs) <= {"history"}
+
+
+def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, name: str, bar):
+    """:func:`run_policy_lives`'s lanes as the ``n`` sub-envs of one
+    :class:`~brake_env.vector.AircraftBrakeVectorEnv` (``DISABLED`` autoreset: each landing end
+    handled here). Each lane records its landing's BCU trace from the batch arrays and runs its
+    life's HUMS pipeline at the landing's end, as :class:`monitor.HUMSWrapper` does on the single
+    env; a lane whose life ended takes the next (a reset with the life's seed, profile and faults)
+    or, with none left, stops stepping. The same lives as the single envs."""
+    from gymnasium.vector import AutoresetMode
+
+    from brake_env.vector import AircraftBrakeVectorEnv
+    from monitor import HUMSPipeline
+    from monitor.observer import bench_mu_b_mean
+    from monitor.pipeline import SensorTrace
+
+    from .lifetime_record import append_landing
+
+    first_lives = [queue.pop() for _ in range(n)]
+    venv = AircraftBrakeVectorEnv(
+        n, profile=[sp[0] for _, sp in first_lives], faults=[sp[2] for _, sp in first_lives], split="paper32",
+        version=int(pol.env[1:]), autoreset_mode=AutoresetMode.DISABLED, **pol.env_kwargs,
+    )  # fmt: skip
+    venv.reset(seed=[sp[1] for _, sp in first_lives])
+    rows = max(n, MIN_ROWS)
+    n_max = int(np.ceil(venv.sim.max_time / venv.sim.control_period)) + 2
+    buf = np.empty((n, n_max, 6))  # per lane: t, v_meas, omega_meas, P_meas, current, true torque
+    k = np.zeros(n, dtype=np.int64)
+    lanes: list[_VectorLife | None] = [None] * n
+    S, M = venv.S, venv.measurements
+
+    def touchdown(i: int) -> None:
+        buf[i, 0] = (S[i, K.S_T], *M[i], S[i, K.S_CURRENT], S[i, K.S_TB])
+        k[i] = 1
+
+    for i, (j, (profile, seed, fs)) in enumerate(first_lives):
+        lanes[i] = _VectorLife(j, profile, seed, fs, HUMSPipeline(detector_params=detector_params), venv.envs[i])
+        touchdown(i)
+    obs = np.concatenate([venv.observations(), np.repeat(venv.observations()[:1], rows - n, 0)])
+    if not rows_independent(pol, obs):
+        import warnings
+
+        warnings.warn(f"{name}: this PyTorch build's batched predictions depend on the other rows; the lives "
+                      "flown now depend on which lives share a batch", RuntimeWarning, stacklevel=3)  # fmt: skip
+    first = np.ones(rows, dtype=bool)
+    idle = np.zeros(rows, dtype=bool)
+    none = [None] * n
+    while any(x is not None for x in lanes):
+        obs[:n] = venv.observations()
+        act = np.asarray(pol.act_batch(obs, first))
+        first[:] = False
+        act[idle] = 0.0  # (a lane with no life left: its sub-env no longer steps)
+        ended, infos, _, _, _ = venv.step_core(act[:n])
+        live = np.flatnonzero(venv.active)
+        buf[live, k[live]] = np.column_stack(
+            (S[live, K.S_T], M[live], S[live, K.S_CURRENT], S[live, K.S_TB])
+        )  # fmt: skip
+        k[live] += 1
+        for i, info in zip(ended, infos, strict=True):
+            life = lanes[i]
+            tr = buf[i, : k[i]]
+            trace = SensorTrace(tr[:, 0], tr[:, 1], tr[:, 2], tr[:, 3], current=tr[:, 4])
+            rep = life.pipe.process(trace, life.camp.scenario.config).to_dict()
+            mu_true = bench_mu_b_mean(tr[:, 5], tr[:, 3], life.kb, life.pipe.observer.params)
+            s = info["landing"]
+            append_landing(life.rec, s, rep, mu_true)
+            life.rec["stopping_distance_m"].append(s["stopping_distance_m"])
+            life.rec["end_reason"].append(s["end_reason"])
+            if bar is not None and bar.unit == "landing":
+                bar.update(1)
+            mask = np.zeros(n, dtype=bool)
+            mask[i] = True
+            if not (life.camp.brake.worn_out or len(life.rec["flag"]) >= max_landings):
+                venv.reset_core(None, {"reset_mask": mask})  # the next landing of this brake
+            else:
+                life.worn = life.camp.brake.worn_out
+                yield life.index, life.finish(pol, name)
+                if bar is not None and bar.unit == "life":
+                    bar.update(1)
+                lanes[i] = None
+                if queue:
+                    j, (profile, seed, fs) = queue.pop()
+                    seeds = list(none)
+                    seeds[i] = seed
+                    venv.reset_core(seeds, {"reset_mask": mask, "profile": profile, "faults": fs.spec})
+                    lanes[i] = _VectorLife(j, profile, seed, fs, HUMSPipeline(detector_params=detector_params),
+                                           venv.envs[i])  # fmt: skip
+                else:
+                    venv.park(i)
+                    idle[i] = True
+                    continue
+            touchdown(i)
+            first[i] = True
+    venv.close()
+
+
+class _VectorLife:
+    """One life in a lane of :func:`_vector_lives`: its sub-env's campaign, monitor and record."""
+
+    def __init__(self, index: int, profile: str, seed: int, faults, pipe, env):
+        from .lifetime_record import new_record
+
+        self.index, self.profile, self.seed, self.faults, self.pipe = index, profile, seed, faults, pipe
+        self.camp = env.campaign
+        self.kb = self.camp.model.brake.torque_gain
+        self.rec = new_record()
+        self.rec.update(stopping_distance_m=[], end_reason=[])
+        self.worn = False
+        self.t0 = time.perf_counter()
+
+    def finish(self, pol, name: str) -> dict[str, Any]:
+        return _life_record(self, pol, name)
 
 
 def rows_independent(pol, obs: np.ndarray) -> bool:
@@ -244,24 +367,29 @@ class _PolicyLife:
 
     def finish(self) -> dict[str, Any]:
         """The life's record."""
-        from .lifetime_record import fault_onset, finish_record
-
-        rec, fs = self.rec, self.faults
         self.env.close()
-        n = len(rec["flag"])
-        out: dict[str, Any] = {"policy": self.name, "action_mode": self.pol.action_mode}
-        out.update(finish_record(rec, self.profile, self.seed, fault_onset(self.profile, fs), self.pipe.detector,
-                                 self.t0))  # fmt: skip
-        out["faults"], out["fault_names"] = fs.spec, fs.names()
-        out["worn_out"] = self.worn
-        reasons = rec["end_reason"]
-        out["landings_stopped"] = sum(r == "stopped" for r in reasons)
-        out["landings_locked"] = sum(r == "locked" for r in reasons)
-        out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
-        # over the stopped landings only: a locked or time-limited landing has no stopping distance
-        stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
-        out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
-        if not self.worn:
-            out["life_landings"] = None
-            out["landings_flown"] = n
-        return out
+        return _life_record(self, self.pol, self.name)
+
+
+def _life_record(life, pol, name: str) -> dict[str, Any]:
+    """The record of a life flown under a policy (``life``: its rec, pipe, profile, seed, faults,
+    worn, t0)."""
+    from .lifetime_record import fault_onset, finish_record
+
+    rec, fs = life.rec, life.faults
+    n = len(rec["flag"])
+    out: dict[str, Any] = {"policy": name, "action_mode": pol.action_mode}
+    out.update(finish_record(rec, life.profile, life.seed, fault_onset(life.profile, fs), life.pipe.detector, life.t0))
+    out["faults"], out["fault_names"] = fs.spec, fs.names()
+    out["worn_out"] = life.worn
+    reasons = rec["end_reason"]
+    out["landings_stopped"] = sum(r == "stopped" for r in reasons)
+    out["landings_locked"] = sum(r == "locked" for r in reasons)
+    out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
+    # over the stopped landings only: a locked or time-limited landing has no stopping distance
+    stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
+    out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
+    if not life.worn:
+        out["life_landings"] = None
+        out["landings_flown"] = n
+    return out
