@@ -472,38 +472,39 @@ def bench_lockstep(quick: bool) -> list[Figure]:
 
 
 def _bench_policy_lives(quick: bool) -> list[Figure]:
-    """An SB3 model's brake lives with the HUMS (the shipped models/ppo_direct.zip, first landing
-    of each life): in lockstep, one batched prediction per control step, against one by one
+    """An SB3 model's brake lives with the HUMS (the shipped models/ppo_direct.zip; the first
+    landing of each life): in lockstep (four lives per lane, a lane taking the next as one ends; the
+    lanes in the compiled vector env, one batched prediction per step) against one by one
     (run_policy_lifetime), on one core."""
     from pathlib import Path
 
-    from train.policy_lifetime import run_policy_lifetime, run_policy_lives
+    from train.policy_lifetime import DEFAULT_POLICY_LANES, run_policy_lifetime, run_policy_lives
 
     model = Path("models/ppo_direct.zip")
     if not model.is_file():
         print(f"[lockstep: SB3 lives skipped, no {model} here (run from the repository)]", file=sys.stderr)
         return []
-    n, n_one = (2, 1) if quick else (64, 4)
-    lives = [("nominal", 1000 + s) for s in range(n)]
+    lanes, n_one = (2, 1) if quick else (DEFAULT_POLICY_LANES, 8)
+    lives = [("nominal", 1000 + s) for s in range(4 * lanes)]
     run_policy_lifetime(str(model), "nominal", 999, max_landings=1)  # (imports, model load, JIT caches)
     t0 = time.perf_counter()
-    for _ in run_policy_lives(str(model), lives, lanes=n, max_landings=1):
+    for _ in run_policy_lives(str(model), lives, lanes=lanes, max_landings=1):
         pass
-    t_lock = (time.perf_counter() - t0) / n
+    t_lock = (time.perf_counter() - t0) / len(lives)
     t0 = time.perf_counter()
     for _, seed in lives[:n_one]:
         run_policy_lifetime(str(model), "nominal", seed, max_landings=1)
     t_one = (time.perf_counter() - t0) / n_one
     return [
         Figure(
-            f"{n} landings of an SB3 model (ppo_direct) with HUMS, lockstep ({n} lanes, 1 core)",
+            f"{len(lives)} landings of an SB3 model (ppo_direct) with HUMS, lockstep ({lanes} lanes, 1 core)",
             1.0 / t_lock,
             "landings/s",
             "one by one (run_policy_lifetime)",
             1.0 / t_one,
             t_one / t_lock,
-            f"ratio = speed-up; each life's first landing, one by one timed on {n_one} of them; a whole "
-            f"nominal life (about 300 landings): {300 * t_lock:.0f} s in lockstep, {300 * t_one:.0f} s alone",
+            f"ratio = speed-up; the first landing of each life, one by one timed on {n_one} of them; a nominal "
+            f"life (about 300 landings): {300 * t_lock:.0f} s in lockstep, {300 * t_one:.0f} s alone",
         )
     ]
 
