@@ -484,7 +484,7 @@ def _bench_policy_lives(quick: bool) -> list[Figure]:
     if not model.is_file():
         print(f"[lockstep: SB3 lives skipped, no {model} here (run from the repository)]", file=sys.stderr)
         return []
-    lanes, n_one = (2, 1) if quick else (DEFAULT_POLICY_LANES, 8)
+    lanes, n_one = (2, 1) if quick else (DEFAULT_POLICY_LANES, 16)
     lives = [("nominal", 1000 + s) for s in range(4 * lanes)]
     run_policy_lifetime(str(model), "nominal", 999, max_landings=1)  # (imports, model load, JIT caches)
     t0 = time.perf_counter()
