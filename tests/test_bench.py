@@ -38,7 +38,8 @@ def test_bench_quick_writes_table_and_json(tmp_path):
         assert set(f) >= {"name", "value", "unit", "reference", "ratio"}
         assert f["value"] > 0
     lock = [f for f in doc["results"] if "lockstep" in f["name"]]
-    assert len(lock) == 2 and "identical lives" in lock[1]["note"]  # lockstep lives == one by one
+    assert len(lock) == 3 and "identical lives" in lock[1]["note"]  # lockstep lives == one by one
+    assert "SB3 model" in lock[2]["name"] and lock[2]["unit"] == "landings/s"  # (models/ppo_direct.zip here)
 
 
 def test_markdown_table():

@@ -130,26 +130,17 @@ def run_policy_lives(
 
     if n == 0:
         return
-    if batched and pad and _vector_ready(shared):  # the compiled vector env: no Python per lane and step
-        yield from _vector_lives(shared, queue, n, max_landings, detector_params, policy, bar)
-        if bar is not None:
-            bar.close()
-        return
-    for i in range(n):
-        start(i)
-    rows = max(n, MIN_ROWS) if pad else n
-    obs = np.stack([s.obs for s in slots] + [slots[0].obs] * (rows - n))
-    if batched and pad and not rows_independent(shared, obs):
-        import warnings
-
-        warnings.warn(
-            f"{policy}: this PyTorch build's batched predictions depend on the other rows; the lives "
-            "flown now depend on which lives share a batch",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-    first = np.ones(rows, dtype=bool)  # the lanes whose landing starts at this step
     try:
+        if batched and pad and _vector_ready(shared):  # the compiled vector env: no Python per lane and step
+            yield from _vector_lives(shared, queue, n, max_landings, detector_params, policy, bar)
+            return
+        for i in range(n):
+            start(i)
+        rows = max(n, MIN_ROWS) if pad else n
+        obs = np.stack([s.obs for s in slots] + [slots[0].obs] * (rows - n))
+        if batched and pad:
+            _check_rows(shared, obs, policy)
+        first = np.ones(rows, dtype=bool)  # the lanes whose landing starts at this step
         while any(s is not None for s in slots):
             act = shared.act_batch(obs, first) if batched else None  # (an idle lane: its last observation)
             first[:] = False
@@ -219,11 +210,7 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
         lanes[i] = _VectorLife(j, profile, seed, fs, HUMSPipeline(detector_params=detector_params), venv.envs[i])
         touchdown(i)
     obs = np.concatenate([venv.observations(), np.repeat(venv.observations()[:1], rows - n, 0)])
-    if not rows_independent(pol, obs):
-        import warnings
-
-        warnings.warn(f"{name}: this PyTorch build's batched predictions depend on the other rows; the lives "
-                      "flown now depend on which lives share a batch", RuntimeWarning, stacklevel=3)  # fmt: skip
+    _check_rows(pol, obs, name)
     first = np.ones(rows, dtype=bool)
     idle = np.zeros(rows, dtype=bool)
     none = [None] * n
@@ -292,6 +279,19 @@ class _VectorLife:
 
     def finish(self, pol, name: str) -> dict[str, Any]:
         return _life_record(self, pol, name)
+
+
+def _check_rows(pol, obs: np.ndarray, name: str) -> None:
+    """A ``RuntimeWarning`` if ``pol``'s batched predictions are not :func:`rows_independent`."""
+    if not rows_independent(pol, obs):
+        import warnings
+
+        warnings.warn(
+            f"{name}: this PyTorch build's batched predictions depend on the other rows; the lives flown now "
+            "depend on which lives share a batch",
+            RuntimeWarning,
+            stacklevel=3,
+        )
 
 
 def rows_independent(pol, obs: np.ndarray) -> bool:
