@@ -287,3 +287,31 @@ def test_policy_lifetime_of_a_slip_model_runs_in_slip_mode(slip_model, tmp_path)
     r = json.loads(out.read_text())
     assert r["action_mode"] == "slip" and r["landings_flown"] == 2 and len(r["rul_est"]) == 2
     assert r["rul_true"][1] < r["rul_true"][0] < 1.0
+
+
+def test_monte_carlo_resume_takes_the_lives_a_killed_run_spooled(tmp_path):
+    import json as _json
+
+    from train.lifetime import monte_carlo, policy_args
+
+    log = tmp_path / "mc.lives.jsonl"
+    pol = policy_args("pid-env", max_landings=2)  # (short lives)
+    mc = monte_carlo(2, 1, progress=False, log=log, policy=pol, lanes=4)
+    assert not (tmp_path / "mc.lives.jsonl.spool").exists()  # (a finished run leaves no spool)
+    # as a run killed mid-chunk leaves it: two lives only in its chunk's spool file, one of them marked
+    header, *lines = log.read_text().splitlines()
+    spooled = [_json.loads(x) for x in lines[2:]]
+    spooled[0]["elapsed_s"] = -1.0
+    log.write_text("\n".join([header, *lines[:2]]) + "\n")
+    spool = tmp_path / "mc.lives.jsonl.spool"
+    spool.mkdir()
+    (spool / "faulty-0.jsonl").write_text(
+        "\n".join(_json.dumps(x) for x in [{"header": {"kind": "chunk"}}, *spooled]) + "\n" + '{"torn'
+    )
+    again = monte_carlo(2, 1, progress=False, log=log, resume=True, policy=pol, lanes=4)
+    key = (spooled[0]["group"], spooled[0]["seed"])
+    got = {(x["group"], x["seed"]): x for x in again["lives"]}
+    assert got[key]["elapsed_s"] == -1.0  # taken from the spool, not flown again
+    assert len(log.read_text().splitlines()) == 5 and not spool.exists()
+    strip = [{k: v for k, v in x.items() if k != "elapsed_s"} for x in (*mc["lives"], *again["lives"])]
+    assert strip[:4] == strip[4:]

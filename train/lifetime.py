@@ -11,8 +11,11 @@ both profiles on all cores and reports the statistics (markdown + JSON).
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import os
+import re
+import shutil
 import sys
 import time
 from collections.abc import Iterator
@@ -275,11 +278,17 @@ def _mc_life(args: tuple) -> dict[str, Any]:
     return _mc_summary(label, run_lifetime_with_hums(profile, seed, detector_params=dparams, faults=faults))
 
 
-def _mc_chunk(chunk: list[tuple]) -> list[dict[str, Any]]:
+def _mc_chunk(chunk: list[tuple], spool: str | None = None) -> list[dict[str, Any]]:
     """A chunk of the Monte Carlo's lives flown together in lockstep: the compiled PID's
     (:func:`run_lives_with_hums`) or a policy's (:func:`train.policy_lifetime.run_policy_lives`,
-    ``policy``: its :func:`policy_args`)."""
+    ``policy``: its :func:`policy_args`). With ``spool`` (a folder) each life is also appended to
+    the chunk's own JSON Lines file there as it ends (:func:`_spool_file`), so that an interrupted
+    run keeps the lives of chunks that did not finish."""
     dparams, pol = chunk[0][4], chunk[0][5]
+    sp = None
+    if spool is not None:
+        sp = JsonLinesLog(_spool_file(Path(spool), chunk[0][0], chunk[0][3]))
+        sp.start({"kind": "brake-lifetime monte carlo chunk"})
     lives = [(p, s, f) for _, p, f, s, _, _ in chunk]
     out: list[dict[str, Any] | None] = [None] * len(chunk)
     if pol is None:
@@ -291,7 +300,26 @@ def _mc_chunk(chunk: list[tuple]) -> list[dict[str, Any]]:
                               dparams, pol["vecnormalize"], pol["env"])  # fmt: skip
     for j, r in it:
         out[j] = _mc_summary(chunk[j][0], r)
+        if sp is not None:
+            sp.append(out[j])
     return out
+
+
+def _spool_file(spool: Path, group: str, seed: int) -> Path:
+    """The spool file of the chunk whose first life is (group, seed)."""
+    return spool / (re.sub(r"[^A-Za-z0-9_.+-]", "_", f"{group}-{seed}") + ".jsonl")
+
+
+def _merge_spool(spool: Path, jl: JsonLinesLog, done: dict) -> None:
+    """Move the lives of the chunk spool files into the log (those not in it yet) and delete them."""
+    for f in sorted(spool.glob("*.jsonl")):
+        _, lives = JsonLinesLog(f).read()
+        for x in lives:
+            key = (x.get("group", x["profile"]), int(x["seed"]))
+            if key not in done:
+                done[key] = x
+                jl.append(x)
+        f.unlink()
 
 
 def policy_args(
@@ -393,8 +421,11 @@ def monte_carlo(
     CPUs when ``address`` is None). Both give the same lives.
 
     ``lanes``: lives each worker flies at once in lockstep (:mod:`baselines.lockstep`; default
-    :data:`baselines.lockstep.DEFAULT_LANES`); every chunk of lives is saved to the log when it ends.
-    ``lanes=1`` flies them one by one. The lives are the same either way.
+    :data:`baselines.lockstep.DEFAULT_LANES`); every chunk of lives is saved to the log when it ends,
+    and (local backend or local Ray) each of its lives to the chunk's spool file beside the log
+    (``LOG.spool/``) as it ends, so that Ctrl-C or a killed run loses no finished life: the next
+    ``resume`` takes them from there. ``lanes=1`` flies them one by one. The lives are the same
+    either way.
 
     ``policy``: fly another controller than the compiled PID (:func:`policy_args`: a built-in
     policy or an SB3 model, whose predictions are batched across the lanes,
@@ -427,6 +458,13 @@ def monte_carlo(
                 jl.start(header)
         else:
             jl.start(header)
+    spool = None
+    if jl is not None and (backend == "local" or address is None):  # (the workers share this file system)
+        spool = log.with_name(log.name + ".spool")
+        if resume and spool.is_dir():
+            _merge_spool(spool, jl, done)  # the lives of chunks a killed run did not finish
+        shutil.rmtree(spool, ignore_errors=True)
+        spool.mkdir(parents=True)
     todo = [t for t in tasks if (t[0], t[3]) not in done]
     check_backend(backend)
     processes = processes or os.cpu_count() or 1
@@ -439,7 +477,8 @@ def monte_carlo(
         bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=f"Monte Carlo ({where})", unit="life")
     from baselines.lockstep import DEFAULT_LANES
 
-    lives_iter = imap_lives(_mc_task, _mc_chunk, todo, lanes, backend, processes, address)
+    chunk = _mc_chunk if spool is None else functools.partial(_mc_chunk, spool=str(spool))
+    lives_iter = imap_lives(_mc_task, chunk, todo, lanes, backend, processes, address)
     try:
         for batch in lives_iter:
             for life in batch:
@@ -448,14 +487,20 @@ def monte_carlo(
                     jl.append(life)
                 if bar is not None:
                     bar.update(1)
+            if spool is not None and batch:
+                _spool_file(spool, batch[0]["group"], batch[0]["seed"]).unlink(missing_ok=True)
     except KeyboardInterrupt:
         lives_iter.close()
+        if spool is not None:
+            _merge_spool(spool, jl, done)
         kept = f"{len(done)}/{len(tasks)} lives saved in {log}; continue with --resume" if jl else "no --lives log"
         raise Interrupted(kept) from None
     finally:
         lives_iter.close()
         if bar is not None:
             bar.close()
+    if spool is not None:
+        shutil.rmtree(spool, ignore_errors=True)
     wall = time.perf_counter() - t0
     lives = [done[(g, s)] for g, _, _, s, _, _ in tasks]
     stats = {g: profile_stats([x for x in lives if x.get("group", x["profile"]) == g]) for g, _, _ in groups}
