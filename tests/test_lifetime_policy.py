@@ -95,6 +95,12 @@ def test_monte_carlo_of_a_policy(tmp_path):
     assert st["landings_locked_frac"] == 0.0 and st["mean_stopping_distance_m"] > 100.0
     with pytest.raises(ValueError, match="other settings"):  # the log is this policy's
         monte_carlo(1, 1, progress=False, log=log, resume=True, policy=policy_args("zero", max_landings=2))
+    # a fault from landing 1: no landing before its onset (the statistic is None, the table says "-")
+    from train.lifetime import markdown_table
+
+    mc = monte_carlo(1, 1, progress=False, policy=pol, faults="pressure_bias", lanes=2)
+    assert mc["stats"]["pressure_bias"]["rul_err_max_before_onset"] is None
+    assert "| RUL error max before onset | - | - |" in markdown_table(mc)
 
 
 def test_sb3_lives_in_the_vector_env_are_those_of_single_envs(monkeypatch):

@@ -597,10 +597,15 @@ def _profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         s["detection_delay_max"] = float(dd.max()) if dd.size else None
         s["detected_within_7"] = int((dd <= 7).sum())
         s["detected_within_7_frac"] = float((dd <= 7).sum() / len(lives))
-        s["rul_err_max_before_onset"] = float(max(x["rul_err_max_before_onset"] for x in lives))
+        before = np.array([_num(x["rul_err_max_before_onset"]) for x in lives])  # (NaN: a fault from landing 1)
+        s["rul_err_max_before_onset"] = float(np.nanmax(before)) if np.isfinite(before).any() else None
         zs = [x["min_abs_z_after_first_flag"] for x in lives if x["min_abs_z_after_first_flag"] is not None]
         s["min_abs_z_after_first_flag"] = float(min(zs)) if zs else None
     return s
+
+
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None or not np.isfinite(v) else format(v, spec)
 
 
 def _ci(c) -> str:
@@ -656,7 +661,7 @@ def markdown_table(mc: dict[str, Any]) -> str:
             f"{n['rul_err_max']:.4f} / {n['rul_err_rms']:.4f}",
             f"{f['rul_err_max']:.4f} / {f['rul_err_rms']:.4f}",
         ),
-        ("RUL error max before onset", "-", f"{f['rul_err_max_before_onset']:.4f}"),
+        ("RUL error max before onset", "-", _fmt(f.get("rul_err_max_before_onset"), ".4f")),
         (
             "mean mu_b estimation error max / RMS",
             f"{n['mu_b_err_max']:.4f} / {n['mu_b_err_rms']:.4f}",
