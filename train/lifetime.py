@@ -648,8 +648,8 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ),
         (
             "largest \\|Z\\| while healthy (faulty: before onset) / threshold",
-            f"{n['max_abs_z_healthy']:.2f} / {mc['stats']['nominal'].get('z_critical', 4.42):.2f}",
-            f"{f['max_abs_z_healthy']:.2f}",
+            f"{_fmt(n['max_abs_z_healthy'], '.2f')} / {mc['stats']['nominal'].get('z_critical', 4.42):.2f}",
+            _fmt(f["max_abs_z_healthy"], ".2f"),
         ),
         (
             "smallest \\|Z\\| after the first flag",
@@ -664,8 +664,8 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ("RUL error max before onset", "-", _fmt(f.get("rul_err_max_before_onset"), ".4f")),
         (
             "mean mu_b estimation error max / RMS",
-            f"{n['mu_b_err_max']:.4f} / {n['mu_b_err_rms']:.4f}",
-            f"{f['mu_b_err_max']:.4f} / {f['mu_b_err_rms']:.4f}",
+            f"{_fmt(n['mu_b_err_max'], '.4f')} / {_fmt(n['mu_b_err_rms'], '.4f')}",
+            f"{_fmt(f['mu_b_err_max'], '.4f')} / {_fmt(f['mu_b_err_rms'], '.4f')}",
         ),
     ]
     if "landings" in n:  # a policy's lives: what the controller did, and the lives still flying
