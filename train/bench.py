@@ -487,6 +487,8 @@ def _bench_policy_lives(quick: bool) -> list[Figure]:
     lanes, n_one = (2, 1) if quick else (DEFAULT_POLICY_LANES, 16)
     lives = [("nominal", 1000 + s) for s in range(4 * lanes)]
     run_policy_lifetime(str(model), "nominal", 999, max_landings=1)  # (imports, model load, JIT caches)
+    for _ in run_policy_lives(str(model), [("nominal", 998), ("nominal", 999)], lanes=2, max_landings=1):
+        pass  # (and the vector env's kernels)
     t0 = time.perf_counter()
     for _ in run_policy_lives(str(model), lives, lanes=lanes, max_landings=1):
         pass

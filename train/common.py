@@ -159,15 +159,50 @@ def _gaussian_mean(model):
     ):
         return None
     low, high = pol.action_space.low, pol.action_space.high
+    layers = _plain_layers(pol)
 
     def mean(obs: np.ndarray) -> np.ndarray:
         with th.no_grad():
             t, _ = pol.obs_to_tensor(obs)
-            features = BaseModel.extract_features(pol, t, pol.pi_features_extractor)
-            a = pol.action_net(pol.mlp_extractor.forward_actor(features))
+            if layers is not None:  # the same ATen operations, without the modules' call machinery
+                a = t.float()
+                for f, args in layers:
+                    a = f(a, *args)
+            else:
+                features = BaseModel.extract_features(pol, t, pol.pi_features_extractor)
+                a = pol.action_net(pol.mlp_extractor.forward_actor(features))
         return np.clip(a.cpu().numpy().reshape((-1, *pol.action_space.shape)), low, high)
 
     return mean
+
+
+def _plain_layers(pol):
+    """The actor of an MLP policy on a flat Box observation as (function, arguments) pairs: the flatten
+    extractor (nothing to do on a 2-D batch), the policy net's linear layers and activations, the
+    action net; None for anything else (then the modules run as they are)."""
+    import torch as th
+    from gymnasium import spaces
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    acts = {th.nn.Tanh: th.tanh, th.nn.ReLU: th.relu}
+    net = getattr(getattr(pol, "mlp_extractor", None), "policy_net", None)
+    if not (
+        isinstance(pol.pi_features_extractor, FlattenExtractor)
+        and isinstance(pol.observation_space, spaces.Box)
+        and len(pol.observation_space.shape) == 1
+        and isinstance(net, th.nn.Sequential)
+        and isinstance(pol.action_net, th.nn.Linear)
+    ):
+        return None
+    out = []
+    for m in [*net, pol.action_net]:
+        if type(m) is th.nn.Linear:
+            out.append((th.nn.functional.linear, (m.weight, m.bias)))
+        elif type(m) in acts:
+            out.append((acts[type(m)], ()))
+        else:
+            return None
+    return out
 
 
 BUILTIN_POLICIES = ("pid", "pid-adaptive", "zero", "full", "random")
