@@ -97,6 +97,8 @@ def sb3_actor(model, normalize, recurrent: bool):
     of the lanes whose landing starts now); a recurrent model keeps its LSTM state between calls
     and ``reset()`` (called at every landing start) clears that of ``act``.
     """
+    import torch as th
+
     mem: dict[str, Any] = {"one": None, "batch": None}
     pol = getattr(model, "policy", None)
     if pol is not None and hasattr(pol, "set_training_mode"):
@@ -117,6 +119,25 @@ def sb3_actor(model, normalize, recurrent: bool):
 
     mean = None if recurrent else _gaussian_mean(model)
 
+    def one_thread(fn):
+        """``fn`` with PyTorch on one thread for the call. A policy network is far too small to
+        share among threads: with ``OMP_WAIT_POLICY=PASSIVE`` (the kit's default, set by
+        :mod:`brake_env.vector`) each operation would wake a sleeping thread, a 64-row prediction
+        taking 400 us instead of 58 us. The actions are the same on any number of threads
+        (checked for the shipped MLP and LSTM models, 1 to 1024 rows); the toggle costs 0.3 us."""
+
+        def call(*args):
+            before = th.get_num_threads()
+            if before == 1:
+                return fn(*args)
+            th.set_num_threads(1)
+            try:
+                return fn(*args)
+            finally:
+                th.set_num_threads(before)
+
+        return call
+
     def act_batch(o, episode_start):
         if not recurrent:
             x = normalize(o)
@@ -135,7 +156,7 @@ def sb3_actor(model, normalize, recurrent: bool):
         )
         return a
 
-    return act, act_batch, reset
+    return one_thread(act), one_thread(act_batch), reset
 
 
 def _gaussian_mean(model):
