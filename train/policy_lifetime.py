@@ -73,7 +73,9 @@ def run_policy_lives(
     Every lane is its own env (the policy's, under :class:`monitor.HUMSWrapper`), reset with the
     life's seed; the lanes step in lockstep. An SB3 model acts for all of them in one batched
     prediction per control step (a recurrent one keeps one LSTM state per lane); a built-in policy
-    (one per life: the PID keeps its own state) acts lane by lane.
+    (one per life: the PID keeps its own state) acts lane by lane. A direct-mode model without env
+    options (a history aside) flies its lanes as the sub-envs of one compiled vector env instead
+    (:func:`_vector_lives`): the same lives, without Python per lane and step.
 
     A built-in policy's lives are bit for bit :func:`run_policy_lifetime`'s whatever ``lanes``.
     An SB3 model predicts in batches of at least :data:`MIN_ROWS` rows (``pad``), where each row's
