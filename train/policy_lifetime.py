@@ -186,10 +186,7 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
 
     from brake_env.vector import AircraftBrakeVectorEnv
     from monitor import HUMSPipeline
-    from monitor.observer import bench_mu_b_mean
     from monitor.pipeline import SensorTrace
-
-    from .lifetime_record import append_landing
 
     first_lives = [queue.pop() for _ in range(n)]
     venv = AircraftBrakeVectorEnv(
@@ -201,15 +198,18 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
     n_max = int(np.ceil(venv.sim.max_time / venv.sim.control_period)) + 2
     buf = np.empty((n, n_max, 6))  # per lane: t, v_meas, omega_meas, P_meas, current, true torque
     k = np.zeros(n, dtype=np.int64)
-    lanes: list[_VectorLife | None] = [None] * n
+    lanes: list[_LifeRecord | None] = [None] * n
     S, M = venv.S, venv.measurements
 
     def touchdown(i: int) -> None:
         buf[i, 0] = (S[i, K.S_T], *M[i], S[i, K.S_CURRENT], S[i, K.S_TB])
         k[i] = 1
 
+    def new_pipe() -> HUMSPipeline:
+        return HUMSPipeline(detector_params=detector_params)
+
     for i, (j, (profile, seed, fs)) in enumerate(first_lives):
-        lanes[i] = _VectorLife(j, profile, seed, fs, HUMSPipeline(detector_params=detector_params), venv.envs[i])
+        lanes[i] = _LifeRecord(j, profile, seed, fs, new_pipe(), venv.envs[i].campaign, max_landings)
         touchdown(i)
     obs = np.concatenate([venv.observations(), np.repeat(venv.observations()[:1], rows - n, 0)])
     _check_rows(pol, obs, name)
@@ -232,20 +232,15 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
             tr = buf[i, : k[i]]
             trace = SensorTrace(tr[:, 0], tr[:, 1], tr[:, 2], tr[:, 3], current=tr[:, 4])
             rep = life.pipe.process(trace, life.camp.scenario.config).to_dict()
-            mu_true = bench_mu_b_mean(tr[:, 5], tr[:, 3], life.kb, life.pipe.observer.params)
-            s = info["landing"]
-            append_landing(life.rec, s, rep, mu_true)
-            life.rec["stopping_distance_m"].append(s["stopping_distance_m"])
-            life.rec["end_reason"].append(s["end_reason"])
+            over = life.add_landing(info["landing"], rep, tr[:, 5], tr[:, 3])
             if bar is not None and bar.unit == "landing":
                 bar.update(1)
             mask = np.zeros(n, dtype=bool)
             mask[i] = True
-            if not (life.camp.brake.worn_out or len(life.rec["flag"]) >= max_landings):
+            if not over:
                 venv.reset_core(None, {"reset_mask": mask})  # the next landing of this brake
             else:
-                life.worn = life.camp.brake.worn_out
-                yield life.index, life.finish(pol, name)
+                yield life.index, life.record(pol, name)
                 if bar is not None and bar.unit == "life":
                     bar.update(1)
                 lanes[i] = None
@@ -254,8 +249,7 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
                     seeds = list(none)
                     seeds[i] = seed
                     venv.reset_core(seeds, {"reset_mask": mask, "profile": profile, "faults": fs.spec})
-                    lanes[i] = _VectorLife(j, profile, seed, fs, HUMSPipeline(detector_params=detector_params),
-                                           venv.envs[i])  # fmt: skip
+                    lanes[i] = _LifeRecord(j, profile, seed, fs, new_pipe(), venv.envs[i].campaign, max_landings)
                 else:
                     venv.park(i)
                     idle[i] = True
@@ -265,22 +259,57 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
     venv.close()
 
 
-class _VectorLife:
-    """One life in a lane of :func:`_vector_lives`: its sub-env's campaign, monitor and record."""
+class _LifeRecord:
+    """The record of one life under a policy, landing by landing: its campaign (``camp``), monitor
+    (``pipe``), per-landing lists and whether the brake wore out (:func:`run_policy_lives`)."""
 
-    def __init__(self, index: int, profile: str, seed: int, faults, pipe, env):
+    def __init__(self, index: int, profile: str, seed: int, faults, pipe, camp, max_landings: int):
         from .lifetime_record import new_record
 
         self.index, self.profile, self.seed, self.faults, self.pipe = index, profile, seed, faults, pipe
-        self.camp = env.campaign
-        self.kb = self.camp.model.brake.torque_gain
+        self.camp, self.max_landings = camp, max_landings
+        self.kb = camp.model.brake.torque_gain
         self.rec = new_record()
         self.rec.update(stopping_distance_m=[], end_reason=[])
         self.worn = False
         self.t0 = time.perf_counter()
 
-    def finish(self, pol, name: str) -> dict[str, Any]:
-        return _life_record(self, pol, name)
+    def add_landing(self, summary: dict, report: dict, torque, p_meas) -> bool:
+        """A landing ended: its summary, HUMS report and bench signals (true torque, P_meas per
+        sample). Returns whether the life is over (the brake worn out, or ``max_landings`` flown)."""
+        from monitor.observer import bench_mu_b_mean
+
+        from .lifetime_record import append_landing
+
+        mu_true = bench_mu_b_mean(np.asarray(torque), np.asarray(p_meas), self.kb, self.pipe.observer.params)
+        append_landing(self.rec, summary, report, mu_true)
+        self.rec["stopping_distance_m"].append(summary["stopping_distance_m"])
+        self.rec["end_reason"].append(summary["end_reason"])
+        self.worn = self.camp.brake.worn_out
+        return self.worn or len(self.rec["flag"]) >= self.max_landings
+
+    def record(self, pol, name: str) -> dict[str, Any]:
+        """The life's record (:func:`run_policy_lifetime`'s)."""
+        from .lifetime_record import fault_onset, finish_record
+
+        rec, fs = self.rec, self.faults
+        n = len(rec["flag"])
+        out: dict[str, Any] = {"policy": name, "action_mode": pol.action_mode}
+        out.update(finish_record(rec, self.profile, self.seed, fault_onset(self.profile, fs), self.pipe.detector,
+                                 self.t0))  # fmt: skip
+        out["faults"], out["fault_names"] = fs.spec, fs.names()
+        out["worn_out"] = self.worn
+        reasons = rec["end_reason"]
+        out["landings_stopped"] = sum(r == "stopped" for r in reasons)
+        out["landings_locked"] = sum(r == "locked" for r in reasons)
+        out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
+        # over the stopped landings only: a locked or time-limited landing has no stopping distance
+        stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
+        out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
+        if not self.worn:
+            out["life_landings"] = None
+            out["landings_flown"] = n
+        return out
 
 
 def _check_rows(pol, obs: np.ndarray, name: str) -> None:
@@ -312,27 +341,18 @@ def rows_independent(pol, obs: np.ndarray) -> bool:
     return all(np.array_equal(a, acts[0]) for a in acts[1:])
 
 
-class _PolicyLife:
-    """One brake life flying under a policy: its env (with the HUMS), record and landing's bench
-    signals (:func:`run_policy_lives`)."""
+class _PolicyLife(_LifeRecord):
+    """One brake life flying under a policy in its own env (with the HUMS) (:func:`run_policy_lives`)."""
 
     def __init__(self, index: int, pol, profile: str, seed: int, faults, detector_params, max_landings: int,
                  name: str):  # fmt: skip
         from monitor import HUMSPipeline
         from monitor.wrappers import HUMSWrapper
 
-        from .lifetime_record import new_record
-
-        self.index, self.pol, self.profile, self.seed, self.faults = index, pol, profile, seed, faults
-        self.max_landings, self.name = max_landings, name
-        self.pipe = HUMSPipeline(detector_params=detector_params)
-        self.env = HUMSWrapper(pol.make_env(profile=profile, split="paper32", faults=faults), pipeline=self.pipe)
-        self.camp = self.env.unwrapped.campaign
-        self.kb = self.camp.model.brake.torque_gain
-        self.rec = new_record()
-        self.rec.update(stopping_distance_m=[], end_reason=[])
-        self.worn = False
-        self.t0 = time.perf_counter()
+        pipe = HUMSPipeline(detector_params=detector_params)
+        self.env = HUMSWrapper(pol.make_env(profile=profile, split="paper32", faults=faults), pipeline=pipe)
+        super().__init__(index, profile, seed, faults, pipe, self.env.unwrapped.campaign, max_landings)
+        self.pol, self.name = pol, name
         self.obs, _ = self.env.reset(seed=seed)
         self._begin()
 
@@ -343,55 +363,19 @@ class _PolicyLife:
 
     def step(self, action) -> int:
         """One control step: RUNNING, NEW_LANDING (the landing ended; the next one began) or ENDED."""
-        from monitor.observer import bench_mu_b_mean
-
-        from .lifetime_record import append_landing
-
         camp = self.camp
         self.obs, _, te, tr, info = self.env.step(action)
         self.torque.append(camp.state[K.S_TB])
         self.p_meas.append(camp.last_measurement[2])
         if not (te or tr):
             return RUNNING
-        s = info["landing"]
-        mu_true = bench_mu_b_mean(np.array(self.torque), np.array(self.p_meas), self.kb, self.pipe.observer.params)
-        append_landing(self.rec, s, info["hums"], mu_true)
-        self.rec["stopping_distance_m"].append(s["stopping_distance_m"])
-        self.rec["end_reason"].append(s["end_reason"])
-        if camp.brake.worn_out:
-            self.worn = True
-            return ENDED
-        if len(self.rec["flag"]) >= self.max_landings:
+        if self.add_landing(info["landing"], info["hums"], self.torque, self.p_meas):
             return ENDED
         self.obs, _ = self.env.reset()
         self._begin()
         return NEW_LANDING
 
     def finish(self) -> dict[str, Any]:
-        """The life's record."""
+        """The life's record (its env closed)."""
         self.env.close()
-        return _life_record(self, self.pol, self.name)
-
-
-def _life_record(life, pol, name: str) -> dict[str, Any]:
-    """The record of a life flown under a policy (``life``: its rec, pipe, profile, seed, faults,
-    worn, t0)."""
-    from .lifetime_record import fault_onset, finish_record
-
-    rec, fs = life.rec, life.faults
-    n = len(rec["flag"])
-    out: dict[str, Any] = {"policy": name, "action_mode": pol.action_mode}
-    out.update(finish_record(rec, life.profile, life.seed, fault_onset(life.profile, fs), life.pipe.detector, life.t0))
-    out["faults"], out["fault_names"] = fs.spec, fs.names()
-    out["worn_out"] = life.worn
-    reasons = rec["end_reason"]
-    out["landings_stopped"] = sum(r == "stopped" for r in reasons)
-    out["landings_locked"] = sum(r == "locked" for r in reasons)
-    out["landings_time_limit"] = sum(r == "time_limit" for r in reasons)
-    # over the stopped landings only: a locked or time-limited landing has no stopping distance
-    stopped = [d for d, r in zip(rec["stopping_distance_m"], reasons, strict=True) if r == "stopped"]
-    out["mean_stopping_distance_m"] = float(np.mean(stopped)) if stopped else None
-    if not life.worn:
-        out["life_landings"] = None
-        out["landings_flown"] = n
-    return out
+        return self.record(self.pol, self.name)
