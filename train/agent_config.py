@@ -23,10 +23,20 @@ the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a 
   action mode (none: direct);
 - ``monitor.wrappers.HUMSWrapper: {health_obs: true}``: the health-aware observation
   (``brake-train --health-obs``).
+
+Values are checked when the file is read (a one-line ``ValueError`` naming the key): counts
+(``n_envs``, ``n_timesteps``, ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``, ...) are
+integers (an integral float such as ``!!float 6e6`` is accepted; a bool, a fraction, NaN or inf is
+not) within :data:`COUNT_LIMITS` (``n_envs`` at most :data:`MAX_N_ENVS` = 4096, ``n_timesteps`` at
+most 1e12); ``learning_rate``, ``clip_range`` and ``clip_range_vf`` are positive finite numbers or
+RL Zoo's linear schedule ``lin_<float>`` (``lin_3e-4``: from 3e-4 at the start to 0 at the end,
+``value * progress_remaining``, as RL Zoo's ``linear_schedule``), which the file keeps as written and
+:func:`schedules` turns into the callable the algorithm takes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -48,6 +58,51 @@ ALGO_PREFIXES = {"ppo_lstm": "RECURRENTPPO", "recurrentppo": "RECURRENTPPO"}
 """File-name prefixes that are not the algorithm's own name (RL Zoo calls RecurrentPPO ppo_lstm)."""
 KIT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs")
 """RL Zoo keys that the kit maps onto brake-train settings (the rest go to the algorithm)."""
+MAX_N_ENVS = 4096
+"""The most parallel training envs a configuration may ask for (each is a full env: memory grows with it)."""
+COUNT_LIMITS: dict[str, tuple[int, int]] = {
+    "n_envs": (1, MAX_N_ENVS),
+    "n_timesteps": (1, 10**12),
+    "n_steps": (1, 10**6),
+    "batch_size": (1, 10**7),
+    "n_epochs": (1, 10**4),
+    "buffer_size": (1, 10**8),
+    "learning_starts": (0, 10**12),
+    "train_freq": (1, 10**9),
+    "target_update_interval": (1, 10**9),
+}
+"""Integer keys and their (lowest, highest) values: a count outside would fail deep inside the
+algorithm (``n_steps: 0``) or exhaust memory (``n_envs: 100000000``)."""
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+"""Keys that take a positive number or RL Zoo's linear schedule ``lin_<float>``."""
+FLOAT_KEYS: dict[str, tuple[float, float]] = {
+    "gamma": (0.0, 1.0),
+    "gae_lambda": (0.0, 1.0),
+    "vf_coef": (0.0, math.inf),
+    "max_grad_norm": (0.0, math.inf),
+    "tau": (0.0, 1.0),
+}
+"""Float keys and their closed ranges (finite values only)."""
+
+
+class LinearSchedule:
+    """RL Zoo's linear schedule (``lin_<value>``): ``value * progress_remaining``, from ``value`` at the
+    start of training to 0 at its end (picklable: SB3 saves the schedule with the model)."""
+
+    def __init__(self, initial_value: float):
+        self.initial_value = float(initial_value)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial_value
+
+    def __repr__(self) -> str:
+        return f"lin_{self.initial_value!r}"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, LinearSchedule) and other.initial_value == self.initial_value
+
+    def __hash__(self) -> int:
+        return hash(("lin", self.initial_value))
 
 
 @dataclass(frozen=True)
@@ -104,13 +159,11 @@ def load_config(spec: str | Path) -> AgentConfig:
     env_kwargs = hp.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict) or set(env_kwargs) - {"history"}:
         raise ValueError(f"{path}: env_kwargs may only set 'history', got {env_kwargs!r}")
-    try:
-        n_envs = int(hp.get("n_envs", 1))
-        timesteps = int(float(hp["n_timesteps"]))
-    except (KeyError, TypeError, ValueError):
-        raise ValueError(f"{path}: n_timesteps (a number) is required, n_envs must be an integer") from None
-    if n_envs < 1 or timesteps < 1:
-        raise ValueError(f"{path}: n_envs and n_timesteps must be >= 1")
+    if "n_timesteps" not in hp:
+        raise ValueError(f"{path}: n_timesteps (a number) is required")
+    hp = check_hyperparams(path, hp)
+    n_envs = hp.get("n_envs", 1)
+    timesteps = hp["n_timesteps"]
     normalize = hp.get("normalize", False)
     if not isinstance(normalize, bool):
         raise ValueError(f"{path}: only normalize: true/false is supported, got {normalize!r}")
@@ -128,6 +181,97 @@ def load_config(spec: str | Path) -> AgentConfig:
         hyperparams={k: v for k, v in hp.items() if k not in KIT_KEYS},
         path=str(path),
     )
+
+
+def check_count(key: str, value: Any, where: str = "") -> int:
+    """A count of :data:`COUNT_LIMITS` as an ``int``; ``ValueError`` naming ``key`` for a bool, a
+    non-integral or non-finite number, or a value outside its limits (a numeric string is read as
+    the number it spells, as YAML reads ``6e6``)."""
+    lo, hi = COUNT_LIMITS[key]
+    prefix = f"{where}: " if where else ""
+    err = f"{prefix}{key} must be an integer in [{lo}, {hi:.0e}], got {value!r}"
+    v = value
+    if isinstance(v, str):
+        try:
+            v = float(v)
+        except ValueError:
+            raise ValueError(err) from None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(err)
+    if isinstance(v, float):
+        if not math.isfinite(v) or v != int(v):
+            raise ValueError(err)
+        v = int(v)
+    if not lo <= v <= hi:
+        raise ValueError(err)
+    return v
+
+
+def _schedule_value(key: str, value: Any, where: str = "") -> float | str | None:
+    """A :data:`SCHEDULE_KEYS` value checked: a positive finite number or ``lin_<positive float>``."""
+    prefix = f"{where}: " if where else ""
+    err = ValueError(f"{prefix}{key} must be a positive number or RL Zoo's schedule 'lin_<float>', got {value!r}")
+    if value is None and key == "clip_range_vf":
+        return None
+    if isinstance(value, str):
+        kind, _, num = value.partition("_")
+        try:
+            v = float(num if kind == "lin" else value)
+        except ValueError:
+            raise err from None
+        if not (math.isfinite(v) and v > 0):
+            raise err
+        return value if kind == "lin" else v
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        raise err
+    return value
+
+
+def check_hyperparams(path: Path | str, hp: dict[str, Any]) -> dict[str, Any]:
+    """``hp`` with its counts as ints and its schedules and floats checked (the module docstring);
+    ``ValueError`` naming the key of the first bad value (and ``path``, where not empty)."""
+    out = dict(hp)
+    where = str(path)
+    pre = f"{where}: " if where else ""
+    for key, value in hp.items():
+        if key in COUNT_LIMITS:
+            if key == "train_freq" and isinstance(value, (list, tuple)):  # SB3's [n, "step" | "episode"]
+                if len(value) != 2 or value[1] not in ("step", "episode"):
+                    raise ValueError(f"{pre}train_freq must be an integer or [n, 'step' | 'episode'], got {value!r}")
+                out[key] = [check_count(key, value[0], where), value[1]]
+            else:
+                out[key] = check_count(key, value, where)
+        elif key in SCHEDULE_KEYS:
+            out[key] = _schedule_value(key, value, where)
+        elif key in FLOAT_KEYS:
+            lo, hi = FLOAT_KEYS[key]
+            v = value
+            if isinstance(v, str):
+                try:
+                    v = float(v)
+                except ValueError:
+                    pass
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"{pre}{key} must be a finite number in [{lo:g}, {hi:g}], got {value!r}")
+            out[key] = v
+    if "gradient_steps" in hp:
+        g = hp["gradient_steps"]
+        if isinstance(g, bool) or not isinstance(g, int) or not (g == -1 or 1 <= g <= 10**6):
+            raise ValueError(f"{pre}gradient_steps must be -1 or an integer in [1, 1e+06], got {g!r}")
+    return out
+
+
+def schedules(hyperparams: dict[str, Any]) -> dict[str, Any]:
+    """The hyperparameters as the algorithm takes them: each ``lin_<float>`` of :data:`SCHEDULE_KEYS`
+    becomes a :class:`LinearSchedule` (the configuration and the saved settings keep the string)."""
+    out = dict(hyperparams)
+    for key in SCHEDULE_KEYS:
+        v = out.get(key)
+        if isinstance(v, str):
+            num = v.partition("_")[2]
+            _schedule_value(key, v)
+            out[key] = LinearSchedule(float(num))
+    return out
 
 
 def _algo_of(path: Path) -> str:

@@ -27,6 +27,7 @@ from brake_env.cli import Interrupted
 from brake_env.files import atomic_open, write_json
 from brake_env.splits import SPLITS
 
+from .agent_config import MAX_N_ENVS
 from .common import (
     ACTION_MODES,
     ENV_VERSIONS,
@@ -77,6 +78,8 @@ def _check_hyper(
     for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    if n_envs > MAX_N_ENVS:
+        raise ValueError(f"n_envs must be at most {MAX_N_ENVS} (each is a full env), got {n_envs}")
     if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
         raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
     if mode not in ACTION_MODES:
@@ -256,7 +259,9 @@ def train(
         if s["algo"] in ("PPO", "RECURRENTPPO"):
             n_steps = max(64, 2048 // s["n_envs"])
             kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
-        kw.update({"gamma": s["gamma"], **s.get("hyperparams", {})})
+        from .agent_config import check_hyperparams, schedules
+
+        kw.update({"gamma": s["gamma"], **schedules(check_hyperparams("", s.get("hyperparams", {})))})
         try:
             model = cls(
                 policy_name(s["algo"]),
@@ -370,14 +375,14 @@ def train_config(cfg_path: str, seed: int, out: str, timesteps: int | None, over
     """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
     ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
     ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial)."""
-    from .agent_config import load_config
+    from .agent_config import check_count, load_config
 
     cfg = load_config(cfg_path)
     hp = {**cfg.hyperparams, **{k: v for k, v in (overrides or {}).items() if k != "n_envs"}}
     train(
         cfg.algo,
         timesteps or cfg.timesteps,
-        int((overrides or {}).get("n_envs", cfg.n_envs)),
+        check_count("n_envs", (overrides or {}).get("n_envs", cfg.n_envs)),
         seed,
         Path(out),
         cfg.action_mode,
