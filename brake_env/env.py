@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import gymnasium as gym
@@ -455,15 +456,31 @@ def _seed_value(seed: Any) -> int | None:
     return int(seed)
 
 
+def numeric_action_array(action: Any) -> np.ndarray:
+    """``action`` as an array of real numbers (its shape kept): ints, floats or bools, also in an
+    object array; ``ValueError`` for anything else (strings, complex numbers, other objects). The
+    single env's and the vector env's check: the same input fails the same way in both."""
+    try:
+        arr = action if type(action) is np.ndarray else np.asarray(action)
+    except (TypeError, ValueError):  # (a ragged list)
+        raise ValueError(f"action must be real numbers, got {type(action).__name__} {action!r:.60}") from None
+    kind = arr.dtype.kind
+    if kind in "biuf":
+        return arr
+    if kind == "O":
+        for x in arr.flat:
+            if not isinstance(x, numbers.Real):
+                raise ValueError(f"action must be real numbers, got {type(x).__name__} {x!r:.60}")
+        return arr.astype(np.float64)
+    raise ValueError(f"action must be real numbers, got dtype {arr.dtype}")
+
+
 def _action_value(action) -> float:
-    """The action as a float; raises ValueError on NaN/inf or a wrong shape."""
-    if type(action) is np.ndarray and action.shape == (1,):
+    """The action as a float; raises ValueError on NaN/inf, a non-number or a wrong shape."""
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
         a = float(action[0])
     else:
-        try:
-            arr = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be a number or an array of shape (1,), got {action!r}") from None
+        arr = numeric_action_array(action)
         if arr.size != 1 or arr.ndim > 1:
             raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
         a = float(arr.reshape(()))

@@ -38,6 +38,7 @@ per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from collections.abc import Sequence
@@ -52,7 +53,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv  # noqa: E402
 from gymnasium.vector.utils import batch_space  # noqa: E402
 
 from . import kernels as K  # noqa: E402
-from .env import AircraftBrakeEnv, _seed_value  # noqa: E402
+from .env import AircraftBrakeEnv, _seed_value, numeric_action_array  # noqa: E402
 from .landing import NOISE_BLOCK  # noqa: E402
 from .lanes import LANE_BLOCK, advance_block_own, scratch  # noqa: E402
 from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
@@ -207,7 +208,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         sim, model, true_state_info, control_period, substeps, wear_weight, version, history,
             split: as for the single env (shared by all sub-envs).
         faults: as for the single env (:mod:`brake_env.faults`), shared, or a ``list`` of
-            ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``).
+            ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``,
+            its ``spec`` string or a tuple). :meth:`reset`'s options follow the same convention.
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
             :data:`PARALLEL_MIN_ENVS` sub-envs on a multi-core machine.
@@ -346,6 +348,21 @@ class AircraftBrakeVectorEnv(VectorEnv):
             info.pop("true_state", None)
         return info
 
+    def _sub_options(self, options: dict[str, Any]) -> list[dict[str, Any] | None]:
+        """Each sub-env's reset options: a ``list`` value holds one entry per sub-env (the constructor's
+        convention), anything else (a tuple scenario, a ``FaultSet`` or spec string) is shared."""
+        n = self.num_envs
+        per = {k: _per_env(v, n, f"options[{k!r}]") for k, v in options.items()}
+        return [{k: v[i] for k, v in per.items()} or None for i in range(n)]
+
+    def _check_reset(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+        """Raise what resetting sub-env ``i`` with ``seed`` and ``options`` would raise, changing nothing
+        (the single env's reset on a copy of the sub-env)."""
+        probe = copy.deepcopy(self.envs[i])  # (its kernel arrays become copies of the batch rows)
+        if not probe._needs_reset:
+            probe.campaign.row, probe.campaign.reward_sum = int(self.row[i]), float(self.rsum[i])
+        probe.reset(seed=seed, options=options)
+
     def reset_core(self, seed=None, options: dict[str, Any] | None = None) -> tuple[list[int], list[dict]]:
         """Reset the sub-envs (see :meth:`reset`); returns the reset sub-envs and their infos."""
         n = self.num_envs
@@ -368,8 +385,11 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 raise ValueError(f"a list of seeds must have num_envs={n} entries, got {len(seeds)}")
         # validate every seed before any sub-env is reset: a bad one must not leave half of them reset
         seeds = [_seed_value(s) for s in seeds]
-        opts = options or None
-        infos = [self._reset_sub(i, seeds[i], opts) for i in idx]
+        opts = self._sub_options(options)
+        if options:  # and every reset sub-env's options (a dry run on a copy: the single env's own checks)
+            for i in idx:
+                self._check_reset(i, seeds[i], opts[i])
+        infos = [self._reset_sub(i, seeds[i], opts[i]) for i in idx]
         self.active[idx] = True  # (a parked sub-env steps again)
         self._fill_history(idx)
         if mask is None:
@@ -398,8 +418,13 @@ class AircraftBrakeVectorEnv(VectorEnv):
         ``seed``: ``None`` continues every campaign with its worn brake (a sub-env never
         seeded gets an OS-entropy generator), an ``int`` s seeds sub-env i with s + i (a
         new brake campaign each, as the single env's ``reset(seed=s + i)``), or a list of
-        per-sub-env seeds. Other ``options`` keys go to every reset sub-env's single-env
-        ``reset`` (``scenario``, ``profile``, ``brake_state``).
+        per-sub-env seeds. Other ``options`` keys go to the reset sub-envs' single-env ``reset``
+        (``scenario``, ``profile``, ``brake_state``, ``wear_fraction``, ``faults``) with the
+        constructor's convention: a ``list`` holds one value per sub-env (``num_envs`` entries,
+        indexed by sub-env also with a ``reset_mask``), anything else is shared by all (a
+        ``(config, runway)`` tuple is one scenario; share several faults as a ``FaultSet``, its
+        ``spec`` string or a tuple). Every seed and every reset sub-env's options are checked
+        before any sub-env is reset: a ``ValueError`` leaves all of them as they were.
         """
         idx, reset_infos = self.reset_core(seed, options)
         infos = self._add_infos({}, idx, reset_infos)
@@ -427,14 +452,11 @@ class AircraftBrakeVectorEnv(VectorEnv):
 
     # ---- step ------------------------------------------------------------------------
     def _actions_array(self, actions) -> np.ndarray:
-        a = np.asarray(actions)
+        a = numeric_action_array(actions)  # (the single env's check and message)
         n = self.num_envs
         if a.shape not in ((n, 1), (n,)):
             raise ValueError(f"actions must have shape ({n}, 1) or ({n},), got {a.shape}")
-        try:
-            np.copyto(self._actions, a.reshape(n), casting="unsafe")
-        except (TypeError, ValueError):
-            raise ValueError(f"actions must be numbers, got dtype {a.dtype}") from None
+        np.copyto(self._actions, a.reshape(n), casting="unsafe")
         return self._actions
 
     def step_core(self, actions) -> tuple[list[int], list[dict], list[int], list[dict], list[np.ndarray]]:
