@@ -10,6 +10,7 @@ one way to end.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -138,11 +139,41 @@ def check_backend_args(args) -> None:
 
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, Any]]) -> str:
     """The one markdown table writer of the kit: ``columns`` are (key, header, format), the format a
-    format spec (``".1f"``), a function of the value, or ``""`` (``str``); None prints empty, bools yes/no."""
+    format spec (``".1f"``), a function of the value, or ``""`` (``str``); None prints empty, bools yes/no,
+    a non-finite number :data:`UNDEFINED` (:func:`format_number`)."""
     head = "| " + " | ".join(h for _, h, _ in columns) + " |"
     sep = "|" + "|".join("---" for _ in columns) + "|"
     body = ["| " + " | ".join(_cell(r.get(k), f) for k, _, f in columns) + " |" for r in rows]
     return "\n".join([head, sep, *body])
+
+
+UNDEFINED = "-"
+"""What every table of the kit (markdown and CSV) prints for an undefined number (NaN, inf)."""
+
+
+def undefined(v: Any) -> bool:
+    """Whether ``v`` is a number that is not finite (NaN, +-inf: a mean of nothing, a ratio to 0)."""
+    if isinstance(v, (bool, int, str)) or v is None:
+        return False
+    try:
+        return not math.isfinite(v)
+    except (TypeError, ValueError):
+        return False
+
+
+def format_number(v: Any, fmt: Any = "") -> str:
+    """The one number formatter of the kit's tables: :data:`UNDEFINED` for a non-finite number, else
+    ``fmt`` (a format spec such as ``".3f"``, a function of the value, or ``""``: ``str``)."""
+    if undefined(v):
+        return UNDEFINED
+    if callable(fmt):
+        return fmt(v)
+    return format(v, fmt) if fmt else str(v)
+
+
+def csv_value(v: Any) -> Any:
+    """A CSV cell: :data:`UNDEFINED` for a non-finite number, anything else as the csv module writes it."""
+    return UNDEFINED if undefined(v) else v
 
 
 def _cell(v: Any, f: Any) -> str:
@@ -150,9 +181,7 @@ def _cell(v: Any, f: Any) -> str:
         return ""
     if isinstance(v, bool):
         return "yes" if v else "no"
-    if callable(f):
-        return f(v)
-    return format(v, f) if f else str(v)
+    return format_number(v, f)
 
 
 def publish(table: str, data: Any, json_path: Path | None, markdown_path: Path | None, indent: int = 1) -> None:

@@ -510,7 +510,8 @@ def summary_markdown(doc: dict) -> str:
         clean = doc["seeds_all_stopped_no_lock"]
         parts += ["", f"Seeds with every test landing stopped and no lock: {len(clean)} of {len(doc['seeds'])} {clean}"]
     fam_cols = [("family", "runway family", "")] + [(n, n.replace("_", " "), ".3f") for n in METRICS]
-    parts += ["", markdown_table(doc["families"], fam_cols)]
+    fams = [{**r, **{n: float("nan") if r.get(n) is None else r[n] for n in METRICS}} for r in doc["families"]]
+    parts += ["", markdown_table(fams, fam_cols)]  # (undefined: NaN here, null in a reread benchmark.json)
     if doc["lifetimes"]:
         cols = [(k, k.replace("_", " "), "") for k in doc["lifetimes"][0]]
         parts += ["", markdown_table(doc["lifetimes"], cols)]
@@ -556,9 +557,12 @@ def wear_table(*docs: dict) -> str:
 def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
     """``"point [low, high]"`` of an aggregate (``which``: ``"iqm"`` or ``"mean"``); ``-`` if undefined."""
     lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
-    if v is None or v.get(which) is None or not np.isfinite(v[which]):  # (JSON null: NaN written out)
-        return "-"
-    return f"{v[which]:{fmt}} [{v[lo]:{fmt}}, {v[hi]:{fmt}}]"
+    if v is None or v.get(which) is None or cli.undefined(v[which]):  # (JSON null: NaN written out)
+        return cli.UNDEFINED
+    def num(x) -> str:
+        return cli.UNDEFINED if x is None else cli.format_number(x, fmt)
+
+    return f"{num(v[which])} [{num(v.get(lo))}, {num(v.get(hi))}]"
 
 
 def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:

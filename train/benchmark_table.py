@@ -21,6 +21,12 @@ def _ci(v: dict | None, which: str = "iqm", fmt: str = ".3f") -> str:
     return format_ci(v, which, fmt)  # three decimals in the headline table
 
 
+def _mean(life: list[dict], key: str, fmt: str) -> str:
+    """The mean of ``key`` over the lives (``-`` for none, or an undefined mean)."""
+    vals = [x[key] for x in life if x.get(key) is not None]
+    return cli.format_number(float(np.mean(vals)), fmt) if vals else cli.UNDEFINED
+
+
 def row(doc: dict) -> dict:
     a = doc["aggregate"]
     life = doc.get("lifetimes") or []
@@ -36,10 +42,10 @@ def row(doc: dict) -> dict:
         "brake": _ci(rel["brake_life_used_pct"], fmt=".2f"),
         "tire": _ci(rel["tire_life_used_pct"], fmt=".2f"),
         "ret": _ci(a["return"], "mean"),
-        "pi": "-" if pi is None else f"{pi['p']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]",
-        "life": f"{np.mean([x['landings'] for x in life]):.0f}" if life else "-",
-        "tires": f"{np.mean([x['tire_replacements'] for x in life]):.1f}" if life else "-",
-        "locks": f"{np.mean([x['lock_events'] for x in life]):.0f}" if life else "-",
+        "pi": "-" if pi is None else format_ci({**pi, "iqm": pi["p"]}, "iqm", ".2f"),
+        "life": _mean(life, "landings", ".0f"),
+        "tires": _mean(life, "tire_replacements", ".1f"),
+        "locks": _mean(life, "lock_events", ".0f"),
         "alarms": f"{sum(x['false_alarms'] for x in life)}" if life else "-",
         "clean": "-" if "seeds_all_stopped_no_lock" not in doc else
                  f"{len(doc['seeds_all_stopped_no_lock'])} of {len(doc['seeds'])}",

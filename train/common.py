@@ -461,11 +461,12 @@ def write_outputs(
 
 
 def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    """Rows of dicts as CSV (the first row's keys are the columns), written atomically."""
+    """Rows of dicts as CSV (the first row's keys are the columns), written atomically; a non-finite
+    number is written as the markdown tables print it, ``-`` (:func:`brake_env.cli.csv_value`)."""
     with atomic_open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
-        w.writerows(rows)
+        w.writerows({k: cli.csv_value(v) for k, v in r.items()} for r in rows)
 
 
 markdown_table = cli.markdown_table

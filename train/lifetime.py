@@ -170,7 +170,7 @@ def write_csv(r: dict[str, Any], path: Path) -> None:
         w = csv.writer(f)
         w.writerow(["landing", *cols])
         for i in range(len(r["flag"])):
-            w.writerow([i + 1, *(r[c][i] for c in cols)])
+            w.writerow([i + 1, *(cli.csv_value(r[c][i]) for c in cols)])
 
 
 def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None = None) -> None:
@@ -605,17 +605,18 @@ def _profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _fmt(v, spec: str) -> str:
-    return "-" if v is None or not np.isfinite(v) else format(v, spec)
+    """The kit's table formatter (:func:`brake_env.cli.format_number`), ``-`` also for None."""
+    return cli.UNDEFINED if v is None else cli.format_number(v, spec)
 
 
 def _ci(c) -> str:
-    return "-" if c is None else f"[{c[0]:.1f}, {c[1]:.1f}]"
+    return "-" if c is None else f"[{_fmt(c[0], '.1f')}, {_fmt(c[1], '.1f')}]"
 
 
 def _life(s: dict[str, Any]) -> str:
     if s["life_mean"] is None:
         return "- (no life wore out)"
-    txt = f"{s['life_mean']:.1f} {_ci(s['life_mean_ci95'])} ({s['life_min']}-{s['life_max']})"
+    txt = f"{_fmt(s['life_mean'], '.1f')} {_ci(s['life_mean_ci95'])} ({s['life_min']}-{s['life_max']})"
     return txt if s["life_n"] == s["n"] else f"{txt} over {s['life_n']} worn-out lives"
 
 
@@ -627,8 +628,8 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ("life, landings: mean [95 % bootstrap CI] (min-max)", _life(n), _life(f)),
         (
             "false alarms per life (flags before onset for faulty)",
-            f"{n['false_alarms_per_life']:.3f}",
-            f"{f['false_alarms_per_life']:.3f}",
+            _fmt(n["false_alarms_per_life"], ".3f"),
+            _fmt(f["false_alarms_per_life"], ".3f"),
         ),
         ("lives with a false alarm", n["lives_with_false_alarm"], f["lives_with_false_alarm"]),
         ("detected lives", "-", f"{f['detected']}/{f['n']}"),
@@ -637,10 +638,10 @@ def markdown_table(mc: dict[str, Any]) -> str:
             "-",
             "-"
             if f.get("detection_delay_mean") is None
-            else f"{f['detection_delay_mean']:.2f} {_ci(f['detection_delay_mean_ci95'])} / "
-            f"{f['detection_delay_median']:.0f} / {f['detection_delay_max']:.0f}",
+            else f"{_fmt(f['detection_delay_mean'], '.2f')} {_ci(f['detection_delay_mean_ci95'])} / "
+            f"{_fmt(f['detection_delay_median'], '.0f')} / {_fmt(f['detection_delay_max'], '.0f')}",
         ),
-        ("first flag within 7 landings of onset", "-", f"{100 * f['detected_within_7_frac']:.0f} %"),
+        ("first flag within 7 landings of onset", "-", f"{_fmt(100 * f['detected_within_7_frac'], '.0f')} %"),
         (
             "unflagged windows after the first flag (all lives)",
             n["missed_after_first_flag_total"],
@@ -648,18 +649,18 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ),
         (
             "largest \\|Z\\| while healthy (faulty: before onset) / threshold",
-            f"{_fmt(n['max_abs_z_healthy'], '.2f')} / {mc['stats']['nominal'].get('z_critical', 4.42):.2f}",
+            f"{_fmt(n['max_abs_z_healthy'], '.2f')} / {_fmt(mc['stats']['nominal'].get('z_critical', 4.42), '.2f')}",
             _fmt(f["max_abs_z_healthy"], ".2f"),
         ),
         (
             "smallest \\|Z\\| after the first flag",
             "-",
-            "-" if f.get("min_abs_z_after_first_flag") is None else f"{f['min_abs_z_after_first_flag']:.2f}",
+            _fmt(f.get("min_abs_z_after_first_flag"), ".2f"),
         ),
         (
             "RUL error max / RMS",
-            f"{n['rul_err_max']:.4f} / {n['rul_err_rms']:.4f}",
-            f"{f['rul_err_max']:.4f} / {f['rul_err_rms']:.4f}",
+            f"{_fmt(n['rul_err_max'], '.4f')} / {_fmt(n['rul_err_rms'], '.4f')}",
+            f"{_fmt(f['rul_err_max'], '.4f')} / {_fmt(f['rul_err_rms'], '.4f')}",
         ),
         ("RUL error max before onset", "-", _fmt(f.get("rul_err_max_before_onset"), ".4f")),
         (
@@ -669,11 +670,10 @@ def markdown_table(mc: dict[str, Any]) -> str:
         ),
     ]
     if "landings" in n:  # a policy's lives: what the controller did, and the lives still flying
-        dist = [
-            "-" if x["mean_stopping_distance_m"] is None else f"{x['mean_stopping_distance_m']:.1f}" for x in (n, f)
-        ]
+        dist = [_fmt(x["mean_stopping_distance_m"], ".1f") for x in (n, f)]
         ends = [
-            f"{100 * x['landings_locked_frac']:.1f} % / {100 * x['landings_time_limit_frac']:.1f} %" for x in (n, f)
+            f"{_fmt(100 * x['landings_locked_frac'], '.1f')} % / {_fmt(100 * x['landings_time_limit_frac'], '.1f')} %"
+            for x in (n, f)
         ]
         rows[1:1] = [
             ("lives not worn out after the landing cap", n["lives_not_worn_out"], f["lives_not_worn_out"]),
