@@ -16,7 +16,8 @@ that the fault is detectable within a few landings (0.006 left windows
 unflagged after the first flag while the drop ramped).
 
 Run ``brake-calibrate`` (or ``python -m baselines.calibrate``); ``--check``
-compares against the shipped file instead of writing it.
+compares against the shipped file instead of writing it: every number to a relative tolerance of
+1e-9 (:mod:`brake_env.reproduce`: other CPUs round in the last bits), the rest exactly.
 
 ``brake-calibrate --task`` produces the v1 task constants in ``brake_env/data/task.json``
 (:mod:`brake_env.tire`), from ``TASK_LIVES`` nominal PID lives on the 32-scenario pool:
@@ -39,7 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import atomic_write_text
+from brake_env.files import atomic_write_text, read_json_file
+from brake_env.reproduce import FIT_RTOL, check, rtol_text
 from brake_env.wear import DegradationProfile
 
 from .lifetime import iter_lifetime, lifetime_length
@@ -48,6 +50,8 @@ TARGET_NOMINAL = 303
 TARGET_FAULTY = 154
 ONSET = 50
 DEFAULT_FAULT = {"mu_drop_per_landing": 0.012, "mu_drop_max": 0.06}
+CHECK_RTOL = FIT_RTOL
+"""``--check``'s relative tolerance on every number (the rest must match exactly)."""
 
 
 def _cal_path() -> Path:
@@ -146,11 +150,25 @@ def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("brake-calibrate", __doc__)
     ap.add_argument("--seeds", type=cli.positive_int, default=16, help="lifetimes per estimate (seeds 1000..)")
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
-    ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"compare with the shipped file, write nothing: exit 1 unless every number agrees to a relative "
+        f"tolerance of {rtol_text(CHECK_RTOL)} and the rest exactly",
+    )
     ap.add_argument(
         "--task", action="store_true", help="the v1 task constants (brake_env/data/task.json) instead of the brake's"
     )
     return cli.run(ap, _run, argv)
+
+
+def _check(path: Path, res: dict, what: str) -> int:
+    """``--check``: the shipped file against the fresh ``res`` (:func:`brake_env.reproduce.check`)."""
+    try:
+        shipped = read_json_file(path, what)
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    return check(shipped, json.loads(json.dumps(res)), CHECK_RTOL, what, str(path))
 
 
 def _task_path() -> Path:
@@ -160,20 +178,7 @@ def _task_path() -> Path:
 def _run_task(args) -> int:
     res = compute_task()
     if args.check:
-        old = json.loads(_task_path().read_text())
-        pairs = [
-            ("tire_energy_per_landing_J", old["tire_energy_per_landing_J"], res["tire_energy_per_landing_J"]),
-            ("brake_energy_per_landing_J", old["brake_energy_per_landing_J"], res["brake_energy_per_landing_J"]),
-        ] + [
-            (f"pid_landing_time_s[{f}]", old["pid_landing_time_s"][f], t) for f, t in res["pid_landing_time_s"].items()
-        ]
-        worst = 0.0
-        for name, a, b in pairs:
-            rel = abs(b / a - 1.0)
-            worst = max(worst, rel)
-            print(f"{name}: shipped {a:.6e} recomputed {b:.6e} (rel {rel:.2e})")
-        same = old["tire_life_landings"] == res["tire_life_landings"]
-        return 0 if worst < 1e-9 and same else 1
+        return _check(_task_path(), res, "task calibration")
     text = json.dumps(res, indent=2) + "\n"
     atomic_write_text(args.out or _task_path(), text)
     print(text)
@@ -187,19 +192,7 @@ def _run(args) -> int:
     res = compute(seeds)
     text = json.dumps(res, indent=2) + "\n"
     if args.check:
-        old = json.loads(_cal_path().read_text())
-        worst = 0.0
-        for name, a, b in (
-            ("gamma_f", old["gamma_f"], res["gamma_f"]),
-            ("faulty wear_multiplier", old["faulty"]["wear_multiplier"], res["faulty"]["wear_multiplier"]),
-        ):
-            rel = abs(b / a - 1.0)
-            worst = max(worst, rel)
-            print(f"{name}: shipped {a:.6e} recomputed {b:.6e} (rel {rel:.2e})")
-        same_inputs = all(old["faulty"][k] == v for k, v in DEFAULT_FAULT.items())
-        if not same_inputs:
-            print(f"fault inputs differ: shipped {old['faulty']}, code {DEFAULT_FAULT}")
-        return 0 if worst < 1e-9 and same_inputs else 1
+        return _check(_cal_path(), res, "brake calibration")
     out = args.out or _cal_path()
     atomic_write_text(out, text)
     print(text)

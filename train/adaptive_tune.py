@@ -7,7 +7,8 @@ drawn by ``AircraftBrake-v1`` from its randomized training split with reset seed
 and by the candidate. A candidate qualifies if it stops every validation landing without a
 lock; the score is the mean over runway families of the family's mean stopping distance
 relative to the PID's on the same landings (every family weighs the same). The shipped defaults
-are the grid's best; ``--check`` exits 1 unless they still are.
+are the grid's best; ``--check`` exits 1 unless they still are (or tie with the best to a relative
+tolerance of 1e-9 on the score, :mod:`brake_env.reproduce`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ import argparse
 import itertools
 
 import numpy as np
+
+from brake_env.reproduce import FIT_RTOL, relative_difference, rtol_text
 
 from .tuning import VALIDATION_SEED_BASE, validation_landings
 
@@ -77,19 +80,47 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m train.adaptive_tune", description=__doc__)
     ap.add_argument("--landings", type=int, default=128, help="validation landings (default 128)")
-    ap.add_argument("--check", action="store_true", help="exit 1 unless the shipped defaults are the grid's best")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 unless the shipped defaults are the grid's best (or tie with it to a relative tolerance of "
+        f"{rtol_text(FIT_RTOL)} on the score)",
+    )
     args = ap.parse_args(argv)
     if args.landings < 1:
         ap.error("--landings must be >= 1")
-    best = search(args.landings)[0]
+    rows = search(args.landings)
+    best = rows[0]
     shipped = {k: getattr(PeakSeekingParams(), k) for k in GRID}
     print(f"best: {best['settings']} (score {best['score']:.4f}; per family {best['families']})")
     print(f"shipped defaults: {shipped}")
     if args.check:
-        ok = best["settings"] == shipped
-        print("the shipped defaults are the grid's best" if ok else "the shipped defaults are NOT the grid's best")
+        ok, why = shipped_is_best(rows, shipped)
+        print(why)
         return 0 if ok else 1
     return 0
+
+
+def shipped_is_best(rows: list[dict], shipped: dict, rtol: float = FIT_RTOL) -> tuple[bool, str]:
+    """Whether the ``shipped`` settings are the best of the scored ``rows`` (:func:`search`'s, best
+    first), and why: the best, or tied with the best to the relative tolerance ``rtol`` (two scores
+    that are the same number on one machine may differ in the last bits on another)."""
+    best = rows[0]
+    if best["settings"] == shipped:
+        return True, "the shipped defaults are the grid's best"
+    mine = next((r for r in rows if r["settings"] == shipped), None)
+    if mine is None or not np.isfinite(mine["score"]) or not np.isfinite(best["score"]):
+        return False, f"the shipped defaults are NOT the grid's best (best {best['settings']})"
+    rel = relative_difference(float(mine["score"]), float(best["score"]))
+    if rel <= rtol:
+        return True, (
+            f"the shipped defaults tie with the grid's best {best['settings']}: scores {mine['score']!r} and "
+            f"{best['score']!r}, relative difference {rel:.2e} (tolerance {rtol_text(rtol)})"
+        )
+    return False, (
+        f"the shipped defaults are NOT the grid's best: score {mine['score']!r} against {best['score']!r} of "
+        f"{best['settings']}, relative difference {rel:.2e} (tolerance {rtol_text(rtol)})"
+    )
 
 
 if __name__ == "__main__":

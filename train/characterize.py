@@ -6,24 +6,26 @@ after every landing the pair (cumulative *true* brake energy c_e, maneuver
 mean mu_b from the *true* torque: the paper's test bench), fits the
 4-component full-covariance GMM and writes it (default: the file shipped in
 the package, ``monitor/data/nominal_gmm.json``). ``--check`` compares with the
-shipped file instead (relative tolerance 1e-6 on every parameter).
+shipped file instead (relative tolerance 1e-6 on every parameter, :mod:`brake_env.reproduce`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 from multiprocessing import get_context
 
 import numpy as np
 
-from brake_env import cli
+from brake_env import cli, reproduce
 from monitor.gmm import NominalWearModel, shipped_model_path
 from monitor.observer import ObserverParams, bench_mu_b_mean
 
 DEFAULT_LIFETIMES = 16
 DEFAULT_SEED0 = 20000
-CHECK_RTOL = 1e-6
+CHECK_RTOL = reproduce.ITERATIVE_RTOL
+"""``--check``'s relative tolerance on every GMM parameter (EM stops at its own tolerance)."""
 
 
 def bench_pairs(seed: int, params: ObserverParams | None = None) -> np.ndarray:
@@ -68,16 +70,14 @@ def characterize(
     return NominalWearModel(m.weights, m.means, m.covariances, meta)
 
 
+def _params(m: NominalWearModel) -> dict[str, list]:
+    return {"weights": m.weights.tolist(), "means": m.means.tolist(), "covariances": m.covariances.tolist()}
+
+
 def compare(a: NominalWearModel, b: NominalWearModel, rtol: float = CHECK_RTOL) -> float:
-    """Largest relative difference between two models' parameters."""
-    worst = 0.0
-    for x, y in ((a.weights, b.weights), (a.means, b.means), (a.covariances, b.covariances)):
-        if x.shape != y.shape:
-            return float("inf")
-        scale = np.maximum(np.abs(x), np.abs(y))
-        scale = np.where(scale > 0, scale, 1.0)
-        worst = max(worst, float(np.max(np.abs(x - y) / scale)))
-    return worst
+    """Largest relative difference between two models' parameters (inf if their shapes differ)."""
+    c = reproduce.compare(_params(a), _params(b), rtol)
+    return math.inf if any(d.rel is None for d in c.differences) else c.worst
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,16 +86,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed0", type=cli.nonneg_int, default=DEFAULT_SEED0, help="first seed")
     cli.add_processes(ap, default=2)
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
-    ap.add_argument("--check", action="store_true", help="compare with the shipped file, write nothing")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"compare with the shipped file, write nothing: exit 1 unless every parameter agrees to a relative "
+        f"tolerance of {reproduce.rtol_text(CHECK_RTOL)}",
+    )
     return cli.run(ap, _run, argv)
 
 
 def _run(args) -> int:
     m = characterize(args.lifetimes, args.seed0, args.processes)
     if args.check:
-        d = compare(m, NominalWearModel.load())
-        print(f"largest relative parameter difference to the shipped model: {d:.2e} (tolerance {CHECK_RTOL:g})")
-        return 0 if d <= CHECK_RTOL else 1
+        shipped = NominalWearModel.load()
+        where = str(shipped_model_path())
+        return reproduce.check(_params(shipped), _params(m), CHECK_RTOL, "nominal wear model", where)
     out = args.out or shipped_model_path()
     m.save(out)
     print(json.dumps(m.to_dict()["components"], indent=1), file=sys.stderr)

@@ -472,19 +472,29 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 markdown_table = cli.markdown_table
 
 
-def write_or_check_fit(doc: dict, path: Path, check: bool, what: str, done: str) -> int:
+def write_or_check_fit(doc: dict, path: Path, check: bool, what: str, done: str, rtol: float | None = None) -> int:
     """The end of a calibration script: with ``check``, exit status 0 only if ``path`` holds ``doc``
-    (as JSON values: a fresh fit reproduces the shipped file); else write ``doc`` there atomically
-    and print ``done``. ``what`` names the file's content in the messages."""
+    (as JSON values: a fresh fit reproduces the shipped file; every number to the relative tolerance
+    ``rtol``, default :data:`brake_env.reproduce.FIT_RTOL`, the rest exactly, see
+    :func:`brake_env.reproduce.compare`; each differing field is printed); else write ``doc`` there
+    atomically and print ``done``. ``what`` names the file's content in the messages."""
     import json
 
-    from brake_env.files import atomic_write_text
+    from brake_env.files import atomic_write_text, read_json_file
+    from brake_env.reproduce import FIT_RTOL
+    from brake_env.reproduce import check as check_doc
 
     text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
     if check:
-        same = path.is_file() and json.loads(path.read_text()) == json.loads(text)
-        print(f"{what} reproduced" if same else f"{path} differs from a fresh fit")
-        return 0 if same else 1
+        if not path.is_file():
+            print(f"{path} does not exist: nothing to compare a fresh fit with")
+            return 1
+        try:
+            shipped = read_json_file(path, what)
+        except ValueError as exc:
+            print(exc)
+            return 1
+        return check_doc(shipped, json.loads(text), FIT_RTOL if rtol is None else rtol, what, str(path))
     atomic_write_text(path, text)
     print(f"{path}: {done}")
     return 0

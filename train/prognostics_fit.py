@@ -13,6 +13,8 @@ import argparse
 from importlib import resources
 from pathlib import Path
 
+from brake_env.reproduce import FIT_RTOL, rtol_text
+
 from .common import write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
@@ -32,7 +34,12 @@ def main(argv: list[str] | None = None) -> int:
     from monitor.prognostics import HealthEstimator
 
     ap = argparse.ArgumentParser(prog="python -m train.prognostics_fit", description=__doc__)
-    ap.add_argument("--check", action="store_true", help="exit 1 unless the shipped calibration is reproduced")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit 1 unless the shipped calibration is reproduced (every number to a relative tolerance of "
+        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
+    )
     ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
     args = ap.parse_args(argv)
     healthy, faulty = fit_records()

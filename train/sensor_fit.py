@@ -13,6 +13,7 @@ import argparse
 from importlib import resources
 from pathlib import Path
 
+from brake_env.reproduce import FIT_RTOL, rtol_text
 from monitor.sensor_checks import SensorValidator
 
 from .common import write_or_check_fit
@@ -93,7 +94,12 @@ def nominal_landing(traces, configs) -> dict[str, dict[str, float]]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m train.sensor_fit", description=__doc__)
-    ap.add_argument("--check", action="store_true", help="exit 1 unless the shipped thresholds are reproduced")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit 1 unless the shipped thresholds are reproduced (every number to a relative tolerance of "
+        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
+    )
     ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
     args = ap.parse_args(argv)
     traces, configs = healthy_traces()
