@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from subproc import child_env
 
 from brake_env.wrappers import RandomBrakeAge
 from train.common import make_env
@@ -146,7 +147,7 @@ def test_shipped_models_are_the_benchmark_seed0_models_and_load():
     from train.common import load_policy
 
     p = subprocess.run([sys.executable, "-m", "train.export_models", "--check"], cwd=ROOT, capture_output=True,
-                       text=True)  # fmt: skip
+                       text=True, env=child_env())  # fmt: skip
     assert p.returncode == 0, p.stderr
     zips = sorted((ROOT / "models").glob("*.zip"))
     assert {z.stem for z in zips} >= {"ppo_direct", "ppo_slip"}

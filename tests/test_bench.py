@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from subproc import child_env
 
 from train.bench import Figure, markdown_table
 
@@ -17,6 +18,7 @@ def test_bench_quick_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run(
         [sys.executable, "-m", "train.bench", "--quick", "--json", str(out)],
+        env=child_env(),
         capture_output=True,
         text=True,
         timeout=300,

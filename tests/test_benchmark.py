@@ -115,18 +115,21 @@ def test_rl_zoo_trains_and_replays_the_shipped_config(tmp_path):
     import sys
     from pathlib import Path
 
+    from subproc import child_env
+
     from train.agent_config import builtin_configs
     from train.evaluate import evaluate
 
     conf = str(builtin_configs()["ppo_direct"])
     common = ["--algo", "ppo", "--env", "brake_env/AircraftBrake-v1", "--gym-packages", "brake_env"]
     run = [sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file", conf, "-n", "512", "--log-folder", "logs"]
-    p = subprocess.run([*run, "--seed", "0", "--vec-env", "dummy"], cwd=tmp_path, capture_output=True, text=True)
+    p = subprocess.run([*run, "--seed", "0", "--vec-env", "dummy"], cwd=tmp_path, capture_output=True, text=True,
+                       env=child_env())  # fmt: skip
     assert p.returncode == 0, p.stderr[-2000:]
     folder = tmp_path / "logs" / "ppo" / "brake_env-AircraftBrake-v1_1"
     assert (folder / "brake_env-AircraftBrake-v1.zip").is_file()
     enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", *common, "-f", "logs", "--exp-id", "1", "-n", "200", "--no-render"]
-    p = subprocess.run(enjoy, cwd=tmp_path, capture_output=True, text=True)
+    p = subprocess.run(enjoy, cwd=tmp_path, capture_output=True, text=True, env=child_env())
     assert p.returncode == 0 and "Mean reward" in p.stdout, (p.stdout[-1000:], p.stderr[-2000:])
     records, summary = evaluate(
         str(Path(folder) / "brake_env-AircraftBrake-v1.zip"), "light/dry_asphalt", 0, algo="PPO", action_mode="direct"

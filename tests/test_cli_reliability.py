@@ -4,7 +4,6 @@ user errors end in one line and exit code 2 before any work."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import subprocess
@@ -13,6 +12,7 @@ import time
 import zipfile
 
 import pytest
+from subproc import child_env
 
 from train.evaluate import main as eval_main
 from train.lifetime import main as lifetime_main
@@ -184,7 +184,7 @@ def test_monte_carlo_log_is_not_overwritten_silently(tmp_path, capsys):
 
 
 def _run_cli(args, **kw):
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env = child_env(PYTHONUNBUFFERED="1")
     return subprocess.Popen(
         [sys.executable, "-c", f"import sys; from {args[0]} import main; sys.exit(main())", *args[1:]],
         stdout=subprocess.PIPE,

@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from subproc import child_env
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -92,14 +93,15 @@ def test_code_block_runs_as_written(lang, code, tmp_path):
         cmd = [sys.executable, "-c", code]
     else:
         cmd = ["bash", "-euo", "pipefail", "-c", code]
-    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1200)
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1200, env=child_env())
     assert p.returncode == 0, f"exit {p.returncode}\n--- stdout\n{p.stdout[-3000:]}\n--- stderr\n{p.stderr[-3000:]}"
 
 
 @pytest.mark.parametrize("command, rows", [_param(doc, line, slow, cmd, rows) for doc, line, cmd, slow, rows in TABLES])
 def test_documented_table_is_the_command_output(command, rows, tmp_path):
     (tmp_path / "benchmarks").symlink_to(ROOT / "benchmarks")  # a table may read the committed results
-    p = subprocess.run(shlex.split(command), cwd=tmp_path, capture_output=True, text=True, timeout=1800)
+    cmd = shlex.split(command)
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1800, env=child_env())
     assert p.returncode == 0, p.stderr[-3000:]
     printed = {ln.strip() for ln in p.stdout.splitlines()}
     missing = [r for r in rows[2:] if r.strip() not in printed]  # data rows (the header may be reworded)
