@@ -15,8 +15,10 @@ values and their relative difference.
 Tolerances: :data:`FIT_RTOL` (1e-9) for fits of pure floating point (least squares, means,
 quantiles, the calibrations' fixed iterations); :data:`ITERATIVE_RTOL` (1e-6) for the nominal
 wear model's EM fit (``sklearn`` GaussianMixture, stopped by its own convergence tolerance).
-Perturbing a fit's inputs by one ulp moves a least-squares fit by ~1e-14 relative and the GMM by
-far less than 1e-6 (measured: the shipped fits reproduce to 0 on the machine that made them).
+Measured: one ulp on every input (3 random perturbations) moves the health estimator's
+least-squares fit by at most 8e-14 relative and the GMM by 6e-15 (the shipped fits reproduce
+bit for bit on the machine that made them); the GMM's wider tolerance covers EM stopping an
+iteration earlier or later under another rounding.
 """
 
 from __future__ import annotations
