@@ -117,3 +117,18 @@ def test_brake_train_config_errors_are_usage_errors(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "error:" in err and "n_timesteps" in err
+
+
+def test_numpy_numbers_from_a_sweep_are_checked_alike():
+    """A Tune trial's sample may be a NumPy number: the same checks, the same Python values."""
+    import numpy as np
+
+    from train.agent_config import check_count, check_hyperparams
+
+    assert check_count("n_envs", np.int64(8)) == 8 and type(check_count("n_envs", np.int64(8))) is int
+    hp = check_hyperparams("", {"n_steps": np.int32(64), "learning_rate": np.float64(3e-4), "gamma": np.float32(0.5)})
+    assert hp == {"n_steps": 64, "learning_rate": 3e-4, "gamma": 0.5} and type(hp["n_steps"]) is int
+    for key, bad in (("n_envs", np.bool_(True)), ("n_envs", np.float64(2.7)), ("n_steps", np.int64(0)),
+                     ("learning_rate", np.float64("nan")), ("n_envs", np.int64(MAX_N_ENVS + 1))):  # fmt: skip
+        with pytest.raises(ValueError, match=key):
+            check_hyperparams("", {key: bad})

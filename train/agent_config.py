@@ -37,10 +37,13 @@ RL Zoo's linear schedule ``lin_<float>`` (``lin_3e-4``: from 3e-4 at the start t
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from brake_env import ENV_IDS
 
@@ -183,22 +186,30 @@ def load_config(spec: str | Path) -> AgentConfig:
     )
 
 
+def _is_number(v: Any) -> bool:
+    """A real number that is not a bool (Python or NumPy: a sweep's sample may be ``np.int64``)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
 def check_count(key: str, value: Any, where: str = "") -> int:
     """A count of :data:`COUNT_LIMITS` as an ``int``; ``ValueError`` naming ``key`` for a bool, a
     non-integral or non-finite number, or a value outside its limits (a numeric string is read as
     the number it spells, as YAML reads ``6e6``)."""
     lo, hi = COUNT_LIMITS[key]
     prefix = f"{where}: " if where else ""
-    err = f"{prefix}{key} must be an integer in [{lo}, {hi:.0e}], got {value!r}"
+    err = f"{prefix}{key} must be an integer in [{lo}, {hi if hi < 10**6 else f'{hi:.0e}'}], got {value!r}"
     v = value
     if isinstance(v, str):
         try:
             v = float(v)
         except ValueError:
             raise ValueError(err) from None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if not _is_number(v):
         raise ValueError(err)
-    if isinstance(v, float):
+    if isinstance(v, numbers.Integral):
+        v = int(v)
+    else:
+        v = float(v)
         if not math.isfinite(v) or v != int(v):
             raise ValueError(err)
         v = int(v)
@@ -222,9 +233,9 @@ def _schedule_value(key: str, value: Any, where: str = "") -> float | str | None
         if not (math.isfinite(v) and v > 0):
             raise err
         return value if kind == "lin" else v
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+    if not _is_number(value) or not (math.isfinite(value) and value > 0):
         raise err
-    return value
+    return float(value)
 
 
 def check_hyperparams(path: Path | str, hp: dict[str, Any]) -> dict[str, Any]:
@@ -251,13 +262,14 @@ def check_hyperparams(path: Path | str, hp: dict[str, Any]) -> dict[str, Any]:
                     v = float(v)
                 except ValueError:
                     pass
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
+            if not _is_number(v) or not (math.isfinite(v) and lo <= v <= hi):
                 raise ValueError(f"{pre}{key} must be a finite number in [{lo:g}, {hi:g}], got {value!r}")
-            out[key] = v
+            out[key] = float(v)
     if "gradient_steps" in hp:
         g = hp["gradient_steps"]
-        if isinstance(g, bool) or not isinstance(g, int) or not (g == -1 or 1 <= g <= 10**6):
+        if not isinstance(g, numbers.Integral) or isinstance(g, (bool, np.bool_)) or not (g == -1 or 1 <= g <= 10**6):
             raise ValueError(f"{pre}gradient_steps must be -1 or an integer in [1, 1e+06], got {g!r}")
+        out["gradient_steps"] = int(g)
     return out
 
 
