@@ -69,10 +69,14 @@ class BrakeSB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seeds = self._seeds
         seed = None if all(s is None for s in seeds) else list(seeds)
-        opts = self._options
-        if any(o != opts[0] for o in opts[1:]):
-            raise ValueError("BrakeSB3VecEnv supports the same reset options for every sub-env only")
-        idx, infos = self.venv.reset_core(seed, dict(opts[0]) or None)
+        opts = [dict(o or {}) for o in self._options]
+        keys = set(opts[0])
+        if any(set(o) != keys for o in opts[1:]):
+            raise ValueError("BrakeSB3VecEnv: every sub-env's reset options must set the same keys")
+        # SB3's options are one dict per sub-env: as the vector env's per-sub-env lists (a list value,
+        # such as several faults for one wheel, stays that sub-env's own)
+        per_env = {k: [o[k] for o in opts] for k in keys}
+        idx, infos = self.venv.reset_core(seed, per_env or None)
         for i, info in zip(idx, infos, strict=True):
             self.reset_infos[i] = info
         self._reset_seeds()

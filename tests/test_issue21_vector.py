@@ -179,3 +179,21 @@ def test_an_option_valid_for_sub_env_0_but_not_1_resets_none(options):
     assert all(not e.campaign.faults for e in v.envs)
     twin = copy.deepcopy(v)
     assert np.array_equal(v.step(np.full(3, 0.3))[0], twin.step(np.full(3, 0.3))[0])
+
+
+def test_sb3_adapter_options_are_per_sub_env_dicts():
+    """SB3's options are one dict per sub-env: a list in it (two faults on one wheel) stays that
+    sub-env's own, and sub-envs may differ (the adapter refused that before)."""
+    from brake_env.sb3_vec import BrakeSB3VecEnv
+
+    a = BrakeSB3VecEnv(3, seed=0)
+    two = ["pressure_loss", "mu_step"]
+    a.set_options({"faults": two})  # the same dict for every sub-env
+    a.reset()
+    assert all(e.campaign.faults == parse_faults(two) for e in a.venv.envs)
+    a.set_options([{"scenario": "light/ice"}, {"scenario": "heavy/ice"}, {"scenario": "light/snow"}])
+    a.reset()
+    assert a.venv.scenarios == ["light/ice", "heavy/ice", "light/snow"]
+    a.set_options([{"scenario": "light/ice"}, {}, {}])
+    with pytest.raises(ValueError, match="same keys"):
+        a.reset()
