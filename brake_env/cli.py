@@ -5,6 +5,8 @@ one way to end.
   tool with **one line on stderr and exit code 2**, before any long work starts.
 * Ctrl-C ends it with one line saying what was kept and **exit code 130**, no traceback; tools
   that run long write their results as they go and can resume (``--resume``).
+* Every tool's ``main`` starts with :func:`parser`, which applies the kit's thread settings
+  (:func:`brake_env.threads.configure_threads`) before any OpenMP runtime starts.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .files import atomic_write_text, check_writable, check_writable_dir, write_json
+from .threads import configure_threads
 
 
 class UsageError(ValueError):
@@ -93,7 +96,11 @@ def scenario_name(text: str) -> str:
 
 
 def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
-    """An argument parser whose help shows every default and whose errors are one line."""
+    """An argument parser whose help shows every default and whose errors are one line.
+
+    A program starts here: this also applies the kit's thread settings (``OMP_WAIT_POLICY``,
+    :func:`brake_env.threads.configure_threads`), before any OpenMP runtime starts."""
+    configure_threads()
     return OneLineParser(
         prog=prog,
         description=(doc or "").split("\n\n")[0].replace("``", ""),

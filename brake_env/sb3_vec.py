@@ -1,130 +1,20 @@
-"""Stable-Baselines3 ``VecEnv`` over the batched vector env (SB3 does not take Gymnasium vector envs).
+"""Deprecated alias of :mod:`train.sb3_vec` (the SB3 adapter left the physics package).
 
->>> from brake_env.sb3_vec import BrakeSB3VecEnv
->>> venv = BrakeSB3VecEnv(64, seed=0)                      # same kwargs as the single env
->>> from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
->>> venv = VecNormalize(VecMonitor(venv))
->>> # PPO("MlpPolicy", venv).learn(100_000)
-
-The underlying :class:`~brake_env.vector.AircraftBrakeVectorEnv` runs in
-``SAME_STEP`` autoreset mode, SB3's convention: the observation returned on
-a terminal step is the reset observation of the next landing,
-``infos[i]["terminal_observation"]`` the final one and
-``infos[i]["TimeLimit.truncated"]`` is True when the landing hit the time limit
-(not terminated). The terminal step's info also carries the single env's
-``"end_reason"``, ``"landing"`` (summary), ``"brake_state"`` and ``"true_state"``;
-``reset_infos[i]`` holds the reset info of the landing that starts.
-
-Seeding follows SB3: ``venv.seed(s)`` then ``reset()`` seeds sub-env i with s + i,
-which is the vector env's ``reset(seed=s)`` and the single env's ``reset(seed=s + i)``.
-A plain ``reset()`` continues every brake campaign (new landings on the worn brakes).
+``from brake_env.sb3_vec import BrakeSB3VecEnv`` still works for this release, with a
+``DeprecationWarning``; import from ``train.sb3_vec``. Nothing in ``brake_env`` imports this
+module, so ``import brake_env`` and its other modules never import Stable-Baselines3.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+import warnings
 
-import numpy as np
-from gymnasium.vector import AutoresetMode
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+warnings.warn(
+    "brake_env.sb3_vec is deprecated and will be removed: import BrakeSB3VecEnv from train.sb3_vec",
+    DeprecationWarning,
+    stacklevel=2,
+)
 
-from .vector import AircraftBrakeVectorEnv
-
-
-class BrakeSB3VecEnv(VecEnv):
-    """SB3 ``VecEnv`` of ``num_envs`` landings stepped in one compiled call.
-
-    Args:
-        num_envs: number of sub-envs (or pass ``vec_env``).
-        seed: if given, the first ``reset()`` seeds sub-env i with ``seed + i``.
-        vec_env: an existing :class:`AircraftBrakeVectorEnv` in ``SAME_STEP`` mode.
-        **env_kwargs: constructor arguments of the vector env (``scenario``, ``profile``,
-            ``sim``, ``model``, ``parallel``, ...).
-    """
-
-    def __init__(
-        self,
-        num_envs: int | None = None,
-        seed: int | None = None,
-        vec_env: AircraftBrakeVectorEnv | None = None,
-        **env_kwargs: Any,
-    ):
-        if vec_env is None:
-            if num_envs is None:
-                raise ValueError("give num_envs or vec_env")
-            vec_env = AircraftBrakeVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
-        elif env_kwargs or (num_envs is not None and num_envs != vec_env.num_envs):
-            raise ValueError("with vec_env, pass no other constructor arguments")
-        if vec_env.autoreset_mode is not AutoresetMode.SAME_STEP:
-            raise ValueError("the SB3 adapter needs a vector env with autoreset_mode=SAME_STEP")
-        self.venv = vec_env
-        super().__init__(vec_env.num_envs, vec_env.single_observation_space, vec_env.single_action_space)
-        self.render_mode = None
-        self._actions: np.ndarray | None = None
-        if seed is not None:
-            self.seed(seed)
-
-    # ---- core ------------------------------------------------------------------------
-    def reset(self) -> np.ndarray:
-        seeds = self._seeds
-        seed = None if all(s is None for s in seeds) else list(seeds)
-        opts = self._options
-        if any(o != opts[0] for o in opts[1:]):
-            raise ValueError("BrakeSB3VecEnv supports the same reset options for every sub-env only")
-        idx, infos = self.venv.reset_core(seed, dict(opts[0]) or None)
-        for i, info in zip(idx, infos, strict=True):
-            self.reset_infos[i] = info
-        self._reset_seeds()
-        self._reset_options()
-        return self.venv.observations()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = actions
-
-    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
-        venv = self.venv
-        ended, end_infos, resets, reset_infos, final_obs = venv.step_core(self._actions)
-        obs = venv.observations()
-        rewards = venv.reward.astype(np.float32)
-        dones = venv.status != 0
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if ended:
-            for i, info, fo in zip(ended, end_infos, final_obs, strict=True):
-                info["terminal_observation"] = fo
-                info["TimeLimit.truncated"] = info["end_reason"] == "time_limit"
-                infos[i] = info
-            for i, rinfo in zip(resets, reset_infos, strict=True):
-                self.reset_infos[i] = rinfo
-        return obs, rewards, dones, infos
-
-    def close(self) -> None:
-        self.venv.close()
-
-    # ---- attribute access (on the single-env sub-envs) ----------------------------------
-    def _subenvs(self, indices: VecEnvIndices) -> list:
-        return [self.venv.envs[i] for i in self._get_indices(indices)]
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(e, attr_name) for e in self._subenvs(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        for e in self._subenvs(indices):
-            setattr(e, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
-        return [getattr(e, method_name)(*method_args, **method_kwargs) for e in self._subenvs(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
-
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
-
-
-def make_sb3_vec_env(num_envs: int, seed: int | None = None, **env_kwargs: Any) -> BrakeSB3VecEnv:
-    """Shorthand for :class:`BrakeSB3VecEnv` ``(num_envs, seed, **env_kwargs)``."""
-    return BrakeSB3VecEnv(num_envs, seed=seed, **env_kwargs)
-
+from train.sb3_vec import BrakeSB3VecEnv, make_sb3_vec_env  # noqa: E402
 
 __all__ = ["BrakeSB3VecEnv", "make_sb3_vec_env"]

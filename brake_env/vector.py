@@ -6,7 +6,7 @@ returns an :class:`AircraftBrakeVectorEnv`. Each sub-env is a full
 degradation profile and generator) whose kernel arrays are *rows* of the batch
 arrays ``S (K, N_STATE)``, ``P (K, N_PARAMS)``, ``noise (K, NOISE_BLOCK, 3)`` and
 ``obs (K, 5)``. A control step of all K landings is one call of
-:func:`batch_step` (``numba`` ``parallel=True`` above :data:`PARALLEL_MIN_ENVS`
+:func:`batch_step` (``numba`` ``parallel=True`` from :func:`parallel_min_envs`
 sub-envs), which runs the very kernel :func:`brake_env.kernels.control_step` of
 the single env on each row; everything that happens only at a landing's ends
 (resets, ``pack_params``, wear update, summaries, refilling a used-up noise
@@ -24,7 +24,7 @@ Autoreset (``metadata["autoreset_mode"]``, constructor argument ``autoreset_mode
   truncated, and the reset observation;
 * ``SAME_STEP``: the terminal step already returns the reset observation;
   the terminal one is in ``info["final_obs"]`` and the terminal info in
-  ``info["final_info"]`` (what :mod:`brake_env.sb3_vec` uses);
+  ``info["final_info"]`` (what the SB3 adapter :mod:`train.sb3_vec` uses);
 * ``DISABLED``: ended sub-envs must be reset with ``options["reset_mask"]``.
 
 ``info`` is Gymnasium's dict of arrays with ``_key`` masks. Only sub-envs with
@@ -39,40 +39,50 @@ per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Sequence
 from typing import Any
 
-# numba's OpenMP layer busy-waits by default; on a loaded 2-core machine that costs milliseconds per call
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import numba as nb
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
-import numba as nb  # noqa: E402
-import numpy as np  # noqa: E402
-from gymnasium.vector import AutoresetMode, VectorEnv  # noqa: E402
-from gymnasium.vector.utils import batch_space  # noqa: E402
-
-from . import kernels as K  # noqa: E402
-from .env import AircraftBrakeEnv, _seed_value  # noqa: E402
-from .landing import NOISE_BLOCK  # noqa: E402
-from .lanes import LANE_BLOCK, advance_block_own, scratch  # noqa: E402
-from .numba_cache import drop_stale_cache, kernel_sources  # noqa: E402
-from .wear import STATE_FORMAT, STATE_VERSION, BrakeState  # noqa: E402
+from . import kernels as K
+from .env import AircraftBrakeEnv, _seed_value
+from .landing import NOISE_BLOCK
+from .lanes import LANE_BLOCK, advance_block_own, scratch
+from .numba_cache import drop_stale_cache, kernel_sources
+from .threads import spinning_threads
+from .wear import STATE_FORMAT, STATE_VERSION, BrakeState
 
 drop_stale_cache(__file__, kernel_sources("kernels", "landing", "lanes", "fastexp"))
 
-SPINNING_THREADS = os.environ.get("OMP_WAIT_POLICY", "").upper() == "ACTIVE"
-"""Whether numba's OpenMP threads spin between parallel regions (``OMP_WAIT_POLICY=ACTIVE``)."""
 
-PARALLEL_MIN_ENVS = 256 if SPINNING_THREADS else 1024
-"""Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
+def parallel_min_envs() -> int:
+    """Sub-envs from which the batch kernel runs threaded (``prange``); below it the serial kernel.
 
-Measured with ``brake-bench`` on 2 cores. With the default ``OMP_WAIT_POLICY=PASSIVE`` the
-threads sleep between steps and waking them costs about as much as a few hundred sub-envs'
-work: the threaded kernel is even with the serial one at K = 256, 1.0-1.6x faster at K = 1024
-and 1.2-1.8x at K = 4096 (run to run, on a machine shared with other jobs). With
-``OMP_WAIT_POLICY=ACTIVE`` (set before importing; for dedicated cores only: spinning threads
-on a loaded machine cost milliseconds per step) it is about 2x from a few hundred sub-envs on.
-"""
+    1024, or 256 with ``OMP_WAIT_POLICY=ACTIVE`` (read when called: a vector env reads it at
+    construction). Also readable as the module attribute ``PARALLEL_MIN_ENVS``.
+
+    Measured with ``brake-bench`` on 2 cores. With ``OMP_WAIT_POLICY=PASSIVE`` (what the kit's
+    programs set, :mod:`brake_env.threads`) the threads sleep between steps and waking them costs
+    about as much as a few hundred sub-envs' work: the threaded kernel is even with the serial one
+    at K = 256, 1.0-1.6x faster at K = 1024 and 1.2-1.8x at K = 4096 (run to run, on a machine
+    shared with other jobs). With ``OMP_WAIT_POLICY=ACTIVE`` (set before the first parallel kernel;
+    for dedicated cores only: spinning threads on a loaded machine cost milliseconds per step) it
+    is about 2x from a few hundred sub-envs on.
+    """
+    return 256 if spinning_threads() else 1024
+
+
+def __getattr__(name: str):
+    # SPINNING_THREADS and PARALLEL_MIN_ENVS read OMP_WAIT_POLICY when asked, not at import
+    if name == "SPINNING_THREADS":
+        return spinning_threads()
+    if name == "PARALLEL_MIN_ENVS":
+        return parallel_min_envs()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 _TRUE_STATE_KEYS = (
     "position_m",
@@ -210,7 +220,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``).
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
-            :data:`PARALLEL_MIN_ENVS` sub-envs on a multi-core machine.
+            :func:`parallel_min_envs` sub-envs on a multi-core machine.
         render_mode: only ``None`` is supported.
         max_episode_steps: not supported (use ``sim.max_time``); accepted as ``None`` only.
     """
@@ -250,7 +260,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.render_mode = None
         self.true_state_info = bool(true_state_info)
         if parallel is None:
-            parallel = n >= PARALLEL_MIN_ENVS and nb.config.NUMBA_NUM_THREADS > 1
+            parallel = n >= parallel_min_envs() and nb.config.NUMBA_NUM_THREADS > 1
         self.parallel = bool(parallel)
 
         scenarios = _per_env(scenario, n, "scenario")
@@ -587,4 +597,4 @@ def make_vector_env(num_envs: int = 1, **kwargs) -> AircraftBrakeVectorEnv:
     return AircraftBrakeVectorEnv(num_envs=num_envs, **kwargs)
 
 
-__all__ = ["AircraftBrakeVectorEnv", "PARALLEL_MIN_ENVS", "batch_step", "make_vector_env"]
+__all__ = ["AircraftBrakeVectorEnv", "batch_step", "make_vector_env", "parallel_min_envs"]

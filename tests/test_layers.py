@@ -4,6 +4,9 @@ inside functions): brake_env (physics and env) <- baselines, monitor <- train (c
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -14,6 +17,8 @@ ALLOWED = {
     "monitor": {"brake_env", "monitor"},
     "train": set(PACKAGES),
 }
+DEPRECATED_ALIASES = {"brake_env.sb3_vec": "train.sb3_vec"}
+"""Modules kept for one release that re-export a module moved up a layer (they warn on import)."""
 
 
 def _module_name(path: Path) -> str:
@@ -60,9 +65,53 @@ def test_layers_only_point_down():
     for mod, deps in _graph().items():
         pkg = mod.split(".")[0]
         for d in deps:
-            if d.split(".")[0] not in ALLOWED[pkg]:
+            if d.split(".")[0] not in ALLOWED[pkg] and DEPRECATED_ALIASES.get(mod) != d:
                 bad.append(f"{mod} imports {d}")
     assert bad == []
+
+
+def test_nothing_imports_a_deprecated_alias():
+    # an alias may point up a layer only because nothing of the kit imports it
+    users = [f"{m} imports {d}" for m, deps in _graph().items() for d in deps if d in DEPRECATED_ALIASES]
+    assert users == []
+
+
+def _run_isolated(code: str) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_brake_env_imports_no_sb3_nor_torch():
+    mods = sorted(m for m in _modules() if m.split(".")[0] == "brake_env" and m not in DEPRECATED_ALIASES)
+    assert "brake_env.vector" in mods and "brake_env.env" in mods
+    code = (
+        "import importlib, sys\n"
+        f"for m in {mods!r}:\n"
+        "    importlib.import_module(m)\n"
+        "print(sorted({n.split('.')[0] for n in sys.modules} & {'stable_baselines3', 'sb3_contrib', 'torch'}))"
+    )
+    assert _run_isolated(code) == "[]"
+
+
+def test_importing_brake_env_sets_no_thread_settings():
+    # importing the physics package changes nothing process-wide: OMP_WAIT_POLICY stays unset
+    code = "import os, brake_env, brake_env.vector; print(os.environ.get('OMP_WAIT_POLICY'))"
+    assert _run_isolated(code) == "None"
+
+
+def test_the_deprecated_sb3_alias_warns_and_re_exports():
+    code = (
+        "import warnings\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    from brake_env.sb3_vec import BrakeSB3VecEnv\n"
+        "import train.sb3_vec\n"
+        "print(BrakeSB3VecEnv is train.sb3_vec.BrakeSB3VecEnv, [x.category.__name__ for x in w])"
+    )
+    assert _run_isolated(code) == "True ['DeprecationWarning']"
 
 
 def test_no_import_cycles():
@@ -94,3 +143,27 @@ def test_the_walker_sees_function_level_imports():
     g = _graph()
     assert "baselines.fastpath" in g["train.lifetime"] or "baselines.lifetime" in g["train.lifetime"]
     assert "brake_env.render" in g["brake_env.env"]  # imported inside render()
+
+
+def _programs() -> list[str]:
+    """Modules of the kit's programs: the console scripts and the ``python -m`` modules with a ``main``."""
+    text = (ROOT / "pyproject.toml").read_text().split("[project.scripts]")[1].split("\n[")[0]
+    scripts = {line.split("=")[1].strip().strip('"').split(":")[0] for line in text.splitlines() if "=" in line}
+    runnable = {m for m, p in _modules().items() if 'if __name__ == "__main__":' in p.read_text()}
+    return sorted(scripts | runnable)
+
+
+def test_every_program_applies_the_thread_settings_first():
+    # brake_env sets nothing at import (above); each program's main sets OMP_WAIT_POLICY before its work
+    progs = _programs()
+    assert {"train.train_agent", "baselines.calibrate", "brake_env.fuzz", "train.sensor_fit"} <= set(progs)
+    code = (
+        "import contextlib, importlib, io, os\n"
+        f"for m in {progs!r}:\n"
+        "    os.environ.pop('OMP_WAIT_POLICY', None)\n"
+        "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "        importlib.import_module(m).main(['--help'])\n"
+        "    print(m, os.environ.get('OMP_WAIT_POLICY'))\n"
+    )
+    got = dict(line.split() for line in _run_isolated(code).splitlines())
+    assert got == dict.fromkeys(progs, "PASSIVE")

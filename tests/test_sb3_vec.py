@@ -9,7 +9,7 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from brake_env.env import AircraftBrakeEnv
 from brake_env.params import SimulationParams
-from brake_env.sb3_vec import BrakeSB3VecEnv
+from train.sb3_vec import BrakeSB3VecEnv
 
 SIM = SimulationParams(max_time=0.5)
 

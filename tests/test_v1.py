@@ -450,7 +450,7 @@ def test_seeds_report_rows(tmp_path):
 
 
 def test_sb3_adapter_on_v1_stacks_history_and_final_observations():
-    from brake_env.sb3_vec import BrakeSB3VecEnv
+    from train.sb3_vec import BrakeSB3VecEnv
 
     venv = BrakeSB3VecEnv(2, seed=0, version=1, scenario="light/dry_asphalt")
     obs = venv.reset()

@@ -17,6 +17,8 @@ import itertools
 
 import numpy as np
 
+from brake_env.threads import configure_threads
+
 from .tuning import VALIDATION_SEED_BASE, validation_landings
 
 GRID = {"step": (0.005, 0.01, 0.02, 0.03), "window": (0.3, 0.5, 1.0), "lock_margin": (0.05, 0.1)}
@@ -73,6 +75,7 @@ def search(landings: int = 128, grid: dict | None = None, log=print) -> list[dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     from baselines.adaptive import PeakSeekingParams
 
     ap = argparse.ArgumentParser(prog="python -m train.adaptive_tune", description=__doc__)

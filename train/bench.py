@@ -272,7 +272,7 @@ def bench_ppo(quick: bool) -> list[Figure]:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import brake_env
-    from brake_env.sb3_vec import BrakeSB3VecEnv
+    from train.sb3_vec import BrakeSB3VecEnv
 
     n_steps = 32 if quick else 64
     rollouts = 1 if quick else 3
@@ -752,8 +752,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args, argv: list[str] | None) -> int:
-    import brake_env.vector  # noqa: F401  (sets OMP_WAIT_POLICY before any OpenMP runtime starts)
-
+    # (cli.parser set OMP_WAIT_POLICY, brake_env.threads.configure_threads, before any OpenMP runtime starts)
     figs: list[Figure] = []
     for name, fn in SECTIONS.items():
         if args.only and name not in args.only:

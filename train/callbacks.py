@@ -2,7 +2,7 @@
 
 :class:`LandingMetricsCallback` works with any SB3 algorithm and any of the kit's training envs:
 it reads the landing summary the env puts into the ``info`` of a landing's last step
-(``info["landing"]``, from the batched adapter :class:`brake_env.sb3_vec.BrakeSB3VecEnv` as from a
+(``info["landing"]``, from the batched adapter :class:`train.sb3_vec.BrakeSB3VecEnv` as from a
 ``DummyVecEnv`` of single envs) and, under :class:`monitor.HUMSWrapper`, the monitor's report
 (``info["hums"]``). Every ``log_every`` landings (and at each rollout end if that came first) it
 records the means since the last record under ``landing/...`` and ``hums/...``:
@@ -86,7 +86,7 @@ def test_split_eval_env(settings: dict, seed: int):
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from brake_env.params import SCENARIO_NAMES
-    from brake_env.sb3_vec import BrakeSB3VecEnv
+    from train.sb3_vec import BrakeSB3VecEnv
 
     from .common import make_env
 

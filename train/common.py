@@ -121,10 +121,13 @@ def sb3_actor(model, normalize, recurrent: bool):
 
     def one_thread(fn):
         """``fn`` with PyTorch on one thread for the call. A policy network is far too small to
-        share among threads: with ``OMP_WAIT_POLICY=PASSIVE`` (the kit's default, set by
-        :mod:`brake_env.vector`) each operation would wake a sleeping thread, a 64-row prediction
-        taking 400 us instead of 58 us. The actions are the same on any number of threads
-        (checked for the shipped MLP and LSTM models, 1 to 1024 rows); the toggle costs 0.3 us."""
+        share among threads, and PyTorch shares numba's OpenMP runtime (one libgomp in the
+        process): with ``OMP_WAIT_POLICY=PASSIVE`` (what the kit's programs set for numba's
+        threads, :func:`brake_env.threads.configure_threads`, and what a script mixing the threaded
+        vector env with PyTorch should set) each operation would wake a sleeping thread, a 64-row
+        prediction taking 400 us instead of 58 us. The actions are the same on any number of
+        threads (checked for the shipped MLP and LSTM models, 1 to 1024 rows); the toggle costs
+        0.3 us."""
 
         def call(*args):
             before = th.get_num_threads()

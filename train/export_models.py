@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from brake_env.files import atomic_open
+from brake_env.threads import configure_threads
 
 SEED = 0
 
@@ -37,6 +38,7 @@ def exports(benchmarks: Path, models: Path) -> dict[Path, bytes]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     ap = argparse.ArgumentParser(prog="python -m train.export_models", description=__doc__)
     ap.add_argument("--benchmarks", type=Path, default=Path("benchmarks"))
     ap.add_argument("--models", type=Path, default=Path("models"))

@@ -13,6 +13,8 @@ import argparse
 from importlib import resources
 from pathlib import Path
 
+from brake_env.threads import configure_threads
+
 from .common import write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
@@ -29,6 +31,7 @@ def fit_records(seeds=FIT_SEEDS) -> tuple[list[dict], list[dict]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     from monitor.prognostics import HealthEstimator
 
     ap = argparse.ArgumentParser(prog="python -m train.prognostics_fit", description=__doc__)

@@ -13,6 +13,7 @@ import argparse
 from importlib import resources
 from pathlib import Path
 
+from brake_env.threads import configure_threads
 from monitor.sensor_checks import SensorValidator
 
 from .common import write_or_check_fit
@@ -92,6 +93,7 @@ def nominal_landing(traces, configs) -> dict[str, dict[str, float]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     ap = argparse.ArgumentParser(prog="python -m train.sensor_fit", description=__doc__)
     ap.add_argument("--check", action="store_true", help="exit 1 unless the shipped thresholds are reproduced")
     ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")

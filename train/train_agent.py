@@ -5,7 +5,7 @@ the training distribution of the split (``--split``, default ``v1``: randomized 
 runway friction, the paper's 32 scenarios kept for the test), with persistent brake and tire
 wear (each sub-env flies its brake landing after landing), in one of the
 action modes ``direct`` (servo current; trained on the compiled batched
-adapter :class:`brake_env.sb3_vec.BrakeSB3VecEnv`), ``slip`` (the agent sets the PID's
+adapter :class:`train.sb3_vec.BrakeSB3VecEnv`), ``slip`` (the agent sets the PID's
 slip reference) or ``residual`` (the agent corrects the PID). At the end the
 model is saved (``model.zip`` + ``model.json``) and evaluated with
 ``brake-eval``'s procedure against the reference PID on every scenario; the
@@ -101,7 +101,7 @@ def _make_venv(settings: dict):
     n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
     wrap = {"health_obs": bool(settings.get("health_obs")), "brake_age": settings.get("brake_age")}
     if settings["vec_env"] == "batched":
-        from brake_env.sb3_vec import BrakeSB3VecEnv
+        from train.sb3_vec import BrakeSB3VecEnv
 
         venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), **env_kwargs))
     else:
