@@ -27,13 +27,14 @@ import numpy as np
 from brake_env import kernels as K
 from brake_env.model import SPEED_SCALE
 
-# controller state layout
-C_I = 0
-C_D = 1
-C_LAM_PREV = 2
-C_U = 3
-C_INIT = 4
-N_CSTATE = 5
+CONTROLLER_LAYOUT = K.SlotLayout("PID controller state")
+"""The controller state vector ``c`` (``C_*``) of :func:`pid_update`."""
+C_I = CONTROLLER_LAYOUT.slot("C_I", "integrator term")
+C_D = CONTROLLER_LAYOUT.slot("C_D", "filtered slip derivative, 1/s")
+C_LAM_PREV = CONTROLLER_LAYOUT.slot("C_LAM_PREV", "slip of the previous sample")
+C_U = CONTROLLER_LAYOUT.slot("C_U", "last output in [u_min, u_max]")
+C_INIT = CONTROLLER_LAYOUT.slot("C_INIT", "1 once the first sample set C_LAM_PREV")
+N_CSTATE = CONTROLLER_LAYOUT.size
 
 
 @dataclass(frozen=True)

@@ -38,107 +38,157 @@ from .numba_cache import drop_stale_cache, kernel_sources
 # the kernels inline brake_env.fastexp: drop their cache when it changes
 drop_stale_cache(__file__, kernel_sources("fastexp"))
 
+
+# ---- slot layouts ----------------------------------------------------------------
+class SlotLayout:
+    """The slots of a flat float64 vector, numbered in the order they are declared.
+
+    ``X = layout.slot("X", doc, size)`` gives slot ``X`` the next free index (a block of ``size``
+    entries from it) and returns that index: the module keeps it as a plain ``int`` global, which
+    numba compiles as a constant. Inserting a slot renumbers the ones after it; no index is
+    written by hand. ``layout.slots`` is the one ordered list of ``(name, index, size, doc)``.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.slots: list[tuple[str, int, int, str]] = []
+        self.size = 0
+        """Entries so far (the vector's length once every slot is declared)."""
+
+    def slot(self, name: str, doc: str = "", size: int = 1) -> int:
+        """Declare the next slot (``size`` entries); returns its first index."""
+        if any(n == name for n, *_ in self.slots):
+            raise ValueError(f"{self.name}: slot {name} declared twice")
+        if size < 1:
+            raise ValueError(f"{self.name}: slot {name} needs size >= 1, got {size}")
+        index = self.size
+        self.slots.append((name, index, size, doc))
+        self.size += size
+        return index
+
+    def index(self) -> dict[str, int]:
+        """Slot name -> first index."""
+        return {n: i for n, i, _, _ in self.slots}
+
+
 # ---- parameter vector layout -------------------------------------------------
-P_MASS = 0  # equivalent mass m_eq = s m_a, kg
-P_V0 = 1  # touchdown speed, m/s
-P_TH1 = 2
-P_TH2 = 3
-P_TH3 = 4
-P_G = 5
-P_RBAR = 6  # unloaded radius, m
-P_J = 7  # wheel inertia, kg m^2
-P_KZ = 8
-P_CZ = 9
-P_LIFT = 10  # s 0.5 rho S C_L, N s^2/m^2
-P_DRAG = 11  # s 0.5 rho S C_D
-P_THRUST0 = 12  # s T0, N
-P_VT = 13  # thrust fade speed, m/s
-P_IMAX = 14
-P_IDEAD = 15
-P_ISAT = 16
-P_BETA = 17
-P_WN = 18  # rad/s
-P_ZETA = 19
-P_NDELAY = 20  # transport delay in physics steps
-P_PMAX = 21
-P_KB = 22
-P_REFF = 23
-P_MUB = 24  # mu_b level of this landing
-P_SHAPE_A = 25
-P_SHAPE_B = 26
-P_WEARMULT = 27
-P_DT = 28  # physics step, s
-P_NSUB = 29
-P_VSTOP = 30
-P_VLOCK = 31
-P_LAMLOCK = 32
-P_GAMMAF = 33
-P_LAMREF = 34
-P_TMAX = 35
-P_SIG_V = 36
-P_SIG_W = 37
-P_SIG_P = 38
-P_XRUNWAY = 39
-P_TREF = 40  # reward time scale, s
-P_WWEAR = 41  # reward wear weight
-P_GREF = 42  # reward wear normalization (gamma per nominal landing), Pa m
-P_CLOCK = 43
-P_COVERRUN = 44
-P_GAMMA0 = 45  # gamma of the brake at the start of the landing
-P_VSCALE = 46  # observation speed scale, m/s
-P_WTIRE = 47  # reward tire-wear weight (0: no tire term, v0)
-P_TIRE_EREF = 48  # reward tire-wear normalization: tire slip energy of an average nominal landing, J
-P_EOL_ENDS = 49  # 1: reaching gamma_f ends the landing (v0); 0: the landing completes (v1)
+PARAM_LAYOUT = SlotLayout("parameter vector")
+"""The parameter vector ``p`` (``P_*``), packed by :func:`brake_env.model.pack_params`."""
+_p = PARAM_LAYOUT.slot
+P_MASS = _p("P_MASS", "equivalent mass m_eq = s m_a, kg")
+P_V0 = _p("P_V0", "touchdown speed, m/s")
+P_TH1 = _p("P_TH1", "Burckhardt theta_1 of the runway")
+P_TH2 = _p("P_TH2", "Burckhardt theta_2 of the runway")
+P_TH3 = _p("P_TH3", "Burckhardt theta_3 of the runway")
+P_G = _p("P_G", "gravity, m/s^2")
+P_RBAR = _p("P_RBAR", "unloaded radius, m")
+P_J = _p("P_J", "wheel inertia, kg m^2")
+P_KZ = _p("P_KZ", "tire vertical stiffness, N/m")
+P_CZ = _p("P_CZ", "tire vertical damping, N s/m")
+P_LIFT = _p("P_LIFT", "s 0.5 rho S C_L, N s^2/m^2")
+P_DRAG = _p("P_DRAG", "s 0.5 rho S C_D")
+P_THRUST0 = _p("P_THRUST0", "s T0, N")
+P_VT = _p("P_VT", "thrust fade speed, m/s")
+P_IMAX = _p("P_IMAX", "servo valve maximum current, A")
+P_IDEAD = _p("P_IDEAD", "servo valve dead-band current, A")
+P_ISAT = _p("P_ISAT", "servo valve saturation current, A")
+P_BETA = _p("P_BETA", "servo valve gain curvature")
+P_WN = _p("P_WN", "actuator natural frequency, rad/s")
+P_ZETA = _p("P_ZETA", "actuator damping ratio")
+P_NDELAY = _p("P_NDELAY", "transport delay in physics steps")
+P_PMAX = _p("P_PMAX", "maximum brake pressure, Pa")
+P_KB = _p("P_KB", "brake torque gain")
+P_REFF = _p("P_REFF", "brake effective radius, m")
+P_MUB = _p("P_MUB", "mu_b level of this landing")
+P_SHAPE_A = _p("P_SHAPE_A", "mu_b speed-shape slope of the payload class")
+P_SHAPE_B = _p("P_SHAPE_B", "mu_b speed-shape curvature of the payload class")
+P_WEARMULT = _p("P_WEARMULT", "wear-rate multiplier of this landing")
+P_DT = _p("P_DT", "physics step, s")
+P_NSUB = _p("P_NSUB", "physics steps per control step")
+P_VSTOP = _p("P_VSTOP", "stop speed, m/s")
+P_VLOCK = _p("P_VLOCK", "lock detection minimum speed, m/s")
+P_LAMLOCK = _p("P_LAMLOCK", "lock slip")
+P_GAMMAF = _p("P_GAMMAF", "gamma at end of life, Pa m")
+P_LAMREF = _p("P_LAMREF", "reference slip of the slip statistics")
+P_TMAX = _p("P_TMAX", "time limit, s")
+P_SIG_V = _p("P_SIG_V", "speed sensor noise")
+P_SIG_W = _p("P_SIG_W", "wheel speed sensor noise")
+P_SIG_P = _p("P_SIG_P", "pressure sensor noise")
+P_XRUNWAY = _p("P_XRUNWAY", "runway length, m")
+P_TREF = _p("P_TREF", "reward time scale, s")
+P_WWEAR = _p("P_WWEAR", "reward wear weight")
+P_GREF = _p("P_GREF", "reward wear normalization (gamma per nominal landing), Pa m")
+P_CLOCK = _p("P_CLOCK", "reward lock penalty")
+P_COVERRUN = _p("P_COVERRUN", "reward overrun penalty")
+P_GAMMA0 = _p("P_GAMMA0", "gamma of the brake at the start of the landing")
+P_VSCALE = _p("P_VSCALE", "observation speed scale, m/s")
+P_WTIRE = _p("P_WTIRE", "reward tire-wear weight (0: no tire term, v0)")
+P_TIRE_EREF = _p("P_TIRE_EREF", "reward tire-wear normalization: tire slip energy of an average nominal landing, J")
+P_EOL_ENDS = _p("P_EOL_ENDS", "1: reaching gamma_f ends the landing (v0); 0: the landing completes (v1)")
 # faults (brake_env.faults packs them; all 0 on a healthy system, whose arithmetic they never touch)
-P_SF_FLAG = 50  # 1: a sensor fault acts in this landing
-P_SF_KEY = 51  # key of the counter-based random numbers of spikes and dropouts (an integer < 2^53)
-P_SF_BASE = 52  # per sensor j (0 v_ref, 1 omega, 2 P_b) a block of SF_N values at P_SF_BASE + SF_N j:
-SF_ON, SF_GAIN, SF_BIAS, SF_DRIFT, SF_NOISE, SF_STUCK, SF_SPIKE_P, SF_SPIKE_A, SF_DROP_P = range(9)
-SF_N = 9  # onset time s, gain, bias (SI), drift (SI/s), noise factor, stuck (0/1), spike prob, spike size, dropout prob
-P_AF_FLAG = 79  # 1: an actuator fault acts in this landing
-P_AF_ON = 80  # its onset time within the landing, s
-P_AF_GAIN = 81  # factor on the commanded pressure from the onset (a leak: 1 - loss)
-P_AF_STUCK = 82  # 0: valve free; 1: stuck at the last command before the onset; 2: stuck at P_AF_STUCKP
-P_AF_STUCKP = 83  # pressure command of a valve stuck at a fixed position, Pa
-P_AF_WN = 84  # valve bandwidth from the onset, rad/s (0: unchanged)
-P_RW_N = 85  # runway friction patches in this landing (0: one friction over the whole runway)
-P_RW_BASE = 86  # patch i at P_RW_BASE + 4 i: (x_start m, th1, th2, th3); sorted by x_start
+P_SF_FLAG = _p("P_SF_FLAG", "1: a sensor fault acts in this landing")
+P_SF_KEY = _p("P_SF_KEY", "key of the counter-based random numbers of spikes and dropouts (an integer < 2^53)")
+SENSOR_FAULT_LAYOUT = SlotLayout("sensor fault block")
+"""One sensor's block of fault values (``SF_*``, offsets within the block)."""
+_sf = SENSOR_FAULT_LAYOUT.slot
+SF_ON = _sf("SF_ON", "onset time, s")
+SF_GAIN = _sf("SF_GAIN", "gain")
+SF_BIAS = _sf("SF_BIAS", "bias (SI)")
+SF_DRIFT = _sf("SF_DRIFT", "drift (SI/s)")
+SF_NOISE = _sf("SF_NOISE", "noise factor")
+SF_STUCK = _sf("SF_STUCK", "stuck (0/1)")
+SF_SPIKE_P = _sf("SF_SPIKE_P", "spike probability")
+SF_SPIKE_A = _sf("SF_SPIKE_A", "spike size")
+SF_DROP_P = _sf("SF_DROP_P", "dropout probability")
+SF_N = SENSOR_FAULT_LAYOUT.size
+P_SF_BASE = _p("P_SF_BASE", "per sensor j (0 v_ref, 1 omega, 2 P_b): SF_N values at P_SF_BASE + SF_N j", 3 * SF_N)
+P_AF_FLAG = _p("P_AF_FLAG", "1: an actuator fault acts in this landing")
+P_AF_ON = _p("P_AF_ON", "its onset time within the landing, s")
+P_AF_GAIN = _p("P_AF_GAIN", "factor on the commanded pressure from the onset (a leak: 1 - loss)")
+P_AF_STUCK = _p("P_AF_STUCK", "0: valve free; 1: stuck at the last command before the onset; 2: stuck at P_AF_STUCKP")
+P_AF_STUCKP = _p("P_AF_STUCKP", "pressure command of a valve stuck at a fixed position, Pa")
+P_AF_WN = _p("P_AF_WN", "valve bandwidth from the onset, rad/s (0: unchanged)")
+P_RW_N = _p("P_RW_N", "runway friction patches in this landing (0: one friction over the whole runway)")
 RW_MAX = 3
-N_PARAMS = P_RW_BASE + 4 * RW_MAX
+P_RW_BASE = _p("P_RW_BASE", "patch i at P_RW_BASE + 4 i: (x_start m, th1, th2, th3); sorted by x_start", 4 * RW_MAX)
+N_PARAMS = PARAM_LAYOUT.size
 
 # ---- state vector layout -------------------------------------------------------
-S_X = 0
-S_V = 1
-S_W = 2
-S_Z = 3
-S_ZD = 4
-S_P = 5
-S_PD = 6
-S_T = 7
-S_GAMMA = 8  # true gamma increment of this landing (multiplier included)
-S_ENERGY = 9  # true brake energy of this landing, J
-S_SLIP_SQ = 10  # sum of (lambda - lambda_ref)^2 at control instants with v > lock_min_speed
-S_SLIP_N = 11
-S_PEAK_SLIP = 12
-S_STEPS = 13
-S_DIDX = 14  # ring-buffer index
-S_CURRENT = 15  # current applied in the last control step, A
-S_OVERRUN = 16  # 1 once x passed the runway length
-S_TB = 17  # true brake torque at the end of the last control step, N m
-S_MUB = 18  # true mu_b at the end of the last control step
-S_SLIP = 19  # true slip at the end of the last control step
-S_FZ = 20  # vertical load, N
-S_ARCHARD = 21  # healthy-rate Archard increment of this landing (multiplier 1), Pa m
-S_TIRE_E = 22  # tire slip energy of this landing, integral of F_x (v_a - omega r) dt, J
-S_HIGH_SLIP_T = 23  # time with the true slip above HIGH_SLIP at the control instants, s
-S_WHEEL_STOP_T = 24  # time with the wheel standing still while the aircraft rolls, s
-S_TIRE_PREV = 25  # tire slip energy at the previous control instant, J (the reward's tire increment)
-S_HOLD = 26  # 26-28: last sample each sensor delivered (what a stuck or dropped-out sensor repeats)
-S_HOLD_SET = 29  # bit j set once sensor j delivered a sample in this landing
-S_LAST_CMD = 30  # commanded pressure of the last control step, Pa (what a stuck valve keeps)
-S_DBUF = 31
+STATE_LAYOUT = SlotLayout("state vector")
+"""The state vector ``s`` (``S_*``): physical states, per-landing accumulators, the delay ring buffer."""
+_s = STATE_LAYOUT.slot
+S_X = _s("S_X", "position along the runway, m")
+S_V = _s("S_V", "aircraft speed, m/s")
+S_W = _s("S_W", "wheel speed, rad/s")
+S_Z = _s("S_Z", "tire deflection, m")
+S_ZD = _s("S_ZD", "tire deflection rate, m/s")
+S_P = _s("S_P", "brake pressure, Pa")
+S_PD = _s("S_PD", "brake pressure rate, Pa/s")
+S_T = _s("S_T", "time since touchdown, s")
+S_GAMMA = _s("S_GAMMA", "true gamma increment of this landing (multiplier included)")
+S_ENERGY = _s("S_ENERGY", "true brake energy of this landing, J")
+S_SLIP_SQ = _s("S_SLIP_SQ", "sum of (lambda - lambda_ref)^2 at control instants with v > lock_min_speed")
+S_SLIP_N = _s("S_SLIP_N", "control instants counted in S_SLIP_SQ")
+S_PEAK_SLIP = _s("S_PEAK_SLIP", "peak slip of this landing")
+S_STEPS = _s("S_STEPS", "control steps of this landing")
+S_DIDX = _s("S_DIDX", "ring-buffer index")
+S_CURRENT = _s("S_CURRENT", "current applied in the last control step, A")
+S_OVERRUN = _s("S_OVERRUN", "1 once x passed the runway length")
+S_TB = _s("S_TB", "true brake torque at the end of the last control step, N m")
+S_MUB = _s("S_MUB", "true mu_b at the end of the last control step")
+S_SLIP = _s("S_SLIP", "true slip at the end of the last control step")
+S_FZ = _s("S_FZ", "vertical load, N")
+S_ARCHARD = _s("S_ARCHARD", "healthy-rate Archard increment of this landing (multiplier 1), Pa m")
+S_TIRE_E = _s("S_TIRE_E", "tire slip energy of this landing, integral of F_x (v_a - omega r) dt, J")
+S_HIGH_SLIP_T = _s("S_HIGH_SLIP_T", "time with the true slip above HIGH_SLIP at the control instants, s")
+S_WHEEL_STOP_T = _s("S_WHEEL_STOP_T", "time with the wheel standing still while the aircraft rolls, s")
+S_TIRE_PREV = _s("S_TIRE_PREV", "tire slip energy at the previous control instant, J (the reward's tire increment)")
+S_HOLD = _s("S_HOLD", "last sample each sensor delivered (what a stuck or dropped-out sensor repeats)", 3)
+S_HOLD_SET = _s("S_HOLD_SET", "bit j set once sensor j delivered a sample in this landing")
+S_LAST_CMD = _s("S_LAST_CMD", "commanded pressure of the last control step, Pa (what a stuck valve keeps)")
 N_DELAY_MAX = 128
-N_STATE = S_DBUF + N_DELAY_MAX
+S_DBUF = _s("S_DBUF", "transport-delay ring buffer of commanded pressures, Pa", N_DELAY_MAX)
+N_STATE = STATE_LAYOUT.size
 
 # ---- status codes of a control step -------------------------------------------
 RUNNING = 0
@@ -152,12 +202,14 @@ HIGH_SLIP = 0.3
 """Slip above which a landing's time is counted in ``S_HIGH_SLIP_T`` (past every runway's peak but cobblestone's)."""
 
 # ---- observation layout ----------------------------------------------------------
-OBS_SPEED = 0
-OBS_WHEEL = 1
-OBS_SLIP = 2
-OBS_PRESSURE = 3
-OBS_ACTION = 4
-N_OBS = 5
+OBS_LAYOUT = SlotLayout("observation")
+"""The v0 observation (``OBS_*``, float32), each entry normalized."""
+OBS_SPEED = OBS_LAYOUT.slot("OBS_SPEED", "measured speed / speed scale")
+OBS_WHEEL = OBS_LAYOUT.slot("OBS_WHEEL", "measured wheel speed r / speed scale")
+OBS_SLIP = OBS_LAYOUT.slot("OBS_SLIP", "slip from the measurements")
+OBS_PRESSURE = OBS_LAYOUT.slot("OBS_PRESSURE", "measured pressure / maximum pressure")
+OBS_ACTION = OBS_LAYOUT.slot("OBS_ACTION", "last action")
+N_OBS = OBS_LAYOUT.size
 OBS_LOW = np.array([0.0, 0.0, -1.0, -0.2, -1.0], dtype=np.float32)
 OBS_HIGH = np.array([1.5, 1.5, 1.0, 1.2, 1.0], dtype=np.float32)
 
