@@ -205,6 +205,27 @@ class BrakeCampaign:
         return self.summary()
 
     # ---- outputs --------------------------------------------------------------------
+    # what wrappers and lifetime tools read at each control instant, without the kernel layout
+    @property
+    def time(self) -> float:
+        """Time since touchdown of the current control instant, s."""
+        return float(self.state[K.S_T])
+
+    @property
+    def current(self) -> float:
+        """Servo-valve current applied in the last control step, A (0 at touchdown)."""
+        return float(self.state[K.S_CURRENT])
+
+    @property
+    def brake_torque(self) -> float:
+        """True brake torque at the end of the last control step, N m (simulator truth)."""
+        return float(self.state[K.S_TB])
+
+    @property
+    def gamma_increment(self) -> float:
+        """True wear increment gamma of the current (or last) landing so far, Pa m."""
+        return float(self.state[K.S_GAMMA])
+
     def true_state(self) -> dict[str, float]:
         """Simulator truth at the current control instant (never part of an observation)."""
         s = self.state

@@ -339,6 +339,28 @@ class AircraftBrakeVectorEnv(VectorEnv):
         """Scenario name of every sub-env's current landing."""
         return [e.campaign.scenario.name for e in self.envs]
 
+    # per sub-env, at the current control instant: read-only views of the batch state (no copy),
+    # the vector counterparts of BrakeCampaign.time, .current and .brake_torque
+    def _column(self, slot: int) -> np.ndarray:
+        col = self.S[:, slot]
+        col.flags.writeable = False
+        return col
+
+    @property
+    def times(self) -> np.ndarray:
+        """Time since touchdown of every sub-env, s (num_envs,), a read-only view."""
+        return self._column(K.S_T)
+
+    @property
+    def currents(self) -> np.ndarray:
+        """Servo-valve current each sub-env applied in its last step, A (num_envs,), a read-only view."""
+        return self._column(K.S_CURRENT)
+
+    @property
+    def brake_torques(self) -> np.ndarray:
+        """True brake torque of every sub-env after its last step, N m (num_envs,), a read-only view."""
+        return self._column(K.S_TB)
+
     # ---- reset -----------------------------------------------------------------------
     def _reset_sub(self, i: int, seed: int | None, options: dict | None) -> dict[str, Any]:
         """Reset sub-env i exactly as the single env does; returns its reset info (renamed keys)."""

@@ -29,8 +29,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from brake_env.kernels import S_CURRENT, S_T
-
 from .pipeline import HUMSPipeline, SensorTrace
 
 
@@ -69,7 +67,7 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def _record(self) -> None:
         camp = self.env.unwrapped.campaign
         vm, wm, pm = camp.last_measurement
-        self._rows.append((float(camp.state[S_T]), vm, wm, pm, float(camp.state[S_CURRENT])))
+        self._rows.append((camp.time, vm, wm, pm, camp.current))
 
     def _sync_brake(self) -> None:
         camp = self.env.unwrapped.campaign

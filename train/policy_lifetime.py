@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from brake_env import kernels as K
-
 DEFAULT_POLICY_LANES = 64
 """Lives a batched policy flies at once by default (:func:`run_policy_lives`)."""
 MIN_ROWS = 4
@@ -199,10 +197,10 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
     buf = np.empty((n, n_max, 6))  # per lane: t, v_meas, omega_meas, P_meas, current, true torque
     k = np.zeros(n, dtype=np.int64)
     lanes: list[_LifeRecord | None] = [None] * n
-    S, M = venv.S, venv.measurements
+    T, M, I, TB = venv.times, venv.measurements, venv.currents, venv.brake_torques  # (views)
 
     def touchdown(i: int) -> None:
-        buf[i, 0] = (S[i, K.S_T], *M[i], S[i, K.S_CURRENT], S[i, K.S_TB])
+        buf[i, 0] = (T[i], *M[i], I[i], TB[i])
         k[i] = 1
 
     def new_pipe() -> HUMSPipeline:
@@ -223,9 +221,7 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
         act[idle] = 0.0  # (a lane with no life left: its sub-env no longer steps)
         ended, infos, _, _, _ = venv.step_core(act[:n])
         live = np.flatnonzero(venv.active)
-        buf[live, k[live]] = np.column_stack(
-            (S[live, K.S_T], M[live], S[live, K.S_CURRENT], S[live, K.S_TB])
-        )  # fmt: skip
+        buf[live, k[live]] = np.column_stack((T[live], M[live], I[live], TB[live]))
         k[live] += 1
         for i, info in zip(ended, infos, strict=True):
             life = lanes[i]
@@ -359,13 +355,13 @@ class _PolicyLife(_LifeRecord):
     def _begin(self) -> None:
         """A landing starts: the policy's state cleared, the bench signals from touchdown."""
         self.pol.reset()
-        self.torque, self.p_meas = [self.camp.state[K.S_TB]], [self.camp.last_measurement[2]]
+        self.torque, self.p_meas = [self.camp.brake_torque], [self.camp.last_measurement[2]]
 
     def step(self, action) -> int:
         """One control step: RUNNING, NEW_LANDING (the landing ended; the next one began) or ENDED."""
         camp = self.camp
         self.obs, _, te, tr, info = self.env.step(action)
-        self.torque.append(camp.state[K.S_TB])
+        self.torque.append(camp.brake_torque)
         self.p_meas.append(camp.last_measurement[2])
         if not (te or tr):
             return RUNNING

@@ -55,17 +55,16 @@ def excited_landing(scenario: str, seed: int):
     """One landing of ``scenario`` under :func:`excited_controller`, as a SensorTrace with the current."""
     import numpy as np
 
-    from brake_env import kernels as K
     from brake_env.env import AircraftBrakeEnv
     from monitor.pipeline import SensorTrace
 
     env = AircraftBrakeEnv(scenario=scenario)
     env.reset(seed=seed)
     c = env.campaign
-    rows = [(c.state[K.S_T], *c.last_measurement, c.state[K.S_CURRENT])]
+    rows = [(c.time, *c.last_measurement, c.current)]
     while True:
-        _, _, te, tr, _ = env.step(np.array([excited_controller(c.state[K.S_T])], np.float32))
-        rows.append((c.state[K.S_T], *c.last_measurement, c.state[K.S_CURRENT]))
+        _, _, te, tr, _ = env.step(np.array([excited_controller(c.time)], np.float32))
+        rows.append((c.time, *c.last_measurement, c.current))
         if te or tr:
             break
     x = np.array(rows)
