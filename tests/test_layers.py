@@ -167,3 +167,12 @@ def test_every_program_applies_the_thread_settings_first():
     )
     got = dict(line.split() for line in _run_isolated(code).splitlines())
     assert got == dict.fromkeys(progs, "PASSIVE")
+
+
+def test_a_ray_task_applies_the_thread_settings():
+    # a Ray worker on another node does not inherit the program's environment
+    code = (
+        "import os\nfrom train.backends import _run_chunk\n"
+        "print(_run_chunk(str, [1]), os.environ.get('OMP_WAIT_POLICY'))"
+    )
+    assert _run_isolated(code) == "['1'] PASSIVE"

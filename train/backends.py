@@ -24,6 +24,8 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing import get_context
 from typing import Any
 
+from brake_env.threads import configure_threads
+
 BACKENDS = ("local", "ray")
 
 
@@ -78,6 +80,9 @@ def cluster_cpus() -> int:
 
 
 def _run_chunk(fn: Callable[[Any], Any], items: list) -> list:
+    # a Ray worker on another node does not inherit the driver's environment: the kit's thread
+    # settings, before the worker's first kernel (local workers inherit them from the program)
+    configure_threads()
     return [fn(x) for x in items]
 
 
