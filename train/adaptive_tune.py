@@ -19,6 +19,7 @@ import itertools
 import numpy as np
 
 from brake_env.reproduce import FIT_RTOL, relative_difference, rtol_text
+from brake_env.threads import configure_threads
 
 from .tuning import VALIDATION_SEED_BASE, validation_landings
 
@@ -76,6 +77,7 @@ def search(landings: int = 128, grid: dict | None = None, log=print) -> list[dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     from baselines.adaptive import PeakSeekingParams
 
     ap = argparse.ArgumentParser(prog="python -m train.adaptive_tune", description=__doc__)
