@@ -184,7 +184,7 @@ def test_an_option_valid_for_sub_env_0_but_not_1_resets_none(options):
 def test_sb3_adapter_options_are_per_sub_env_dicts():
     """SB3's options are one dict per sub-env: a list in it (two faults on one wheel) stays that
     sub-env's own, and sub-envs may differ (the adapter refused that before)."""
-    from brake_env.sb3_vec import BrakeSB3VecEnv
+    from train.sb3_vec import BrakeSB3VecEnv
 
     a = BrakeSB3VecEnv(3, seed=0)
     two = ["pressure_loss", "mu_step"]
