@@ -2,8 +2,9 @@
 
 One row per benchmark folder (its ``benchmark.json``): the mean stop and lock rates, distance,
 time and brake and tire life used relative to the PID (IQM over seed x scenario), the mean
-return, the probability of improvement over the PID on return, and the RUL-impact lives. The
-README's results table is this command's output (a test checks it).
+return, the probability of improvement over the PID on return, and the RUL-impact lives.
+docs/results.md's benchmark table is this command's output, the README's headline table its
+``--columns`` selection (tests/test_docs.py checks both).
 """
 
 from __future__ import annotations
@@ -70,10 +71,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--by-wear", action="store_true", help="one row per agent and evaluation brake wear (new, mid-life, worn)"
     )
+    ap.add_argument(
+        "--columns",
+        help="comma-separated columns of the per-agent table, in this order (default: all), of: "
+        + ", ".join(f"{k} ({h})" for k, h, _ in COLUMNS),
+    )
     return cli.run(ap, _main, argv)
 
 
+def _columns(spec: str | None) -> list[tuple[str, str, str]]:
+    """The table's columns named by ``--columns`` (all of them when it is not given)."""
+    if spec is None:
+        return COLUMNS
+    by_key = {c[0]: c for c in COLUMNS}
+    keys = [k.strip() for k in spec.split(",")]
+    bad = [k for k in keys if k not in by_key]
+    if bad:
+        raise cli.UsageError(f"--columns: unknown column {bad[0]!r}; choose from {', '.join(by_key)}")
+    if len(set(keys)) != len(keys):
+        raise cli.UsageError(f"--columns: a column is named twice in {spec!r}")
+    return [by_key[k] for k in keys]
+
+
 def _main(args) -> int:
+    if args.by_wear and args.columns is not None:
+        raise cli.UsageError("--columns: the --by-wear table has fixed columns; give one or the other")
+    columns = _columns(args.columns)
     docs = []
     for f in args.folders:
         try:
@@ -84,7 +107,7 @@ def _main(args) -> int:
             rows = [row(d) for d in docs] if not args.by_wear else None
         except (ValueError, KeyError) as exc:
             raise cli.UsageError(f"{f}: {exc}") from None
-    print(wear_table(*docs) if args.by_wear else markdown_table(rows, COLUMNS))
+    print(wear_table(*docs) if args.by_wear else markdown_table(rows, columns))
     return 0
 
 
