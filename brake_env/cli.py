@@ -4,18 +4,21 @@ one way to end.
 * A user error (a bad value, an output that cannot be written, a model that is not one) ends the
   tool with **one line on stderr and exit code 2**, before any long work starts.
 * Ctrl-C ends it with one line saying what was kept and **exit code 130**, no traceback; tools
-  that run long write their results as they go and can resume (``--resume``).
+  that run long write their results as they go and can resume (``--resume``), and say how
+  (:class:`Interrupted`); any other tool names the files it had written
+  (:func:`brake_env.files.written`), or says that it wrote nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .files import atomic_write_text, check_writable, check_writable_dir, write_json
+from .files import atomic_write_text, check_writable, check_writable_dir, forget_written, write_json, written
 
 
 class UsageError(ValueError):
@@ -164,9 +167,47 @@ def publish(table: str, data: Any, json_path: Path | None, markdown_path: Path |
         atomic_write_text(markdown_path, table + "\n")
 
 
+def given_options(ap: argparse.ArgumentParser, argv: Sequence[str] | None) -> set[str]:
+    """The ``dest`` of every option the command line ``argv`` (default ``sys.argv[1:]``) actually
+    gives, whatever its value (an option left at its default is not given)."""
+    saved = [(a, a.default) for a in ap._actions]
+    try:
+        for a, _ in saved:
+            a.default = argparse.SUPPRESS
+        ns = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
+    finally:
+        for a, d in saved:
+            a.default = d
+    return set(vars(ns))
+
+
+def command(args: argparse.Namespace, add: Sequence[str] = (), drop: Sequence[str] = ()) -> str:
+    """The command line that ran (from :func:`run`), without the flags ``drop`` (options without a
+    value) and with ``add`` appended (if not there yet): the command to print as a resume hint."""
+    argv = [a for a in getattr(args, "_argv", []) if a not in drop]
+    argv += [a for a in add if a not in argv]
+    return shlex.join([getattr(args, "_prog", "")] + argv).strip()
+
+
+def _kept() -> str:
+    files = written()
+    if not files:
+        return "interrupted (nothing was written)"
+    shown = ", ".join(files[:6]) + (f" and {len(files) - 6} more" if len(files) > 6 else "")
+    return f"interrupted; written before the interrupt: {shown} (nothing else)"
+
+
 def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], argv: list[str] | None) -> int:
-    """Parse ``argv`` and run ``body``; user errors exit 2 with one line, Ctrl-C exits 130."""
+    """Parse ``argv`` and run ``body``; user errors exit 2 with one line, Ctrl-C exits 130 with one
+    line: an :class:`Interrupted`'s (what the tool kept and how to resume), else the files written
+    so far (:func:`brake_env.files.written`). ``body`` sees the command line as ``args._argv``
+    and ``args._prog`` (:func:`command`), and the options it gives as ``args._given``
+    (:func:`given_options`)."""
     args = ap.parse_args(argv)
+    args._argv = list(sys.argv[1:] if argv is None else argv)
+    args._prog = ap.prog
+    args._given = given_options(ap, args._argv)
+    forget_written()
     try:
         return body(args)
     except UsageError as exc:
@@ -175,6 +216,6 @@ def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], 
         print(f"{ap.prog}: interrupted: {exc}", file=sys.stderr)
         return 130
     except KeyboardInterrupt:
-        print(f"{ap.prog}: interrupted (nothing was written)", file=sys.stderr)
+        print(f"{ap.prog}: {_kept()}", file=sys.stderr)
         return 130
     return 0  # unreachable: ap.error exits

@@ -11,7 +11,13 @@ writer, Ctrl-C) leaves the previous file intact and removes the temporary file.
 Long runs that produce records one at a time append them to a
 :class:`JsonLinesLog` (one JSON object per line, each line flushed and fsync-ed
 as it is written), which a later run reads back to resume; a torn last line
-(the process killed inside a write) is dropped on reading.
+(the process killed inside a write) is dropped on reading. Every line is checked as it is
+read (a second header, a non-finite number, and, where the reader gives one, a record that does
+not fit its :class:`Field` schema or repeats an earlier record's key are errors naming
+``LOG:LINE``), and a run that writes a log holds its :func:`log_lock` (``LOG.lock``), so that a
+second writer gets a one-line error instead of mixing two runs in one file.
+
+What the tools wrote is noted (:func:`written`), so that Ctrl-C can say what was kept.
 """
 
 from __future__ import annotations
@@ -21,7 +27,8 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -72,6 +79,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
         except OSError:
             pass
         os.replace(tmp, target)
+        _note_written(target)
     except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -79,6 +87,24 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
             raise OSError(exc.errno, f"could not write {target} (previous file left intact): {exc}") from exc
         raise
     _fsync_dir(folder)
+
+
+_WRITTEN: dict[str, None] = {}
+
+
+def _note_written(path: str | os.PathLike) -> None:
+    _WRITTEN[str(path)] = None
+
+
+def written() -> list[str]:
+    """The files written (atomically, or appended to a :class:`JsonLinesLog`) by this process since
+    the last :func:`forget_written`, in the order first written: what a CLI says it kept on Ctrl-C."""
+    return list(_WRITTEN)
+
+
+def forget_written() -> None:
+    """Start a new :func:`written` list (a CLI does it when it starts)."""
+    _WRITTEN.clear()
 
 
 def _umask() -> int:
@@ -181,6 +207,140 @@ def check_writable_dir(path: str | os.PathLike, what: str = "output folder") -> 
     return p
 
 
+@dataclass(frozen=True)
+class Field:
+    """One field of a log record's schema (:func:`check_record`).
+
+    ``kind``: ``"int"`` (not a bool), ``"number"`` (int or float, finite), ``"str"``, ``"bool"``,
+    ``"list"``, ``"dict"`` or ``"any"``; ``required``: the record must have it; ``nullable``: it may
+    be ``null``; ``low``/``high``: inclusive bounds of a number; ``choices``: the values allowed;
+    ``items``: for a list, the schema of each of its items (dicts).
+    """
+
+    kind: str
+    required: bool = True
+    nullable: bool = False
+    low: float | None = None
+    high: float | None = None
+    choices: tuple | None = None
+    items: Mapping[str, Field] | None = None
+
+
+_KINDS = {"int": "an integer", "number": "a number", "str": "a string", "bool": "true or false",
+          "list": "a list", "dict": "an object", "any": "a value"}  # fmt: skip
+
+
+def _field_problem(name: str, v: Any, f: Field) -> str | None:
+    if v is None:
+        return None if f.nullable else f"{name!r} must be {_KINDS[f.kind]}{_bounds(f)}, got null"
+    ok = {
+        "int": isinstance(v, int) and not isinstance(v, bool),
+        "number": isinstance(v, (int, float)) and not isinstance(v, bool),
+        "str": isinstance(v, str),
+        "bool": isinstance(v, bool),
+        "list": isinstance(v, list),
+        "dict": isinstance(v, dict),
+        "any": True,
+    }[f.kind]
+    if not ok or (f.low is not None and v < f.low) or (f.high is not None and v > f.high):
+        return f"{name!r} must be {_KINDS[f.kind]}{_bounds(f)}, got {json.dumps(v)[:60]}"
+    if f.choices is not None and v not in f.choices:
+        return f"{name!r} must be one of {list(f.choices)}, got {json.dumps(v)[:60]}"
+    if f.items is not None:
+        for j, item in enumerate(v):
+            if not isinstance(item, dict):
+                return f"{name}[{j}] must be an object, got {json.dumps(item)[:60]}"
+            why = check_record(item, f.items)
+            if why is not None:
+                return f"{name}[{j}]: {why}"
+    return None
+
+
+def _bounds(f: Field) -> str:
+    if f.low is not None and f.high is not None:
+        return f" in [{f.low:g}, {f.high:g}]"
+    if f.low is not None:
+        return f" >= {f.low:g}"
+    return f" <= {f.high:g}" if f.high is not None else ""
+
+
+def _non_finite(x: Any, where: str = "") -> str | None:
+    """The path of the first NaN or infinity in ``x`` (JSON's ``NaN``/``Infinity``), else None."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return where or "the record"
+    if isinstance(x, dict):
+        for k, v in x.items():
+            bad = _non_finite(v, f"{where}.{k}" if where else str(k))
+            if bad is not None:
+                return bad
+    elif isinstance(x, list):
+        for j, v in enumerate(x):
+            bad = _non_finite(v, f"{where}[{j}]")
+            if bad is not None:
+                return bad
+    return None
+
+
+def check_record(record: Mapping[str, Any], schema: Mapping[str, Field]) -> str | None:
+    """Why ``record`` does not fit ``schema`` (a missing field, a wrong type, a value out of its
+    range), or None if it fits. Fields the schema does not name are allowed."""
+    for name, f in schema.items():
+        if name not in record:
+            if f.required:
+                return f"missing {name!r}"
+            continue
+        why = _field_problem(name, record[name], f)
+        if why is not None:
+            return why
+    return None
+
+
+class LogBusyError(ValueError):
+    """Another process holds the log's :func:`log_lock`."""
+
+
+@contextlib.contextmanager
+def log_lock(path: str | os.PathLike) -> Iterator[Path]:
+    """Hold the write lock of the log (or run folder) ``path`` for the block: an advisory lock
+    (``fcntl.flock``, non-blocking) on ``path.lock``, which holds the writer's pid. A second
+    writer raises :class:`LogBusyError` (``PATH is being written by another process (pid N)``)
+    at once. The lock file is removed on release; the OS releases the lock of a killed process.
+    (Where ``fcntl`` does not exist, nothing is locked.)"""
+    target = Path(path)
+    lock = target.with_name(target.name + ".lock")
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield lock
+        return
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                pid = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
+            finally:
+                os.close(fd)
+            raise LogBusyError(f"{target} is being written by another process (pid {pid})") from None
+        try:  # the file may have been removed by the holder releasing it: lock the one at the path
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield lock
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock)
+        os.close(fd)  # (releases the lock)
+
+
 class JsonLinesLog:
     """An append-only JSON Lines file: one record per line, durable as soon as it is written.
 
@@ -191,10 +351,22 @@ class JsonLinesLog:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
 
-    def read(self) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    def lock(self):
+        """:func:`log_lock` of this log (hold it while the run writes the log)."""
+        return log_lock(self.path)
+
+    def read(
+        self,
+        schema: Mapping[str, Field] | None = None,
+        key: Callable[[dict[str, Any]], Any] | None = None,
+        check: Callable[[dict[str, Any], dict[str, Any] | None], str | None] | None = None,
+    ) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
         """(header, records) of an existing log; a torn last line is dropped (and cut off the file).
 
-        Raises ``ValueError`` if a line other than the last is not JSON (the file is not such a log).
+        Raises ``ValueError`` naming ``LOG:LINE`` if a line other than the last is not JSON (the file
+        is not such a log), is not an object, holds a second header or a NaN/infinity, or, where
+        given, does not fit ``schema`` (:func:`check_record`), fails ``check(record, header)`` (which
+        returns the reason) or has the ``key`` of an earlier record.
         """
         if not self.path.exists():
             return None, []
@@ -202,24 +374,43 @@ class JsonLinesLog:
         lines = raw.split(b"\n")
         good_end = 0
         header, records = None, []
+        seen: dict[Any, int] = {}
         for k, line in enumerate(lines):
             if not line.strip():
                 good_end += len(line) + 1
                 continue
             last = k == len(lines) - 1  # no newline after it: maybe torn
+            where = f"{self.path}:{k + 1}"
             try:
                 obj = json.loads(line)
             except (json.JSONDecodeError, UnicodeDecodeError):
                 if last:
                     break
-                raise ValueError(f"{self.path} line {k + 1} is not JSON: not a JSON Lines log of this kit") from None
+                raise ValueError(f"{where}: not JSON: not a JSON Lines log of this kit") from None
             if last:
                 break  # complete JSON but no newline: the write may not have finished; redo it
             if not isinstance(obj, dict):
-                raise ValueError(f"{self.path} line {k + 1} is not a JSON object")
-            if k == 0 and "header" in obj:
+                raise ValueError(f"{where}: not a JSON object")
+            bad = _non_finite(obj)
+            if bad is not None:
+                raise ValueError(f"{where}: {bad} is not a finite number (NaN or infinity)")
+            if "header" in obj:
+                if header is not None or records:
+                    raise ValueError(f"{where}: a second header (two runs in one log)")
+                if not isinstance(obj["header"], dict):
+                    raise ValueError(f"{where}: the header must be a JSON object")
                 header = obj["header"]
             else:
+                why = check_record(obj, schema) if schema is not None else None
+                if why is None and check is not None:
+                    why = check(obj, header)
+                if why is not None:
+                    raise ValueError(f"{where}: {why}")
+                if key is not None:
+                    kv = key(obj)
+                    if kv in seen:
+                        raise ValueError(f"{where}: {kv} again (first on line {seen[kv]})")
+                    seen[kv] = k + 1
                 records.append(obj)
             good_end += len(line) + 1
         if good_end < len(raw):
@@ -233,6 +424,11 @@ class JsonLinesLog:
         """Start a new log with ``header`` (atomically replacing any file there)."""
         atomic_write_text(self.path, json.dumps({"header": jsonable(header)}) + "\n")
 
+    def rewrite(self, header: dict[str, Any], records: list[dict[str, Any]]) -> None:
+        """Replace the log with ``header`` and ``records`` (atomically: the old file or the new one)."""
+        lines = [json.dumps({"header": jsonable(header)}), *(json.dumps(jsonable(r)) for r in records)]
+        atomic_write_text(self.path, "\n".join(lines) + "\n")
+
     def append(self, record: dict[str, Any]) -> None:
         """Append one record (one ``write`` of a whole line, then flush and fsync)."""
         line = (json.dumps(jsonable(record)) + "\n").encode()
@@ -240,3 +436,4 @@ class JsonLinesLog:
             f.write(line)
             f.flush()
             os.fsync(f.fileno())
+        _note_written(self.path)

@@ -27,6 +27,12 @@ brake + tire life used per landing, per seed, with the PID), ``families.png`` an
 ``profile.png`` (performance profile of the per-landing return). ``--quick`` is the smoke
 version CI runs: 2 seeds, 2048 training steps, 1 episode, a new brake, 3-landing lives.
 
+DIR holds one run: a rerun of the same agent and evaluation settings resumes (more ``--seeds``
+add seeds); DIR holding another agent's or another configuration's run (its logs, results or
+models) is refused unless ``--overwrite``, which replaces it. The outputs are written after the
+work, all of one run (``benchmark.json`` last), and one benchmark at a time writes into DIR
+(``records.jsonl.lock``).
+
 Why rliable and not ``scipy.stats.bootstrap``: the IQM, the stratified (per-task) bootstrap,
 the probability of improvement and performance profiles are rliable's reference
 implementations (Agarwal et al., NeurIPS 2021), which RL papers cite; scipy's bootstrap has
@@ -37,6 +43,8 @@ pandas 3, hence the ``pandas<3`` pin of the ``[benchmark]`` extra.
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -46,12 +54,12 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import JsonLinesLog, read_json_file, write_json
+from brake_env.files import Field, JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
 from .common import markdown_table, read_model_meta, write_csv
-from .train_agent import train_config
+from .train_agent import CHECKPOINT_DIR, train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
 EVAL_SEED_BASE = 100_000
@@ -74,6 +82,159 @@ RELATIVE = ("stopping_distance_m", "stopping_time_s", "brake_life_used_pct", "ti
 def eval_seeds(seed: int, episodes: int) -> list[int]:
     """The evaluation seeds of training (or classical) seed ``seed``."""
     return [EVAL_SEED_BASE + 100 * seed + e for e in range(episodes)]
+
+
+_N0 = Field("number", nullable=True, low=0)
+LANDING_SCHEMA = {
+    "scenario": Field("str", choices=tuple(SCENARIO_NAMES)),
+    "family": Field("str", choices=tuple(FRICTION_ORDER)),
+    "wear_fraction": Field("number", low=0, high=1),
+    "seed": Field("int", low=0),
+    "stopped": Field("bool"),
+    "locked": Field("bool"),
+    **{k: _N0 for k in ("stopping_distance_m", "stopping_time_s", "time_above_high_slip_s", "life_used_pct",
+                        "tire_life_used_pct")},
+    "return": Field("number"),
+}  # fmt: skip
+"""The schema of one evaluated landing (:func:`train.evaluate.evaluate`'s record, with its seed)."""
+SEED_SCHEMA = {"seed": Field("int", low=0), "records": Field("list", items=LANDING_SCHEMA)}
+"""The schema of a line of ``records.jsonl`` / ``pid_records.jsonl``: one seed's landings."""
+LIFE_SCHEMA = {
+    "seed": Field("int", low=0),
+    "landings": Field("int", low=1),
+    "life_landings": Field("int", nullable=True, low=1),
+    **{k: Field("int", low=0) for k in ("tire_replacements", "lock_events", "hums_alarms", "false_alarms")},
+    "rul_err_max": _N0,
+}
+"""The schema of a line of ``lifetimes.jsonl``."""
+OUTPUTS = ("seeds.csv", "families.csv", "lifetimes.csv", "summary.md", "pareto.png", "families.png", "profile.png",
+           "benchmark.json")  # fmt: skip
+"""What a run writes into DIR after its work (``benchmark.json`` last: there, the set is complete)."""
+LOGS = ("records.jsonl", "pid_records.jsonl", "lifetimes.jsonl")
+
+
+def _check_seed_line(x: dict[str, Any], header: dict[str, Any] | None) -> str | None:
+    pols = (header or {}).get("policies") or {}
+    if str(x["seed"]) not in pols:
+        return f"seed {x['seed']} is not one of the log's seeds {sorted(pols, key=int)}"
+    wear = (header or {}).get("wear")
+    for j, r in enumerate(x["records"]):
+        if r["seed"] != x["seed"]:
+            return f"records[{j}] is of seed {r['seed']}, the line of seed {x['seed']}"
+        if wear is not None and r["wear_fraction"] not in wear:
+            return f"records[{j}]: wear_fraction {r['wear_fraction']} is not one of the log's {wear}"
+    return None
+
+
+def _read_log(jl: JsonLinesLog, schema: dict) -> tuple[dict | None, list[dict]]:
+    check = _check_seed_line if schema is SEED_SCHEMA else None
+    return jl.read(schema, key=lambda x: x["seed"], check=check)
+
+
+def _same_run(old: dict | None, new: dict) -> bool:
+    """Whether a log's header ``old`` is of the run ``new`` describes: the same settings, and the
+    same policy for every seed both name (a run with more or fewer seeds is the same run)."""
+    if not isinstance(old, dict) or not isinstance(old.get("policies"), dict):
+        return False
+    new = json.loads(json.dumps(new))
+    rest = lambda h: {k: v for k, v in h.items() if k != "policies"}  # noqa: E731
+    common = set(old["policies"]) & set(new["policies"])
+    return rest(old) == rest(new) and all(old["policies"][k] == new["policies"][k] for k in common)
+
+
+def _describe(h: dict) -> str:
+    return ", ".join(f"{k} {v}" for k, v in h.items() if k != "policies") or "no settings"
+
+
+def _differences(old: dict | None, new: dict) -> str:
+    """How the run a log's header ``old`` names differs from the run ``new`` (``X was, this run Y``)."""
+    if not isinstance(old, dict):
+        return "no header"
+    new = json.loads(json.dumps(new))
+    diff = [f"{k} {old.get(k)} (this run: {v})" for k, v in new.items() if k != "policies" and old.get(k) != v]
+    pols = old.get("policies") if isinstance(old.get("policies"), dict) else {}
+    if not diff:  # (the same settings, another policy: a seed's model elsewhere)
+        diff = [f"seed {k}'s policy {pols[k]} (this run: {v})" for k, v in new["policies"].items()
+                if k in pols and pols[k] != v][:1]  # fmt: skip
+    return ", ".join(diff) or "other settings"
+
+
+def _planned(agent: str, seeds: int, out: Path) -> dict[int, str]:
+    """The policy spec of every seed (before any training: :func:`policies` gives the same)."""
+    if agent in CLASSICAL:
+        return {s: agent for s in range(seeds)}
+    return {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
+
+
+def _eval_key(agent: str, specs: dict, episodes: int, wear, scenarios: str) -> dict[str, Any]:
+    return {"agent": agent, "episodes": episodes, "wear": list(wear), "scenarios": scenarios, "policies": specs}
+
+
+def _life_key(specs: dict, max_landings: int | None) -> dict[str, Any]:
+    return {"policies": specs, "max_landings": max_landings}
+
+
+def check_out(
+    out: Path,
+    agent: str,
+    seeds: int,
+    episodes: int,
+    wear,
+    scenarios: str,
+    timesteps: int | None,
+    lifetime_landings: int | None,
+    lifetime: bool,
+    overwrite: bool = False,
+) -> None:
+    """Before any work: ``ValueError`` if DIR holds another run (another agent, other evaluation or
+    lifetime settings, models of another configuration), unless ``overwrite``, which removes that
+    run's logs, results and models (see the module docstring). Every log line is checked."""
+    specs = _planned(agent, seeds, out)
+    keys = {"records.jsonl": _eval_key(agent, specs, episodes, wear, scenarios)}
+    if agent != "pid":
+        keys["pid_records.jsonl"] = _eval_key("pid", dict.fromkeys(specs, "pid"), episodes, wear, scenarios)
+    if lifetime:
+        keys["lifetimes.jsonl"] = _life_key(specs, lifetime_landings)
+    other = []
+    for name, key in keys.items():
+        jl = JsonLinesLog(out / name)
+        header, rows = _read_log(jl, LIFE_SCHEMA if name == "lifetimes.jsonl" else SEED_SCHEMA)
+        if (header is not None or rows) and not _same_run(header, key):
+            other.append(f"{name} of another run: {_differences(header, key)}")
+    if (out / "benchmark.json").is_file():
+        doc = read_json_file(out / "benchmark.json", "benchmark results")
+        was = {k: doc.get(k) for k in ("agent", "episodes", "wear")} if isinstance(doc, dict) else {}
+        now = {"agent": agent, "episodes": episodes, "wear": list(wear)}
+        if was != now:
+            other.append(f"benchmark.json of another run: {_differences(was, {**now, 'policies': {}})}")
+    cfg = None
+    if agent not in CLASSICAL:
+        from .agent_config import load_config
+
+        cfg = load_config(agent)
+    seed_dirs = sorted(d for d in out.glob("seed*") if d.is_dir() and re.fullmatch(r"seed\d+", d.name))
+    foreign = []
+    for d in seed_dirs:
+        try:
+            if cfg is None:
+                raise ValueError(f"{d} holds a model, and {agent} has nothing to train")
+            _complete(d, cfg, timesteps)
+        except ValueError:
+            if (d / "model.zip").exists() or (d / CHECKPOINT_DIR).exists():
+                foreign.append(d)
+    if foreign:
+        other.append(f"models of another configuration in {', '.join(d.name for d in foreign)}")
+    if not other:
+        return
+    if not overwrite:
+        raise ValueError(
+            f"{out} holds another configuration's benchmark run ({'; '.join(other)}): pass --overwrite to "
+            "replace it, or give another --out"
+        )
+    for name in (*OUTPUTS, *LOGS):  # benchmark.json first (OUTPUTS ends with it)
+        (out / name).unlink(missing_ok=True)
+    for d in foreign:
+        shutil.rmtree(d)
 
 
 def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
@@ -100,7 +261,8 @@ def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
     if have != want:
         diff = {k: (have[k], want[k]) for k in want if have[k] != want[k]}
         raise ValueError(
-            f"{model_dir} holds a model of another configuration (trained, wanted: {diff}); use another --out"
+            f"{model_dir} holds a model of another configuration (trained, wanted: {diff}); pass --overwrite to "
+            "replace it, or give another --out"
         )
     return True
 
@@ -303,14 +465,10 @@ def lifetime_rows(
     """A whole nominal brake life with the HUMS for every seed's policy (appended to
     ``out/lifetimes.jsonl`` as each finishes; a rerun of the same experiment resumes)."""
     jl = JsonLinesLog(out / "lifetimes.jsonl") if out is not None else None
-    key = json.loads(json.dumps({"policies": specs, "max_landings": max_landings}))
+    key = _life_key(specs, max_landings)
     done: dict[int, dict] = {}
     if jl is not None:
-        header, old = jl.read()
-        if header != key:
-            jl.start(key)
-            old = []
-        done = {int(r["seed"]): r for r in old}
+        done = _open_log(jl, key, LIFE_SCHEMA)
     todo = [(s, spec, max_landings) for s, spec in specs.items() if s not in done]
     msg = "brake-benchmark: brake life of seed {} with the HUMS (" + f"{max_landings or 'all'} landings)"
     for row in _map(_life_row, _announce(todo, 0, msg, log), backend, workers, address):
@@ -337,16 +495,50 @@ def run_benchmark(
     backend: str = "local",
     address: str | None = None,
     storage: str | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """The protocol of the module docstring; writes DIR's files and returns the JSON document.
 
     ``backend="ray"``: training seeds as Ray Tune trials, evaluations and brake lives as Ray tasks on
-    the cluster at ``address`` (a local Ray instance when None); the same numbers as ``local``."""
+    the cluster at ``address`` (a local Ray instance when None); the same numbers as ``local``.
+    DIR holding another run raises ``ValueError`` before any work, unless ``overwrite``
+    (:func:`check_out`); another benchmark writing into DIR raises ``ValueError`` at once. Ctrl-C
+    raises :class:`brake_env.cli.Interrupted` saying what DIR keeps."""
     from .backends import check_backend
 
     check_backend(backend)
-    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
+    with JsonLinesLog(out / "records.jsonl").lock():  # (the run folder: one benchmark at a time)
+        check_out(out, agent, seeds, episodes, wear, scenarios, timesteps, lifetime_landings, lifetime, overwrite)
+        try:
+            return _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime,
+                                  scenarios, log, reps, pi_reps, backend, address, storage)  # fmt: skip
+        except KeyboardInterrupt:
+            from brake_env.cli import Interrupted
+
+            raise Interrupted(_kept(out, agent, seeds)) from None
+
+
+def _kept(out: Path, agent: str, seeds: int) -> str:
+    """What an interrupted benchmark keeps in DIR (what a rerun takes up)."""
+    parts = []
+    if agent not in CLASSICAL:
+        meta = [read_model_meta(out / f"seed{s}" / "model.zip") if (out / f"seed{s}" / "model.zip").exists() else None
+                for s in range(seeds)]  # fmt: skip
+        parts.append(f"{sum((m or {}).get('status') == 'complete' for m in meta)}/{seeds} models trained")
+    for name, what in (("records.jsonl", "seeds evaluated"), ("lifetimes.jsonl", "brake lives flown")):
+        try:
+            n = len(JsonLinesLog(out / name).read()[1])
+        except ValueError:
+            n = 0
+        parts.append(f"{n} {what} ({name})")
+    res = "the results are an earlier run's" if (out / "benchmark.json").is_file() else "no results written"
+    return f"kept in {out}: {', '.join(parts)}; {res}"
+
+
+def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime, scenarios,
+                   log, reps, pi_reps, backend, address, storage) -> dict[str, Any]:  # fmt: skip
+    t0 = time.perf_counter()
     where = {"backend": backend, "workers": workers, "address": address}
     specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage)
     records = _evaluated(agent, specs, episodes, wear, scenarios, out, log, **where)
@@ -419,16 +611,21 @@ def run_benchmark(
         "wall_s": wall,
         "wall_s_total": wall_total,
     }
-    write_json(out / "benchmark.json", doc)
+    from brake_env.files import atomic_open, atomic_write_text
+
+    figures = _figures(doc, records, pid_records)  # (the slow part, before any output is replaced)
+    for name in OUTPUTS:  # benchmark.json first: the set of an earlier run is not left half-replaced
+        (out / name).unlink(missing_ok=True)
     write_csv(out / "seeds.csv", per_seed)
     write_csv(out / "families.csv", families)
     if life:
         write_csv(out / "lifetimes.csv", life)
     md = summary_markdown(doc)
-    from brake_env.files import atomic_write_text
-
     atomic_write_text(out / "summary.md", md + "\n")
-    plot_benchmark(doc, records, pid_records, out)
+    for name, png in figures.items():
+        with atomic_open(out / name, "wb") as f:
+            f.write(png)
+    write_json(out / "benchmark.json", doc)
     return doc
 
 
@@ -452,12 +649,9 @@ def _evaluated(
 ) -> list[dict]:
     """Evaluate every seed not yet in ``out/name`` (appended as each seed finishes) and return all."""
     jl = JsonLinesLog(out / name)
-    key = {"agent": agent, "episodes": episodes, "wear": list(wear), "scenarios": scenarios, "policies": specs}
-    header, rows = jl.read()
-    if header != json.loads(json.dumps(key)):  # another experiment (or none yet): start over
-        jl.start(key)
-        rows = []
-    done = {int(r["seed"]) for r in rows}
+    kept = _open_log(jl, _eval_key(agent, specs, episodes, wear, scenarios), SEED_SCHEMA)
+    rows = list(kept.values())
+    done = set(kept)
     todo = [(spec, s, episodes, tuple(wear), scenarios) for s, spec in specs.items() if s not in done]
     msg = f"brake-benchmark: evaluating {agent} seed {{}} ({episodes} episode(s) x {len(wear)} wear(s))"
     for rec in _map(_eval_task, _announce(todo, 1, msg, log), backend, workers, address):
@@ -465,6 +659,23 @@ def _evaluated(
         rows.append(rec)
     by_seed = {int(r["seed"]): r["records"] for r in rows}
     return [rec for s in sorted(specs) for rec in by_seed[s]]
+
+
+def _open_log(jl: JsonLinesLog, key: dict, schema: dict) -> dict[int, dict]:
+    """The lines (by seed) of the log ``jl`` of this run (``key``: its header), started if there is
+    none; a log of another run raises ``ValueError`` (:func:`check_out` removed it if told to). A
+    run with new seeds rewrites the log's header to name them too (atomically, every line kept)."""
+    header, rows = _read_log(jl, schema)
+    if header is None and not rows:
+        jl.start(key)
+        return {}
+    if not _same_run(header, key):
+        raise ValueError(f"{jl.path} is the log of another configuration ({_differences(header, key)}): pass "
+                         "--overwrite to replace it, or give another --out")  # fmt: skip
+    new = json.loads(json.dumps(key))
+    if set(new["policies"]) - set(header["policies"]):
+        jl.rewrite({**new, "policies": {**header["policies"], **new["policies"]}}, rows)
+    return {int(r["seed"]): r for r in rows}
 
 
 def summary_markdown(doc: dict) -> str:
@@ -563,17 +774,29 @@ def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
 
 def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:
     """pareto.png, families.png, profile.png (see the module docstring), each written atomically."""
+    from brake_env.files import atomic_open
+
+    for name, png in _figures(doc, records, pid_records).items():
+        with atomic_open(out / name, "wb") as f:
+            f.write(png)
+
+
+def _figures(doc: dict, records: list[dict], pid_records: list[dict]) -> dict[str, bytes]:
+    """The PNG files of :func:`plot_benchmark` (by name)."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from brake_env.files import atomic_open
+    pngs: dict[str, bytes] = {}
 
     def save(fig, name):
-        with atomic_open(out / name, "wb") as f:
-            fig.savefig(f, format="png", dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
         plt.close(fig)
+        pngs[name] = buf.getvalue()
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for label, rs, marker in ((doc["agent"], records, "o"), ("reference PID", pid_records, "s")):
@@ -606,6 +829,7 @@ def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out:
     ax.set_ylabel("fraction of landings with return > tau")
     ax.legend()
     save(fig, "profile.png")
+    return pngs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -620,6 +844,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
     ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
     ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    ap.add_argument("--overwrite", action="store_true", help="replace another agent's or configuration's run in --out")
     cli.add_backend(ap)
     ap.add_argument(
         "--storage", default=None, help="with --backend ray: Tune storage every node reaches (NFS path, s3://...)"
@@ -651,6 +876,7 @@ def _main(args) -> int:
         "backend": args.backend,
         "address": args.address,
         "storage": args.storage,
+        "overwrite": args.overwrite,
     }
     seeds = args.seeds
     if args.quick:
@@ -662,8 +888,10 @@ def _main(args) -> int:
 
     try:
         doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
-    except ValueError as exc:  # e.g. --out holds models of another configuration
+    except ValueError as exc:  # e.g. --out holds another run, or another benchmark is writing into it
         raise cli.UsageError(str(exc)) from None
+    except cli.Interrupted as exc:
+        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
     print(summary_markdown(doc))
     print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s; {doc['wall_s_total']:.0f} s over every run into it)")
     return 0

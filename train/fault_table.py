@@ -26,8 +26,14 @@ It also replays the anomaly detector on the recorded (c_e, mu_b) pairs of the no
 fault lives over a grid of significance levels alpha and windows N: the detection rate within 7
 landings of the onset against the false alarms per nominal life (``roc.png``).
 
+A fault may be a combination ``A+B`` of faults of one class (or sensor with actuator faults):
+each of them acts in the standard scenario (the onsets are brake-faults', not the name's).
+
 Outputs in ``--out``: ``faults.json``, ``faults.csv``, ``faults.md``, ``roc.csv``, ``faults.png``,
-``roc.png``; lives are logged to ``lives.jsonl`` as they finish and a rerun resumes.
+``roc.png`` (all of one run: a run removes the previous outputs before it writes its own,
+``faults.json`` last); lives are logged to ``lives.jsonl`` as they finish, under a header naming
+the run's faults and ``--window-end``, and a rerun of that configuration resumes (more ``--seeds``
+fly the new lives only); another configuration is refused unless ``--overwrite``.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ import numpy as np
 
 from brake_env import cli
 from brake_env.faults import FAULT_NAMES, fault_class
-from brake_env.files import JsonLinesLog, atomic_open, atomic_write_text, write_json
+from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, write_json
 
 from .common import markdown_table, write_csv
 
@@ -58,25 +64,59 @@ def _base(name: str) -> str:
     return name.split(":", 1)[0]
 
 
+def _parts(name: str) -> list[str]:
+    """The faults of a name (``A+B``: two faults acting together)."""
+    return [p.strip() for p in name.split("+")]
+
+
+def _class(name: str) -> str:
+    """The class of fault ``name`` (``nominal`` for the healthy lives); a combination's faults
+    share one standard scenario and expected alarm: one class, or sensor with actuator faults
+    (the first one's class). ``ValueError`` for an unknown fault or another mix."""
+    if name == "nominal":
+        return "nominal"
+    classes = [fault_class(_base(p).strip()) for p in _parts(name)]
+    if len(set(classes)) > 1 and not set(classes) <= {"sensor", "actuator"}:
+        raise ValueError(
+            f"faults of classes {sorted(set(classes))} have different standard scenarios "
+            "(sensor, actuator and runway faults act on landings 41-50, brake faults from 51) or alarms: "
+            "give them as separate faults"
+        )
+    return classes[0]
+
+
 def fault_spec(name: str) -> str:
     """The fault's standard scenario (see the module docstring); ``name`` may carry its own
-    magnitudes (``pressure_bias:bias=-5e5``), the onsets are the standard ones."""
+    magnitudes (``pressure_bias:bias=-5e5``), the onsets are the standard ones, for each fault of a
+    combination ``A+B``; ``ValueError`` for a name that gives its own onset or end."""
     if name == "nominal":
         return ""
-    base, _, args = name.partition(":")
-    extra = f"{args}," if args else ""
-    if fault_class(base) == "brake":
-        if base == "accelerated_wear":
-            return f"{base}:{args}" if args else base
-        return f"{base}:{extra}onset_landing={BRAKE_ONSET}"
-    return f"{base}:{extra}onset_landing={WINDOW[0]},end_landing={WINDOW[1]}"
+    _class(name)
+    specs = []
+    for part in _parts(name):
+        base, _, args = part.partition(":")
+        base = base.strip()
+        keys = {a.partition("=")[0].strip() for a in args.split(",")}
+        if keys & {"onset_landing", "end_landing"}:
+            raise ValueError(
+                "brake-faults sets onset_landing and end_landing (the standard scenario): "
+                f"give {base} its magnitudes only"
+            )
+        extra = f"{args}," if args else ""
+        if fault_class(base) == "brake":
+            if base == "accelerated_wear":
+                specs.append(f"{base}:{args}" if args else base)
+            else:
+                specs.append(f"{base}:{extra}onset_landing={BRAKE_ONSET}")
+        else:
+            specs.append(f"{base}:{extra}onset_landing={WINDOW[0]},end_landing={WINDOW[1]}")
+    return "+".join(specs)
 
 
 def _cap(name: str, window_end: int) -> int | None:
     """Landings flown of a life of fault ``name``: a sensor, actuator or runway fault's life stops
     at ``window_end``; the others run to the end of the brake's life."""
-    cls = "nominal" if name == "nominal" else fault_class(_base(name))
-    return window_end if cls in ("sensor", "actuator", "runway") else None
+    return window_end if _class(name) in ("sensor", "actuator", "runway") else None
 
 
 def _pipeline():
@@ -109,11 +149,14 @@ def _lives(chunk: list[tuple]) -> list[dict[str, Any]]:
 
 def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
     """The compact per-life result of one life's record ``r`` (fault ``name``, seed ``seed``)."""
-    cls = "nominal" if name == "nominal" else fault_class(_base(name))
+    from brake_env.faults import parse_faults
+
+    cls = _class(name)
     short = cls in ("sensor", "actuator", "runway")
     n = len(r["flag"])
-    onset = WINDOW[0] if short else BRAKE_ONSET if cls == "brake" else n + 1  # nominal: every landing is "before"
-    end = WINDOW[1] if short else n
+    fs = parse_faults(fault_spec(name)).faults  # (the onsets the life flew: the earliest fault's counts)
+    onset = min(f.onset_landing for f in fs) if fs else n + 1  # nominal: every landing is "before"
+    end = max(f.end_landing or n for f in fs) if short else n
     brake = [bool(f) for f in r["flag"]]
     sensor = [bool(f) for f in r["sensor_fault"]]
     sus = [s.split(",")[0] if s else "" for s in r["suspected"]]
@@ -142,9 +185,9 @@ def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
     hit = [k for k in inside if (brake[k] if want == "brake" else sensor[k] if want == "sensor" else False)]
     out["detected"] = bool(hit)
     out["delay"] = (hit[0] - (onset - 1)) if hit else None
-    if cls in ("sensor", "actuator"):
-        target = _base(name).split("_")[0] if cls == "sensor" else "pressure"
-        out["right_suspect"] = int(sum(1 for k in inside if sensor[k] and sus[k] == target))
+    if cls in ("sensor", "actuator"):  # the faulted sensors (the pressure chain for an actuator fault)
+        targets = {getattr(f, "sensor", None) or "pressure" for f in fs}
+        out["right_suspect"] = int(sum(1 for k in inside if sensor[k] and sus[k] in targets))
     if name == "nominal" or cls == "brake":  # the pairs for the detector replay
         out["pairs"] = [[c, m] for c, m, t in zip(r["c_e_est"], r["mu_b_est"], r["tested"], strict=True) if t]
         out["pair_landings"] = [i + 1 for i, t in enumerate(r["tested"]) if t]
@@ -220,6 +263,83 @@ def roc(lives: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+OUTPUTS = ("faults.csv", "faults.md", "roc.csv", "faults.png", "roc.png", "faults.json")
+"""What a run writes into ``--out`` (``faults.json`` last: there, the set is complete)."""
+
+_INT0 = Field("int", low=0)
+LIFE_SCHEMA = {
+    "fault": Field("str"),
+    "class": Field("str", choices=("nominal", *sorted(set(EXPECTED)))),
+    "seed": _INT0,
+    "landings": Field("int", low=1),
+    "worn_out": Field("bool"),
+    "false_alarms_before_onset": _INT0,
+    "landings_before_onset": _INT0,
+    "brake_flags_inside": _INT0,
+    "sensor_flags_inside": _INT0,
+    "brake_flags_after_onset": _INT0,
+    "sensor_flags_after_onset": _INT0,
+    "right_suspect": _INT0,
+    "invalid_landings": _INT0,
+    "rul_err_max": Field("number", low=0),
+    "rul_err_after_detection": Field("number", nullable=True, low=0),
+    "rul_coverage": Field("number", nullable=True, low=0, high=1),
+    "alpha_lambda": Field("number", nullable=True, low=0, high=1),
+    "detected": Field("bool"),
+    "delay": Field("int", nullable=True, low=0),
+    "pairs": Field("list", required=False),
+    "pair_landings": Field("list", required=False),
+}
+"""The schema of a life in ``lives.jsonl`` (:func:`_row`)."""
+
+
+def _check_life(x: dict[str, Any], header: dict[str, Any] | None) -> str | None:
+    specs = (header or {}).get("specs") or {}
+    if x["fault"] not in specs:
+        return f"fault {x['fault']!r} is not one of the log's faults {sorted(specs)}"
+    if x["class"] in ("nominal", "brake") and not ("pairs" in x and "pair_landings" in x):
+        return "missing 'pairs' (the detector's recorded pairs of a nominal or brake-fault life)"
+    if x["false_alarms_before_onset"] > 2 * x["landings_before_onset"]:  # (a brake and a sensor flag each)
+        return "more false alarms than landings before the onset"
+    return None
+
+
+def _describe(h: dict[str, Any] | None) -> str:
+    if not isinstance(h, dict) or h.get("kind") != "brake-faults":
+        return "not brake-faults lives"
+    return f"faults {', '.join(h.get('specs') or {})}, --window-end {h.get('window_end')}"
+
+
+def _remove_outputs(out: Path) -> None:
+    for name in reversed(OUTPUTS):  # faults.json first: no complete-looking set is left half-replaced
+        (out / name).unlink(missing_ok=True)
+
+
+def _open_log(out: Path, header: dict[str, Any], overwrite: bool) -> tuple[JsonLinesLog, list[dict[str, Any]]]:
+    """The run's lives log (held under its lock by the caller) and the lives already in it: those of
+    this configuration's earlier runs; a log (or outputs) of another configuration is refused unless
+    ``overwrite``, which starts afresh (the outputs of the run before removed first)."""
+    jl = JsonLinesLog(out / "lives.jsonl")
+    old, rows = jl.read(LIFE_SCHEMA, key=lambda x: (x["fault"], x["seed"]), check=_check_life)
+    if old == json.loads(json.dumps(header)) and not overwrite:
+        return jl, rows
+    if not overwrite:
+        if old is not None or rows:
+            raise ValueError(
+                f"{jl.path} holds the lives of another run ({_describe(old)}), not of this one "
+                f"({_describe(header)}): pass --overwrite to replace it, or give another --out"
+            )
+        stale = [n for n in OUTPUTS if (out / n).exists()]
+        if stale:
+            raise ValueError(
+                f"{out} holds brake-faults results ({', '.join(stale)}) without their lives.jsonl: "
+                "pass --overwrite to replace them, or give another --out"
+            )
+    _remove_outputs(out)  # (before the new log: no output of the run before stays beside it)
+    jl.start(header)
+    return jl, []
+
+
 def run(
     names: list[str],
     seeds: int,
@@ -230,18 +350,30 @@ def run(
     backend: str = "local",
     address: str | None = None,
     lanes: int | None = None,
+    overwrite: bool = False,
 ) -> dict:
-    """The fault table (module docstring); resumes from ``out/lives.jsonl``. ``lanes``: lives each
+    """The fault table (module docstring); resumes from ``out/lives.jsonl`` (a log of this
+    configuration; another one raises ``ValueError`` unless ``overwrite``). ``lanes``: lives each
     worker flies at once in lockstep (default :data:`baselines.lockstep.DEFAULT_LANES`; 1: one by
-    one); the lives are the same either way."""
+    one); the lives are the same either way. Ctrl-C raises :class:`brake_env.cli.Interrupted`
+    saying how many lives the log keeps."""
     out.mkdir(parents=True, exist_ok=True)
-    jl = JsonLinesLog(out / "lives.jsonl")
     header = {"kind": "brake-faults", "window_end": window_end, "specs": {n: fault_spec(n) for n in names}}
-    old, done_rows = jl.read()
-    if old != json.loads(json.dumps(header)):
-        jl.start(header)
-        done_rows = []
-    done = {(x["fault"], x["seed"]): x for x in done_rows if x["fault"] in names}
+    with JsonLinesLog(out / "lives.jsonl").lock():
+        jl, done_rows = _open_log(out, header, overwrite)
+        done = {(x["fault"], x["seed"]): x for x in done_rows}
+        try:
+            return _run(names, seeds, out, processes, window_end, progress, backend, address, lanes, header, jl,
+                        done)  # fmt: skip
+        except KeyboardInterrupt:
+            from brake_env.cli import Interrupted
+
+            kept = sum((n, s) in done for n in names for s in range(seeds))
+            tables = "the tables were not written" if kept < len(names) * seeds else "the tables may be incomplete"
+            raise Interrupted(f"{kept}/{len(names) * seeds} lives saved in {jl.path}; {tables}") from None
+
+
+def _run(names, seeds, out, processes, window_end, progress, backend, address, lanes, header, jl, done) -> dict:
     tasks = [(n, s, window_end) for n in names for s in range(seeds) if (n, s) not in done]
     t0 = time.perf_counter()
     bar = None
@@ -268,12 +400,16 @@ def run(
     roc_rows = roc(lives)
     doc = {"seeds": seeds, "window": list(WINDOW), "window_end": window_end, "brake_onset": BRAKE_ONSET,
            "specs": header["specs"], "faults": rows, "roc": roc_rows, "wall_s": time.perf_counter() - t0}  # fmt: skip
-    write_json(out / "faults.json", doc)
+    figures = _figures(doc)  # (the slow part, before any output is replaced)
+    _remove_outputs(out)
     write_csv(out / "faults.csv", rows)
     write_csv(out / "roc.csv", roc_rows)
     md = markdown_table(rows, COLUMNS)
     atomic_write_text(out / "faults.md", md + "\n")
-    plot(doc, out)
+    for name, png in figures.items():
+        with atomic_open(out / name, "wb") as f:
+            f.write(png)
+    write_json(out / "faults.json", doc)
     return doc
 
 
@@ -295,6 +431,15 @@ COLUMNS = [
 
 def plot(doc: dict, out: Path) -> None:
     """faults.png (detection rate and delay per fault) and roc.png, each written atomically."""
+    for name, png in _figures(doc).items():
+        with atomic_open(out / name, "wb") as f:
+            f.write(png)
+
+
+def _figures(doc: dict) -> dict[str, bytes]:
+    """The PNG files of :func:`plot` (by name)."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -313,8 +458,8 @@ def plot(doc: dict, out: Path) -> None:
     a2.set_xticks(x, [r["fault"] for r in rows], rotation=70, fontsize=8)
     a1.set_title(f"brake-faults: {doc['seeds']} lives per fault (blue sensor, orange actuator, red brake)")
     fig.tight_layout()
-    with atomic_open(out / "faults.png", "wb") as f:
-        fig.savefig(f, format="png", dpi=110)
+    pngs = {"faults.png": io.BytesIO(), "roc.png": io.BytesIO()}
+    fig.savefig(pngs["faults.png"], format="png", dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     brake = [k for k in doc["roc"][0] if k.endswith("_detected_within_7")]
@@ -329,9 +474,9 @@ def plot(doc: dict, out: Path) -> None:
     ax.set_title("anomaly detector over alpha (points) and window N")
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
-    with atomic_open(out / "roc.png", "wb") as f:
-        fig.savefig(f, format="png", dpi=110)
+    fig.savefig(pngs["roc.png"], format="png", dpi=110)
     plt.close(fig)
+    return {k: v.getvalue() for k, v in pngs.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -356,6 +501,11 @@ def main(argv: list[str] | None = None) -> int:
         type=cli.positive_int,
         default=None,
         help="lives each worker flies at once in lockstep (default 64; 1: one by one; the same lives)",
+    )
+    ap.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the lives and results of another run in --out (without it, another configuration is refused)",
     )
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--show", type=Path, default=None, metavar="DIR", help="print the table of a finished run in DIR")
@@ -384,13 +534,24 @@ def _main(args) -> int:
         except ValueError as exc:
             raise cli.UsageError(f"--fault {spec}: {exc}") from None
         names.append(spec)
-    bad = [n for n in names if _base(n) not in FAULT_NAMES]
+    bad = [n for n in names if any(_base(p).strip() not in FAULT_NAMES for p in _parts(n))]
     if bad:
         raise cli.UsageError(f"unknown fault(s) {bad}; expected some of {', '.join(FAULT_NAMES)}")
+    for n in names:
+        try:
+            fault_spec(n)
+        except ValueError as exc:
+            raise cli.UsageError(f"{n}: {exc}") from None
     if args.window_end < WINDOW[1] + 1:
         raise cli.UsageError(f"--window-end must be after the fault window (> {WINDOW[1]})")
-    doc = run(["nominal", *names], args.seeds, args.out, args.processes, args.window_end, not args.no_progress,
-              args.backend, args.address, args.lanes)  # fmt: skip
+    names = list(dict.fromkeys(["nominal", *names]))  # (a fault given twice is one fault)
+    try:
+        doc = run(names, args.seeds, args.out, args.processes, args.window_end, not args.no_progress, args.backend,
+                  args.address, args.lanes, args.overwrite)  # fmt: skip
+    except ValueError as exc:  # another run's log in --out, a log being written, a bad line in it
+        raise cli.UsageError(str(exc)) from None
+    except cli.Interrupted as exc:
+        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
     print(markdown_table(doc["faults"], COLUMNS))
     print(f"\n{args.seeds} lives per fault, wall {doc['wall_s']:.0f} s; written to {args.out}")
     return 0

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import JsonLinesLog, atomic_open, jsonable, write_json
+from brake_env.files import Field, JsonLinesLog, atomic_open, jsonable, write_json
 
 from .common import ACTION_MODES
 from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, fault_onset, finish_record, new_record
@@ -261,6 +261,63 @@ _POLICY_KEYS = ("policy", "action_mode", "worn_out", "landings_flown", "landings
                 "landings_time_limit", "mean_stopping_distance_m")  # fmt: skip
 """What a life under a --policy adds to its Monte Carlo summary (the controller's landings)."""
 
+_COUNT, _NUM = Field("int", low=0), Field("number", nullable=True, low=0)
+LIFE_SCHEMA = {
+    "group": Field("str", required=False),
+    "profile": Field("str", choices=PROFILES),
+    "seed": Field("int", low=0),
+    "life_landings": Field("int", nullable=True, low=1),
+    "onset_landing": Field("int", nullable=True, low=0),
+    "window_n": Field("int", nullable=True, low=1),
+    "flags": Field("list"),
+    "first_flag": Field("int", nullable=True, low=1),
+    "false_alarms": _COUNT,
+    "detection_delay": Field("int", nullable=True, low=0),
+    "missed_after_first_flag": _COUNT,
+    "rul_err_max": Field("number", low=0),
+    "rul_err_rms": Field("number", low=0),
+    "mu_b_err_max": _NUM,
+    "mu_b_err_rms": _NUM,
+    "rul_err_max_before_onset": _NUM,
+    "max_abs_z_healthy": _NUM,
+    "min_abs_z_after_first_flag": _NUM,
+    "z_critical": Field("number", nullable=True, low=0),
+    "tire_replacements": Field("int", required=False, nullable=True, low=0),
+    "tires_used": Field("number", required=False, nullable=True, low=0),
+    "lock_events": Field("int", required=False, nullable=True, low=0),
+    "elapsed_s": Field("number", required=False, nullable=True),
+}
+"""The schema of a Monte Carlo life in the ``--lives`` log (older logs lack the tire's fields)."""
+POLICY_LIFE_SCHEMA = {
+    **LIFE_SCHEMA,
+    "policy": Field("str"),
+    "landings_flown": Field("int", nullable=True, low=0),
+    "landings_stopped": _COUNT,
+    "landings_locked": _COUNT,
+    "landings_time_limit": _COUNT,
+    "mean_stopping_distance_m": _NUM,
+}
+"""A life under a ``--policy`` (its controller's landings as well)."""
+
+
+def _life_key(x: dict[str, Any]) -> tuple[str, int]:
+    return (x.get("group", x["profile"]), x["seed"])
+
+
+def read_lives(log: JsonLinesLog, groups=None, policy: bool = False) -> tuple[dict | None, list[dict[str, Any]]]:
+    """(header, lives) of a Monte Carlo log (or a chunk's spool file), every life checked
+    (:data:`LIFE_SCHEMA`; ``groups``: the run's group labels) and none twice: ``ValueError`` naming
+    ``LOG:LINE`` otherwise."""
+    labels = None if groups is None else [g for g, _, _ in groups]
+
+    def check(x: dict[str, Any], header) -> str | None:  # noqa: ARG001
+        g = x.get("group", x["profile"])
+        if labels is not None and g not in labels:
+            return f"group {g!r} is not one of this run's groups {labels}"
+        return None
+
+    return log.read(POLICY_LIFE_SCHEMA if policy else LIFE_SCHEMA, key=_life_key, check=check)
+
 
 def _mc_summary(label: str, r: dict[str, Any]) -> dict[str, Any]:
     # through JSON, so that a life read back from the log on --resume is the very same value
@@ -310,12 +367,12 @@ def _spool_file(spool: Path, group: str, seed: int) -> Path:
     return spool / (re.sub(r"[^A-Za-z0-9_.+-]", "_", f"{group}-{seed}") + ".jsonl")
 
 
-def _merge_spool(spool: Path, jl: JsonLinesLog, done: dict) -> None:
+def _merge_spool(spool: Path, jl: JsonLinesLog, done: dict, groups=None, policy: bool = False) -> None:
     """Move the lives of the chunk spool files into the log (those not in it yet) and delete them."""
     for f in sorted(spool.glob("*.jsonl")):
-        _, lives = JsonLinesLog(f).read()
+        _, lives = read_lives(JsonLinesLog(f), groups, policy)
         for x in lives:
-            key = (x.get("group", x["profile"]), int(x["seed"]))
+            key = _life_key(x)
             if key not in done:
                 done[key] = x
                 jl.append(x)
@@ -432,6 +489,14 @@ def monte_carlo(
     :func:`train.policy_lifetime.run_policy_lives`); a life stops at end of life or after its
     ``max_landings``. Its lives too are the same whatever the lanes, processes and backend.
     """
+    if log is not None:
+        with JsonLinesLog(log).lock():  # (the log and its spool: one writer)
+            return _monte_carlo(k, processes, progress, detector_params, log, resume, faults, backend, address,
+                                lanes, policy)  # fmt: skip
+    return _monte_carlo(k, processes, progress, detector_params, log, resume, faults, backend, address, lanes, policy)
+
+
+def _monte_carlo(k, processes, progress, detector_params, log, resume, faults, backend, address, lanes, policy):
     from brake_env.cli import Interrupted
     from monitor import DetectorParams
 
@@ -445,7 +510,7 @@ def monte_carlo(
     if jl is not None:
         header = _mc_header(dparams, groups, policy)
         if resume:
-            old, lives = jl.read()
+            old, lives = read_lives(jl, groups, policy is not None)
             if old is None and lives:
                 raise ValueError(f"{log} has no header: not a Monte Carlo log of brake-lifetime")
             if old is not None and old != header:
@@ -453,7 +518,7 @@ def monte_carlo(
                     f"{log} was written with other settings (detector, groups or policy: {old}); "
                     f"cannot resume it with {header}"
                 )
-            done = {(x.get("group", x["profile"]), int(x["seed"])): x for x in lives}
+            done = {_life_key(x): x for x in lives}
             if old is None:
                 jl.start(header)
         else:
@@ -462,7 +527,7 @@ def monte_carlo(
     if jl is not None and (backend == "local" or address is None):  # (the workers share this file system)
         spool = log.with_name(log.name + ".spool")
         if resume and spool.is_dir():
-            _merge_spool(spool, jl, done)  # the lives of chunks a killed run did not finish
+            _merge_spool(spool, jl, done, groups, policy is not None)  # the lives of chunks a killed run did not finish
         shutil.rmtree(spool, ignore_errors=True)
         spool.mkdir(parents=True)
     todo = [t for t in tasks if (t[0], t[3]) not in done]
@@ -492,8 +557,8 @@ def monte_carlo(
     except KeyboardInterrupt:
         lives_iter.close()
         if spool is not None:
-            _merge_spool(spool, jl, done)
-        kept = f"{len(done)}/{len(tasks)} lives saved in {log}; continue with --resume" if jl else "no --lives log"
+            _merge_spool(spool, jl, done, groups, policy is not None)
+        kept = f"{len(done)}/{len(tasks)} lives saved in {log}" if jl else "no --lives log: nothing was kept"
         raise Interrupted(kept) from None
     finally:
         lives_iter.close()
@@ -772,6 +837,17 @@ def _main(args) -> int:
         if args.profile != "nominal" and any(f.name == "accelerated_wear" for f in faults.faults):
             raise cli.UsageError("--fault accelerated_wear is the faulty profile's fault: use --profile nominal")
     cli.check_backend_args(args)
+    given = getattr(args, "_given", set())
+    flags = lambda names: [f"--{n.replace('_', '-')}" for n in names if n in given]  # noqa: E731
+    if args.monte_carlo is not None and flags(("profile", "seed", "plot", "csv")):
+        raise cli.UsageError(
+            f"{', '.join(flags(('profile', 'seed', 'plot', 'csv')))}: one life's options; --monte-carlo K flies "
+            "seeds 0..K-1 of the nominal and the faulty (or --fault) lives"
+        )
+    if args.monte_carlo is None and flags(("resume", "overwrite", "lives", "markdown")):
+        raise cli.UsageError(f"{', '.join(flags(('resume', 'overwrite', 'lives', 'markdown')))} need --monte-carlo K")
+    if args.policy == "pid" and "max_landings" in given:
+        raise cli.UsageError("--max-landings caps the lives of a --policy; the compiled PID flies to the end of life")
     if args.backend == "ray" and args.monte_carlo is None:
         raise cli.UsageError("--backend ray spreads the lives of --monte-carlo K; one life runs here")
     if args.lanes is not None and args.monte_carlo is None:
@@ -810,6 +886,10 @@ def _main(args) -> int:
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
+        except cli.Interrupted as exc:
+            again = cli.command(args, add=("--resume",), drop=("--overwrite",))
+            outs = "".join(f"; {f} not written" for f in (args.json, args.markdown) if f)
+            raise cli.Interrupted(f"{exc}{outs}; continue with: {again}") from None
         cli.publish(markdown_table(mc), mc, args.json, args.markdown)
         return 0
     if args.policy != "pid":

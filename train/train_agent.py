@@ -15,6 +15,9 @@ comparison is written as JSON and printed as a markdown table.
 from __future__ import annotations
 
 import argparse
+import inspect
+import json
+import shlex
 import shutil
 import signal
 import sys
@@ -24,7 +27,7 @@ from pathlib import Path
 
 from brake_env import cli
 from brake_env.cli import Interrupted
-from brake_env.files import atomic_open, write_json
+from brake_env.files import atomic_open, log_lock, write_json
 from brake_env.splits import SPLITS
 
 from .common import (
@@ -163,7 +166,12 @@ def _env_restore(fresh, snap: dict):
     return fresh
 
 
-def train(
+def train(*args, **kwargs) -> dict:
+    with log_lock(Path(inspect.signature(_train).bind(*args, **kwargs).arguments["out"]) / CHECKPOINT_DIR):
+        return _train(*args, **kwargs)
+
+
+def _train(
     algo: str,
     timesteps: int,
     n_envs: int,
@@ -191,8 +199,12 @@ def train(
 
     A checkpoint (model, normalization statistics, replay buffer of off-policy algorithms and the
     training env with its brakes) is written every ``checkpoint_every`` steps (0: never) and on
-    Ctrl-C, which then raises :class:`brake_env.cli.Interrupted`. With ``resume`` the settings come from
-    the checkpoint and training continues to its ``timesteps`` (``timesteps`` may raise the target).
+    Ctrl-C, which then raises :class:`brake_env.cli.Interrupted` (a second Ctrl-C, which does not
+    wait for the checkpoint, too: it names the last checkpoint kept, if any). With ``resume`` the
+    settings come from the checkpoint and training continues to its ``timesteps`` (``timesteps``
+    may raise the target; :func:`main` refuses flags that contradict the checkpoint). One training
+    at a time writes into ``out`` (:func:`brake_env.files.log_lock` of its checkpoint: another
+    one raises ``ValueError``).
     """
     import pickle
 
@@ -333,6 +345,7 @@ def train(
         # trains in a worker thread, where Tune itself handles the stop)
         main_thread = threading.current_thread() is threading.main_thread()
         previous = signal.signal(signal.SIGINT, on_sigint) if main_thread else None
+        again = f"brake-train --resume --out {shlex.quote(str(out))}"
         try:
             model.learn(
                 total_timesteps=remaining,
@@ -340,14 +353,23 @@ def train(
                 reset_num_timesteps=False,
                 tb_log_name=f"{s['algo']}_{s['action_mode']}_seed{s['seed']}",
             )
+        except KeyboardInterrupt:  # a second Ctrl-C: no checkpoint now; the last one (if any) is kept
+            last = read_model_meta(ck / "model.zip") if (ck / "model.zip").exists() else None
+            if last is None:
+                raise Interrupted(
+                    f"aborted at {model.num_timesteps}/{s['timesteps']} steps; no checkpoint was saved"
+                ) from None
+            raise Interrupted(
+                f"aborted at {model.num_timesteps}/{s['timesteps']} steps; the last checkpoint "
+                f"({last.get('num_timesteps')} steps) is kept in {ck}; continue with: {again}"
+            ) from None
         finally:
             if main_thread:
                 signal.signal(signal.SIGINT, previous)
         if stop["requested"]:
             save_checkpoint()
             raise Interrupted(
-                f"{model.num_timesteps}/{s['timesteps']} steps done; checkpoint saved in {ck}; "
-                f"continue with: brake-train --resume {out}"
+                f"{model.num_timesteps}/{s['timesteps']} steps done; checkpoint saved in {ck}; continue with: {again}"
             )
     wall = time.perf_counter() - t0
     final = meta("complete", wall)
@@ -357,6 +379,10 @@ def train(
     if ck.exists():
         shutil.rmtree(ck)
     return final
+
+
+train.__doc__ = _train.__doc__
+train.__signature__ = inspect.signature(_train)  # type: ignore[attr-defined]
 
 
 def default_timesteps(args) -> int:
@@ -547,7 +573,85 @@ def _apply_config(args) -> dict:
     return hyper
 
 
+RESUME_FLAGS = {
+    "algo": "algo",
+    "action_mode": "action_mode",
+    "n_envs": "n_envs",
+    "seed": "seed",
+    "env": "env",
+    "gamma": "gamma",
+    "wear_weight": "wear_weight",
+    "normalize": "normalize",
+    "history": "history",
+    "split": "split",
+    "health_obs": "health_obs",
+    "brake_age": "brake_age",
+    "vec": "vec_env",
+    "checkpoint_every": "checkpoint_every",
+    "eval_every": "eval_every",
+    "tensorboard": "tensorboard",
+}
+"""The training flags a ``--resume`` takes from the checkpoint (flag dest: settings key)."""
+
+
+def _check_resume(args) -> None:
+    """``--resume`` continues the checkpoint's training: a flag the command line gives (not a
+    default) that contradicts the checkpoint's settings, a ``--timesteps`` below its target, or a
+    ``--config`` of other settings is a ``UsageError``."""
+    ck = args.out / CHECKPOINT_DIR
+    try:
+        meta = read_model_meta(ck / "model.zip")
+    except ValueError as exc:
+        raise cli.UsageError(f"--resume: {exc}") from None
+    if not meta or not isinstance(meta.get("settings"), dict):
+        raise cli.UsageError(f"--resume: {ck}/model.json is not a brake-train checkpoint (no settings)")
+    s = dict(meta["settings"])
+    s.setdefault("env", "v0")  # (checkpoints from before v1 trained v0)
+    given = getattr(args, "_given", set())
+    hint = "drop it to resume, or pass --overwrite (without --resume) to train afresh"
+
+    def show(v) -> str:
+        return json.dumps(v) if isinstance(v, (dict, list, bool)) or v is None else str(v)
+
+    for dest, key in RESUME_FLAGS.items():
+        if dest not in given:
+            continue
+        mine = getattr(args, dest)
+        if dest == "vec" and mine == "auto":
+            continue
+        mine = str(mine) if dest == "tensorboard" and mine is not None else mine
+        if json.loads(json.dumps(mine)) != s.get(key):
+            flag = "--" + dest.replace("_", "-")
+            raise cli.UsageError(
+                f"{flag} {show(mine)} contradicts the checkpoint in {ck} ({key} {show(s.get(key))}); {hint}"
+            )
+    if "timesteps" in given and args.timesteps < int(s["timesteps"]):
+        raise cli.UsageError(
+            f"--timesteps {args.timesteps} is below the checkpoint's target ({s['timesteps']} steps; --timesteps "
+            f"may only raise it); {hint}"
+        )
+    if "config" in given:
+        from .agent_config import load_config
+
+        try:
+            cfg = load_config(args.config)
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
+        want = {"algo": cfg.algo.upper(), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
+                "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
+                "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
+                "health_obs": bool(cfg.health_obs), "brake_age": cfg.brake_age}  # fmt: skip
+        want = json.loads(json.dumps(want))
+        diff = [f"{k} {show(s.get(k))} there, {show(v)} in it" for k, v in want.items() if s.get(k) != v]
+        if diff:
+            raise cli.UsageError(f"--config {cfg.name} contradicts the checkpoint in {ck} ({'; '.join(diff)}); {hint}")
+
+
 def _main(args) -> int:
+    if args.resume and args.overwrite:
+        raise cli.UsageError("--resume and --overwrite exclude each other")
+    if args.resume and (args.out / CHECKPOINT_DIR / "model.json").exists():
+        _check_resume(args)
     hyper = _apply_config(args)
     if args.checkpoint_every < 0:
         raise cli.UsageError("--checkpoint-every must be >= 0")
@@ -587,8 +691,18 @@ def _main(args) -> int:
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
-    agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
-    pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
+    except Interrupted as exc:  # (the command that ran, resumed: its evaluation settings too)
+        again = cli.command(args, add=("--resume",), drop=("--overwrite",))
+        msg = str(exc).rsplit("; continue with: ", 1)
+        raise Interrupted(f"{msg[0]}; continue with: {again}" if len(msg) == 2 else msg[0]) from None
+    try:
+        agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
+        pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
+    except KeyboardInterrupt:
+        raise Interrupted(
+            f"training complete, the model is saved in {args.out / 'model.zip'}; its evaluation against the PID "
+            f"was not written (brake-eval --policy {shlex.quote(str(args.out / 'model.zip'))} evaluates it)"
+        ) from None
     rows = []
     for name, sm in (("PID (reference)", pid_sum), (f"{meta['algo']} ({meta['action_mode']})", agent_sum)):
         rows.append({"policy": name, **sm})
