@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import JsonLinesLog, atomic_write_text, write_json
+from brake_env.files import Field, JsonLinesLog, atomic_write_text, write_json
 
 from .backends import ray_init
 
@@ -247,8 +247,10 @@ def sweep(
     storage: str | None = None,
     keep_models: bool = True,
     log=print,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
-    """The sweep of the module docstring; returns (and writes) the ranked trials."""
+    """The sweep of the module docstring; returns (and writes) the ranked trials. ``out/trials.jsonl``
+    of another sweep raises ``ValueError`` unless ``overwrite``; another process writing it too."""
     from .agent_config import load_config
 
     if metric not in METRICS:
@@ -265,8 +267,31 @@ def sweep(
     header = json.loads(json.dumps({"kind": "brake-sweep", "agent": cfg.name, "config": cfg.path, "seed": seed,
                                     "timesteps": timesteps or cfg.timesteps, "landings": landings,
                                     "space": {k: list(v) for k, v in space.items()}}))  # fmt: skip
-    old, rows = jl.read()
-    if old != header:
+    with jl.lock():
+        return _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, landings, workers, address,
+                      storage, keep_models, log, overwrite)  # fmt: skip
+
+
+TRIAL_SCHEMA = {
+    "trial": Field("int", low=0),
+    "params": Field("dict"),
+    "val_return": Field("number"),
+    "val_stop_rate": Field("number", low=0, high=1),
+    "val_lock_rate": Field("number", low=0, high=1),
+    "train_s": Field("number", low=0),
+}
+"""The schema of a line of ``trials.jsonl``."""
+
+
+def _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, landings, workers, address, storage,
+           keep_models, log, overwrite) -> dict[str, Any]:  # fmt: skip
+    old, rows = jl.read(TRIAL_SCHEMA, key=lambda r: r["trial"])
+    if old != header and (old is not None or rows) and not overwrite:
+        raise ValueError(
+            f"{jl.path} holds the trials of another sweep ({old}): pass --overwrite to replace it, "
+            "or give another --out"
+        )
+    if old != header or overwrite:
         jl.start(header)
         rows = []
     done = {int(r["trial"]): r for r in rows}
@@ -280,6 +305,8 @@ def sweep(
         class _Save(tune.Callback):  # each finished trial reaches trials.jsonl at once (resume)
             def on_trial_result(self, iteration, trials, trial, result, **info):  # noqa: ARG002
                 i = int(result["trial"])
+                if i in done:  # (a trial reported again: logged once)
+                    return
                 row = {"trial": i, "params": sampled[i], **{m: float(result[m]) for m in METRICS},
                        "train_s": float(result["train_s"])}  # fmt: skip
                 done[i] = row
@@ -335,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--address", default=None, help="Ray cluster (default: a local Ray instance)")
     ap.add_argument("--storage", default=None, help="Tune storage every node reaches (NFS path, s3://...)")
     ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    ap.add_argument("--overwrite", action="store_true", help="replace another sweep's trials in --out")
     return cli.run(ap, _main, argv)
 
 
@@ -343,7 +371,7 @@ def _main(args) -> int:
         space = dict(parse_param(p) for p in args.param)
         doc = sweep(args.agent, space, args.samples, args.out, args.timesteps, args.seed, args.metric,
                     args.landings, args.workers, args.address, args.storage,
-                    log=lambda m: print(m, file=sys.stderr))  # fmt: skip
+                    log=lambda m: print(m, file=sys.stderr), overwrite=args.overwrite)  # fmt: skip
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
     print(sweep_markdown(doc))
