@@ -170,11 +170,17 @@ def publish(table: str, data: Any, json_path: Path | None, markdown_path: Path |
 def given_options(ap: argparse.ArgumentParser, argv: Sequence[str] | None) -> set[str]:
     """The ``dest`` of every option the command line ``argv`` (default ``sys.argv[1:]``) actually
     gives, whatever its value (an option left at its default is not given)."""
+    import contextlib
+    import io
+
     saved = [(a, a.default) for a in ap._actions]
     try:
         for a, _ in saved:
             a.default = argparse.SUPPRESS
-        ns = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
+        with contextlib.redirect_stderr(io.StringIO()):  # (it parsed once already: no error to show)
+            ns, _ = ap.parse_known_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit:  # pragma: no cover - a parser that needs its defaults to parse
+        return set()
     finally:
         for a, d in saved:
             a.default = d

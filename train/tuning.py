@@ -268,8 +268,12 @@ def sweep(
                                     "timesteps": timesteps or cfg.timesteps, "landings": landings,
                                     "space": {k: list(v) for k, v in space.items()}}))  # fmt: skip
     with jl.lock():
-        return _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, landings, workers, address,
-                      storage, keep_models, log, overwrite)  # fmt: skip
+        try:
+            return _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, landings, workers,
+                          address, storage, keep_models, log, overwrite)  # fmt: skip
+        except KeyboardInterrupt:
+            kept = len(jl.read()[1]) if jl.read()[0] == header else 0
+            raise cli.Interrupted(f"{kept}/{samples} trials saved in {jl.path}; sweep.json not written") from None
 
 
 TRIAL_SCHEMA = {
@@ -374,6 +378,8 @@ def _main(args) -> int:
                     log=lambda m: print(m, file=sys.stderr), overwrite=args.overwrite)  # fmt: skip
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
+    except cli.Interrupted as exc:
+        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
     print(sweep_markdown(doc))
     print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
     return 0
