@@ -70,8 +70,9 @@ def test_a_combined_sensor_fault_counts_no_false_alarm_before_its_onset():
 
 
 def _fake_life(name: str, seed: int, window_end: int) -> dict:
-    cls = fault_table._class(name)
-    short = cls in ("sensor", "actuator", "runway")
+    from brake_env.faults import fault_class
+
+    short = name != "nominal" and fault_class(name.split(":")[0].split("+")[0]) in ("sensor", "actuator", "runway")
     n = window_end if short else 120
     r = {"flag": [False] * n, "sensor_fault": [False] * n, "suspected": [""] * n, "valid": [True] * n,
          "rul_err_max": 0.01, "c_e_est": [1.0] * n, "mu_b_est": [0.4] * n, "tested": [False] * n,
@@ -98,6 +99,9 @@ def fake_flights(monkeypatch):
 
     monkeypatch.setattr(lt, "imap_lives", imap_lives)
     return state
+
+
+OUTPUTS = ("faults.json", "faults.csv", "faults.md", "roc.csv", "faults.png", "roc.png")
 
 
 def _faults(out, *extra) -> list[str]:
@@ -133,13 +137,13 @@ def test_brake_faults_refuses_another_fault_list_instead_of_discarding_lives(tmp
 def test_an_interrupted_run_leaves_no_output_of_the_run_before(tmp_path, capsys, fake_flights):
     out = tmp_path / "f"
     assert _run(faults_main, _faults(out, "--faults", "pressure_bias"), capsys)[0] == 0
-    assert all((out / n).is_file() for n in fault_table.OUTPUTS)
+    assert all((out / n).is_file() for n in OUTPUTS)
     fake_flights["stop_after"] = fake_flights["calls"] + 1
     code, err = _run(faults_main, _faults(out, "--faults", "wheel_stuck", "--overwrite"), capsys)
     assert code == 130 and len(err) == 1
     header = JsonLinesLog(out / "lives.jsonl").read()[0]
     assert list(header["specs"]) == ["nominal", "wheel_stuck"]
-    assert not any((out / n).exists() for n in fault_table.OUTPUTS)  # run A's faults.json, faults.png: gone
+    assert not any((out / n).exists() for n in OUTPUTS)  # run A's faults.json, faults.png: gone
     # the hint resumes run B (without --overwrite, which would start it again)
     cmd = err[0].split("continue with: ")[1]
     assert "--overwrite" not in cmd and "wheel_stuck" in cmd
