@@ -349,6 +349,8 @@ def test_a_bad_fault_table_log_line_is_named(tmp_path, capsys, fake_flights):
         (out / "lives.jsonl").write_text("\n".join([*lines, bad]) + "\n")
         code, err = _run(faults_main, _faults(out, "--faults", "pressure_bias"), capsys)
         assert code == 2 and len(err) == 1 and f"lives.jsonl:{len(lines) + 1}:" in err[0] and why in err[0], err
+    assert _run(faults_main, _faults(out, "--faults", "pressure_bias", "--overwrite"), capsys)[0] == 0  # replaced
+    assert len(JsonLinesLog(out / "lives.jsonl").read()[1]) == 4
 
 
 def test_a_bad_benchmark_log_line_is_named(tmp_path, capsys):

@@ -198,11 +198,22 @@ def check_out(
     other = []
     for name, key in keys.items():
         jl = JsonLinesLog(out / name)
-        header, rows = _read_log(jl, LIFE_SCHEMA if name == "lifetimes.jsonl" else SEED_SCHEMA)
+        try:
+            header, rows = _read_log(jl, LIFE_SCHEMA if name == "lifetimes.jsonl" else SEED_SCHEMA)
+        except ValueError as exc:
+            if not overwrite:
+                raise
+            other.append(str(exc))  # (replaced below)
+            continue
         if (header is not None or rows) and not _same_run(header, key):
             other.append(f"{name} of another run: {_differences(header, key)}")
     if (out / "benchmark.json").is_file():
-        doc = read_json_file(out / "benchmark.json", "benchmark results")
+        try:
+            doc = read_json_file(out / "benchmark.json", "benchmark results")
+        except ValueError:
+            if not overwrite:
+                raise
+            doc = {}
         was = {k: doc.get(k) for k in ("agent", "episodes", "wear")} if isinstance(doc, dict) else {}
         now = {"agent": agent, "episodes": episodes, "wear": list(wear)}
         if was != now:

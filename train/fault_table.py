@@ -320,10 +320,10 @@ def _open_log(out: Path, header: dict[str, Any], overwrite: bool) -> tuple[JsonL
     this configuration's earlier runs; a log (or outputs) of another configuration is refused unless
     ``overwrite``, which starts afresh (the outputs of the run before removed first)."""
     jl = JsonLinesLog(out / "lives.jsonl")
-    old, rows = jl.read(LIFE_SCHEMA, key=lambda x: (x["fault"], x["seed"]), check=_check_life)
-    if old == json.loads(json.dumps(header)) and not overwrite:
-        return jl, rows
-    if not overwrite:
+    if not overwrite:  # (a log being replaced is not read: a bad line in it does not stop --overwrite)
+        old, rows = jl.read(LIFE_SCHEMA, key=lambda x: (x["fault"], x["seed"]), check=_check_life)
+        if old == json.loads(json.dumps(header)):
+            return jl, rows
         if old is not None or rows:
             raise ValueError(
                 f"{jl.path} holds the lives of another run ({_describe(old)}), not of this one "
