@@ -341,6 +341,25 @@ def log_lock(path: str | os.PathLike) -> Iterator[Path]:
         os.close(fd)  # (releases the lock)
 
 
+def check_lock_free(path: str | os.PathLike) -> None:
+    """Raise :class:`LogBusyError` if another process holds the :func:`log_lock` of ``path`` now
+    (a check before a tool's other checks, so that a second writer hears why; creates nothing)."""
+    lock = Path(path).with_name(Path(path).name + ".lock")
+    try:
+        import fcntl
+
+        fd = os.open(lock, os.O_RDWR)
+    except (ImportError, OSError):  # no lock file: nobody holds it
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        pid = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
+        raise LogBusyError(f"{path} is being written by another process (pid {pid})") from None
+    finally:
+        os.close(fd)  # (and the probe's lock with it)
+
+
 class JsonLinesLog:
     """An append-only JSON Lines file: one record per line, durable as soon as it is written.
 

@@ -236,7 +236,9 @@ def _held_by_another_process(path):
     return p
 
 
-@pytest.mark.parametrize("tool", ["monte-carlo", "monte-carlo-resume", "faults", "benchmark", "train"])
+@pytest.mark.parametrize(
+    "tool", ["monte-carlo", "monte-carlo-plain", "monte-carlo-resume", "faults", "benchmark", "train", "train-resume"]
+)
 def test_a_second_writer_gets_one_line_and_changes_nothing(tool, tmp_path, capsys):
     log = tmp_path / "mc.lives.jsonl"
     log.write_text('{"header": {"kind": "brake-lifetime monte carlo"}}\n')
@@ -245,6 +247,8 @@ def test_a_second_writer_gets_one_line_and_changes_nothing(tool, tmp_path, capsy
     fn, argv, held = {
         "monte-carlo": (lifetime_main, ["--monte-carlo", "2", "--lives", str(log), "--overwrite"], log),
         "monte-carlo-resume": (lifetime_main, ["--monte-carlo", "2", "--lives", str(log), "--resume"], log),
+        "monte-carlo-plain": (lifetime_main, ["--monte-carlo", "2", "--lives", str(log)], log),
+        "train-resume": (train_main, ["--resume", "--out", str(tmp_path / "a")], tmp_path / "a" / "checkpoint"),
         "faults": (faults_main, ["--seeds", "1", "--faults", "pressure_bias", "--out", str(tmp_path)],
                    tmp_path / "lives.jsonl"),
         "benchmark": (bench_main, ["--agent", "pid", "--quick", "--out", str(tmp_path)], tmp_path / "records.jsonl"),
@@ -318,6 +322,8 @@ def _j(x: dict, **kw) -> str:
         (lambda h, a, b: [h, a, _j(json.loads(b), rul_err_max=float("nan"))], "rul_err_max"),
         (lambda h, a, b: [h, a, _j(json.loads(b), group="other")], "group 'other'"),
         (lambda h, a, b: [h, a, _j(json.loads(b), false_alarms="2")], "'false_alarms'"),
+        (lambda h, a, b: [h, a, _j(json.loads(b), flags=[0])], "'flags'"),
+        (lambda h, a, b: [h, a, _j(json.loads(b), first_flag=2)], "'first_flag'"),
     ],
 )
 def test_a_bad_monte_carlo_log_line_is_named_not_a_traceback(tmp_path, capsys, edit, why):

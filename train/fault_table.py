@@ -299,6 +299,8 @@ def _check_life(x: dict[str, Any], header: dict[str, Any] | None) -> str | None:
         return f"fault {x['fault']!r} is not one of the log's faults {sorted(specs)}"
     if x["class"] in ("nominal", "brake") and not ("pairs" in x and "pair_landings" in x):
         return "missing 'pairs' (the detector's recorded pairs of a nominal or brake-fault life)"
+    if x["landings_before_onset"] > x["landings"]:
+        return f"'landings_before_onset' {x['landings_before_onset']} is more than the {x['landings']} landings"
     if x["false_alarms_before_onset"] > 2 * x["landings_before_onset"]:  # (a brake and a sensor flag each)
         return "more false alarms than landings before the onset"
     return None

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import Field, JsonLinesLog, atomic_open, jsonable, write_json
+from brake_env.files import Field, JsonLinesLog, atomic_open, check_lock_free, jsonable, write_json
 
 from .common import ACTION_MODES
 from .lifetime_record import PROFILES, RECORD_KEYS, append_landing, fault_onset, finish_record, new_record
@@ -314,6 +314,13 @@ def read_lives(log: JsonLinesLog, groups=None, policy: bool = False) -> tuple[di
         g = x.get("group", x["profile"])
         if labels is not None and g not in labels:
             return f"group {g!r} is not one of this run's groups {labels}"
+        flags, n = x["flags"], x["life_landings"] or x.get("landings_flown")
+        if not all(isinstance(f, int) and not isinstance(f, bool) and 1 <= f <= (n or f) for f in flags):
+            return f"'flags' must be landings 1..{n}, got {flags[:8]}"
+        if x["first_flag"] != (flags[0] if flags else None):
+            return f"'first_flag' {x['first_flag']} is not the first of 'flags' {flags[:8]}"
+        if x["false_alarms"] > len(flags):
+            return f"'false_alarms' {x['false_alarms']} is more than the {len(flags)} flags"
         return None
 
     return log.read(POLICY_LIFE_SCHEMA if policy else LIFE_SCHEMA, key=_life_key, check=check)
@@ -868,6 +875,10 @@ def _main(args) -> int:
                 else Path(f"results/monte-carlo-{args.monte_carlo}.lives.jsonl")
             )
             log = cli.output_file(str(log))
+        try:
+            check_lock_free(log)  # (a run writing it: say so, before what its state would say)
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
         if log.exists() and log.stat().st_size > 0 and not (args.resume or args.overwrite):
             raise cli.UsageError(f"{log} already holds a Monte Carlo log: --resume it, or pass --overwrite")
         try:

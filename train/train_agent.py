@@ -27,7 +27,7 @@ from pathlib import Path
 
 from brake_env import cli
 from brake_env.cli import Interrupted
-from brake_env.files import atomic_open, log_lock, write_json
+from brake_env.files import atomic_open, check_lock_free, log_lock, write_json
 from brake_env.splits import SPLITS
 
 from .common import (
@@ -650,6 +650,10 @@ def _check_resume(args) -> None:
 def _main(args) -> int:
     if args.resume and args.overwrite:
         raise cli.UsageError("--resume and --overwrite exclude each other")
+    try:
+        check_lock_free(args.out / CHECKPOINT_DIR)  # (a training running there: say so first)
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
     if args.resume and (args.out / CHECKPOINT_DIR / "model.json").exists():
         _check_resume(args)
     hyper = _apply_config(args)
