@@ -159,6 +159,9 @@ def test_results_without_their_log_are_not_silently_replaced(tmp_path, capsys, f
     before = (out / "faults.json").read_bytes()
     code, err = _run(faults_main, _faults(out, "--faults", "speed_bias"), capsys)
     assert code == 2 and "--overwrite" in err[0] and (out / "faults.json").read_bytes() == before
+    (out / "faults.png").unlink()  # (results of this configuration, e.g. committed ones: the run makes them again)
+    assert _run(faults_main, _faults(out, "--faults", "pressure_bias"), capsys)[0] == 0
+    assert all((out / n).is_file() for n in OUTPUTS)
 
 
 # ---- 9. brake-benchmark: --out of another agent's run ----------------------------------------------

@@ -312,6 +312,18 @@ def _describe(h: dict[str, Any] | None) -> str:
     return f"faults {', '.join(h.get('specs') or {})}, --window-end {h.get('window_end')}"
 
 
+def _results_of(out: Path) -> dict[str, Any] | None:
+    """The configuration of the results in ``out`` (``faults.json``'s specs and window end; None if
+    there are none or they cannot be read)."""
+    from brake_env.files import read_json_file
+
+    try:
+        doc = read_json_file(out / "faults.json", "brake-faults results")
+        return {"specs": doc["specs"], "window_end": doc["window_end"]}
+    except (ValueError, KeyError, TypeError):
+        return None
+
+
 def _remove_outputs(out: Path) -> None:
     for name in reversed(OUTPUTS):  # faults.json first: no complete-looking set is left half-replaced
         (out / name).unlink(missing_ok=True)
@@ -332,9 +344,9 @@ def _open_log(out: Path, header: dict[str, Any], overwrite: bool) -> tuple[JsonL
                 f"({_describe(header)}): pass --overwrite to replace it, or give another --out"
             )
         stale = [n for n in OUTPUTS if (out / n).exists()]
-        if stale:
+        if stale and _results_of(out) != {k: header[k] for k in ("specs", "window_end")}:
             raise ValueError(
-                f"{out} holds brake-faults results ({', '.join(stale)}) without their lives.jsonl: "
+                f"{out} holds brake-faults results ({', '.join(stale)}) of another run, without their lives.jsonl: "
                 "pass --overwrite to replace them, or give another --out"
             )
     _remove_outputs(out)  # (before the new log: no output of the run before stays beside it)
