@@ -142,10 +142,6 @@ def _same_run(old: dict | None, new: dict) -> bool:
     return rest(old) == rest(new) and all(old["policies"][k] == new["policies"][k] for k in common)
 
 
-def _describe(h: dict) -> str:
-    return ", ".join(f"{k} {v}" for k, v in h.items() if k != "policies") or "no settings"
-
-
 def _differences(old: dict | None, new: dict) -> str:
     """How the run a log's header ``old`` names differs from the run ``new`` (``X was, this run Y``)."""
     if not isinstance(old, dict):
