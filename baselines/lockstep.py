@@ -128,9 +128,7 @@ def iter_lives(
     of life j are those of ``iter_lifetime`` with life j's arguments. ``pid``: the gains of every
     life (default :class:`~baselines.pid.PIDParams` at each life's control period)."""
     from baselines.lifetime import MAX_LANDINGS, new_life
-    from brake_env.faults import parse_faults
     from brake_env.params import SimulationParams
-    from brake_env.wear import profile
 
     lanes = check_count("lanes", lanes)
     check_count("max_landings", max_landings, allow_none=True)
@@ -138,7 +136,8 @@ def iter_lives(
     for j, life in queue:  # (every life checked before the first flies: no error after hours of others)
         if not isinstance(life, Life):
             raise TypeError(f"lives[{j}] must be a baselines.lockstep.Life, got {type(life).__name__}")
-        parse_faults(life.faults).degradation(profile(life.profile))
+        # (its profile, faults and their fit to its physics: what its first landing would refuse)
+        new_life(life.profile, life.seed, model=life.model, sim=life.sim, gamma_f=life.gamma_f, faults=life.faults)
         check_count(f"lives[{j}].max_landings", life.max_landings, allow_none=True)
     n = min(lanes, len(queue))
     if n == 0:

@@ -75,6 +75,21 @@ def scenario_list(text: str) -> str:
     return text
 
 
+def fault_arg(text: str) -> str:
+    """argparse type: one fault, ``NAME[:key=value,...]`` or ``@file.json`` (a profile file holding
+    one), as its ``NAME:key=value,...`` text (:func:`brake_env.faults.fault_text`); checked now,
+    also against the default physics (``extra_delay``'s delay line)."""
+    from .faults import fault_text, parse_faults
+    from .landing import BrakeCampaign
+
+    try:
+        spec = fault_text(text)
+        BrakeCampaign().check_faults(parse_faults(spec))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return spec
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line on stderr (exit code 2)."""
 

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from . import kernels as K
 from .faults import parse_faults
-from .landing import BrakeCampaign
+from .landing import BrakeCampaign, check_can_fly
 from .params import CONFIGS, SIM_V1, ModelParams, Scenario, SimulationParams, check_number, get_scenario
 from .splits import ScenarioSplit, get_split
 from .wear import PROFILE_NAMES, BrakeState, profile
@@ -309,10 +309,18 @@ class AircraftBrakeEnv(gym.Env):
             faults = parse_faults(options["faults"])
         elif new_brake is not None and new_brake.faults:
             faults = parse_faults(new_brake.faults)  # a saved brake brings its wheel's faults
-        if faults is not None:
-            faults.degradation(_profile(prof_name))
-
         camp = self.campaign
+        # the brake that will fly, its profile and faults: all checked before the running landing is booked
+        if new_brake is not None:
+            flying, flying_profile = new_brake, options.get("profile", new_brake.profile)
+        elif seed is not None or prof_name != camp.degradation.name:
+            flying, flying_profile = None, prof_name  # (a new brake)
+        else:
+            flying, flying_profile = camp.brake, camp.degradation
+        camp.check_faults(faults if faults is not None else camp.faults, flying_profile)
+        if flying is not None and not flying.worn_out:  # (a worn-out brake is replaced by a new one)
+            check_can_fly(flying.landings + (flying is camp.brake and camp.in_landing))
+
         cut = camp.interrupt_landing()  # a landing cut short still wore the brake
         saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed, camp.faults)
         try:
@@ -325,7 +333,7 @@ class AircraftBrakeEnv(gym.Env):
                 if new_brake is not None and "profile" in options:
                     from dataclasses import replace
 
-                    camp.brake = replace(camp.brake, profile=prof_name)
+                    camp.brake = replace(camp.brake, profile=prof_name, faults=camp.faults.spec)
                 camp.degradation = _profile(camp.brake.profile)
                 self.profile_name = camp.brake.profile
             if camp.brake.worn_out:

@@ -32,7 +32,16 @@ Fault              Physical meaning (magnitude, units)
 Sensors are ``"speed"`` (reference ground speed v_ref), ``"wheel"`` (wheel speed omega) and
 ``"pressure"`` (brake pressure P_b). Faults compose: a :class:`FaultSet` holds any number, by
 name with :func:`parse_faults` (``"pressure_bias:bias=1e5,onset_landing=41,end_landing=50"``,
-several joined by ``+``), from a list of dicts, or from a JSON profile file (``@file.json``).
+several joined by ``+``), from a list of dicts, or from a JSON profile file (``@file.json``; a
+profile may name other profiles, ``"@other.json"``, but not itself, directly or not).
+
+Every field has a documented range (:data:`SENSOR_LIMITS` for the sensor faults' magnitudes, the
+classes' ``check``); a value outside it, a key given twice, an unknown key or a malformed one is a
+one-line ``ValueError`` naming the fault and the field, raised when the spec is parsed. What
+depends on the simulator's settings (``extra_delay``: the kernels' delay line holds at most
+``kernels.N_DELAY_MAX`` physics steps of delay in all) is checked when the faults are installed
+on a campaign (:meth:`FaultSet.check_params`: the env's construction and reset, a brake life),
+before anything changes.
 
 Randomness: spikes, dropouts and intermittent faults draw from a counter-based generator keyed by
 the landing's first sensor-noise draw (itself from the env's ``np_random``): the same seed gives
@@ -58,6 +67,14 @@ SENSOR_UNITS = {"speed": "m/s", "wheel": "rad/s", "pressure": "Pa"}
 FAULT_CLASSES = ("sensor", "actuator", "brake", "runway")
 NEVER = 1e300
 """Onset time of a sensor without a fault (never reached)."""
+SENSOR_LIMITS = {"speed": 1.0e3, "wheel": 1.0e4, "pressure": 1.0e8}
+"""Largest magnitude of a sensor's ``bias`` (SI), drift ``rate`` (SI per second) and spike
+``amplitude`` (SI): ten times the sensor's full scale (m/s, rad/s, Pa). Anything a sensor can
+read stays finite with them; the monitor reports a sensor fault for what it cannot explain."""
+MAX_ONSET_LANDING = 10**7
+"""Largest onset or end landing (a brake state counts at most this many landings)."""
+MAX_INCLUDE_DEPTH = 16
+"""Profile files naming profile files: at most this deep."""
 
 
 def _number(name: str, v: Any, low: float = -math.inf, high: float = math.inf, closed: bool = True) -> float:
@@ -88,14 +105,22 @@ class Fault:
     def __post_init__(self) -> None:
         if isinstance(self.onset_landing, bool) or not isinstance(self.onset_landing, (int, np.integer)):
             raise ValueError(f"{self.label}: onset_landing must be an integer >= 1, got {self.onset_landing!r}")
-        if self.onset_landing < 1:
-            raise ValueError(f"{self.label}: onset_landing must be >= 1, got {self.onset_landing}")
+        if not 1 <= self.onset_landing <= MAX_ONSET_LANDING:
+            raise ValueError(
+                f"{self.label}: onset_landing must be in [1, {MAX_ONSET_LANDING}], got {self.onset_landing}"
+            )
         if self.end_landing is not None and (
             isinstance(self.end_landing, bool)
             or not isinstance(self.end_landing, (int, np.integer))
-            or self.end_landing < self.onset_landing
+            or not self.onset_landing <= self.end_landing <= MAX_ONSET_LANDING
         ):
-            raise ValueError(f"{self.label}: end_landing must be an integer >= onset_landing, got {self.end_landing!r}")
+            raise ValueError(
+                f"{self.label}: end_landing must be an integer in [onset_landing, {MAX_ONSET_LANDING}], "
+                f"got {self.end_landing!r}"
+            )
+        object.__setattr__(self, "onset_landing", int(self.onset_landing))
+        if self.end_landing is not None:
+            object.__setattr__(self, "end_landing", int(self.end_landing))
         self.check()
 
     def check(self) -> None:
@@ -153,7 +178,8 @@ class SensorBias(_SensorFault):
 
     def check(self) -> None:
         super().check()
-        _number(f"{self.label}: bias", self.bias)
+        lim = SENSOR_LIMITS[self.sensor]
+        _number(f"{self.label}: bias", self.bias, -lim, lim)
 
 
 @dataclass(frozen=True)
@@ -177,7 +203,8 @@ class SensorDrift(_SensorFault):
 
     def check(self) -> None:
         super().check()
-        _number(f"{self.label}: rate", self.rate)
+        lim = SENSOR_LIMITS[self.sensor]
+        _number(f"{self.label}: rate", self.rate, -lim, lim)
 
 
 @dataclass(frozen=True)
@@ -210,7 +237,7 @@ class SensorSpikes(_SensorFault):
     def check(self) -> None:
         super().check()
         _number(f"{self.label}: probability", self.probability, 0.0, 1.0)
-        _number(f"{self.label}: amplitude", self.amplitude, 0.0)
+        _number(f"{self.label}: amplitude", self.amplitude, 0.0, SENSOR_LIMITS[self.sensor])
 
 
 @dataclass(frozen=True)
@@ -397,7 +424,7 @@ class RunwayPatches(Fault):
     name: ClassVar[str] = "runway_patches"
 
     def check(self) -> None:
-        pts = tuple((float(x), str(r)) for x, r in self.patches)
+        pts = _patches(self.patches)
         object.__setattr__(self, "patches", pts)
         if not 1 <= len(pts) <= K.RW_MAX:
             raise ValueError(f"runway_patches: give 1 to {K.RW_MAX} patches, got {len(pts)}")
@@ -413,6 +440,38 @@ class RunwayPatches(Fault):
         d = super().to_dict()
         d["patches"] = [list(p) for p in self.patches]
         return d
+
+
+_PATCHES_FORM = "X/RUNWAY;X/RUNWAY (text) or a list of [x_m, runway] pairs"
+
+
+def _patches(value: Any) -> tuple[tuple[float, str], ...]:
+    """``runway_patches``' ``patches`` as ((x, runway), ...): from the text form
+    ``"100/wet_asphalt;250/ice"`` or a sequence of (x, runway) pairs; ``ValueError`` naming the
+    field otherwise (the values themselves are checked by :meth:`RunwayPatches.check`)."""
+    bad = ValueError(f"runway_patches: patches must be {_PATCHES_FORM}, got {value!r}")
+    if isinstance(value, str):
+        pairs = []
+        for part in value.split(";"):
+            x, sep, r = part.partition("/")
+            if not sep or not r.strip() or "/" in r:
+                raise bad
+            try:
+                pairs.append((float(x), r.strip()))
+            except ValueError:
+                raise bad from None
+        return tuple(pairs)
+    if not isinstance(value, (list, tuple)):
+        raise bad
+    out = []
+    for p in value:
+        if not isinstance(p, (list, tuple)) or len(p) != 2 or not isinstance(p[1], str):
+            raise bad
+        x = p[0]
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise bad
+        out.append((float(x), p[1]))
+    return tuple(out)
 
 
 def _runways() -> dict:
@@ -479,8 +538,6 @@ def make_fault(name: str, **kwargs: Any) -> Fault:
         v = args.get(k)
         if isinstance(v, float) and v.is_integer():
             args[k] = int(v)
-    if "patches" in args and isinstance(args["patches"], list):
-        args["patches"] = tuple(tuple(p) for p in args["patches"])
     return cls(**args)
 
 
@@ -500,6 +557,7 @@ def _value(text: str) -> Any:
 
 def _parse_one(spec: str) -> Fault:
     name, _, rest = spec.strip().partition(":")
+    name = name.strip()
     kwargs: dict[str, Any] = {}
     if rest.strip():
         for part in rest.split(","):
@@ -507,14 +565,11 @@ def _parse_one(spec: str) -> Fault:
             if not eq or not key.strip():
                 raise ValueError(f"fault {spec!r}: expected NAME:key=value,key=value, got {part!r}")
             key = key.strip()
-            if key == "patches":  # patches=300/wet_asphalt;800/ice
-                try:
-                    kwargs[key] = tuple((float(x), r) for x, r in (p.split("/") for p in val.split(";")))
-                except ValueError:
-                    raise ValueError(f"fault {spec!r}: patches=X/RUNWAY;X/RUNWAY, got {val!r}") from None
-            else:
-                kwargs[key] = _value(val)
-    return make_fault(name.strip(), **kwargs)
+            if key in kwargs:
+                raise ValueError(f"fault {name!r}: {key} is given twice ({spec!r})")
+            # patches=300/wet_asphalt;800/ice (kept as text: RunwayPatches reads it)
+            kwargs[key] = val.strip() if key == "patches" else _value(val)
+    return make_fault(name, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -581,6 +636,13 @@ class FaultSet:
                 out *= f.mu_factor(landing, u)
         return out
 
+    def check_params(self, p: np.ndarray) -> None:
+        """``ValueError`` unless the faults of every landing fit the kernels with the settings of the
+        packed parameter vector ``p`` (not changed): each landing's faults act together on some
+        onset landing too, so packing those landings checks them all."""
+        for landing in sorted({f.onset_landing for f in self.faults}):
+            self.pack(p.copy(), landing, 0)
+
     def pack(self, p: np.ndarray, landing: int, key: int) -> None:
         """Write the faults acting on ``landing`` into the parameter vector ``p`` (packed for a
         healthy landing: every fault slot is 0 there)."""
@@ -631,8 +693,11 @@ class FaultSet:
             if isinstance(f, ExtraDelay):
                 n = int(p[K.P_NDELAY]) + int(round(f.delay / p[K.P_DT]))
                 if n > K.N_DELAY_MAX:
+                    dt = float(p[K.P_DT])
                     raise ValueError(
-                        f"extra_delay: {n} physics steps of delay in all; at most {K.N_DELAY_MAX} (use a shorter delay)"
+                        f"extra_delay: delay {f.delay:g} s makes {n} physics steps of {dt:g} s of delay in all "
+                        f"(landing {landing}); the kernels hold at most {K.N_DELAY_MAX}: with these settings "
+                        f"delay <= {(K.N_DELAY_MAX - int(p[K.P_NDELAY])) * dt:.4g} s in all"
                     )
                 p[K.P_NDELAY] = n
             elif isinstance(f, RunwayPatches):
@@ -649,7 +714,14 @@ def parse_faults(spec: Any) -> FaultSet:
     """A :class:`FaultSet` from a FaultSet, a Fault, ``None``/``""`` (none), a name spec
     (``"NAME[:key=value,...][+NAME...]"``), a JSON list of ``{"name": ..., ...}`` (what
     :attr:`FaultSet.spec` writes), a list of such dicts/specs/faults, or ``"@file.json"`` (a
-    profile file holding such a list). ``ValueError`` on anything else."""
+    profile file holding such a list, which may name other profile files but not itself).
+    ``ValueError`` (one line naming the fault and the field) on anything else: an unknown fault
+    or key, a key given twice, a value of the wrong type or outside its range."""
+    return _parse(spec, ())
+
+
+def _parse(spec: Any, files: tuple[Path, ...]) -> FaultSet:
+    """:func:`parse_faults` inside the profile files ``files`` (outermost first)."""
     if spec is None or isinstance(spec, str) and not spec.strip():
         return NO_FAULTS
     if isinstance(spec, FaultSet):
@@ -659,14 +731,9 @@ def parse_faults(spec: Any) -> FaultSet:
     if isinstance(spec, str):
         s = spec.strip()
         if s.startswith("@"):
-            from .files import read_json_file
-
-            return parse_faults(read_json_file(Path(s[1:]), "fault profile"))
+            return _parse_file(s[1:], files)
         if s.startswith("["):
-            try:
-                return parse_faults(json.loads(s))
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"faults: not valid JSON ({exc})") from None
+            return _parse(_json(s, "faults"), files)
         return FaultSet(tuple(_parse_one(part) for part in s.split("+")))
     if isinstance(spec, dict):
         spec = [spec]
@@ -676,13 +743,81 @@ def parse_faults(spec: Any) -> FaultSet:
             if isinstance(item, Fault):
                 out.append(item)
             elif isinstance(item, str):
-                out.extend(parse_faults(item).faults)
+                out.extend(_parse(item, files).faults)
             elif isinstance(item, dict) and isinstance(item.get("name"), str):
-                out.append(make_fault(item["name"], **{k: v for k, v in item.items() if k != "name"}))
+                out.append(make_fault(item["name"], **{str(k): v for k, v in item.items() if k != "name"}))
             else:
                 raise ValueError(f"faults: expected a fault name, spec or {{'name': ...}} dict, got {item!r}")
         return FaultSet(tuple(out))
     raise ValueError(f"faults: expected a fault spec string, list or FaultSet, got {type(spec).__name__}")
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object's pairs as a dict; ``ValueError`` on a key given twice (JSON keeps the last)."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            name = dict(pairs).get("name")
+            where = f"fault {name!r}" if isinstance(name, str) else "faults"
+            raise ValueError(f"{where}: {k} is given twice")
+        out[k] = v
+    return out
+
+
+def _json(text: str, what: str) -> Any:
+    try:
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{what}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ValueError(f"{what}: JSON nested too deeply") from None
+
+
+def _parse_file(name: str, files: tuple[Path, ...]) -> FaultSet:
+    """The faults of the profile file ``name`` (relative paths: to the working folder)."""
+    from .files import read_json_file
+
+    path = Path(name.strip())
+    if not name.strip():
+        raise ValueError("faults: '@' must be followed by a fault profile file name")
+    key = path.resolve()
+    if key in files:
+        chain = " -> ".join(str(f) for f in (*files, key))
+        raise ValueError(f"fault profile {path} includes itself ({chain})")
+    if len(files) >= MAX_INCLUDE_DEPTH:
+        raise ValueError(f"fault profile {path}: profiles nested more than {MAX_INCLUDE_DEPTH} deep")
+    doc = read_json_file(path, "fault profile", object_pairs_hook=_no_duplicate_keys)
+    try:
+        return _parse(doc, (*files, key))
+    except ValueError as exc:
+        msg = str(exc)
+        raise ValueError(msg if msg.startswith("fault profile") else f"fault profile {path}: {msg}") from None
+
+
+def fault_text(arg: str) -> str:
+    """One fault as a ``NAME[:key=value,...]`` spec, for tools that take one fault per argument
+    (``brake-faults --fault``): ``arg`` itself, checked, or for ``@file.json`` the single fault of
+    that profile file written in that form. ``ValueError`` (naming the fault and field) otherwise."""
+    text = str(arg).strip()
+    if not text.startswith("@"):
+        if "+" in text or text.startswith("["):
+            raise ValueError(f"expected one fault NAME:key=value,... or @file.json, got {text!r}")
+        _parse_one(text)
+        return text
+    fs = _parse_file(text[1:], ())
+    if len(fs.faults) != 1:
+        raise ValueError(f"fault profile {text[1:]}: expected one fault, got {len(fs.faults)} ({fs.names()})")
+    f = fs.faults[0]
+    cls, base = _lookup(f.registry_name())
+    default = cls(**base)
+    parts = []
+    for k, v in f.to_dict().items():
+        if k == "name" or v == default.to_dict().get(k):
+            continue
+        if k == "patches":
+            v = ";".join(f"{x:g}/{r}" for x, r in v)
+        parts.append(f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}")
+    return f.registry_name() + (":" + ",".join(parts) if parts else "")
 
 
 __all__ = [
@@ -710,6 +845,7 @@ __all__ = [
     "SlowValve",
     "StuckValve",
     "fault_class",
+    "fault_text",
     "make_fault",
     "parse_faults",
 ]

@@ -122,8 +122,9 @@ def write_json(path: str | os.PathLike, obj: Any, indent: int | None = 2) -> Non
     atomic_write_text(path, json.dumps(jsonable(obj), indent=indent) + "\n")
 
 
-def read_json_file(path: str | Path, what: str) -> Any:
-    """The JSON document in ``path``; every way it can fail raises ``ValueError`` naming the file."""
+def read_json_file(path: str | Path, what: str, object_pairs_hook: Any = None) -> Any:
+    """The JSON document in ``path``; every way it can fail raises ``ValueError`` naming the file
+    (``object_pairs_hook``: as :func:`json.loads`'; a ``ValueError`` it raises names the file too)."""
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{what} file {p} is a folder")
@@ -136,9 +137,11 @@ def read_json_file(path: str | Path, what: str) -> Any:
     except OSError as exc:
         raise ValueError(f"cannot read {what} file {p}: {exc.strerror or exc}") from None
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=object_pairs_hook)
     except json.JSONDecodeError as exc:
         raise ValueError(f"corrupt {what} file {p}: {exc}") from None
+    except ValueError as exc:  # (from the hook)
+        raise ValueError(f"{what} file {p}: {exc}") from None
     except RecursionError:
         raise ValueError(f"corrupt {what} file {p}: JSON nested too deeply") from None
 

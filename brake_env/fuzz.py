@@ -15,6 +15,18 @@ the brake's wear gamma never decreasing (until the brake is replaced), the
 landing counters consistent (one more landing per landing end or
 interruption, interrupted <= landings). Exit code 0 when all hold, 1 (with the
 first violation) otherwise. All randomness comes from ``--seed``.
+
+Then ``--fault-specs K`` random fault specs (:func:`fuzz_faults`): one to three faults of
+random names (now and then an unknown one), random fields with magnitudes within and far
+beyond their documented ranges (and NaN, inf, strings, lists, booleans, keys given twice), as
+text, JSON, dicts or profile files (some naming themselves). Invariant: **a clear error or a
+valid result, and the env stays usable**: parsing gives a ``FaultSet`` or a one-line
+``ValueError``; installing it (``gym.make``, a reset option mid-landing, a saved brake) gives a
+working env or a one-line ``ValueError`` that changed nothing; a landing under it (through
+:class:`~monitor.wrappers.HUMSWrapper`, and on the PID fast path through the HUMS pipeline)
+ends with finite observations inside the space and a monitor report (valid, or a sensor-fault
+flag, or invalid with its reason), and the env resets and flies on, with the faults and
+without them.
 """
 
 from __future__ import annotations
@@ -29,6 +41,7 @@ from .params import SCENARIOS, SIM_V1, SimulationParams
 from .vector import AircraftBrakeVectorEnv
 from .wear import BrakeState
 
+ENV_V1 = "brake_env/AircraftBrake-v1"
 GENERATORS = ("random", "bang_bang", "constant", "alternating", "out_of_range")
 
 
@@ -162,6 +175,164 @@ def fuzz(steps: int, seed: int = 0, max_time: float = 60.0, progress: bool = Fal
     return counts
 
 
+_FIELDS = (
+    "bias", "gain", "rate", "probability", "amplitude", "factor", "loss", "delay", "pressure", "change",
+    "max_change", "multiplier", "mu_drop_per_landing", "mu_drop_max", "onset_time", "patches",
+)  # fmt: skip
+_TYPICAL = {
+    "bias": (-1e5, 1e5), "gain": (0.0, 10.0), "rate": (-0.5, 0.5), "probability": (0.0, 1.0),
+    "amplitude": (0.0, 1e6), "factor": (0.05, 1.0), "loss": (0.0, 1.0), "delay": (0.0, 0.1),
+    "pressure": (0.0, 2e7), "change": (-0.9, 2.0), "max_change": (-0.9, 0.0), "multiplier": (1.0, 5.0),
+    "mu_drop_per_landing": (0.0, 0.01), "mu_drop_max": (0.0, 0.2), "onset_time": (0.0, 5.0),
+}  # fmt: skip
+"""Magnitudes every fault of that field accepts, or nearly (the documented ranges are the classes')."""
+_ODD_VALUES = (float("nan"), float("inf"), -float("inf"), "abc", True, None, [1.0], {"x": 1}, 1e308, -1e308, 10**30)
+
+
+def _random_value(rng: np.random.Generator, field: str):
+    """A value for ``field``: mostly a number within or far beyond any documented range."""
+    from .params import RUNWAYS
+
+    u = rng.random()
+    if u < 0.04:
+        return _ODD_VALUES[rng.integers(len(_ODD_VALUES))]
+    if field == "patches":
+        names = [r.name for r in RUNWAYS] + ["lava"]
+        k = int(rng.integers(0, 5))
+        xs = np.sort(rng.uniform(-50, 400, k)) if rng.random() < 0.8 else rng.uniform(-50, 400, k)
+        pairs = [[float(round(x, 1)), names[rng.integers(len(names))]] for x in xs]
+        return pairs if rng.random() < 0.5 else ";".join(f"{x}/{r}" for x, r in pairs)
+    if field in ("onset_landing", "end_landing"):
+        return int(rng.choice([1, 1, 1, 2, 0, -3, 10**8])) if rng.random() < 0.9 else 1.5
+    lo, hi = _TYPICAL[field]
+    if u < 0.8:  # within the documented range
+        return float(rng.uniform(lo, hi))
+    return float(rng.choice([-1.0, 1.0]) * max(abs(lo), abs(hi)) * 10 ** rng.uniform(0, 10))  # beyond it
+
+
+def random_fault_spec(rng: np.random.Generator, folder) -> object:
+    """A random fault spec (text, JSON text, dicts or ``@file``) for :func:`fuzz_faults`."""
+    import json
+    from dataclasses import fields
+    from pathlib import Path
+
+    from .faults import FAULT_NAMES, FAULTS
+
+    items = []
+    for _ in range(int(rng.integers(1, 3))):
+        name = FAULT_NAMES[rng.integers(len(FAULT_NAMES))] if rng.random() < 0.97 else "no_such_fault"
+        d: dict = {"name": name}
+        own = [f.name for f in fields(FAULTS[name][0]) if f.name in _FIELDS] if name in FAULTS else []
+        for _ in range(int(rng.integers(0, 3))):
+            key = own[rng.integers(len(own))] if own and rng.random() < 0.9 else _FIELDS[rng.integers(len(_FIELDS))]
+            d[key] = _random_value(rng, key)
+        if rng.random() < 0.7:  # mostly acting on the first landing
+            d.setdefault("onset_landing", 1)
+        if rng.random() < 0.1:
+            d["end_landing"] = _random_value(rng, "end_landing")
+        items.append(d)
+    form = rng.random()
+    if form < 0.4:  # text: NAME:key=value,... joined by +
+        parts = []
+        for d in items:
+            kv = [f"{k}={v}" for k, v in d.items() if k != "name" and not isinstance(v, (list, dict))]
+            if kv and rng.random() < 0.1:
+                kv.append(kv[0])  # a key given twice
+            parts.append(d["name"] + (":" + ",".join(kv) if kv else ""))
+        return "+".join(parts)
+    if form < 0.6:
+        return json.dumps(items)
+    if form < 0.85:
+        return items
+    path = Path(folder) / f"profile{int(rng.integers(1 << 30))}.json"
+    doc = items + ([f"@{path}"] if rng.random() < 0.2 else [])  # (some name themselves)
+    path.write_text(json.dumps(doc))
+    return f"@{path}"
+
+
+def _clear_error(exc: BaseException, spec, what: str) -> None:
+    if not isinstance(exc, ValueError) or not str(exc).strip() or "\n" in str(exc):
+        raise InvariantError(f"{what} {spec!r}: not a one-line ValueError: {type(exc).__name__}: {exc}") from exc
+
+
+def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
+    """``n`` random fault specs, parsed, installed and flown (see the module docstring); returns
+    counts. Raises :class:`InvariantError`."""
+    import tempfile
+    from dataclasses import replace
+
+    import gymnasium as gym
+
+    from baselines.fastpath import simulate_landing
+    from baselines.lifetime import new_life
+    from baselines.pid import PIDPolicy
+    from monitor import HUMSPipeline
+    from monitor.wrappers import HUMSWrapper
+
+    from .faults import parse_faults
+    from .wear import BrakeState
+
+    rng = np.random.default_rng(seed)
+    sim = replace(SIM_V1, max_time=max_time)
+    counts = {"specs": 0, "rejected": 0, "refused_installs": 0, "landings": 0, "sensor_faults": 0, "invalid": 0}
+    pid = PIDPolicy()
+
+    def fly(env, spec, what) -> None:
+        obs, _ = env.reset()
+        pid.reset()
+        done = False
+        while not done:
+            obs, r, te, tr, info = env.step(pid(obs))
+            done = te or tr
+            if not (np.isfinite(obs).all() and env.observation_space.contains(obs) and np.isfinite(r)):
+                raise InvariantError(f"{what} {spec!r}: observation or reward not finite / outside the space")
+        h = info["hums"]
+        if not (h["valid"] or h["invalid_reason"]):
+            raise InvariantError(f"{what} {spec!r}: an invalid report without its reason")
+        counts["landings"] += 1
+        counts["sensor_faults"] += bool(h["sensor_fault"])
+        counts["invalid"] += not h["valid"]
+
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(n):
+            spec = random_fault_spec(rng, folder)
+            counts["specs"] += 1
+            try:
+                fs = parse_faults(spec)
+            except Exception as exc:  # noqa: BLE001 (the invariant: only a one-line ValueError)
+                _clear_error(exc, spec, "parsing")
+                counts["rejected"] += 1
+                continue
+            how = int(rng.integers(3))
+            env = HUMSWrapper(gym.make(ENV_V1, scenario="medium_a/wet_asphalt", sim=sim))
+            env.reset(seed=int(rng.integers(1 << 31)))
+            env.step(env.action_space.sample())  # a running landing: a refused install must not book it
+            before = env.unwrapped.brake_state
+            try:
+                if how == 0:
+                    env = HUMSWrapper(gym.make(ENV_V1, scenario="medium_a/wet_asphalt", sim=sim, faults=fs))
+                    env.reset(seed=0)
+                elif how == 1:
+                    env.reset(options={"faults": fs})
+                else:
+                    env.reset(options={"brake_state": BrakeState(faults=fs.spec)})
+            except Exception as exc:  # noqa: BLE001
+                _clear_error(exc, spec, "installing")
+                if env.unwrapped.brake_state != before or not env.unwrapped.campaign.in_landing:
+                    raise InvariantError(f"installing {spec!r}: a refused install changed the brake") from exc
+                counts["refused_installs"] += 1
+                fly(env, spec, "after a refused install of")
+                continue
+            for _ in range(2):
+                fly(env, spec, "flying")
+            env.reset(options={"faults": None})
+            fly(env, spec, "after clearing")
+            camp, lrng = new_life("nominal", 0, sim=sim, faults=fs)  # the PID fast path and the pipeline
+            res = simulate_landing(camp, lrng, None, record=True)
+            HUMSPipeline(on_invalid="raise").process(res, res.summary["scenario"])
+    return counts
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m brake_env.fuzz", __doc__)
     ap.add_argument("--steps", type=cli.positive_int, default=1_000_000, help="env steps (all sub-envs together)")
@@ -169,12 +340,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
     ap.add_argument("--progress", action="store_true", help="print progress to stderr")
     ap.add_argument("--version", type=int, choices=[0, 1], default=0, help="env version (1: the v1 task)")
+    ap.add_argument(
+        "--fault-specs",
+        type=cli.nonneg_int,
+        default=100,
+        metavar="K",
+        help="random fault specs to parse, install and fly afterwards (0: none)",
+    )
     return cli.run(ap, _run, argv)
 
 
 def _run(args) -> int:
     try:
         c = fuzz(args.steps, args.seed, args.max_time, args.progress, args.version)
+        f = fuzz_faults(args.fault_specs, args.seed) if args.fault_specs else None
     except InvariantError as exc:
         print(f"invariant violated: {exc}", file=sys.stderr)
         return 1
@@ -183,6 +362,12 @@ def _run(args) -> int:
         f"{c['replaced']} brakes replaced, {c['bad_actions_rejected']} non-finite actions rejected: "
         f"all invariants hold ({c['seconds']:.1f} s)"
     )
+    if f is not None:
+        print(
+            f"{f['specs']} fault specs: {f['rejected']} rejected, {f['refused_installs']} refused at install, "
+            f"{f['landings']} landings flown ({f['sensor_faults']} sensor-fault reports, {f['invalid']} invalid): "
+            "a clear error or a valid result, and the env stayed usable"
+        )
     return 0
 
 

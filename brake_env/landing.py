@@ -28,7 +28,7 @@ from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
 from .splits import family_of
 from .tire import tire_wear_of
-from .wear import BrakeState, DegradationProfile, calibration, landing_mu_level, profile
+from .wear import MAX_LANDINGS, BrakeState, DegradationProfile, calibration, landing_mu_level, profile
 
 NOISE_BLOCK = 256
 """Control steps of sensor noise drawn at a time."""
@@ -38,6 +38,16 @@ INTERRUPTED = len(K.STATUS_NAMES)
 
 END_REASONS = (*K.STATUS_NAMES, "interrupted")
 """Name of every landing status, indexed by status code."""
+
+
+def check_can_fly(landings: int) -> None:
+    """``ValueError`` if a brake that has flown ``landings`` landings has flown the most a brake
+    state counts (:data:`~brake_env.wear.MAX_LANDINGS`): one more would not fit its record."""
+    if landings >= MAX_LANDINGS:
+        raise ValueError(
+            f"the brake has flown {landings:,} landings, the most a brake state records "
+            f"({MAX_LANDINGS:,}): install a new brake (reset(seed=...) or options['brake_state'])"
+        )
 
 
 def nominal_gamma_per_landing() -> float:
@@ -101,12 +111,30 @@ class BrakeCampaign:
             gamma_ref=1.0,
             out=self.params,
         )
+        self.check_faults(self.faults, self.degradation)
+
+    def check_faults(self, faults: FaultSet, degradation: DegradationProfile | str | None = None) -> None:
+        """``ValueError`` unless ``faults`` can act on this campaign's landings: with its physics
+        settings (:meth:`FaultSet.check_params`) and, if given, the degradation profile (a profile
+        with its own fault cannot take ``accelerated_wear``). Nothing changes: call it before
+        installing them."""
+        if not isinstance(faults, FaultSet):
+            raise ValueError(f"faults must be a FaultSet (brake_env.faults.parse_faults), got {faults!r}")
+        if degradation is not None:
+            faults.degradation(profile(degradation))
+        if faults:  # (on a fresh vector: a vector env's campaigns use rows of its batch arrays)
+            p = pack_params(
+                SCENARIOS[0], self.model, self.sim, mu_level=0.4, wear_multiplier=1.0, gamma0=0.0, gamma_f=1.0,
+                gamma_ref=1.0,
+            )  # fmt: skip
+            faults.check_params(p)
 
     # ---- landing life cycle -------------------------------------------------------
     def begin_landing(self, rng: np.random.Generator, scenario: Scenario | None = None) -> np.ndarray:
         """Touchdown of the next landing; returns the first observation (a view)."""
         if self.brake.worn_out:
             raise RuntimeError("the brake is worn out: install a new BrakeState first")
+        check_can_fly(self.brake.landings)
         self.tire_replaced = self.brake.tire_worn_out
         if self.tire_replaced:  # a worn tire is changed before the next landing
             self.brake = self.brake.with_new_tire()

@@ -326,8 +326,22 @@ def _validate(s: BrakeState) -> None:
         raise ValueError(f"energy must be finite and >= 0, got {s.energy}")
     if s.profile not in PROFILE_NAMES:
         raise ValueError(f"unknown degradation profile {s.profile!r}; expected one of {PROFILE_NAMES}")
-    if not isinstance(s.faults, str):  # (its content is checked where it is installed: the env's reset)
+    if not isinstance(s.faults, str):
         raise ValueError(f"faults must be a fault spec string, got {s.faults!r}")
+    if s.faults:  # (what depends on the simulator's settings is checked where it is installed: the env's reset)
+        _check_faults(s.faults, s.profile)
+
+
+@lru_cache(maxsize=256)
+def _check_faults(spec: str, profile_name: str) -> None:
+    """``ValueError`` unless ``spec`` is a valid fault spec that can act on a brake of the profile
+    (cached: a brake state is rebuilt after every landing with the same faults)."""
+    from .faults import parse_faults
+
+    try:
+        parse_faults(spec).degradation(profile(profile_name))
+    except ValueError as exc:
+        raise ValueError(f"faults: {exc}") from None
 
 
 def landing_mu_level(brake: BrakeParams, state: BrakeState, prof: DegradationProfile, scatter: float) -> float:

@@ -1,14 +1,15 @@
 """The HUMS pipeline (paper Fig. 4): one landing's sensor trace in, the landing report out.
 
 It works on any recorded trace with the BCU's signals (columns t, v_meas,
-omega_meas, p_meas in SI; a NumPy array, a CSV file or the fast path's
-``LandingResult``) plus the aircraft configuration of the landing (known to
-the BCU); it never needs the simulator.
+omega_meas, p_meas in SI, and the commanded servo current for the pressure-chain checks;
+a NumPy array, a CSV file or the fast path's ``LandingResult``) plus the aircraft
+configuration of the landing (known to the BCU); it never needs the simulator.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -17,19 +18,32 @@ import numba as nb
 import numpy as np
 
 from brake_env.files import atomic_open
-from brake_env.params import AircraftConfig, ModelParams, Scenario, check_number, get_config
+from brake_env.params import AircraftConfig, ModelParams, Scenario, SimulationParams, check_number, get_config
 from brake_env.wear import MAX_LANDINGS
 
 from .detector import AnomalyDetector, DetectorParams
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueObserver
 from .rul import archard_increment, default_gamma_f, rul_from_gamma
-from .sensor_checks import SENSOR_NAMES
-from .trace_checks import energy_problem, format_problem, sample_problem
+from .sensor_checks import SENSOR_NAMES, SensorCheck
+from .trace_checks import (
+    energy_problem,
+    format_problem,
+    period_problem,
+    range_problems,
+    sample_problem,
+    time_problem,
+)
 
 TRACE_FIELDS = ("t", "v_meas", "omega_meas", "p_meas")
 """The BCU signals of a trace (and, optionally, ``current``: the commanded servo current, A)."""
 ON_INVALID = ("raise", "skip")
+BCU_SAMPLE_PERIOD = SimulationParams().control_period
+"""The kit's BCU samples every control period: 0.01 s (the default ``HUMSPipeline.sample_period``)."""
+
+
+class MissingCurrentWarning(UserWarning):
+    """A trace without the commanded current: the pressure-chain sensor checks cannot run."""
 
 
 @dataclass(frozen=True)
@@ -74,17 +88,18 @@ class SensorTrace:
 
     @classmethod
     def from_array(cls, arr: np.ndarray) -> SensorTrace:
-        """From an (n, >= 4) array whose first columns are t, v_meas, omega_meas, p_meas
-        (the fast path's trace layout)."""
+        """From an (n, >= 4) array whose first columns are t, v_meas, omega_meas, p_meas and,
+        if it has a fifth, the commanded current (the fast path's trace layout)."""
         a = np.asarray(arr, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] < 4:
             raise ValueError(f"expected an (n, >= 4) array with columns {TRACE_FIELDS}, got shape {a.shape}")
-        return cls(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+        return cls(a[:, 0], a[:, 1], a[:, 2], a[:, 3], current=a[:, 4] if a.shape[1] > 4 else None)
 
     @classmethod
     def from_csv(cls, path: str | Path) -> SensorTrace:
         """From a CSV file with a header naming (at least) t, v_meas, omega_meas, p_meas (SI), and
-        optionally a ``landing`` column (the landing's index, the same on every row).
+        optionally ``current`` (the commanded servo current, A) and a ``landing`` column (the
+        landing's index, the same on every row).
 
         Raises ``ValueError`` for a missing, empty or malformed file."""
         p = Path(path)
@@ -106,15 +121,20 @@ class SensorTrace:
             if col.size != 1 or not np.isfinite(col[0]) or col[0] != int(col[0]):
                 raise ValueError(f"CSV {p}: the landing column must hold one integer, got {col[:5]}")
             landing = int(col[0])
+        current = np.atleast_1d(data["current"]) if "current" in names else None
         try:
-            return cls(*(np.atleast_1d(data[f]) for f in TRACE_FIELDS), landing=landing)
+            return cls(*(np.atleast_1d(data[f]) for f in TRACE_FIELDS), landing=landing, current=current)
         except ValueError as exc:
             raise ValueError(f"CSV {p}: {exc}") from None
 
     def to_csv(self, path: str | Path) -> None:
-        """Write the trace as CSV (atomically), with a ``landing`` column if the index is known."""
+        """Write the trace as CSV (atomically), with the ``current`` column if the trace has it and a
+        ``landing`` column if the index is known (what :meth:`from_csv` reads back, bit for bit)."""
         cols = [getattr(self, f) for f in TRACE_FIELDS]
         names = list(TRACE_FIELDS)
+        if self.current is not None:
+            cols.append(self.current)
+            names.append("current")
         if self.landing is not None:
             cols.append(np.full(self.t.shape, self.landing))
             names.append("landing")
@@ -219,6 +239,10 @@ class LandingReport:
         rul_low, rul_high: the 90 % interval of ``rul``.
         wear_rate: the estimated wear-rate multiplier (1: healthy).
         rul_landings, rul_landings_low, rul_landings_high: the RUL in landings, its 90 % interval.
+        pressure_checked: the pressure-chain sensor checks ran on this landing (False: the trace had
+            no commanded current, the pipeline has no sensor validator, or the landing was not
+            checked at all: invalid, or a channel out of range). A +1 bar pressure offset is
+            invisible without them.
     """
 
     landing: int
@@ -245,6 +269,7 @@ class LandingReport:
     rul_landings: float = float("nan")
     rul_landings_low: float = float("nan")
     rul_landings_high: float = float("nan")
+    pressure_checked: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """Every field by name (the tuples as lists); the values are plain numbers and strings,
@@ -281,7 +306,16 @@ class HUMSPipeline:
             healthy landing's mean wear and brake energy in its configuration (fitted with the
             thresholds, ``train.sensor_fit``) to the estimates: a faulty sensor neither raises a brake
             alarm nor corrupts the RUL. Every channel repeating samples at once is a corrupt
-            recording: an invalid trace (``on_invalid``).
+            recording: an invalid trace (``on_invalid``). The pressure-chain checks need the
+            commanded current (``SensorTrace.current``): a trace without it is processed with
+            ``pressure_checked=False`` in its report and a :class:`MissingCurrentWarning` (once per
+            pipeline), or refused with ``strict=True``.
+        strict: refuse (as an invalid trace, see ``on_invalid``) a trace without the commanded current.
+        sample_period: the BCU's sample period, s (default: the kit's control period, 0.01 s); a
+            trace whose measured period (median time step) differs from it by more than
+            :data:`~monitor.trace_checks.PERIOD_JITTER` (1 %) is an invalid trace (another time base
+            gives wrong energies and a wrong friction estimate). ``None``: any period. Traces of the
+            kit's own simulator (``process(..., simulated=True)``) carry their simulator's period.
     """
 
     def __init__(
@@ -295,8 +329,17 @@ class HUMSPipeline:
         on_invalid: str = "raise",
         sensor_validator: Any = "default",
         prognostics: Any = "default",
+        strict: bool = False,
+        sample_period: float | None = BCU_SAMPLE_PERIOD,
     ):
         self.min_braking_time = check_number(self, "min_braking_time", 0, 1e4, value=min_braking_time)
+        if not isinstance(strict, (bool, np.bool_)):
+            raise ValueError(f"strict must be True or False, got {strict!r}")
+        self.strict = bool(strict)
+        self.sample_period = (
+            None if sample_period is None else check_number(self, "sample_period", 1e-4, 0.1, value=sample_period)
+        )
+        self._warned_current = False
         if on_invalid not in ON_INVALID:
             raise ValueError(f"on_invalid must be one of {ON_INVALID}, got {on_invalid!r}")
         self.on_invalid = on_invalid
@@ -359,6 +402,8 @@ class HUMSPipeline:
         trace: SensorTrace | np.ndarray | Any,
         config: AircraftConfig | Scenario | str | int,
         landing: int | None = None,
+        *,
+        simulated: bool | None = None,
     ) -> LandingReport:
         """Process one landing's trace (``SensorTrace``, array with the trace layout, or a
         ``LandingResult``) flown in configuration ``config``; returns the report.
@@ -368,15 +413,39 @@ class HUMSPipeline:
         checked first (:mod:`monitor.trace_checks`, and that it was not processed before);
         an implausible one raises ``ValueError`` or, with ``on_invalid="skip"``, gives an
         invalid report (see :class:`LandingReport`).
+
+        ``simulated``: the trace comes from the kit's own simulated BCU (default: True for the
+        fast path's ``LandingResult``, False otherwise), whose units and sample period are right
+        by construction: a channel outside the unit guards is then a faulty sensor (a
+        ``sensor_fault`` report naming it), not a unit error, and any other implausible trace
+        gives an invalid report, never an exception (the env, the lifetime runners and the
+        :class:`~monitor.wrappers.HUMSWrapper` keep going through every simulated fault).
         """
         if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
             trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
+            simulated = True if simulated is None else simulated
         if not isinstance(trace, SensorTrace):
             trace = SensorTrace.from_array(trace)
+        simulated = bool(simulated)
         cfg = get_config(config)
-        problem, counts = self._problem(trace, landing)
+        problem, counts = self._problem(trace, landing, simulated)
         check = None
         est = None
+        if problem is None and simulated:
+            out_of_range = range_problems(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
+            if out_of_range:  # the kit's BCU is in SI: a faulty sensor (nothing is estimated from it)
+                suspects = tuple(dict.fromkeys(sensor for sensor, _ in out_of_range))
+                check = SensorCheck(True, suspects, tuple(f"{sensor}: {what}" for sensor, what in out_of_range))
+                return self._sensor_fault(trace, check, cfg, pressure_checked=False)
+        checked = self.sensor_validator is not None and trace.current is not None
+        if problem is None and self.sensor_validator is not None and trace.current is None and not self._warned_current:
+            self._warned_current = True
+            warnings.warn(
+                "the trace has no commanded-current column: the pressure-chain sensor checks are skipped "
+                "(pressure_checked=False in every such report; HUMSPipeline(strict=True) refuses such traces)",
+                MissingCurrentWarning,
+                stacklevel=2,
+            )
         if problem is None and self.sensor_validator is not None:
             if self._shares_observer:  # the validator's observer is this one: run it once for both
                 est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
@@ -389,7 +458,7 @@ class HUMSPipeline:
             if stuck_all:  # every channel repeating samples at once: the recorder, not a sensor
                 problem = f"every sensor repeats samples at once (a corrupt recording): {', '.join(check.reasons)}"
             elif check.fault:
-                return self._sensor_fault(trace, check, cfg)
+                return self._sensor_fault(trace, check, cfg, pressure_checked=checked)
         if problem is None:
             problem = sample_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
         if problem is None:
@@ -400,7 +469,7 @@ class HUMSPipeline:
             if problem is None and judged and np.isfinite(est.mu_b_mean) and not 0.0 < est.mu_b_mean < 2.0:
                 problem = f"the estimated brake friction {est.mu_b_mean:.3g} is outside (0, 2): inconsistent channels"
         if problem is not None:
-            if self.on_invalid == "raise":
+            if self.on_invalid == "raise" and not simulated:
                 raise ValueError(f"landing {self.landings + 1}: {problem}")
             self.landings += int(counts)
             nan = float("nan")
@@ -436,12 +505,13 @@ class HUMSPipeline:
             int(self.detector.window_),
             expected,
             tested,
+            pressure_checked=checked,
         )
         rep = self._with_health(rep, d_gamma, mu if tested else None)
         self.last_report = rep
         return rep
 
-    def _sensor_fault(self, trace: SensorTrace, check, cfg) -> LandingReport:
+    def _sensor_fault(self, trace: SensorTrace, check, cfg, pressure_checked: bool) -> LandingReport:
         """The report of a landing with a suspected sensor fault (the policy of the class docstring)."""
         gamma, energy = getattr(self.sensor_validator, "nominal_landing_", {}).get(
             cfg.name, (self.nominal_gamma, self.nominal_energy)
@@ -455,6 +525,7 @@ class HUMSPipeline:
         rep = LandingReport(
             self.landings, self.rul, self.gamma, energy, nan, self.c_e, nan, -1, False,
             int(self.detector.window_), nan, False, True, "", True, tuple(check.suspected), tuple(check.reasons),
+            pressure_checked=pressure_checked,
         )  # fmt: skip
         rep = self._with_health(rep, d_gamma, None)
         self.last_report = rep
@@ -485,8 +556,9 @@ class HUMSPipeline:
             rul_landings_high=h.rul_landings_high,
         )
 
-    def _problem(self, trace: SensorTrace, landing: int | None) -> tuple[str | None, bool]:
-        """(what is wrong with the trace or None, whether a skipped landing still counts as flown)."""
+    def _problem(self, trace: SensorTrace, landing: int | None, simulated: bool) -> tuple[str | None, bool]:
+        """(what is wrong with the trace or None, whether a skipped landing still counts as flown);
+        ``simulated``: a trace of the kit's own BCU (its channels' ranges are judged by the caller)."""
         if landing is not None:
             landing = check_number(self, "landing", 1, MAX_LANDINGS, integer=True, value=landing)
         if trace.landing is not None and landing is not None and trace.landing != landing:
@@ -498,4 +570,16 @@ class HUMSPipeline:
         if index is not None and index != self.landings + 1:
             order = "out of order" if index <= self.landings else "landings missing"
             return f"landing {index} arrives after landing {self.landings} ({order})", False
-        return format_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model), True
+        if self.landings >= MAX_LANDINGS:
+            return f"the brake record already counts {self.landings:,} landings, the most it holds", False
+        if self.strict and trace.current is None:
+            return (
+                "the trace has no commanded-current column (current): the pressure-chain sensor checks "
+                "cannot run, and this pipeline takes strict input (strict=True)"
+            ), True
+        if simulated:
+            return time_problem(trace.t), True
+        problem = format_problem(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
+        if problem is None and self.sample_period is not None:
+            problem = period_problem(trace.t, self.sample_period)
+        return problem, True

@@ -37,6 +37,11 @@ PRESSURE_UNIT_FLOOR = 2.0e4
 """A trace whose largest |P_meas| is above 0 but below this (0.2 bar) is in another unit
 (bar, psi, MPa): the pressure sensor's noise alone exceeds it in pascals."""
 
+PERIOD_JITTER = 0.01
+"""Largest relative difference between a trace's measured sample period (the median of its time
+steps) and the BCU's configured one: a BCU clock is good to parts per million, so 1 % is no jitter
+but another time base (a trace resampled, stretched, or logged at another rate)."""
+
 ENERGY_SLACK_PER_S = 500.0
 """Tolerated negative E_b_hat per second of landing, W (observer noise with the brake released)."""
 
@@ -47,13 +52,21 @@ def trace_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, mo
     return format_problem(t, v, w, p, model) or sample_problem(t, v, w, p, model)
 
 
-def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
-    """A trace in the wrong units or sign (no sensor fault looks like that), or ``None``."""
+def time_problem(t: np.ndarray) -> str | None:
+    """A time column not in seconds (its sample interval outside :data:`DT_RANGE`), or ``None``."""
     dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
     if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
         return (
             f"sample interval {dt:g} s is outside {DT_RANGE[0]:g}-{DT_RANGE[1]:g} s: the time column must be in seconds"
         )
+    return None
+
+
+def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:
+    """A trace in the wrong units or sign (no sensor fault looks like that), or ``None``."""
+    problem = time_problem(t)
+    if problem is not None:
+        return problem
     vmax = float(v.max())
     if vmax > SPEED_RANGE[1]:
         return f"v_meas reaches {vmax:.3g}, above {SPEED_RANGE[1]:g} m/s: the ground speed must be in m/s"
@@ -76,6 +89,45 @@ def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, m
     if float(p.min()) < -0.1 * p_max:
         return f"p_meas falls to {p.min():.3g} Pa: the pressure is negative (sign flipped?)"
     return None
+
+
+def period_problem(t: np.ndarray, period: float, jitter: float = PERIOD_JITTER) -> str | None:
+    """Whether the trace's sample period (the median time step) differs from the BCU's ``period``
+    (s) by more than the relative ``jitter``, or ``None``."""
+    measured = float(np.median(np.diff(t)))
+    if abs(measured - period) > jitter * period:
+        return (
+            f"the trace's sample period is {measured:.6g} s (median time step), the BCU's is {period:g} s "
+            f"(off by {100 * abs(measured / period - 1):.3g} %, more than the {100 * jitter:g} % jitter tolerated): "
+            "another time base (set HUMSPipeline(sample_period=...) if the BCU samples at that rate)"
+        )
+    return None
+
+
+def range_problems(
+    t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams
+) -> list[tuple[str, str]]:
+    """The channels of a trace from the kit's own BCU (SI by construction) that read outside any
+    plausible range, as (sensor, what) pairs (sensor ``speed``, ``wheel`` or ``pressure``): such a
+    reading is a faulty sensor, not a unit error. The bounds are :func:`format_problem`'s, the
+    wheel's taken at the highest plausible ground speed (the measured one may be the faulty one)."""
+    out = []
+    vmax = float(v.max())
+    if vmax > SPEED_RANGE[1]:
+        out.append(("speed", f"v_meas reaches {vmax:.3g} m/s, above {SPEED_RANGE[1]:g} m/s"))
+    r = model.wheel.radius
+    w_max = 1.5 * SPEED_RANGE[1] / (0.7 * r) + 30.0
+    if float(w.max()) > w_max:
+        out.append(("wheel", f"omega_meas reaches {w.max():.3g} rad/s, above {w_max:.4g} rad/s for a {r} m wheel"))
+    p_max = model.actuator.max_pressure
+    peak = float(np.abs(p).max())
+    if 0.0 < peak < PRESSURE_UNIT_FLOOR and float(np.ptp(p)) > 0.0:
+        out.append(("pressure", f"|p_meas| never exceeds {peak:.3g} Pa, below the pressure sensor's own noise"))
+    elif float(p.max()) > 2.0 * p_max:
+        out.append(("pressure", f"p_meas reaches {p.max():.3g} Pa, above twice P_max = {p_max:.3g} Pa"))
+    elif float(p.min()) < -0.1 * p_max:
+        out.append(("pressure", f"p_meas falls to {p.min():.3g} Pa, below -0.1 P_max"))
+    return out
 
 
 def sample_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams) -> str | None:

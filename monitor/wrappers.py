@@ -16,6 +16,12 @@ empty window; a used brake installed through ``options["brake_state"]`` starts
 from that brake's record (its gamma and energy, as a maintenance log would
 give them) with an empty window.
 
+The traces are the kit's own BCU's (``process(..., simulated=True)``): a simulated sensor fault,
+however large, gives a report with ``sensor_fault=True`` (or ``valid=False`` and the reason),
+never an exception, and the wrapper's state is never left half-updated: a landing's samples are
+handed to the pipeline and cleared in one step, and a reset the env refuses (a bad option)
+keeps the running landing's samples for the next reset.
+
 ``health_obs=True`` appends [RUL, mean mu_b_hat] of the last landing to the
 observation (before the first landing: RUL of the brake record and the
 nominal model's expected mu_b at its c_e), for health-aware control.
@@ -88,28 +94,32 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             return obs
         return np.concatenate([np.asarray(obs, dtype=np.float32), self._health]).astype(np.float32)
 
-    def _process(self) -> dict[str, Any]:
-        """The HUMS report of the landing recorded so far."""
-        camp = self.env.unwrapped.campaign
+    def _process(self, config) -> dict[str, Any]:
+        """The HUMS report of the landing recorded so far (flown in ``config``); the recording is
+        closed first, so that a failure cannot leave it to be processed again."""
         rows = np.array(self._rows)
+        self._rows, self._open = [], False
         trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
-        rep = self.pipeline.process(trace, camp.scenario.config)
+        rep = self.pipeline.process(trace, config, simulated=True)
         mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
         self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
-        self._open = False
         return rep.to_dict()
 
     # ---- gym API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         # a landing cut short (e.g. by an outer TimeLimit) still wore the brake: the monitor sees it too
-        cut = self._process() if self._open and len(self._rows) >= 2 else None
-        obs, info = self.env.reset(seed=seed, options=options)
+        pending = self._open and len(self._rows) >= 2
+        config = self.env.unwrapped.campaign.scenario.config  # (of the running landing)
+        obs, info = self.env.reset(seed=seed, options=options)  # (a refused reset changes nothing)
+        try:
+            cut = self._process(config) if pending else None
+        finally:  # (whatever happened to the cut landing, the new one is recorded from its touchdown)
+            self._sync_brake()
+            self._rows = []
+            self._record()
+            self._open = True
         if cut is not None:
             info = {**info, "hums_interrupted": cut}
-        self._sync_brake()
-        self._rows = []
-        self._record()
-        self._open = True
         return self._obs(obs), info
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -117,6 +127,6 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._record()
         if terminated or truncated:
             info = dict(info)
-            info["hums"] = self._process()
+            info["hums"] = self._process(self.env.unwrapped.campaign.scenario.config)
             self._brake_id = id(self.env.unwrapped.campaign.brake)
         return self._obs(obs), reward, terminated, truncated, info

@@ -281,7 +281,7 @@ def test_pipeline_uses_only_the_measured_columns_and_works_offline(tmp_path):
     for i, (summ, res) in enumerate(lands):
         ra = a.process(res, summ["scenario"])
         garbage = res.trace.copy()
-        garbage[:, 4:] = np.nan  # simulator truth destroyed
+        garbage[:, 5:] = np.nan  # simulator truth destroyed (column 4: the current the BCU commanded)
         rb = b.process(garbage, summ["config"])
         path = tmp_path / f"landing{i}.csv"
         SensorTrace.from_array(res.trace).to_csv(path)

@@ -343,6 +343,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--fault",
         action="append",
+        type=cli.fault_arg,  # (NAME:key=value,... or @file.json holding one fault)
         default=[],
         metavar="NAME:key=value,...",
         help="a fault with its own magnitudes, in the standard scenario (repeatable), e.g. pressure_bias:bias=-5e5",

@@ -760,6 +760,7 @@ def _main(args) -> int:
     faults = None
     if args.fault:
         from brake_env.faults import parse_faults
+        from brake_env.landing import BrakeCampaign
 
         try:
             faults = (
@@ -767,6 +768,7 @@ def _main(args) -> int:
                 if not any(f.startswith("@") for f in args.fault)
                 else parse_faults([x for f in args.fault for x in parse_faults(f).faults])
             )
+            BrakeCampaign().check_faults(faults)  # (what the lives' physics cannot fly, e.g. extra_delay)
         except ValueError as exc:
             raise cli.UsageError(f"--fault: {exc}") from None
         if args.profile != "nominal" and any(f.name == "accelerated_wear" for f in faults.faults):

@@ -231,7 +231,7 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
             life = lanes[i]
             tr = buf[i, : k[i]]
             trace = SensorTrace(tr[:, 0], tr[:, 1], tr[:, 2], tr[:, 3], current=tr[:, 4])
-            rep = life.pipe.process(trace, life.camp.scenario.config).to_dict()
+            rep = life.pipe.process(trace, life.camp.scenario.config, simulated=True).to_dict()
             over = life.add_landing(info["landing"], rep, tr[:, 5], tr[:, 3])
             if bar is not None and bar.unit == "landing":
                 bar.update(1)
