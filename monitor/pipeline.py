@@ -69,7 +69,8 @@ class SensorTrace:
                 raise ValueError("the trace's current column must be finite and as long as its time column")
             c.setflags(write=False)
             object.__setattr__(self, "current", c)
-        arrs = [np.ascontiguousarray(getattr(self, f), dtype=np.float64) for f in TRACE_FIELDS]
+        # (own copies: the caller's arrays stay writable, and the columns are alike for the kernels)
+        arrs = [np.array(getattr(self, f), dtype=np.float64) for f in TRACE_FIELDS]
         n = arrs[0].shape[0] if arrs[0].ndim == 1 else -1
         if n < 2 or any(a.shape != (n,) for a in arrs):
             raise ValueError("a sensor trace needs 1-D columns t, v_meas, omega_meas, p_meas of equal length >= 2")
