@@ -3,7 +3,7 @@
 from .detector import AnomalyDetector, DetectorParams, WindowTest, window_size, z_critical, z_test_power
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueEstimate, TorqueObserver, VehicleConstants, design_gain
-from .pipeline import HUMSPipeline, LandingReport, SensorTrace
+from .pipeline import HUMSPipeline, LandingReport, MissingCurrentWarning, SensorTrace
 from .rul import rul_from_gamma
 
 __all__ = [
@@ -11,6 +11,7 @@ __all__ = [
     "DetectorParams",
     "HUMSPipeline",
     "LandingReport",
+    "MissingCurrentWarning",
     "NominalWearModel",
     "ObserverParams",
     "SensorTrace",
