@@ -427,14 +427,14 @@ class RunwayPatches(Fault):
         pts = _patches(self.patches)
         object.__setattr__(self, "patches", pts)
         if not 1 <= len(pts) <= K.RW_MAX:
-            raise ValueError(f"runway_patches: give 1 to {K.RW_MAX} patches, got {len(pts)}")
+            raise ValueError(f"runway_patches: patches: give 1 to {K.RW_MAX} patches, got {len(pts)}")
         xs = [x for x, _ in pts]
         if any(not math.isfinite(x) or x < 0 for x in xs) or xs != sorted(xs):
-            raise ValueError(f"runway_patches: patch starts must be finite, >= 0 and increasing, got {xs}")
+            raise ValueError(f"runway_patches: patches: the starts must be finite, >= 0 and increasing, got {xs}")
         names = _runways()
         for _, r in pts:
             if r not in names:
-                raise ValueError(f"runway_patches: unknown runway {r!r}; expected one of {sorted(names)}")
+                raise ValueError(f"runway_patches: patches: unknown runway {r!r}; expected one of {sorted(names)}")
 
     def to_dict(self) -> dict[str, Any]:
         d = super().to_dict()
@@ -590,7 +590,7 @@ class FaultSet:
         for s in SENSORS:  # one onset time per sensor and landing, one spike pattern per sensor
             fs = [f for f in self.faults if isinstance(f, _SensorFault) and f.sensor == s]
             if sum(isinstance(f, SensorSpikes) for f in fs) > 1:
-                raise ValueError(f"at most one spikes fault on the {s} sensor")
+                raise ValueError(f"at most one {s}_spikes fault (one spike pattern on the {s} sensor)")
         for a, b in ((a, b) for i, a in enumerate(self.faults) for b in self.faults[i + 1 :]):
             same = (isinstance(a, _SensorFault) and isinstance(b, _SensorFault) and a.sensor == b.sensor) or (
                 isinstance(a, (PressureLoss, SlowValve, StuckValve))

@@ -135,6 +135,14 @@ class BrakeCampaign:
         if self.brake.worn_out:
             raise RuntimeError("the brake is worn out: install a new BrakeState first")
         check_can_fly(self.brake.landings)
+        brake, in_landing = self.brake, self.in_landing
+        try:
+            return self._begin_landing(rng, scenario)
+        except Exception:  # (faults installed by hand that the kernels cannot fly): the brake as it was
+            self.brake, self.in_landing = brake, in_landing
+            raise
+
+    def _begin_landing(self, rng: np.random.Generator, scenario: Scenario | None) -> np.ndarray:
         self.tire_replaced = self.brake.tire_worn_out
         if self.tire_replaced:  # a worn tire is changed before the next landing
             self.brake = self.brake.with_new_tire()

@@ -88,21 +88,25 @@ class SensorTrace:
         return float((self.t[-1] - self.t[0]) / (self.t.shape[0] - 1))
 
     @classmethod
-    def from_array(cls, arr: np.ndarray) -> SensorTrace:
+    def from_array(cls, arr: np.ndarray, strict: bool = False) -> SensorTrace:
         """From an (n, >= 4) array whose first columns are t, v_meas, omega_meas, p_meas and,
-        if it has a fifth, the commanded current (the fast path's trace layout)."""
+        if it has a fifth, the commanded current (the fast path's trace layout); ``strict``:
+        ``ValueError`` without the current."""
         a = np.asarray(arr, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] < 4:
             raise ValueError(f"expected an (n, >= 4) array with columns {TRACE_FIELDS}, got shape {a.shape}")
+        if strict and a.shape[1] < 5:
+            raise ValueError("the array has no commanded-current column (column 4): strict input needs it")
         return cls(a[:, 0], a[:, 1], a[:, 2], a[:, 3], current=a[:, 4] if a.shape[1] > 4 else None)
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> SensorTrace:
+    def from_csv(cls, path: str | Path, strict: bool = False) -> SensorTrace:
         """From a CSV file with a header naming (at least) t, v_meas, omega_meas, p_meas (SI), and
         optionally ``current`` (the commanded servo current, A) and a ``landing`` column (the
         landing's index, the same on every row).
 
-        Raises ``ValueError`` for a missing, empty or malformed file."""
+        Raises ``ValueError`` for a missing, empty or malformed file, and with ``strict`` for a
+        file without the ``current`` column."""
         p = Path(path)
         if not p.is_file():
             raise ValueError(f"CSV {p} is not a file")
@@ -116,6 +120,8 @@ class SensorTrace:
         missing = [f for f in TRACE_FIELDS if f not in names]
         if missing:
             raise ValueError(f"CSV {p} lacks columns {missing}")
+        if strict and "current" not in names:
+            raise ValueError(f"CSV {p} has no current column (the commanded servo current): strict input needs it")
         landing = None
         if "landing" in names:
             col = np.unique(np.atleast_1d(data["landing"]))

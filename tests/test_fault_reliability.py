@@ -402,3 +402,45 @@ def test_fuzz_cli_runs_the_fault_spec_fuzzing(capsys):
 
     assert main(["--steps", "64", "--fault-specs", "5", "--max-time", "5"]) == 0
     assert "5 fault specs" in capsys.readouterr().out
+
+
+def test_brake_lifetime_cli_goes_through_a_huge_sensor_fault(tmp_path, capsys):
+    from train.lifetime import main
+
+    out = tmp_path / "life.json"
+    main(["--fault", "speed_gain:gain=3,onset_landing=2,end_landing=3", "--no-progress", "--json", str(out)])
+    doc = json.loads(out.read_text())
+    assert doc["fault_names"] == ["speed_gain"] and doc["worn_out"]
+
+
+def test_a_campaign_given_faults_by_hand_is_unchanged_when_its_landing_cannot_begin():
+    camp, rng = new_life("nominal", 0)
+    camp.brake = replace(camp.brake, tire_wear=1.0)  # (the tire would be replaced at touchdown)
+    camp.faults = parse_faults("extra_delay:delay=0.5")
+    before = camp.brake
+    with pytest.raises(ValueError, match="extra_delay"):
+        camp.begin_landing(rng)
+    assert camp.brake == before and not camp.in_landing
+
+
+def test_strict_trace_readers_refuse_a_trace_without_current(tmp_path):
+    res = _result(None)
+    path = tmp_path / "no_current.csv"
+    SensorTrace.from_array(res.trace[:, :4]).to_csv(path)
+    assert SensorTrace.from_csv(path).current is None
+    with pytest.raises(ValueError, match="current"):
+        SensorTrace.from_csv(path, strict=True)
+    with pytest.raises(ValueError, match="current"):
+        SensorTrace.from_array(res.trace[:, :4], strict=True)
+    assert SensorTrace.from_array(res.trace, strict=True).current is not None
+
+
+def test_runway_patch_errors_name_the_field():
+    for spec in (
+        "runway_patches:patches=10/lava",
+        "runway_patches:patches=300/ice;100/snow",
+        "speed_spikes+speed_spikes",
+    ):
+        with pytest.raises(ValueError) as exc:
+            parse_faults(spec)
+        assert ("patches" in str(exc.value)) or ("speed_spikes" in str(exc.value))
