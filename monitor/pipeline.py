@@ -325,6 +325,10 @@ class HUMSPipeline:
             kit's own simulator (``process(..., simulated=True)``) carry their simulator's period.
     """
 
+    strict: bool = False
+    sample_period: float | None = BCU_SAMPLE_PERIOD
+    _warned_current: bool = False  # (class defaults: a pipeline pickled before these existed loads)
+
     def __init__(
         self,
         detector: AnomalyDetector | None = None,
