@@ -319,7 +319,7 @@ class AircraftBrakeEnv(gym.Env):
             flying, flying_profile = camp.brake, camp.degradation
         camp.check_faults(faults if faults is not None else camp.faults, flying_profile)
         if flying is not None and not flying.worn_out:  # (a worn-out brake is replaced by a new one)
-            check_can_fly(flying.landings + (flying is camp.brake and camp.in_landing))
+            check_can_fly(flying, cut=flying is camp.brake and camp.in_landing)
 
         cut = camp.interrupt_landing()  # a landing cut short still wore the brake
         saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed, camp.faults)

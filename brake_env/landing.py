@@ -40,13 +40,22 @@ END_REASONS = (*K.STATUS_NAMES, "interrupted")
 """Name of every landing status, indexed by status code."""
 
 
-def check_can_fly(landings: int) -> None:
-    """``ValueError`` if a brake that has flown ``landings`` landings has flown the most a brake
-    state counts (:data:`~brake_env.wear.MAX_LANDINGS`): one more would not fit its record."""
-    if landings >= MAX_LANDINGS:
+def check_can_fly(brake: BrakeState, cut: bool = False) -> None:
+    """``ValueError`` if one more landing of ``brake`` (after the running one, if ``cut``: it is
+    booked first) would take a counter of its record past :data:`~brake_env.wear.MAX_LANDINGS`
+    (landings, the tire's landings, tire replacements): a landing must never fail at its end."""
+    n = brake.landings + int(cut)
+    if n >= MAX_LANDINGS:
         raise ValueError(
-            f"the brake has flown {landings:,} landings, the most a brake state records "
+            f"the brake has flown {n:,} landings, the most a brake state records "
             f"({MAX_LANDINGS:,}): install a new brake (reset(seed=...) or options['brake_state'])"
+        )
+    if brake.tire_worn_out and brake.tire_replacements >= MAX_LANDINGS:
+        raise ValueError(f"the brake's record counts {brake.tire_replacements:,} tire replacements, the most it holds")
+    if not brake.tire_worn_out and brake.tire_landings + int(cut) >= MAX_LANDINGS:
+        raise ValueError(
+            f"the tire has flown {brake.tire_landings + int(cut):,} landings, the most a brake state records "
+            f"({MAX_LANDINGS:,}): install a new brake or tire"
         )
 
 
@@ -134,7 +143,7 @@ class BrakeCampaign:
         """Touchdown of the next landing; returns the first observation (a view)."""
         if self.brake.worn_out:
             raise RuntimeError("the brake is worn out: install a new BrakeState first")
-        check_can_fly(self.brake.landings)
+        check_can_fly(self.brake)
         brake, in_landing = self.brake, self.in_landing
         try:
             return self._begin_landing(rng, scenario)

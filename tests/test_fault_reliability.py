@@ -444,3 +444,26 @@ def test_runway_patch_errors_name_the_field():
         with pytest.raises(ValueError) as exc:
             parse_faults(spec)
         assert ("patches" in str(exc.value)) or ("speed_spikes" in str(exc.value))
+
+
+@pytest.mark.parametrize(
+    "state",
+    [
+        {"landings": MAX_LANDINGS},
+        {"landings": 5, "tire_landings": MAX_LANDINGS},
+        {"landings": 5, "tire_wear": 1.0, "tire_replacements": MAX_LANDINGS},
+    ],
+)
+def test_every_counter_at_its_maximum_is_refused_before_the_landing(state):
+    env = gym.make(V1, scenario=SC, sim=SHORT)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="10,000,000"):
+        env.reset(options={"brake_state": BrakeState(**state)})
+    assert env.unwrapped.brake_state.landings == 0 and env.unwrapped.campaign.in_landing
+    below = {k: v - 1 if isinstance(v, int) and v == MAX_LANDINGS else v for k, v in state.items()}
+    env.reset(options={"brake_state": BrakeState(**below)})  # one below: that landing flies and ends
+    done = False
+    while not done:
+        _, _, te, tr, info = env.step(np.array([0.2], np.float32))
+        done = te or tr
+    env.reset(seed=1)
