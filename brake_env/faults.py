@@ -36,7 +36,7 @@ several joined by ``+``), from a list of dicts, or from a JSON profile file (``@
 profile may name other profiles, ``"@other.json"``, but not itself, directly or not).
 
 Every field has a documented range (:data:`SENSOR_LIMITS` for the sensor faults' magnitudes, the
-classes' ``check``); a value outside it, a key given twice, an unknown key or a malformed one is a
+classes' ``check``); a value outside it, a key given twice with two values, an unknown key or a malformed one is a
 one-line ``ValueError`` naming the fault and the field, raised when the spec is parsed. What
 depends on the simulator's settings (``extra_delay``: the kernels' delay line holds at most
 ``kernels.N_DELAY_MAX`` physics steps of delay in all) is checked when the faults are installed
@@ -565,10 +565,10 @@ def _parse_one(spec: str) -> Fault:
             if not eq or not key.strip():
                 raise ValueError(f"fault {spec!r}: expected NAME:key=value,key=value, got {part!r}")
             key = key.strip()
-            if key in kwargs:
-                raise ValueError(f"fault {name!r}: {key} is given twice ({spec!r})")
-            # patches=300/wet_asphalt;800/ice (kept as text: RunwayPatches reads it)
-            kwargs[key] = val.strip() if key == "patches" else _value(val)
+            value = val.strip() if key == "patches" else _value(val)  # (patches: RunwayPatches reads the text)
+            if key in kwargs and kwargs[key] != value:  # (the same value twice says one thing)
+                raise ValueError(f"fault {name!r}: {key} is given twice ({kwargs[key]!r} and {value!r}): give it once")
+            kwargs[key] = value
     return make_fault(name, **kwargs)
 
 
@@ -756,10 +756,10 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     """A JSON object's pairs as a dict; ``ValueError`` on a key given twice (JSON keeps the last)."""
     out: dict[str, Any] = {}
     for k, v in pairs:
-        if k in out:
+        if k in out and out[k] != v:  # (the same value twice says one thing)
             name = dict(pairs).get("name")
             where = f"fault {name!r}" if isinstance(name, str) else "faults"
-            raise ValueError(f"{where}: {k} is given twice")
+            raise ValueError(f"{where}: {k} is given twice ({out[k]!r} and {v!r}): give it once")
         out[k] = v
     return out
 

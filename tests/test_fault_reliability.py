@@ -287,6 +287,7 @@ def test_lockstep_lives_check_every_life_before_the_first_flies():
         ("runway_patches:patches=abc", ("runway_patches", "patches")),
         ("runway_patches:patches=10/ice/snow", ("runway_patches", "patches")),
         ("pressure_bias:bias=5e5,bias=6e5", ("pressure_bias", "bias", "twice")),
+        ("wheel_gain:gain=2,onset_landing=3,gain=2.5", ("wheel_gain", "gain", "twice")),
         ("speed_gain:gain=2,onset_landing=3,onset_landing=4", ("speed_gain", "onset_landing", "twice")),
         ('[{"name": "pressure_bias", "bias": 5e5, "bias": 6e5}]', ("pressure_bias", "bias", "twice")),
         ("speed_drift:rate=1e300", ("speed_drift", "rate")),
@@ -331,6 +332,11 @@ def test_brake_faults_takes_a_fault_profile_file(tmp_path, capsys):
     good.write_text(json.dumps([{"name": "pressure_bias", "bias": -5e5}]))
     assert fault_text(f"@{good}") == "pressure_bias:bias=-500000.0"
     assert fault_arg(f"@{good}") == "pressure_bias:bias=-500000.0"
+    from train.fault_table import fault_spec
+
+    onsets = tmp_path / "onsets.json"  # (a profile file's usual onsets: brake-faults' standard ones)
+    onsets.write_text(json.dumps([{"name": "pressure_bias", "bias": 2e5, "onset_landing": 41, "end_landing": 50}]))
+    assert parse_faults(fault_spec(fault_arg(f"@{onsets}"))).faults == parse_faults(f"@{onsets}").faults
     patches = tmp_path / "patches.json"
     patches.write_text(json.dumps({"name": "runway_patches", "patches": [[30, "snow"], [90, "ice"]]}))
     assert parse_faults(fault_text(f"@{patches}")).faults == parse_faults(f"@{patches}").faults
