@@ -181,11 +181,12 @@ _FIELDS = (
 )  # fmt: skip
 _TYPICAL = {
     "bias": (-1e5, 1e5), "gain": (0.0, 10.0), "rate": (-0.5, 0.5), "probability": (0.0, 1.0),
-    "amplitude": (0.0, 1e6), "factor": (0.05, 1.0), "loss": (0.0, 1.0), "delay": (0.0, 0.1),
+    "amplitude": (0.0, 1e6), "factor": (0.05, 1.0), "loss": (0.0, 1.0), "delay": (0.0, 0.3),
     "pressure": (0.0, 2e7), "change": (-0.9, 2.0), "max_change": (-0.9, 0.0), "multiplier": (1.0, 5.0),
     "mu_drop_per_landing": (0.0, 0.01), "mu_drop_max": (0.0, 0.2), "onset_time": (0.0, 5.0),
 }  # fmt: skip
-"""Magnitudes every fault of that field accepts, or nearly (the documented ranges are the classes')."""
+"""Magnitudes within or near every fault's documented range of that field (the ranges are the classes' checks;
+extra_delay's up to 0.3 s: beyond the delay line of the default physics, refused at install)."""
 _ODD_VALUES = (float("nan"), float("inf"), -float("inf"), "abc", True, None, [1.0], {"x": 1}, 1e308, -1e308, 10**30)
 
 
@@ -312,8 +313,8 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
                 if how == 0:
                     env = HUMSWrapper(gym.make(ENV_V1, scenario="medium_a/wet_asphalt", sim=sim, faults=fs))
                     env.reset(seed=0)
-                elif how == 1:
-                    env.reset(options={"faults": fs})
+                elif how == 1:  # (now and then with the faulty profile: accelerated_wear cannot join it)
+                    env.reset(options={"faults": fs, **({"profile": "faulty"} if rng.random() < 0.2 else {})})
                 else:
                     env.reset(options={"brake_state": BrakeState(faults=fs.spec)})
             except Exception as exc:  # noqa: BLE001
