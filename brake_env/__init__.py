@@ -24,7 +24,9 @@ for _version, _id in enumerate((ENV_ID, ENV_ID_V1)):
             entry_point="brake_env.env:AircraftBrakeEnv",
             vector_entry_point="brake_env.vector:make_vector_env",
             max_episode_steps=None,
-            disable_env_checker=False,
+            # (gymnasium's PassiveEnvChecker breaks the env for good when its first reset raises, as a
+            # refused option must: its first step then fails; the env is checked by check_env in the tests)
+            disable_env_checker=True,
             kwargs={"version": _version},
         )
 

@@ -473,3 +473,13 @@ def test_every_counter_at_its_maximum_is_refused_before_the_landing(state):
         _, _, te, tr, info = env.step(np.array([0.2], np.float32))
         done = te or tr
     env.reset(seed=1)
+
+
+def test_an_env_whose_first_reset_is_refused_stays_usable():
+    for opts in ({"faults": "extra_delay:delay=0.5"}, {"brake_state": BrakeState(landings=MAX_LANDINGS)}):
+        env = gym.make(V1, scenario=SC)
+        with pytest.raises(ValueError):
+            env.reset(seed=0, options=opts)
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.array([0.1], np.float32))
