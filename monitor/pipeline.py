@@ -433,8 +433,13 @@ class HUMSPipeline:
         :class:`~monitor.wrappers.HUMSWrapper` keep going through every simulated fault).
         """
         if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
-            trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
             simulated = True if simulated is None else simulated
+            try:
+                trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
+            except ValueError as exc:  # (non-finite samples: nothing to estimate from)
+                if not simulated:
+                    raise
+                return self.invalid_report(f"unusable trace: {exc}")
         if not isinstance(trace, SensorTrace):
             trace = SensorTrace.from_array(trace)
         simulated = bool(simulated)
@@ -482,14 +487,7 @@ class HUMSPipeline:
         if problem is not None:
             if self.on_invalid == "raise" and not simulated:
                 raise ValueError(f"landing {self.landings + 1}: {problem}")
-            self.landings += int(counts)
-            nan = float("nan")
-            rep = LandingReport(
-                self.landings, self.rul, self.gamma, 0.0, nan, self.c_e, nan, -1, False,
-                int(self.detector.window_), nan, False, False, problem,
-            )  # fmt: skip
-            self.last_report = rep
-            return rep
+            return self.invalid_report(problem, counts)
         dt = trace.dt
         d_gamma = float(archard_increment(trace.p_meas, trace.omega_meas, self.model.brake.effective_radius, dt))
         self.gamma += d_gamma
@@ -519,6 +517,18 @@ class HUMSPipeline:
             pressure_checked=checked,
         )
         rep = self._with_health(rep, d_gamma, mu if tested else None)
+        self.last_report = rep
+        return rep
+
+    def invalid_report(self, reason: str, flown: bool = True) -> LandingReport:
+        """The report of a landing nothing could be estimated from (``valid=False``, ``reason``);
+        the brake's estimates and the anomaly window are untouched, the landing counted if ``flown``."""
+        self.landings += int(flown)
+        nan = float("nan")
+        rep = LandingReport(
+            self.landings, self.rul, self.gamma, 0.0, nan, self.c_e, nan, -1, False,
+            int(self.detector.window_), nan, False, False, reason,
+        )  # fmt: skip
         self.last_report = rep
         return rep
 

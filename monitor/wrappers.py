@@ -99,8 +99,12 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         closed first, so that a failure cannot leave it to be processed again."""
         rows = np.array(self._rows)
         self._rows, self._open = [], False
-        trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
-        rep = self.pipeline.process(trace, config, simulated=True)
+        try:
+            trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
+        except ValueError as exc:  # (non-finite samples: nothing to estimate from)
+            rep = self.pipeline.invalid_report(f"unusable trace: {exc}")
+        else:
+            rep = self.pipeline.process(trace, config, simulated=True)
         mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
         self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
         return rep.to_dict()

@@ -483,3 +483,25 @@ def test_an_env_whose_first_reset_is_refused_stays_usable():
         env.reset(seed=0)
         for _ in range(3):
             env.step(np.array([0.1], np.float32))
+
+
+def test_a_simulated_landing_with_non_finite_samples_gives_an_invalid_report(monkeypatch):
+    env = HUMSWrapper(gym.make(V1, scenario=SC, sim=SHORT))
+    env.reset(seed=0)
+    camp = env.unwrapped.campaign
+    real_step = camp.step
+
+    def step(a):  # a sensor that reads inf (no fault of the library does, within its ranges)
+        out = real_step(a)
+        camp.last_measurement = (float("inf"), *camp.last_measurement[1:])
+        return out
+
+    monkeypatch.setattr(camp, "step", step)
+    done = False
+    while not done:
+        _, _, te, tr, info = env.step(np.array([0.2], np.float32))
+        done = te or tr
+    assert not info["hums"]["valid"] and "NaN or infinite" in info["hums"]["invalid_reason"]
+    assert info["hums"]["landing"] == 1
+    monkeypatch.undo()
+    assert _land(env)["hums"]["landing"] == 2
