@@ -166,6 +166,8 @@ class BrakeCampaign:
         if self.faults:
             key = int(self.noise[0, 0:1].view(np.uint64)[0]) & ((1 << 53) - 1)  # the faults' random key
             mu_level *= self.faults.mu_factor(landing, key)
+        if mu_level < 0.0:  # (a fault's friction drop beyond the level: no friction, never a negative one)
+            mu_level = 0.0
         pack_params(
             self.scenario,
             self.model,

@@ -505,3 +505,16 @@ def test_a_simulated_landing_with_non_finite_samples_gives_an_invalid_report(mon
     assert info["hums"]["landing"] == 1
     monkeypatch.undo()
     assert _land(env)["hums"]["landing"] == 2
+
+
+@pytest.mark.parametrize(
+    "spec", ["accelerated_wear:mu_drop_per_landing=1,mu_drop_max=1,onset_landing=1", "accelerated_wear:mu_drop_max=0.5"]
+)
+def test_a_friction_drop_beyond_the_level_never_breaks_a_landing(spec):
+    """(A sibling of item 6: a negative friction level gave a negative brake energy, which the brake
+    state refused at the landing's end, and at every later reset.)"""
+    env = HUMSWrapper(gym.make(V1, scenario=SC, sim=SHORT, faults=spec))
+    info = _land(env, seed=0, options={"wear_fraction": 0.9})  # (past the default onset, landing 51)
+    for _ in range(3):
+        info = _land(env)
+        assert info["landing"]["mu_b_level"] >= 0.0 and info["brake_state"]["energy"] >= 0.0
