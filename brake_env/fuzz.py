@@ -183,15 +183,16 @@ _TYPICAL = {
     "bias": (-1e5, 1e5), "gain": (0.0, 10.0), "rate": (-0.5, 0.5), "probability": (0.0, 1.0),
     "amplitude": (0.0, 1e6), "factor": (0.05, 1.0), "loss": (0.0, 1.0), "delay": (0.0, 0.3),
     "pressure": (0.0, 2e7), "change": (-0.9, 2.0), "max_change": (-0.9, 0.0), "multiplier": (1.0, 5.0),
-    "mu_drop_per_landing": (0.0, 0.01), "mu_drop_max": (0.0, 0.2), "onset_time": (0.0, 5.0),
+    "mu_drop_per_landing": (0.0, 1.0), "mu_drop_max": (0.0, 1.0), "onset_time": (0.0, 5.0),
 }  # fmt: skip
 """Magnitudes within or near every fault's documented range of that field (the ranges are the classes' checks;
 extra_delay's up to 0.3 s: beyond the delay line of the default physics, refused at install)."""
 _ODD_VALUES = (float("nan"), float("inf"), -float("inf"), "abc", True, None, [1.0], {"x": 1}, 1e308, -1e308, 10**30)
 
 
-def _random_value(rng: np.random.Generator, field: str):
-    """A value for ``field``: mostly a number within or far beyond any documented range."""
+def _random_value(rng: np.random.Generator, field: str, name: str = ""):
+    """A value for ``field`` of fault ``name``: mostly a number within or far beyond its documented range."""
+    from .faults import SENSOR_LIMITS
     from .params import RUNWAYS
 
     u = rng.random()
@@ -206,6 +207,9 @@ def _random_value(rng: np.random.Generator, field: str):
     if field in ("onset_landing", "end_landing"):
         return int(rng.choice([1, 1, 1, 2, 0, -3, 10**8])) if rng.random() < 0.9 else 1.5
     lo, hi = _TYPICAL[field]
+    sensor = name.split("_")[0]
+    if field in ("bias", "rate", "amplitude") and sensor in SENSOR_LIMITS:  # (the sensor's own range)
+        lo, hi = (0.0 if field == "amplitude" else -SENSOR_LIMITS[sensor]), SENSOR_LIMITS[sensor]
     if u < 0.8:  # within the documented range
         return float(rng.uniform(lo, hi))
     return float(rng.choice([-1.0, 1.0]) * max(abs(lo), abs(hi)) * 10 ** rng.uniform(0, 10))  # beyond it
@@ -224,9 +228,11 @@ def random_fault_spec(rng: np.random.Generator, folder) -> object:
         name = FAULT_NAMES[rng.integers(len(FAULT_NAMES))] if rng.random() < 0.97 else "no_such_fault"
         d: dict = {"name": name}
         own = [f.name for f in fields(FAULTS[name][0]) if f.name in _FIELDS] if name in FAULTS else []
-        for _ in range(int(rng.integers(0, 3))):
-            key = own[rng.integers(len(own))] if own and rng.random() < 0.9 else _FIELDS[rng.integers(len(_FIELDS))]
-            d[key] = _random_value(rng, key)
+        keys = [k for k in own if rng.random() < 0.5]  # (each of its own fields, or not)
+        if rng.random() < 0.15:  # a field it does not take
+            keys.append(_FIELDS[rng.integers(len(_FIELDS))])
+        for key in keys:
+            d[key] = _random_value(rng, key, name)
         if rng.random() < 0.7:  # mostly acting on the first landing
             d.setdefault("onset_landing", 1)
         if rng.random() < 0.1:
@@ -279,6 +285,14 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
     pid = PIDPolicy()
 
     def fly(env, spec, what) -> None:
+        try:
+            _fly(env, spec, what)
+        except InvariantError:
+            raise
+        except Exception as exc:  # noqa: BLE001 (the invariant: a landing under valid faults never raises)
+            raise InvariantError(f"{what} {spec!r}: {type(exc).__name__}: {exc}") from exc
+
+    def _fly(env, spec, what) -> None:
         obs, _ = env.reset()
         pid.reset()
         done = False
@@ -316,7 +330,8 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
                 elif how == 1:  # (now and then with the faulty profile: accelerated_wear cannot join it)
                     env.reset(options={"faults": fs, **({"profile": "faulty"} if rng.random() < 0.2 else {})})
                 else:
-                    env.reset(options={"brake_state": BrakeState(faults=fs.spec)})
+                    worn = BrakeState.at_wear_fraction(float(rng.uniform(0.0, 0.95)))  # (past default onsets too)
+                    env.reset(options={"brake_state": replace(worn, faults=fs.spec)})
             except Exception as exc:  # noqa: BLE001
                 _clear_error(exc, spec, "installing")
                 if env.unwrapped.brake_state != before or not env.unwrapped.campaign.in_landing:
@@ -329,8 +344,11 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
             env.reset(options={"faults": None})
             fly(env, spec, "after clearing")
             camp, lrng = new_life("nominal", 0, sim=sim, faults=fs)  # the PID fast path and the pipeline
-            res = simulate_landing(camp, lrng, None, record=True)
-            HUMSPipeline(on_invalid="raise").process(res, res.summary["scenario"])
+            try:
+                res = simulate_landing(camp, lrng, None, record=True)
+                HUMSPipeline(on_invalid="raise").process(res, res.summary["scenario"])
+            except Exception as exc:  # noqa: BLE001
+                raise InvariantError(f"the fast path under {spec!r}: {type(exc).__name__}: {exc}") from exc
     return counts
 
 
