@@ -41,7 +41,7 @@ from .params import SCENARIOS, SIM_V1, SimulationParams
 from .vector import AircraftBrakeVectorEnv
 from .wear import BrakeState
 
-ENV_V1 = "brake_env/AircraftBrake-v1"
+ENV_IDS = ("brake_env/AircraftBrake-v0", "brake_env/AircraftBrake-v1")
 GENERATORS = ("random", "bang_bang", "constant", "alternating", "out_of_range")
 
 
@@ -262,9 +262,9 @@ def _clear_error(exc: BaseException, spec, what: str) -> None:
         raise InvariantError(f"{what} {spec!r}: not a one-line ValueError: {type(exc).__name__}: {exc}") from exc
 
 
-def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
-    """``n`` random fault specs, parsed, installed and flown (see the module docstring); returns
-    counts. Raises :class:`InvariantError`."""
+def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0, version: int = 1) -> dict:
+    """``n`` random fault specs, parsed, installed and flown on the env ``version`` (see the module
+    docstring); returns counts. Raises :class:`InvariantError`."""
     import tempfile
     from dataclasses import replace
 
@@ -280,7 +280,7 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
     from .wear import BrakeState
 
     rng = np.random.default_rng(seed)
-    sim = replace(SIM_V1, max_time=max_time)
+    sim = replace(SIM_V1 if version else SimulationParams(), max_time=max_time)
     counts = {"specs": 0, "rejected": 0, "refused_installs": 0, "landings": 0, "sensor_faults": 0, "invalid": 0}
     pid = PIDPolicy()
 
@@ -319,13 +319,13 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0) -> dict:
                 counts["rejected"] += 1
                 continue
             how = int(rng.integers(3))
-            env = HUMSWrapper(gym.make(ENV_V1, scenario="medium_a/wet_asphalt", sim=sim))
+            env = HUMSWrapper(gym.make(ENV_IDS[version], scenario="medium_a/wet_asphalt", sim=sim))
             env.reset(seed=int(rng.integers(1 << 31)))
             env.step(env.action_space.sample())  # a running landing: a refused install must not book it
             before = env.unwrapped.brake_state
             try:
                 if how == 0:
-                    env = HUMSWrapper(gym.make(ENV_V1, scenario="medium_a/wet_asphalt", sim=sim, faults=fs))
+                    env = HUMSWrapper(gym.make(ENV_IDS[version], scenario="medium_a/wet_asphalt", sim=sim, faults=fs))
                     env.reset(seed=0)
                 elif how == 1:  # (now and then with the faulty profile: accelerated_wear cannot join it)
                     env.reset(options={"faults": fs, **({"profile": "faulty"} if rng.random() < 0.2 else {})})
@@ -372,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     try:
         c = fuzz(args.steps, args.seed, args.max_time, args.progress, args.version)
-        f = fuzz_faults(args.fault_specs, args.seed) if args.fault_specs else None
+        f = fuzz_faults(args.fault_specs, args.seed, version=args.version) if args.fault_specs else None
     except InvariantError as exc:
         print(f"invariant violated: {exc}", file=sys.stderr)
         return 1
