@@ -36,8 +36,9 @@ several joined by ``+``), from a list of dicts, or from a JSON profile file (``@
 profile may name other profiles, ``"@other.json"``, but not itself, directly or not).
 
 Every field has a documented range (:data:`SENSOR_LIMITS` for the sensor faults' magnitudes, the
-classes' ``check``); a value outside it, a key given twice with two values, an unknown key or a malformed one is a
-one-line ``ValueError`` naming the fault and the field, raised when the spec is parsed. What
+classes' ``check``); a value outside it, a key given twice with two values, an unknown key or a
+malformed one is a one-line ``ValueError`` naming the fault and the field, raised when the spec is
+parsed. What
 depends on the simulator's settings (``extra_delay``: the kernels' delay line holds at most
 ``kernels.N_DELAY_MAX`` physics steps of delay in all) is checked when the faults are installed
 on a campaign (:meth:`FaultSet.check_params`: the env's construction and reset, a brake life),
