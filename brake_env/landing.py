@@ -28,7 +28,7 @@ from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
 from .splits import family_of
 from .tire import tire_wear_of
-from .wear import BrakeState, DegradationProfile, calibration, landing_mu_level, profile
+from .wear import MAX_LANDINGS, BrakeState, DegradationProfile, calibration, landing_mu_level, profile
 
 NOISE_BLOCK = 256
 """Control steps of sensor noise drawn at a time."""
@@ -38,6 +38,25 @@ INTERRUPTED = len(K.STATUS_NAMES)
 
 END_REASONS = (*K.STATUS_NAMES, "interrupted")
 """Name of every landing status, indexed by status code."""
+
+
+def check_can_fly(brake: BrakeState, cut: bool = False) -> None:
+    """``ValueError`` if one more landing of ``brake`` (after the running one, if ``cut``: it is
+    booked first) would take a counter of its record past :data:`~brake_env.wear.MAX_LANDINGS`
+    (landings, the tire's landings, tire replacements): a landing must never fail at its end."""
+    n = brake.landings + int(cut)
+    if n >= MAX_LANDINGS:
+        raise ValueError(
+            f"the brake has flown {n:,} landings, the most a brake state records "
+            f"({MAX_LANDINGS:,}): install a new brake (reset(seed=...) or options['brake_state'])"
+        )
+    if brake.tire_worn_out and brake.tire_replacements >= MAX_LANDINGS:
+        raise ValueError(f"the brake's record counts {brake.tire_replacements:,} tire replacements, the most it holds")
+    if not brake.tire_worn_out and brake.tire_landings + int(cut) >= MAX_LANDINGS:
+        raise ValueError(
+            f"the tire has flown {brake.tire_landings + int(cut):,} landings, the most a brake state records "
+            f"({MAX_LANDINGS:,}): install a new brake or tire"
+        )
 
 
 def nominal_gamma_per_landing() -> float:
@@ -101,12 +120,38 @@ class BrakeCampaign:
             gamma_ref=1.0,
             out=self.params,
         )
+        self.check_faults(self.faults, self.degradation)
+
+    def check_faults(self, faults: FaultSet, degradation: DegradationProfile | str | None = None) -> None:
+        """``ValueError`` unless ``faults`` can act on this campaign's landings: with its physics
+        settings (:meth:`FaultSet.check_params`) and, if given, the degradation profile (a profile
+        with its own fault cannot take ``accelerated_wear``). Nothing changes: call it before
+        installing them."""
+        if not isinstance(faults, FaultSet):
+            raise ValueError(f"faults must be a FaultSet (brake_env.faults.parse_faults), got {faults!r}")
+        if degradation is not None:
+            faults.degradation(profile(degradation))
+        if faults:  # (on a fresh vector: a vector env's campaigns use rows of its batch arrays)
+            p = pack_params(
+                SCENARIOS[0], self.model, self.sim, mu_level=0.4, wear_multiplier=1.0, gamma0=0.0, gamma_f=1.0,
+                gamma_ref=1.0,
+            )  # fmt: skip
+            faults.check_params(p)
 
     # ---- landing life cycle -------------------------------------------------------
     def begin_landing(self, rng: np.random.Generator, scenario: Scenario | None = None) -> np.ndarray:
         """Touchdown of the next landing; returns the first observation (a view)."""
         if self.brake.worn_out:
             raise RuntimeError("the brake is worn out: install a new BrakeState first")
+        check_can_fly(self.brake)
+        brake, in_landing = self.brake, self.in_landing
+        try:
+            return self._begin_landing(rng, scenario)
+        except Exception:  # (faults installed by hand that the kernels cannot fly): the brake as it was
+            self.brake, self.in_landing = brake, in_landing
+            raise
+
+    def _begin_landing(self, rng: np.random.Generator, scenario: Scenario | None) -> np.ndarray:
         self.tire_replaced = self.brake.tire_worn_out
         if self.tire_replaced:  # a worn tire is changed before the next landing
             self.brake = self.brake.with_new_tire()
@@ -121,6 +166,8 @@ class BrakeCampaign:
         if self.faults:
             key = int(self.noise[0, 0:1].view(np.uint64)[0]) & ((1 << 53) - 1)  # the faults' random key
             mu_level *= self.faults.mu_factor(landing, key)
+        if mu_level < 0.0:  # (a fault's friction drop beyond the level: no friction, never a negative one)
+            mu_level = 0.0
         pack_params(
             self.scenario,
             self.model,
