@@ -192,14 +192,17 @@ class AircraftBrakeEnv(gym.Env):
 
     ## Version History
 
-    * Since 0.3 (both versions): `faults` (the fault library); without faults every
+    * 0.4 (both versions): faults and brake states are checked whole at construction and
+      reset, before anything changes; a simulated sensor fault never stops the monitor.
+      Trajectories unchanged (CHANGELOG.md).
+    * 0.3 (both versions): `faults` (the fault library); without faults every
       trajectory is unchanged. Brake-state version 4 records them.
-    * v1: the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
+    * v1 (0.2): the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
       landings per tire, persisted in brake-state version 3, lock events counted); the reward
       above (time 40 s, brake wear 0.2, tire wear 0.05, lock 4) in which skidding does not
       pay; end of life at the end of the landing; `history` 4; randomized training
       scenarios with named train/test splits (`split`); `tire_replaced` in the reset info.
-    * v0: initial version. Since 0.2: a landing cut short by a reset still wears the brake
+    * v0 (0.1): initial version. Since 0.2: a landing cut short by a reset still wears the brake
       (`interrupted` in the brake state); `render_fps` 100 and `render_every`; the landing
       summary reports tire slip energy, tread wear and lock events (its trajectories and
       rewards are unchanged).
