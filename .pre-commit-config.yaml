@@ -1,7 +1,7 @@
 # pre-commit install  (then every commit runs what CI runs first: ruff's lint and formatter)
 repos:
   - repo: https://github.com/astral-sh/ruff-pre-commit
-    rev: v0.14.0
+    rev: v0.17.7  # the ruff of the [test] extra
     hooks:
       - id: ruff-check
       - id: ruff-format
