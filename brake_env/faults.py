@@ -379,7 +379,7 @@ class AcceleratedWear(Fault):
     name: ClassVar[str] = "accelerated_wear"
 
     def __post_init__(self) -> None:
-        from .wear import calibration
+        from .degradation import calibration
 
         f = calibration()["faulty"]
         defaults = {
@@ -402,7 +402,7 @@ class AcceleratedWear(Fault):
 
     def profile(self, name: str = "faulty"):
         """The equivalent :class:`~brake_env.wear.DegradationProfile` (onset: after landing onset-1)."""
-        from .wear import DegradationProfile
+        from .degradation import DegradationProfile
 
         return DegradationProfile(
             name,

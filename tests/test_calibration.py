@@ -37,4 +37,4 @@ def test_brake_calibrate_check_recomputes_the_shipped_constants(capsys):
 
     assert main(["--check"]) == 0
     out = capsys.readouterr().out
-    assert "gamma_f: shipped" in out and "fault inputs differ" not in out
+    assert "brake calibration reproduced" in out and "relative tolerance 1e-09" in out.replace("1e-9", "1e-09")

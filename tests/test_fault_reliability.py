@@ -397,14 +397,14 @@ def test_the_hums_wrapper_follows_a_brake_near_the_maximum():
 
 # ---- the fuzzer ----------------------------------------------------------------------------------------
 def test_fault_spec_fuzzing_holds_its_invariant():
-    from brake_env.fuzz import fuzz_faults
+    from train.fuzz import fuzz_faults
 
     c = fuzz_faults(40, seed=7)
     assert c["specs"] == 40 and c["rejected"] > 0 and c["landings"] > 0
 
 
 def test_fuzz_cli_runs_the_fault_spec_fuzzing(capsys):
-    from brake_env.fuzz import main
+    from train.fuzz import main
 
     assert main(["--steps", "64", "--fault-specs", "5", "--max-time", "5"]) == 0
     assert "5 fault specs" in capsys.readouterr().out

@@ -156,7 +156,7 @@ def _programs() -> list[str]:
 def test_every_program_applies_the_thread_settings_first():
     # brake_env sets nothing at import (above); each program's main sets OMP_WAIT_POLICY before its work
     progs = _programs()
-    assert {"train.train_agent", "baselines.calibrate", "brake_env.fuzz", "train.sensor_fit"} <= set(progs)
+    assert {"train.train_agent", "baselines.calibrate", "train.fuzz", "train.sensor_fit"} <= set(progs)
     code = (
         "import contextlib, importlib, io, os\n"
         f"for m in {progs!r}:\n"

@@ -544,15 +544,15 @@ def test_numpy_integer_seeds_match_in_single_and_vector_env():
 
 
 def test_fuzz_short_run_holds_every_invariant():
-    from brake_env.fuzz import fuzz
+    from train.fuzz import fuzz
 
     c = fuzz(60_000, seed=3)
     assert c["steps"] >= 60_000 and c["landings"] > 0 and c["interrupted"] > 0 and c["bad_actions_rejected"] >= 1
 
 
 def test_fuzz_catches_wear_lost_on_interruption(monkeypatch):
-    from brake_env.fuzz import InvariantError, fuzz
     from brake_env.landing import BrakeCampaign
+    from train.fuzz import InvariantError, fuzz
 
     def old_behaviour(self):  # what main did before: the cut landing's wear is dropped
         self.in_landing = False
@@ -564,7 +564,7 @@ def test_fuzz_catches_wear_lost_on_interruption(monkeypatch):
 
 
 def test_fuzz_cli(capsys):
-    from brake_env.fuzz import main
+    from train.fuzz import main
 
     assert main(["--steps", "5000", "--seed", "2"]) == 0
     assert "all invariants hold" in capsys.readouterr().out
@@ -586,7 +586,7 @@ def test_a_bad_seed_in_a_vector_reset_resets_nothing():
 
 
 def test_fuzz_short_run_on_v1_holds_every_invariant():
-    from brake_env.fuzz import fuzz
+    from train.fuzz import fuzz
 
     c = fuzz(60_000, seed=5, version=1)
     assert c["landings"] > 100 and c["bad_actions_rejected"] >= 1

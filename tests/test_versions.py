@@ -27,7 +27,8 @@ def test_the_version_is_stated_once_and_followed():
 
 def test_version_history_names_no_release_after_the_package():
     history = AircraftBrakeEnv.__doc__.split("## Version History", 1)[1]
-    released = {".".join(e.split(".")[:2]) for e in re.findall(r"## \[(\d+\.\d+)\.\d+\]", (ROOT / "CHANGELOG.md").read_text())}
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    released = set(re.findall(r"^## \[(\d+\.\d+)\.\d+\]", changelog, re.M))
     named = set(re.findall(r"(?:\* |[Ss]ince |\()(\d+\.\d+)(?=[ ):])", history))  # "* 0.4 (", "v1 (0.2)", "Since 0.2:"
     assert named, "the Version History names the kit's releases"
     current = _key(brake_env.__version__)[:2]

@@ -96,12 +96,28 @@ def fault_spec(name: str) -> str:
     for part in _parts(name):
         base, _, args = part.partition(":")
         base = base.strip()
-        keys = {a.partition("=")[0].strip() for a in args.split(",")}
-        if keys & {"onset_landing", "end_landing"}:
-            raise ValueError(
-                "brake-faults sets onset_landing and end_landing (the standard scenario): "
-                f"give {base} its magnitudes only"
-            )
+        standard = (
+            {"onset_landing": BRAKE_ONSET}
+            if fault_class(base) == "brake"
+            else {"onset_landing": WINDOW[0], "end_landing": WINDOW[1]}
+        )
+        kept = []
+        for a in (a.strip() for a in args.split(",") if a.strip()):
+            key, _, value = a.partition("=")
+            key = key.strip()
+            if key in ("onset_landing", "end_landing"):
+                try:
+                    same = float(value) == standard.get(key)
+                except ValueError:
+                    same = False
+                if not same:  # (the standard value itself, as a profile file may give it, is accepted)
+                    raise ValueError(
+                        "brake-faults sets onset_landing and end_landing (the standard scenario: "
+                        f"{', '.join(f'{k}={v}' for k, v in standard.items())}): give {base} its magnitudes only"
+                    )
+                continue
+            kept.append(a)
+        args = ",".join(kept)
         extra = f"{args}," if args else ""
         if fault_class(base) == "brake":
             if base == "accelerated_wear":

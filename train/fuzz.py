@@ -1,4 +1,4 @@
-"""``python -m brake_env.fuzz --steps N``: fuzz the env and assert its invariants.
+"""``python -m train.fuzz --steps N``: fuzz the env and assert its invariants.
 
 Flies ``N`` env steps through the batched vector env over all 32 scenarios and
 both degradation profiles (a sub-env per scenario and profile), each sub-env
@@ -36,10 +36,10 @@ import time
 
 import numpy as np
 
-from . import cli
-from .params import SCENARIOS, SIM_V1, SimulationParams
-from .vector import AircraftBrakeVectorEnv
-from .wear import BrakeState
+from brake_env import cli
+from brake_env.params import SCENARIOS, SIM_V1, SimulationParams
+from brake_env.vector import AircraftBrakeVectorEnv
+from brake_env.wear import BrakeState
 
 ENV_IDS = ("brake_env/AircraftBrake-v0", "brake_env/AircraftBrake-v1")
 GENERATORS = ("random", "bang_bang", "constant", "alternating", "out_of_range")
@@ -192,8 +192,8 @@ _ODD_VALUES = (float("nan"), float("inf"), -float("inf"), "abc", True, None, [1.
 
 def _random_value(rng: np.random.Generator, field: str, name: str = ""):
     """A value for ``field`` of fault ``name``: mostly a number within or far beyond its documented range."""
-    from .faults import SENSOR_LIMITS
-    from .params import RUNWAYS
+    from brake_env.faults import SENSOR_LIMITS
+    from brake_env.params import RUNWAYS
 
     u = rng.random()
     if u < 0.04:
@@ -221,7 +221,7 @@ def random_fault_spec(rng: np.random.Generator, folder) -> object:
     from dataclasses import fields
     from pathlib import Path
 
-    from .faults import FAULT_NAMES, FAULTS
+    from brake_env.faults import FAULT_NAMES, FAULTS
 
     items = []
     for _ in range(int(rng.integers(1, 3))):
@@ -273,11 +273,10 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0, version: int = 1) 
     from baselines.fastpath import simulate_landing
     from baselines.lifetime import new_life
     from baselines.pid import PIDPolicy
+    from brake_env.faults import parse_faults
+    from brake_env.wear import BrakeState
     from monitor import HUMSPipeline
     from monitor.wrappers import HUMSWrapper
-
-    from .faults import parse_faults
-    from .wear import BrakeState
 
     rng = np.random.default_rng(seed)
     sim = replace(SIM_V1 if version else SimulationParams(), max_time=max_time)
@@ -353,7 +352,7 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0, version: int = 1) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m brake_env.fuzz", __doc__)
+    ap = cli.parser("python -m train.fuzz", __doc__)
     ap.add_argument("--steps", type=cli.positive_int, default=1_000_000, help="env steps (all sub-envs together)")
     cli.add_seed(ap, help="seed of every random choice")
     ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
