@@ -19,10 +19,10 @@ hill-climbing law of maximum-power-point trackers, applied to the braking fricti
 
 The controller sees only the BCU observation (the newest sample of an observation with history).
 It is deterministic given the observations. ``step``, ``window`` and ``lock_margin`` were chosen
-by ``python -m train.adaptive_tune`` (a grid scored on 128 validation landings from the training
+by ``brake fit adaptive`` (a grid scored on 128 validation landings from the training
 split, never on the test scenarios; ``--check`` verifies the defaults are still its best): step
 0.02 (was 0.03), window 0.3 s (was 0.5 s), lock margin 0.1 (was 0.05). Measured on the 32 test
-scenarios: ``brake-benchmark --agent pid-adaptive`` (docs/benchmark.md, the README's table).
+scenarios: ``brake benchmark --agent pid-adaptive`` (docs/benchmark.md, the README's table).
 """
 
 from __future__ import annotations

@@ -15,11 +15,11 @@ model input, not fitted here: 0.012 per landing after onset, capped at 0.06, so
 that the fault is detectable within a few landings (0.006 left windows
 unflagged after the first flag while the drop ramped).
 
-Run ``brake-calibrate`` (or ``python -m baselines.calibrate``); ``--check``
+Run ``brake fit calibrate`` (or ``python -m baselines.calibrate``); ``--check``
 compares against the shipped file instead of writing it: every number to a relative tolerance of
 1e-9 (:mod:`brake_env.reproduce`: other CPUs round in the last bits), the rest exactly.
 
-``brake-calibrate --task`` produces the v1 task constants in ``brake_env/data/task.json``
+``brake fit task`` produces the v1 task constants in ``brake_env/data/task.json``
 (:mod:`brake_env.tire`), from ``TASK_LIVES`` nominal PID lives on the 32-scenario pool:
 
 * ``tire_energy_per_landing_J``: the mean tire slip energy per landing (the tire wear law's

@@ -1,6 +1,6 @@
 """Integrator convergence table: PID stopping distance at the default step vs a 10x finer step.
 
-``python -m baselines.convergence`` prints, for each scenario, the stopping
+``brake fit convergence`` prints, for each scenario, the stopping
 distance with 10 physics sub-steps per 10 ms control period (dt = 1 ms, the
 default) and with 100 and 125 (dt = 0.1 and 0.08 ms, the converged
 reference), same seed, same sensor noise.

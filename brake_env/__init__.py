@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 ENV_ID = "brake_env/AircraftBrake-v0"
 ENV_ID_V1 = "brake_env/AircraftBrake-v1"
 ENV_IDS = {"v0": ENV_ID, "v1": ENV_ID_V1}
-"""The registered ids by short version name (``brake-train --env v1``)."""
+"""The registered ids by short version name (``brake train --env v1``)."""
 
 for _version, _id in enumerate((ENV_ID, ENV_ID_V1)):
     if _id not in registry:

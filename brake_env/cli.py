@@ -228,7 +228,8 @@ def command(args: argparse.Namespace, add: Sequence[str] = (), drop: Sequence[st
     value) and with ``add`` appended (if not there yet): the command to print as a resume hint."""
     argv = [a for a in getattr(args, "_argv", []) if a not in drop]
     argv += [a for a in add if a not in argv]
-    return shlex.join([getattr(args, "_prog", "")] + argv).strip()
+    prog = getattr(args, "_prog", "")  # (a command of one program, ``brake life one``, is not one word)
+    return " ".join([*prog.split(), shlex.join(argv)]).strip()
 
 
 def _kept() -> str:

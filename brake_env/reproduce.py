@@ -1,8 +1,8 @@
 """The one comparison of every ``--check``: is a shipped file reproduced by a fresh computation?
 
-Calibrations, fits and tables (``brake-calibrate [--task] --check``, ``brake-characterize --check``,
-``python -m train.sensor_fit --check``, ``python -m train.prognostics_fit --check``,
-``python -m train.adaptive_tune --check``) recompute what the kit ships and compare it with
+Calibrations, fits and tables (``brake fit calibrate [--task] --check``, ``brake fit characterize --check``,
+``brake fit sensors --check``, ``brake fit prognostics --check``,
+``brake fit adaptive --check``) recompute what the kit ships and compare it with
 :func:`compare`: the two documents must have the same structure (the same keys, list lengths,
 strings, booleans, integers and ``null`` s, exactly), and every floating-point number must agree to
 a stated **relative tolerance** ``|fresh - shipped| <= rtol * max(|fresh|, |shipped|)`` (NaN

@@ -1,7 +1,7 @@
 """Thread settings for numba's OpenMP layer, applied where the kit's programs start.
 
 Importing ``brake_env`` sets nothing for the whole process. The kit's own command-line
-programs (``brake-train``, ``brake-eval``, ``python -m brake_env.fuzz``, ...) call
+programs (``brake train``, ``brake eval``, ``brake fuzz``, ...) call
 :func:`configure_threads` first thing, through :func:`brake_env.cli.parser`. It sets
 ``OMP_WAIT_POLICY=PASSIVE`` unless the variable is already set: numba's OpenMP threads then sleep
 between parallel regions instead of spinning (on a loaded 2-core machine, spinning threads cost

@@ -15,7 +15,7 @@ inspections look for. Tire wear does not feed back on the physics (radius and fr
 those of a new tire).
 
 ``E_ref`` and the family stop times of the v1 sampler are calibration constants produced by
-``brake-calibrate --task`` into ``brake_env/data/task.json``.
+``brake fit task`` into ``brake_env/data/task.json``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ _override: list[dict[str, Any]] = []
 
 
 def tire_calibration() -> dict[str, Any]:
-    """The shipped task calibration (``brake_env/data/task.json``, see ``brake-calibrate --task``)."""
+    """The shipped task calibration (``brake_env/data/task.json``, see ``brake fit task``)."""
     return _override[-1] if _override else _shipped()
 
 

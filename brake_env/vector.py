@@ -65,7 +65,7 @@ def parallel_min_envs() -> int:
     1024, or 256 with ``OMP_WAIT_POLICY=ACTIVE`` (read when called: a vector env reads it at
     construction). Also readable as the module attribute ``PARALLEL_MIN_ENVS``.
 
-    Measured with ``brake-bench`` on 2 cores. With ``OMP_WAIT_POLICY=PASSIVE`` (what the kit's
+    Measured with ``brake speed`` on 2 cores. With ``OMP_WAIT_POLICY=PASSIVE`` (what the kit's
     programs set, :mod:`brake_env.threads`) the threads sleep between steps and waking them costs
     about as much as a few hundred sub-envs' work: the threaded kernel is even with the serial one
     at K = 256, 1.0-1.6x faster at K = 1024 and 1.2-1.8x at K = 4096 (run to run, on a machine

@@ -6,7 +6,7 @@ landing (J) and the maneuver-mean brake friction coefficient of that landing.
 (fitted on standardized data, so that ``reg_covar`` does not inflate the tiny
 mu_b variance, and mapped back to SI). The fitted parameters are kept in SI
 units in a small versioned JSON file (``monitor/data/nominal_gmm.json``,
-written by ``brake-characterize``); components are ordered by their c_e mean.
+written by ``brake fit characterize``); components are ordered by their c_e mean.
 """
 
 from __future__ import annotations

@@ -57,7 +57,7 @@ class ObserverParams:
 
     Attributes:
         sigma_force: random-walk std of F_x per sample, N *(assumed: tuned on the
-            32-scenario quality table, ``python -m train.quality``; with the
+            32-scenario quality table, ``brake report quality``; with the
             sensor noise it sets the observer bandwidth)*.
         sigma_torque: random-walk std of T_b per sample, N m *(assumed, tuned likewise)*.
         sigma_speed: model-error std of v per sample, m/s *(assumed, small: the

@@ -121,7 +121,7 @@ class HealthEstimator:
 
     Args:
         params: the calibration (default: the shipped ``monitor/data/prognostics.json``, fitted
-            by ``python -m train.prognostics_fit``): ``c0``, ``c1``, ``sigma_mu`` (observer vs the
+            by ``brake fit prognostics``): ``c0``, ``c1``, ``sigma_mu`` (observer vs the
             nominal law), ``u_bar`` (healthy mean increment), ``m_prior`` and ``m_prior_std`` (the
             fleet's flagged brakes), ``lag`` (mean landings from onset to flag).
         model: the nominal model (the mu_b law).
@@ -149,7 +149,7 @@ class HealthEstimator:
         return cls(doc["params"])
 
     def fit(self, healthy: list[dict[str, Any]], faulty: list[dict[str, Any]]) -> HealthEstimator:
-        """Learn the calibration from lifetime records (``brake-lifetime`` JSON records).
+        """Learn the calibration from lifetime records (``brake life`` JSON records).
 
         ``healthy``: nominal lives: c0, c1, sigma_mu by least squares of the tested landings'
         mu_b_hat on mu_law(Archard wear), and u_bar, the mean Archard increment per landing.

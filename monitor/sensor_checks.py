@@ -40,7 +40,7 @@ statistic              what it measures                                         
 A statistic above its threshold flags its suspects. :class:`SensorValidator` learns the thresholds
 with ``fit`` on healthy landings (scikit-learn style: each threshold is ``margin`` times the
 largest value the healthy landings reach, and at least the statistic's floor) and then checks
-any recorded trace; ``python -m train.sensor_fit`` fits the shipped thresholds
+any recorded trace; ``brake fit sensors`` fits the shipped thresholds
 (``monitor/data/sensor_checks.json``) on healthy PID lives and ``--check`` verifies them. The
 pressure-chain statistics need the commanded current in the trace (``SensorTrace.current``);
 without it they are not computed. A leak, a slow or stuck valve and a biased pressure sensor

@@ -29,7 +29,7 @@ def pid_eval(tmp_path_factory):
     import contextlib
     import io
 
-    from train.evaluate import main
+    from train.cli.eval import main
 
     d = tmp_path_factory.mktemp("pid_eval")
     out = io.StringIO()

@@ -55,7 +55,7 @@ def test_deterministic_and_validated():
 
 
 def test_the_settings_search_scores_on_validation_landings_and_ranks_them():
-    from train.adaptive_tune import GRID, score, search
+    from train.fit.adaptive import GRID, score, search
 
     rows = search(4, {"step": (0.02, 0.03), "window": (0.3,), "lock_margin": (0.1,)}, log=lambda m: None)
     assert [r["settings"]["step"] for r in rows] != [] and len(rows) == 2

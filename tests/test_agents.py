@@ -95,8 +95,8 @@ def test_recurrent_policy_carries_and_resets_its_lstm_state(tmp_path):
     """A tiny RecurrentPPO: brake-eval's batched path and the single-env path give the same landing
     (the LSTM state is carried step to step and cleared at every landing start)."""
     from train.common import load_policy
-    from train.evaluate import evaluate
-    from train.train_agent import train
+    from train.evaluation import evaluate
+    from train.training import train
 
     meta = train("RECURRENTPPO", 512, 4, 0, tmp_path / "m", "direct", None, progress=False, history=1,
                  normalize=True, hyperparams={"n_steps": 64, "batch_size": 128,
@@ -127,8 +127,8 @@ def test_recurrent_policy_carries_and_resets_its_lstm_state(tmp_path):
 @pytest.mark.sb3
 def test_health_aware_model_is_evaluated_with_its_monitor(tmp_path):
     from train.common import load_policy
-    from train.evaluate import evaluate
-    from train.train_agent import train
+    from train.evaluation import evaluate
+    from train.training import train
 
     meta = train("PPO", 256, 2, 0, tmp_path / "h", "direct", None, progress=False, normalize=True, vec="dummy",
                  health_obs=True, brake_age={"low": 0.0, "high": 0.9, "every": 2})  # fmt: skip
@@ -146,7 +146,7 @@ def test_shipped_models_are_the_benchmark_seed0_models_and_load():
     and normalization its metadata records."""
     from train.common import load_policy
 
-    p = subprocess.run([sys.executable, "-m", "train.export_models", "--check"], cwd=ROOT, capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "train.fit.models", "--check"], cwd=ROOT, capture_output=True,
                        text=True, env=child_env())  # fmt: skip
     assert p.returncode == 0, p.stderr
     zips = sorted((ROOT / "models").glob("*.zip"))

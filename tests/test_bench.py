@@ -1,4 +1,4 @@
-"""brake-bench runs end to end (a smoke test: no timing is asserted)."""
+"""brake speed runs end to end (a smoke test: no timing is asserted)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import sys
 import pytest
 from subproc import child_env
 
-from train.bench import Figure, markdown_table
+from train.speed import Figure, markdown_table
 
 
 @pytest.mark.slow
@@ -17,7 +17,7 @@ from train.bench import Figure, markdown_table
 def test_bench_quick_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run(
-        [sys.executable, "-m", "train.bench", "--quick", "--json", str(out)],
+        [sys.executable, "-m", "train.cli", "speed", "--quick", "--json", str(out)],
         env=child_env(),
         capture_output=True,
         text=True,

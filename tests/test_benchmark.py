@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from train.benchmark import eval_seeds, iqm_ci, main, probability_of_improvement, relative_to
+from train.cli.benchmark import main
+from train.protocol import eval_seeds, iqm_ci, probability_of_improvement, relative_to
 
 
 @pytest.mark.sb3
@@ -35,7 +36,7 @@ def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     assert [r["family"] for r in doc["families"]][0] == "dry_asphalt" and len(doc["lifetimes"]) == 2
     assert set(doc["by_wear"]) == {"0.0"} and "stopping_distance_m_vs_pid" in doc["by_wear"]["0.0"]
     assert set(doc["seeds_all_stopped_no_lock"]) <= {0, 1} and doc["wall_s_total"] >= doc["wall_s"]
-    from train.benchmark_table import main as table_main
+    from train.reports.benchmark import main as table_main
 
     capsys.readouterr()
     assert table_main([str(out), "--by-wear"]) == 0
@@ -88,8 +89,8 @@ def _scalar_tags(folder):
 def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode):
     """Both training paths (batched adapter, DummyVecEnv of wrapped envs) log per-landing metrics;
     the periodic test-split evaluation logs eval/ and saves the best model, loadable as any model."""
+    from train.cli.train import main as train_main
     from train.common import load_policy
-    from train.train_agent import main as train_main
 
     out, tb = tmp_path / "m", tmp_path / "tb"
     steps = 4096 if mode == "direct" else 12288  # the PID under the agent: landings end after ~7-30 s
@@ -118,7 +119,7 @@ def test_rl_zoo_trains_and_replays_the_shipped_config(tmp_path):
     from subproc import child_env
 
     from train.agent_config import builtin_configs
-    from train.evaluate import evaluate
+    from train.evaluation import evaluate
 
     conf = str(builtin_configs()["ppo_direct"])
     common = ["--algo", "ppo", "--env", "brake_env/AircraftBrake-v1", "--gym-packages", "brake_env"]
@@ -189,7 +190,7 @@ def test_committed_reference_results_are_consistent():
     on the env its metadata records."""
     from pathlib import Path
 
-    from train.evaluate import evaluate
+    from train.evaluation import evaluate
 
     root = Path(__file__).resolve().parents[1] / "benchmarks"
     for name in ("pid", "pid-adaptive", "ppo_slip", "ppo_residual", "ppo_direct"):
@@ -201,7 +202,7 @@ def test_committed_reference_results_are_consistent():
 
 
 def test_brake_train_config_sets_everything_and_refuses_contradictions(tmp_path, capsys):
-    from train.train_agent import main as train_main
+    from train.cli.train import main as train_main
 
     out = tmp_path / "m"
     args = ["--config", "ppo_direct", "--timesteps", "256", "--out", str(out), "--scenarios", "light/ice"]

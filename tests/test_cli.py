@@ -3,8 +3,8 @@ import json
 import numpy as np
 import pytest
 
-from train.evaluate import main as eval_main
-from train.train_agent import main as train_main
+from train.cli.eval import main as eval_main
+from train.cli.train import main as train_main
 
 
 def test_brake_eval_pid_all_scenarios(pid_eval):

@@ -14,10 +14,10 @@ import zipfile
 import pytest
 from subproc import child_env
 
-from train.evaluate import main as eval_main
-from train.lifetime import main as lifetime_main
-from train.lifetime import monte_carlo
-from train.train_agent import main as train_main
+from train.cli.eval import main as eval_main
+from train.cli.life import legacy_main as lifetime_main
+from train.cli.train import main as train_main
+from train.montecarlo import monte_carlo
 
 TINY = ["--timesteps", "256", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--no-progress"]
 DIRECT = ["--action-mode", "direct"]
@@ -202,7 +202,7 @@ def _run_cli(args, **kw):
 def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
     log = tmp_path / "mc.jsonl"
     # 20 lives, so that Ctrl-C after the first two lands mid-run even when the lives are fast
-    args = ["train.lifetime", "--monte-carlo", "10", "--processes", "2", "--lives", str(log), "--no-progress"]
+    args = ["train.cli", "life", "monte-carlo", "10", "--processes", "2", "--lives", str(log), "--no-progress"]
     p = _run_cli(args)
     t0 = time.time()
     while time.time() - t0 < 120:
@@ -226,7 +226,7 @@ def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
 def test_ctrl_c_in_brake_train_checkpoints_and_resume_finishes(tmp_path, monkeypatch, capsys):
     from stable_baselines3.common.callbacks import BaseCallback
 
-    import train.train_agent as ta
+    import train.training as ta
 
     class CtrlC(BaseCallback):
         def _on_step(self) -> bool:
@@ -254,7 +254,7 @@ def test_ctrl_c_in_brake_train_checkpoints_and_resume_finishes(tmp_path, monkeyp
 def test_brake_train_periodic_checkpoint_is_loadable(tmp_path, monkeypatch):
     from stable_baselines3 import PPO
 
-    import train.train_agent as ta
+    import train.training as ta
 
     seen = []
     real = ta._save_model_files
@@ -292,7 +292,7 @@ def test_policy_lifetime_of_a_slip_model_runs_in_slip_mode(slip_model, tmp_path)
 def test_monte_carlo_resume_takes_the_lives_a_killed_run_spooled(tmp_path):
     import json as _json
 
-    from train.lifetime import monte_carlo, policy_args
+    from train.montecarlo import monte_carlo, policy_args
 
     log = tmp_path / "mc.lives.jsonl"
     pol = policy_args("pid-env", max_landings=2)  # (short lives)

@@ -25,7 +25,7 @@ def test_sb3_progress_bar_and_tensorboard_log(tmp_path):
 
 
 def test_brake_train_tensorboard_option(tmp_path):
-    from train.train_agent import main
+    from train.cli.train import main
 
     out, tb = tmp_path / "agent", tmp_path / "tb"
     argv = ["--timesteps", "256", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--no-progress"]

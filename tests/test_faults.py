@@ -296,7 +296,7 @@ def test_fault_set_refuses_conflicts():
 
 @pytest.mark.slow
 def test_brake_faults_table_end_to_end(tmp_path, capsys):
-    from train.fault_table import main
+    from train.cli.faults import main
 
     out = tmp_path / "f"
     assert main(["--seeds", "1", "--faults", "pressure_bias,wheel_stuck,accelerated_wear", "--out", str(out),

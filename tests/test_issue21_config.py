@@ -93,7 +93,7 @@ def test_rl_zoo_linear_schedule_is_accepted(tmp_path):
 @pytest.mark.sb3
 def test_linear_schedule_reaches_the_algorithm(tmp_path):
     """brake-train --config with learning_rate: lin_<float> trains (it was an AssertionError in SB3)."""
-    from train.train_agent import train
+    from train.training import train
 
     meta = train("PPO", 128, 2, 0, tmp_path / "m", "direct", None, progress=False, normalize=False,
                  hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": "lin_1e-3"})  # fmt: skip
@@ -109,7 +109,7 @@ def test_linear_schedule_reaches_the_algorithm(tmp_path):
 
 
 def test_brake_train_config_errors_are_usage_errors(tmp_path, capsys):
-    from train.train_agent import main
+    from train.cli.train import main
 
     p = _cfg(tmp_path, "  n_timesteps: .inf\n", "ppo_inf.yml")
     with pytest.raises(SystemExit) as exc:

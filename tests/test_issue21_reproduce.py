@@ -175,7 +175,7 @@ def test_brake_characterize_check_is_tolerant(monkeypatch, capsys):
 
 
 def test_adaptive_tune_check_accepts_a_tie_in_the_last_bits():
-    from train.adaptive_tune import shipped_is_best
+    from train.fit.adaptive import shipped_is_best
 
     shipped = {"step": 0.01, "window": 0.5, "lock_margin": 0.1}
     other = {"step": 0.02, "window": 0.5, "lock_margin": 0.1}
@@ -188,8 +188,8 @@ def test_adaptive_tune_check_accepts_a_tie_in_the_last_bits():
 
 
 @pytest.mark.parametrize(
-    "module", ["baselines.calibrate", "train.characterize", "train.sensor_fit", "train.prognostics_fit",
-               "train.adaptive_tune"],  # fmt: skip
+    "module", ["baselines.calibrate", "train.fit.characterize", "train.fit.sensors", "train.fit.prognostics",
+               "train.fit.adaptive"],  # fmt: skip
 )
 def test_every_check_states_its_tolerance_in_the_help(module, capsys):
     import importlib

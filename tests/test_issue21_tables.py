@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from brake_env import cli
-from train.benchmark import METRICS, format_ci, summary_markdown
 from train.common import write_csv
+from train.protocol import METRICS, format_ci, summary_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 NAN, INF = float("nan"), float("inf")
@@ -66,7 +66,7 @@ def test_one_formatter_for_markdown_cells_and_intervals():
 
 
 def test_benchmark_table_row_prints_undefined_as_dash():
-    from train.benchmark_table import row
+    from train.reports.benchmark import row
 
     doc = _doc(NAN)
     doc["lifetimes"] = [{"landings": NAN, "tire_replacements": 1, "lock_events": 0, "false_alarms": 0}]
@@ -77,7 +77,7 @@ def test_benchmark_table_row_prints_undefined_as_dash():
 
 
 def test_lifetime_monte_carlo_table_prints_undefined_as_dash():
-    from train.lifetime import _fmt, _life
+    from train.montecarlo import _fmt, _life
 
     assert _fmt(NAN, ".2f") == _fmt(None, ".2f") == "-"
     s = {"life_mean": NAN, "life_mean_ci95": [NAN, 3.0], "life_min": 1, "life_max": 2, "life_n": 1, "n": 1}

@@ -19,6 +19,26 @@ ALLOWED = {
 }
 DEPRECATED_ALIASES = {"brake_env.sb3_vec": "train.sb3_vec"}
 """Modules kept for one release that re-export a module moved up a layer (they warn on import)."""
+MOVED = {
+    "train.lifetime": "train.lives",
+    "train.train_agent": "train.training",
+    "train.evaluate": "train.evaluation",
+    "train.render": "train.cli.render",
+    "train.benchmark_table": "train.reports.benchmark",
+    "train.seeds_report": "train.reports.seeds",
+    "train.reward_table": "train.reports.rewards",
+    "train.quality": "train.reports.quality",
+    "train.sensor_fit": "train.fit.sensors",
+    "train.prognostics_fit": "train.fit.prognostics",
+    "train.adaptive_tune": "train.fit.adaptive",
+    "train.export_models": "train.fit.models",
+}
+"""The modules of ``train/`` before it was sorted by role, kept for one release (``train._moved``):
+each warns on import and takes its names from where they moved."""
+PROGRAM_PACKAGES = ("train.cli", "train.fit", "train.reports")
+"""Where the programs of ``train`` live: a module of these with a ``main`` is an entry point."""
+DISPATCHERS = {"train.cli", "train.cli.__main__", "train.cli.aliases"}
+"""``brake`` and the old names: they run the commands (by name, when one runs), and nothing imports them."""
 
 
 def _module_name(path: Path) -> str:
@@ -141,29 +161,40 @@ def test_no_import_cycles():
 
 def test_the_walker_sees_function_level_imports():
     g = _graph()
-    assert "baselines.fastpath" in g["train.lifetime"] or "baselines.lifetime" in g["train.lifetime"]
+    assert "baselines.fastpath" in g["train.lives"] or "baselines.lifetime" in g["train.lives"]
     assert "brake_env.render" in g["brake_env.env"]  # imported inside render()
 
 
 def _programs() -> list[str]:
     """Modules of the kit's programs: the console scripts and the ``python -m`` modules with a ``main``."""
+    scripts = {f"{m}:{f}" for m, f in _scripts().values()}
+    runnable = {f"{m}:main" for m, p in _modules().items() if 'if __name__ == "__main__":' in p.read_text()}
+    commands = {f"{m}:main" for m in _entry_points()}
+    return sorted(scripts | runnable | commands)
+
+
+def _scripts() -> dict[str, tuple[str, str]]:
+    """The console scripts of pyproject.toml: name -> (module, function)."""
     text = (ROOT / "pyproject.toml").read_text().split("[project.scripts]")[1].split("\n[")[0]
-    scripts = {line.split("=")[1].strip().strip('"').split(":")[0] for line in text.splitlines() if "=" in line}
-    runnable = {m for m, p in _modules().items() if 'if __name__ == "__main__":' in p.read_text()}
-    return sorted(scripts | runnable)
+    pairs = [line.split("=") for line in text.splitlines() if "=" in line and not line.startswith("#")]
+    return {k.strip(): tuple(v.strip().strip('"').split(":")) for k, v in pairs}
 
 
 def test_every_program_applies_the_thread_settings_first():
     # brake_env sets nothing at import (above); each program's main sets OMP_WAIT_POLICY before its work
     progs = _programs()
-    assert {"train.train_agent", "baselines.calibrate", "brake_env.fuzz", "train.sensor_fit"} <= set(progs)
+    assert {"train.cli:main", "train.cli.train:main", "baselines.calibrate:main", "brake_env.fuzz:main",
+            "train.fit.sensors:main", "train.cli.aliases:train"} <= set(progs)  # fmt: skip
     code = (
-        "import contextlib, importlib, io, os\n"
-        f"for m in {progs!r}:\n"
+        "import contextlib, importlib, io, os, warnings\n"
+        "warnings.simplefilter('ignore', DeprecationWarning)\n"
+        f"for p in {progs!r}:\n"
+        "    m, f = p.split(':')\n"
         "    os.environ.pop('OMP_WAIT_POLICY', None)\n"
-        "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
-        "        importlib.import_module(m).main(['--help'])\n"
-        "    print(m, os.environ.get('OMP_WAIT_POLICY'))\n"
+        "    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()), "
+        "contextlib.suppress(SystemExit):\n"
+        "        getattr(importlib.import_module(m), f)(['--help'])\n"
+        "    print(p, os.environ.get('OMP_WAIT_POLICY'))\n"
     )
     got = dict(line.split() for line in _run_isolated(code).splitlines())
     assert got == dict.fromkeys(progs, "PASSIVE")
@@ -176,3 +207,184 @@ def test_a_ray_task_applies_the_thread_settings():
         "print(_run_chunk(str, [1]), os.environ.get('OMP_WAIT_POLICY'))"
     )
     assert _run_isolated(code) == "['1'] PASSIVE"
+
+
+# ---- train/ by role: the programs import the library, never one another -------------------------
+
+
+def _entry_points() -> set[str]:
+    """The modules of ``train`` that define a program's ``main``: the commands of ``brake``
+    (``train.cli.*``), the fits (``train.fit.*``) and the reports (``train.reports.*``)."""
+    out = set()
+    for m, p in _modules().items():
+        if not m.startswith(PROGRAM_PACKAGES) or m in DISPATCHERS:
+            continue
+        if _defines_main(p):
+            out.add(m)
+    return out
+
+
+def _defines_main(path: Path) -> bool:
+    return any(isinstance(n, ast.FunctionDef) and n.name == "main" for n in ast.parse(path.read_text()).body)
+
+
+def test_the_programs_live_in_the_program_packages():
+    # a module of the library with a main would be a program the layout hides
+    mods = _modules()
+    library = [m for m in mods if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED]
+    with_main = [m for m in library if _defines_main(mods[m])]
+    assert with_main == []
+    assert {"train.cli.train", "train.cli.life", "train.fit.sensors", "train.reports.quality"} <= _entry_points()
+
+
+def test_no_program_is_imported_by_the_library_or_by_another_program():
+    progs = _entry_points()
+    bad = []
+    for mod, deps in _graph().items():
+        if not mod.startswith("train") or mod in DISPATCHERS:
+            continue
+        for d in deps:
+            if d.startswith(PROGRAM_PACKAGES) and d not in ("train.cli", "train.fit", "train.reports"):
+                if mod not in progs or d in progs:  # the library imports no program; a program no other one
+                    bad.append(f"{mod} imports {d}")
+    assert bad == []
+
+
+def test_the_library_imports_nothing_of_the_program_packages():
+    library = [m for m in _graph() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED]
+    g = _graph()
+    assert [f"{m} imports {d}" for m in library for d in g[m] if d.startswith(PROGRAM_PACKAGES)] == []
+
+
+def test_the_library_is_importable_without_any_program():
+    library = sorted(
+        m for m in _modules() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED
+    )
+    assert {"train.training", "train.evaluation", "train.lives", "train.montecarlo", "train.protocol"} <= set(library)
+    code = (
+        "import importlib, sys\n"
+        f"for m in {library!r}:\n"
+        "    importlib.import_module(m)\n"
+        "print(sorted(n for n in sys.modules if n.startswith(('train.cli', 'train.fit', 'train.reports'))))"
+    )
+    assert _run_isolated(code) == "[]"
+
+
+def test_nothing_imports_a_moved_module():
+    # the old paths are for users, one release; the kit itself uses the new ones
+    users = [f"{m} imports {d}" for m, deps in _graph().items() for d in deps if d in MOVED]
+    assert users == []
+
+
+def test_each_moved_module_warns_and_gives_the_names_of_its_new_home():
+    code = (
+        "import importlib, warnings\n"
+        f"for old, new in {sorted(MOVED.items())!r}:\n"
+        "    with warnings.catch_warnings(record=True) as w:\n"
+        "        warnings.simplefilter('always')\n"
+        "        mod = importlib.import_module(old)\n"
+        "    home = importlib.import_module(new)\n"
+        "    name = next(n for n in vars(home) if not n.startswith('_') and callable(getattr(home, n)))\n"
+        "    same = getattr(mod, name) is getattr(home, name)\n"
+        "    print(old, [x.category.__name__ for x in w], same, callable(mod.main))"
+    )
+    got = _run_isolated(code).splitlines()
+    assert got == [f"{old} ['DeprecationWarning'] True True" for old in sorted(MOVED)]
+
+
+def _brake(*args: str, **kw) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    return subprocess.run([sys.executable, *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=300, **kw)
+
+
+def _commands(table=None, prefix=()) -> list[tuple[str, ...]]:
+    from train.cli import COMMANDS
+
+    out = []
+    for name, cmd in (COMMANDS if table is None else table).items():
+        out += _commands(cmd, (*prefix, name)) if isinstance(cmd, dict) else [(*prefix, name)]
+    return out
+
+
+def test_brake_help_lists_every_command():
+    p = _brake("-m", "train.cli", "--help")
+    assert p.returncode == 0, p.stderr
+    listed = {
+        tuple(line.split()[:1])
+        for line in p.stdout.splitlines()
+        if line.startswith("  ") and not line.startswith("    ")
+    }
+    subs = {line.split()[0] for line in p.stdout.splitlines() if line.startswith("    ")}
+    for cmd in _commands():
+        assert (cmd[0],) in listed and (len(cmd) == 1 or cmd[1] in subs), cmd
+    wanted = {"train", "eval", "life", "benchmark", "faults", "sweep", "speed", "render", "fuzz", "fit", "report"}
+    assert wanted <= {c[0] for c in _commands()}
+    assert {("fit", "sensors"), ("fit", "calibrate"), ("fit", "task"), ("fit", "convergence")} <= set(_commands())
+    # no command and an unknown one: usage on stderr, exit code 2
+    assert _brake("-m", "train.cli").returncode == 2
+    bad = _brake("-m", "train.cli", "trian")
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
+        "brake: error: unknown command 'trian' (choose from train, eval, life, benchmark, faults, sweep, speed, "
+        "render, fuzz, fit, report)"
+    ]
+
+
+def test_every_command_has_its_help():
+    from train.cli import COMMANDS
+
+    code = (
+        "import contextlib, io, sys\n"
+        "from train.cli import main\n"
+        f"for cmd in {_commands() + [('life', 'one'), ('life', 'monte-carlo')]!r}:\n"
+        "    out = io.StringIO()\n"
+        "    with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit) as s:\n"
+        "        code = main([*cmd, '--help'])\n"
+        "    print(' '.join(cmd), out.getvalue().startswith('usage: '), 'error' not in out.getvalue()[:200])\n"
+    )
+    got = _run_isolated(code).splitlines()
+    assert got == [f"{' '.join(c)} True True" for c in _commands() + [("life", "one"), ("life", "monte-carlo")]]
+    assert "life" in COMMANDS
+
+
+def test_a_command_names_itself_as_a_brake_command():
+    p = _brake("-m", "train.cli", "eval", "--episodes", "0")
+    assert p.returncode == 2 and p.stderr.startswith("brake eval: error: ")
+    p = _brake("-m", "train.cli", "fit", "sensors", "--help")
+    assert p.returncode == 0 and p.stdout.startswith("usage: brake fit sensors ")
+
+
+def test_every_old_program_is_an_alias_that_says_so_and_works():
+    from train.cli.aliases import ALIASES
+
+    scripts = _scripts()
+    assert scripts["brake"] == ("train.cli", "main")
+    olds = {k for k in scripts if k != "brake"}
+    assert olds == set(ALIASES)
+    for old in sorted(olds):
+        mod, func = scripts[old]
+        p = _brake("-c", f"import sys; from {mod} import {func}; sys.exit({func}())", "--help")
+        assert p.returncode == 0, (old, p.stderr)
+        assert p.stdout.startswith("usage: "), old
+        notice = p.stderr.strip().splitlines()
+        assert len(notice) == 1 and notice[0].startswith(f"{old} is deprecated and will be removed in 0.5: use `brake ")
+
+
+def test_the_old_lifetime_flags_map_to_the_modes():
+    # brake-lifetime's one command line still runs: --monte-carlo K is `brake life monte-carlo K`
+    old = _brake(
+        "-c",
+        "import sys; from train.cli.aliases import lifetime; sys.exit(lifetime())",
+        "--monte-carlo",
+        "1",
+        "--profile",
+        "faulty",
+    )
+    assert old.returncode == 2 and "--profile: one life's options" in old.stderr.splitlines()[-1]
+    assert "use `brake life one` or `brake life monte-carlo K`" in old.stderr.splitlines()[0]
+    new = _brake("-m", "train.cli", "life", "monte-carlo", "1", "--profile", "faulty")
+    assert new.returncode == 2 and "unrecognized arguments: --profile faulty" in new.stderr
+    one = _brake("-m", "train.cli", "life", "one", "--resume")
+    assert one.returncode == 2 and "unrecognized arguments: --resume" in one.stderr
+    mode = _brake("-m", "train.cli", "life", "--seed", "3")
+    assert mode.returncode == 2 and "choose a mode, one or monte-carlo" in mode.stderr

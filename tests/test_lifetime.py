@@ -7,7 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from train.lifetime import DEFAULT_SEED, main, markdown_table, monte_carlo, run_lifetime_with_hums
+from train.cli.life import DEFAULT_SEED
+from train.cli.life import legacy_main as main
+from train.lives import run_lifetime_with_hums
+from train.montecarlo import markdown_table, monte_carlo
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +109,7 @@ def test_a_life_whose_last_landing_is_cut_short_by_the_end_of_life_is_monitored(
     samples, whose torque-observer friction estimate (about -0.04) is meaningless. The landing is
     too short to be tested; it once made the pipeline refuse the trace and the Monte Carlo of
     200 seeds crash."""
-    from train.lifetime import run_lifetime_with_hums
+    from train.lives import run_lifetime_with_hums
 
     r = run_lifetime_with_hums("nominal", 164)
     assert r["life_landings"] == 301 and r["tested"][-1] is False and not r["flag"][-1]

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from train.lifetime import main as lifetime_main
-from train.lifetime import run_lifetime_with_hums
+from train.cli.life import legacy_main as lifetime_main
+from train.lives import run_lifetime_with_hums
 from train.policy_lifetime import run_policy_lifetime
 
 
@@ -84,7 +84,7 @@ def test_rows_independent_tells_a_batch_dependent_policy():
 
 
 def test_monte_carlo_of_a_policy(tmp_path):
-    from train.lifetime import monte_carlo, policy_args
+    from train.montecarlo import monte_carlo, policy_args
 
     pol = policy_args("pid-env", max_landings=2)
     log = tmp_path / "mc.lives.jsonl"
@@ -96,7 +96,7 @@ def test_monte_carlo_of_a_policy(tmp_path):
     with pytest.raises(ValueError, match="other settings"):  # the log is this policy's
         monte_carlo(1, 1, progress=False, log=log, resume=True, policy=policy_args("zero", max_landings=2))
     # a fault from landing 1: no landing before its onset (the statistic is None, the table says "-")
-    from train.lifetime import markdown_table
+    from train.montecarlo import markdown_table
 
     mc = monte_carlo(1, 1, progress=False, policy=pol, faults="pressure_bias", lanes=2)
     assert mc["stats"]["pressure_bias"]["rul_err_max_before_onset"] is None

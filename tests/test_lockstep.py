@@ -10,7 +10,8 @@ import pytest
 from baselines.lifetime import iter_lifetime
 from baselines.lockstep import Life, iter_lives
 from brake_env.params import SimulationParams
-from train.lifetime import monte_carlo, run_lifetime_with_hums, run_lives_with_hums
+from train.lives import run_lifetime_with_hums, run_lives_with_hums
+from train.montecarlo import monte_carlo
 
 
 def _strip(r):
@@ -95,7 +96,7 @@ def test_lockstep_lives_with_other_simulation_settings():
 
 
 def test_cli_lanes(tmp_path, capsys):
-    from train.lifetime import main
+    from train.cli.life import legacy_main as main
 
     for bad in (["--lanes", "4"], ["--monte-carlo", "1", "--lanes", "0"]):  # (a single life: --lanes is for K lives)
         with pytest.raises(SystemExit) as e:
@@ -108,7 +109,7 @@ def test_cli_lanes(tmp_path, capsys):
 
 
 def test_fault_table_lives_in_lockstep_equal_one_by_one():
-    from train.fault_table import _life, _lives
+    from train.fault_study import _life, _lives
 
     chunk = [("pressure_bias", 0, 55), ("wheel_stuck", 1, 55), ("nominal", 2, 55), ("mu_step", 0, 55)]
     lock = _lives([chunk[0], chunk[1], chunk[3]])

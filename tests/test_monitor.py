@@ -255,7 +255,7 @@ def test_observer_pressure_guard():
 @pytest.mark.parametrize("scenario", ["heavy/dry_asphalt", "light/ice", "medium_a/snow"])
 def test_observer_on_simulated_landings(scenario):
     from brake_env.params import get_scenario
-    from train.quality import landing_quality
+    from train.reports.quality import landing_quality
 
     q = landing_quality(get_scenario(scenario), 0.3, 5)
     # spec targets 0.01 (mu_b) and 3 % (E_b); measured |mu_b err| <= 0.0020, |E_b err| <= 0.56 %
@@ -322,7 +322,7 @@ def test_pipeline_rejects_bad_traces():
 @pytest.mark.pin
 @pytest.mark.slow
 def test_shipped_model_is_what_brake_characterize_produces():
-    from train.characterize import characterize, compare
+    from train.fit.characterize import characterize, compare
 
     m = characterize(processes=2)
     assert compare(m, NominalWearModel.load()) <= 1e-6  # reproducible to 1e-6 (measured 0)

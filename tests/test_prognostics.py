@@ -12,7 +12,7 @@ from monitor.prognostics import HealthEstimator, brake_wear_model, prognostics_m
 
 
 def test_healthy_lives_keep_the_archard_rul():
-    from train.lifetime import run_lifetime_with_hums
+    from train.lives import run_lifetime_with_hums
 
     r = run_lifetime_with_hums("nominal", 5)
     assert r["flags"] == [] and r["rul_est"] == r["rul_archard"]
@@ -21,7 +21,7 @@ def test_healthy_lives_keep_the_archard_rul():
 
 @pytest.mark.parametrize("seed", [2, 9])
 def test_the_faulty_brake_rul_follows_the_true_wear(seed):
-    from train.lifetime import run_lifetime_with_hums
+    from train.lives import run_lifetime_with_hums
 
     r = run_lifetime_with_hums("faulty", seed)
     arch = np.abs(np.asarray(r["rul_archard"]) - np.asarray(r["rul_true"]))
@@ -71,6 +71,6 @@ def test_prognostics_metrics():
 
 @pytest.mark.slow
 def test_shipped_calibration_is_reproduced():
-    from train.prognostics_fit import main
+    from train.fit.prognostics import main
 
     assert main(["--check"]) == 0

@@ -42,7 +42,7 @@ def _strip(life: dict) -> dict:
 
 
 def test_monte_carlo_on_ray_equals_local(local_ray, tmp_path):
-    from train.lifetime import monte_carlo
+    from train.montecarlo import monte_carlo
 
     a = monte_carlo(1, processes=2, progress=False)
     log = tmp_path / "mc.lives.jsonl"
@@ -56,7 +56,7 @@ def test_monte_carlo_on_ray_equals_local(local_ray, tmp_path):
 
 
 def test_benchmark_on_ray_trains_seeds_as_tune_trials_and_gives_the_local_numbers(local_ray, tmp_path):
-    from train.benchmark import run_benchmark
+    from train.protocol import run_benchmark
 
     kw = dict(episodes=1, wear=(0.0,), timesteps=1024, lifetime_landings=2, reps=100, pi_reps=20,
               scenarios="light/dry_asphalt,medium_a/wet_concrete", log=lambda m: None)  # fmt: skip
@@ -72,7 +72,7 @@ def test_benchmark_on_ray_trains_seeds_as_tune_trials_and_gives_the_local_number
 
 
 def test_sweep_is_reproducible_resumable_and_scored_on_validation_landings(local_ray, tmp_path):
-    from train.tuning import VALIDATION_SEED_BASE, parse_param, sample_trials, sweep
+    from train.sweeps import VALIDATION_SEED_BASE, parse_param, sample_trials, sweep
 
     space = dict(parse_param(p) for p in ("learning_rate=loguniform:1e-4:1e-3", "n_epochs=choice:2,3"))
     assert sample_trials(space, 3, 7) == sample_trials(space, 3, 7) != sample_trials(space, 3, 8)
@@ -94,16 +94,16 @@ def test_sweep_is_reproducible_resumable_and_scored_on_validation_landings(local
     ["lr", "lr=loguniform:0:1", "lr=uniform:2:1", "lr=int:1.5:3", "lr=normal:0:1", "lr=choice:", "1x=uniform:0:1"],
 )
 def test_bad_sweep_parameters_are_clear_errors(text):
-    from train.tuning import parse_param
+    from train.sweeps import parse_param
 
     with pytest.raises(ValueError, match="bad --param"):
         parse_param(text)
 
 
 def test_backend_options_are_checked_before_any_work(tmp_path, capsys):
-    from train.benchmark import main as bench_main
-    from train.fault_table import main as faults_main
-    from train.lifetime import main as life_main
+    from train.cli.benchmark import main as bench_main
+    from train.cli.faults import main as faults_main
+    from train.cli.life import legacy_main as life_main
 
     for main, argv, msg in (
         (life_main, ["--address", "auto", "--monte-carlo", "1"], "--address needs --backend ray"),

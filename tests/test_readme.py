@@ -15,7 +15,7 @@ DOCS = [README, *sorted((ROOT / "docs").glob("*.md"))]
 DIRECTIVE = re.compile(r"<!--\s*table(?:\(slow\))?:\s*(.*?)\s*-->")
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 HEADLINE = (
-    "python -m train.benchmark_table benchmarks/pid benchmarks/pid-adaptive benchmarks/ppo_slip "
+    "brake report benchmark benchmarks/pid benchmarks/pid-adaptive benchmarks/ppo_slip "
     "benchmarks/ppo_residual benchmarks/ppo_direct benchmarks/sac_direct benchmarks/ppo_lstm_direct "
     "--columns agent,stop,lock,clean,dist,brake,tire,pi,life"
 )
@@ -23,7 +23,7 @@ HEADLINE = (
 
 @pytest.mark.pin
 def test_readme_pid_table_matches_brake_eval(pid_eval):
-    """docs/training.md's reference-PID table is what ``brake-eval --policy pid --scenarios all --seed 0`` prints."""
+    """docs/training.md's reference-PID table is what ``brake eval --policy pid --scenarios all --seed 0`` prints."""
     doc, printed, _ = pid_eval
     rows = {}
     for line in TRAINING.read_text().splitlines():
@@ -64,15 +64,15 @@ def test_headline_table_is_pinned_and_the_moved_tables_still_are():
     assert _tables(README) == [HEADLINE]
     results = _tables(ROOT / "docs" / "results.md")
     assert HEADLINE.split(" --columns")[0] + " benchmarks/ppo_direct_aged benchmarks/ppo_direct_health" in results
-    by_wear = "python -m train.benchmark_table benchmarks/ppo_direct_aged benchmarks/ppo_direct_health --by-wear"
+    by_wear = "brake report benchmark benchmarks/ppo_direct_aged benchmarks/ppo_direct_health --by-wear"
     assert by_wear in results
-    faults = {"brake-faults --show benchmarks/faults", "brake-faults --show benchmarks/faults-pressure-bias"}
+    faults = {"brake faults --show benchmarks/faults", "brake faults --show benchmarks/faults-pressure-bias"}
     assert faults <= set(results)
 
 
 def test_headline_columns_are_the_full_tables_cells(capsys):
     """``--columns`` picks columns of the full table, cell for cell, in the order given."""
-    from train.benchmark_table import COLUMNS, main
+    from train.reports.benchmark import COLUMNS, main
 
     folders = ["benchmarks/pid", "benchmarks/ppo_slip"]
     assert main([str(ROOT / f) for f in folders]) == 0
@@ -96,7 +96,7 @@ def test_headline_columns_are_the_full_tables_cells(capsys):
     ],
 )
 def test_bad_columns_are_one_line_errors(args, message, capsys):
-    from train.benchmark_table import main
+    from train.reports.benchmark import main
 
     with pytest.raises(SystemExit) as e:
         main([str(ROOT / "benchmarks" / "pid"), *args])

@@ -15,10 +15,10 @@ import pytest
 from brake_env import files
 from brake_env.files import Field, JsonLinesLog, LogBusyError, log_lock
 from train import fault_table
-from train.benchmark import main as bench_main
-from train.fault_table import main as faults_main
-from train.lifetime import main as lifetime_main
-from train.train_agent import main as train_main
+from train.cli.benchmark import main as bench_main
+from train.cli.faults import main as faults_main
+from train.cli.life import legacy_main as lifetime_main
+from train.cli.train import main as train_main
 
 
 def _run(fn, argv, capsys) -> tuple[int, list[str]]:
@@ -86,7 +86,7 @@ def _fake_life(name: str, seed: int, window_end: int) -> dict:
 @pytest.fixture
 def fake_flights(monkeypatch):
     """brake-faults with lives made up at once; ``calls`` counts them; ``stop_after`` raises Ctrl-C."""
-    import train.lifetime as lt
+    import train.montecarlo as lt
 
     state = {"calls": 0, "stop_after": None}
 
@@ -148,7 +148,8 @@ def test_an_interrupted_run_leaves_no_output_of_the_run_before(tmp_path, capsys,
     cmd = err[0].split("continue with: ")[1]
     assert "--overwrite" not in cmd and "wheel_stuck" in cmd
     fake_flights["stop_after"] = None
-    assert _run(faults_main, shlex.split(cmd)[1:], capsys)[0] == 0
+    assert cmd.startswith("brake faults ")
+    assert _run(faults_main, shlex.split(cmd)[2:], capsys)[0] == 0
     assert [r["fault"] for r in json.loads((out / "faults.json").read_text())["faults"]] == ["nominal", "wheel_stuck"]
 
 
@@ -447,7 +448,7 @@ def test_ctrl_c_hint_of_brake_train_is_a_command_that_resumes(tmp_path, monkeypa
 
     from stable_baselines3.common.callbacks import BaseCallback
 
-    import train.train_agent as ta
+    import train.training as ta
 
     class CtrlC(BaseCallback):
         def _on_step(self) -> bool:
@@ -462,11 +463,11 @@ def test_ctrl_c_hint_of_brake_train_is_a_command_that_resumes(tmp_path, monkeypa
     code, err = _run(train_main, argv, capsys)
     assert code == 130 and len(err) == 1, err
     cmd = shlex.split(err[0].split("continue with: ")[1])
-    assert cmd[0] == "brake-train" and "--resume" in cmd
+    assert cmd[:2] == ["brake", "train"] and "--resume" in cmd
     monkeypatch.undo()
-    code, err = _run(train_main, [*cmd[1:], "--seed", "1", "--no-progress"], capsys)  # contradicts: refused
+    code, err = _run(train_main, [*cmd[2:], "--seed", "1", "--no-progress"], capsys)  # contradicts: refused
     assert code == 2 and "--seed" in err[0]
-    assert _run(train_main, [*cmd[1:], "--timesteps", "768", "--no-progress"], capsys)[0] == 0  # raises the target
+    assert _run(train_main, [*cmd[2:], "--timesteps", "768", "--no-progress"], capsys)[0] == 0  # raises the target
     meta = json.loads((out / "model.json").read_text())
     assert meta["status"] == "complete" and meta["num_timesteps"] >= 768 and meta["timesteps"] == 768
 
@@ -475,7 +476,7 @@ def test_ctrl_c_hint_of_brake_train_is_a_command_that_resumes(tmp_path, monkeypa
 
 
 def test_ctrl_c_after_the_json_was_written_says_so(tmp_path, monkeypatch, capsys):
-    import train.lifetime as lt
+    import train.cli.life as lt  # (the command calls it)
 
     def ctrl_c(*a, **k):
         raise KeyboardInterrupt
@@ -490,7 +491,7 @@ def test_ctrl_c_after_the_json_was_written_says_so(tmp_path, monkeypatch, capsys
 
 
 def test_ctrl_c_before_any_write_says_nothing_was_written(tmp_path, monkeypatch, capsys):
-    import train.lifetime as lt
+    import train.cli.life as lt  # (the command calls it)
 
     def ctrl_c(*a, **k):
         raise KeyboardInterrupt
@@ -506,12 +507,12 @@ def test_ctrl_c_in_brake_faults_says_what_the_log_keeps(tmp_path, capsys, fake_f
     fake_flights["stop_after"] = 3
     code, err = _run(faults_main, _faults(out, "--faults", "pressure_bias"), capsys)
     assert code == 130 and len(err) == 1 and "nothing was written" not in err[0], err
-    assert f"3/4 lives saved in {out / 'lives.jsonl'}" in err[0] and "brake-faults" in err[0].split("continue with")[1]
+    assert f"3/4 lives saved in {out / 'lives.jsonl'}" in err[0] and "brake faults" in err[0].split("continue with")[1]
     assert len(JsonLinesLog(out / "lives.jsonl").read()[1]) == 3
 
 
 def test_ctrl_c_in_brake_benchmark_says_what_was_kept(tmp_path, monkeypatch, capsys):
-    import train.benchmark as bm
+    import train.protocol as bm
 
     real = bm.evaluate_seed
 
@@ -525,12 +526,12 @@ def test_ctrl_c_in_brake_benchmark_says_what_was_kept(tmp_path, monkeypatch, cap
     code, err = _run(bench_main, ["--agent", "pid", "--quick", "--out", str(out)], capsys)
     err = [e for e in err if "brake-benchmark: evaluating" not in e]  # (the progress lines)
     assert code == 130 and len(err) == 1 and "nothing was written" not in err[0], err
-    assert "1 seeds evaluated" in err[0] and "continue with: brake-benchmark --agent pid --quick" in err[0]
+    assert "1 seeds evaluated" in err[0] and "continue with: brake benchmark --agent pid --quick" in err[0]
     assert len(JsonLinesLog(out / "records.jsonl").read()[1]) == 1
 
 
 def test_ctrl_c_in_a_monte_carlo_names_the_resume_command(tmp_path, monkeypatch, capsys):
-    import train.lifetime as lt
+    import train.montecarlo as lt
 
     real = lt._mc_summary
     seen = []

@@ -82,7 +82,7 @@ def test_brake_and_runway_faults_are_not_sensor_faults():
 def test_a_biased_pressure_sensor_raises_no_brake_alarm_over_a_life():
     """The issue's case: +-1 and +-5 bar on landings 41-50 of healthy lives: every faulty landing
     is a sensor fault, no other landing is, and no brake-anomaly flag is raised."""
-    from train.lifetime import run_lifetime_with_hums
+    from train.lives import run_lifetime_with_hums
 
     for bias in (1e5, -1e5, 5e5, -5e5):
         for seed in (0, 1):
@@ -140,7 +140,7 @@ def test_validator_api_and_bad_files(tmp_path, validator):
 
 @pytest.mark.slow
 def test_shipped_thresholds_are_reproduced():
-    from train.sensor_fit import main
+    from train.fit.sensors import main
 
     assert main(["--check"]) == 0
 

@@ -399,7 +399,7 @@ def test_v1_is_registered_with_its_defaults():
 
 # ---- the tools on v1 -----------------------------------------------------------------------------
 def test_brake_eval_wear_and_split(tmp_path, capsys):
-    from train.evaluate import main
+    from train.cli.eval import main
 
     out = tmp_path / "e.json"
     args = ["--policy", "pid", "--scenarios", "light/dry_asphalt,heavy/wet_cobblestone", "--wear", "0,0.9"]
@@ -418,9 +418,9 @@ def test_brake_eval_wear_and_split(tmp_path, capsys):
 
 
 def test_a_model_runs_on_the_env_it_was_trained_on(tmp_path, capsys):
+    from train.cli.eval import main as eval_main
+    from train.cli.train import main as train_main
     from train.common import load_policy
-    from train.evaluate import main as eval_main
-    from train.train_agent import main as train_main
 
     out = tmp_path / "m"
     assert train_main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "2", "--out", str(out),
@@ -443,7 +443,7 @@ def test_a_model_runs_on_the_env_it_was_trained_on(tmp_path, capsys):
 
 
 def test_seeds_report_rows(tmp_path):
-    from train.seeds_report import report_rows
+    from train.reports.seeds import report_rows
 
     rows = report_rows([], (0.0, 0.5))
     assert [r["wear"] for r in rows] == ["0", "0.5"] and rows[0]["n_stopped"] == 32

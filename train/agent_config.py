@@ -1,5 +1,5 @@
-"""Agent configurations: RL Zoo-format YAML files (``train/configs/*.yml``) read by ``brake-train
---config``, ``brake-benchmark --agent`` and ``python -m rl_zoo3.train --conf-file``.
+"""Agent configurations: RL Zoo-format YAML files (``train/configs/*.yml``) read by ``brake train
+--config``, ``brake benchmark --agent`` and ``python -m rl_zoo3.train --conf-file``.
 
 One file holds one env id's hyperparameters, as RL Zoo writes them::
 
@@ -18,11 +18,11 @@ the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a 
 ``{name: {kwargs}}``), in this order, each optional:
 
 - ``brake_env.wrappers.RandomBrakeAge: {low: 0.0, high: 0.9, every: 5}``: train on brakes of every
-  age (``brake-train --brake-age``);
+  age (``brake train --brake-age``);
 - ``baselines.wrappers.SlipReferenceWrapper`` or ``baselines.wrappers.ResidualPIDWrapper``: the
   action mode (none: direct);
 - ``monitor.wrappers.HUMSWrapper: {health_obs: true}``: the health-aware observation
-  (``brake-train --health-obs``).
+  (``brake train --health-obs``).
 
 Values are checked when the file is read (a one-line ``ValueError`` naming the key): counts
 (``n_envs``, ``n_timesteps``, ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``, ...) are

@@ -284,7 +284,7 @@ def load_policy(
     """The policy ``pid``, ``pid-adaptive`` (the PID with a peak-seeking slip reference,
     :mod:`baselines.adaptive`), ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
 
-    For a model trained by ``brake-train``, the algorithm, action mode and observation
+    For a model trained by ``brake train``, the algorithm, action mode and observation
     normalization come from its metadata (``model.json`` beside the ``.zip``); an explicit
     ``algo``/``action_mode``/``vecnormalize`` that contradicts it raises ``ValueError``. The
     normalization file is used only when the metadata says the model was trained with one; it

@@ -1,6 +1,6 @@
 """Run-to-failure with any controller: the brake life a policy gives, with the HUMS pipeline.
 
-``brake-lifetime --policy MODEL.zip`` (or ``zero``, ``full``, ``random``, ``pid-env``)
+``brake life one --policy MODEL.zip`` (or ``zero``, ``full``, ``random``, ``pid-env``)
 lands one brake from new to end of life through the Gymnasium env under
 :class:`monitor.HUMSWrapper`, with the policy choosing every action, and writes
 the same record as the PID run (RUL true/estimated, Z, flags, mu_b, c_e per

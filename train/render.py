@@ -1,46 +1,8 @@
-"""``python -m train.render``: one landing under a controller rendered to a PNG (the env's rgb_array).
+"""Deprecated, removed in 0.5: ``python -m train.render`` is ``brake render``."""
 
-The controller is the reference PID by default, or any ``--policy`` that ``brake-eval`` accepts
-(an SB3 model runs in the action mode of its metadata).
-"""
+from ._moved import moved
 
-from __future__ import annotations
-
-import matplotlib.image
-
-from brake_env import cli
-from brake_env.files import atomic_open
-
-from .common import load_policy, make_env
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m train.render", __doc__)
-    ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
-    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random or an SB3 model .zip")
-    cli.add_seed(ap)
-    ap.add_argument("--out", type=cli.output_file, default="landing.png", help="PNG file")
-    return cli.run(ap, lambda args: _main(args), argv)
-
-
-def _main(args) -> int:
-    try:
-        pol = load_policy(args.policy, seed=args.seed)
-    except ValueError as exc:
-        raise cli.UsageError(str(exc)) from None
-    env = make_env(pol.action_mode, render_mode="rgb_array")
-    obs, _ = env.reset(seed=args.seed, options={"scenario": args.scenario})
-    pol.reset()
-    while True:
-        obs, _, te, tr, info = env.step(pol(obs))
-        if te or tr:
-            break
-    with atomic_open(args.out, "wb") as f:
-        matplotlib.image.imsave(f, env.render(), format="png")
-    s = info["landing"]
-    print(f"{args.out}: {args.scenario} under {args.policy}, {s['end_reason']}, {s['stopping_distance_m']:.1f} m")
-    return 0
-
+__getattr__, main = moved("train.render", ("train.cli.render",), "train.cli.render", "brake render")
 
 if __name__ == "__main__":
     raise SystemExit(main())

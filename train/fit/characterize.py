@@ -1,7 +1,7 @@
-"""``brake-characterize``: the nominal wear model from bench run-to-failure lifetimes (paper 2.3).
+"""``brake fit characterize``: the nominal wear model from bench run-to-failure lifetimes (paper 2.3).
 
 Runs ``--lifetimes`` nominal lifetimes (seeds ``--seed0``..; distinct from the
-evaluation seeds 0..49 of ``brake-lifetime``) with the reference PID, collects
+evaluation seeds 0..49 of ``brake life``) with the reference PID, collects
 after every landing the pair (cumulative *true* brake energy c_e, maneuver
 mean mu_b from the *true* torque: the paper's test bench), fits the
 4-component full-covariance GMM and writes it (default: the file shipped in
@@ -81,7 +81,7 @@ def compare(a: NominalWearModel, b: NominalWearModel, rtol: float = CHECK_RTOL) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-characterize", __doc__)
+    ap = cli.parser("brake fit characterize", __doc__)
     ap.add_argument("--lifetimes", type=cli.positive_int, default=DEFAULT_LIFETIMES, help="nominal bench lifetimes")
     ap.add_argument("--seed0", type=cli.nonneg_int, default=DEFAULT_SEED0, help="first seed")
     cli.add_processes(ap, default=2)

@@ -1,4 +1,4 @@
-"""``brake-bench``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
+"""``brake speed``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
 
 Every figure is measured in this one process and run next to its reference
 (CartPole, DummyVecEnv, the Python env loop, ...), so ratios compare like with
@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import write_json
 
 VECTOR_SIZES = (16, 256, 1024, 4096)
 STEP_ACTION = -1.0
@@ -374,7 +373,7 @@ def bench_fastpath(quick: bool) -> list[Figure]:
     if quick:
         return out
     from baselines.lifetime import lifetime_length
-    from train.lifetime import run_lifetime_with_hums
+    from train.lives import run_lifetime_with_hums
 
     t0 = time.perf_counter()
     n_landings = lifetime_length("nominal", 0)
@@ -415,7 +414,7 @@ def bench_lockstep(quick: bool) -> list[Figure]:
     from baselines.lockstep import DEFAULT_LANES, Life, iter_lives
     from monitor import DetectorParams
     from train.backends import imap_unordered
-    from train.lifetime import _mc_chunk, _mc_task, mc_chunks
+    from train.montecarlo import _mc_chunk, _mc_task, mc_chunks
 
     n_pid = 2 if quick else 64
     list(iter_lives([Life("nominal", 0)], lanes=1, record=False, max_landings=2))  # (JIT caches)
@@ -524,7 +523,7 @@ def bench_ray(quick: bool) -> list[Figure]:
 
     from monitor import DetectorParams
     from train.backends import imap_unordered, ray_init
-    from train.lifetime import _mc_task
+    from train.montecarlo import _mc_task
 
     n = 4 if quick else 200
     cpus = os.cpu_count() or 1
@@ -741,44 +740,3 @@ SECTIONS = {
     "import": bench_import,
     "ray": bench_ray,
 }
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-bench", __doc__)
-    ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
-    ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
-    ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
-    return cli.run(ap, lambda args: _run(args, argv), argv)
-
-
-def _run(args, argv: list[str] | None) -> int:
-    # (cli.parser set OMP_WAIT_POLICY, brake_env.threads.configure_threads, before any OpenMP runtime starts)
-    figs: list[Figure] = []
-    for name, fn in SECTIONS.items():
-        if args.only and name not in args.only:
-            continue
-        t0 = time.perf_counter()
-        new = fn(args.quick)
-        figs.extend(new)
-        print(f"[{name}: {time.perf_counter() - t0:.1f} s]", file=sys.stderr, flush=True)
-    machine = machine_info()  # after the runs: torch's OpenMP must not start before numba's
-    print(
-        f"Machine: {machine['cpu']}, {machine['cores']} cores, numba {machine['numba']} "
-        f"({machine['numba_threading_layer']}, {machine['numba_threads']} threads), torch {machine['torch']} "
-        f"({machine['torch_threads']} threads), Python {machine['python']}"
-    )
-    print()
-    print(markdown_table(figs))
-    if args.json:
-        doc = {
-            "machine": machine,
-            "command": "brake-bench " + " ".join(argv if argv is not None else sys.argv[1:]),
-            "quick": args.quick,
-            "results": [asdict(f) for f in figs],
-        }
-        write_json(args.json, doc)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,6 +1,6 @@
-"""``brake-benchmark``: one agent configuration through the kit's evaluation protocol.
+"""``brake benchmark``: one agent configuration through the kit's evaluation protocol.
 
-``brake-benchmark --agent CONFIG --seeds S --out DIR``:
+``brake benchmark --agent CONFIG --seeds S --out DIR``:
 
 1. **Training seeds.** A learned agent (``CONFIG``: a shipped name such as ``ppo_direct`` or an
    RL Zoo-format YAML file, :mod:`train.agent_config`) is trained S times, seeds 0..S-1, in
@@ -18,7 +18,7 @@
    improvement over the reference PID (return, and brake + tire life used; 500 resamples:
    rliable's is quadratic in the runs x tasks); a per-runway-family table.
 4. **RUL impact**: a whole nominal brake life flown by each seed's policy with the HUMS on
-   (``brake-lifetime --policy``): landings to brake replacement, tire replacements, lock
+   (``brake life one --policy``): landings to brake replacement, tire replacements, lock
    events, HUMS alarms (all false on a nominal brake), largest RUL-estimate error.
 
 Outputs in DIR: ``benchmark.json`` (everything), ``seeds.csv``, ``families.csv``,
@@ -45,7 +45,6 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -59,7 +58,7 @@ from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
 from .common import markdown_table, read_model_meta, write_csv
-from .train_agent import CHECKPOINT_DIR, train_config
+from .training import CHECKPOINT_DIR, train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
 EVAL_SEED_BASE = 100_000
@@ -312,7 +311,7 @@ def policies(
     todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
     specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
     if todo and backend == "ray":
-        from .tuning import train_seeds
+        from .sweeps import train_seeds
 
         log(f"brake-benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
         train_seeds(cfg.path, todo, out, timesteps, workers, address, storage)
@@ -327,7 +326,7 @@ def policies(
 
 def evaluate_seed(spec: str, seed: int, episodes: int, wear: tuple[float, ...], scenarios: str = "all") -> list[dict]:
     """Every test landing of one seed's policy (records of :func:`train.evaluate.evaluate`)."""
-    from .evaluate import evaluate
+    from .evaluation import evaluate
 
     out = []
     for e, es in enumerate(eval_seeds(seed, episodes)):
@@ -777,6 +776,7 @@ def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
     lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
     if v is None or v.get(which) is None or cli.undefined(v[which]):  # (JSON null: NaN written out)
         return cli.UNDEFINED
+
     def num(x) -> str:
         return cli.UNDEFINED if x is None else cli.format_number(x, fmt)
 
@@ -841,72 +841,3 @@ def _figures(doc: dict, records: list[dict], pid_records: list[dict]) -> dict[st
     ax.legend()
     save(fig, "profile.png")
     return pngs
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-benchmark", __doc__)
-    ap.add_argument("--agent", required=True, help="pid, a shipped configuration (ppo_direct, ...) or an RL Zoo YAML")
-    ap.add_argument("--seeds", type=cli.positive_int, default=5, help="training (or evaluation) seeds (default 5)")
-    ap.add_argument("--episodes", type=cli.positive_int, default=2, help="evaluation episodes per scenario and seed")
-    ap.add_argument("--wear", default="0,0.5,0.9", help="brake life fractions of the evaluation (default 0,0.5,0.9)")
-    ap.add_argument("--workers", type=cli.positive_int, default=2, help="training processes in parallel")
-    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="override the configuration's steps")
-    ap.add_argument("--lifetime-landings", type=cli.positive_int, default=None, help="cap the RUL-impact lives")
-    ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
-    ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
-    ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
-    ap.add_argument("--overwrite", action="store_true", help="replace another agent's or configuration's run in --out")
-    cli.add_backend(ap)
-    ap.add_argument(
-        "--storage", default=None, help="with --backend ray: Tune storage every node reaches (NFS path, s3://...)"
-    )
-    return cli.run(ap, _main, argv)
-
-
-def _main(args) -> int:
-    from .evaluate import parse_wear
-
-    cli.check_backend_args(args)
-    if args.storage is not None and args.backend != "ray":
-        raise cli.UsageError("--storage needs --backend ray")
-    try:
-        wear = parse_wear(args.wear)
-        if args.agent not in CLASSICAL:
-            from .agent_config import load_config
-
-            load_config(args.agent)  # a bad configuration fails before any work
-    except ValueError as exc:
-        raise cli.UsageError(str(exc)) from None
-    kw: dict[str, Any] = {
-        "episodes": args.episodes,
-        "wear": wear,
-        "workers": args.workers,
-        "timesteps": args.timesteps,
-        "lifetime_landings": args.lifetime_landings,
-        "lifetime": not args.no_lifetime,
-        "backend": args.backend,
-        "address": args.address,
-        "storage": args.storage,
-        "overwrite": args.overwrite,
-    }
-    seeds = args.seeds
-    if args.quick:
-        seeds = min(seeds, 2)
-        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3, reps=200, pi_reps=50)
-
-    def log(msg: str) -> None:
-        print(msg, file=sys.stderr)
-
-    try:
-        doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
-    except ValueError as exc:  # e.g. --out holds another run, or another benchmark is writing into it
-        raise cli.UsageError(str(exc)) from None
-    except cli.Interrupted as exc:
-        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
-    print(summary_markdown(doc))
-    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s; {doc['wall_s_total']:.0f} s over every run into it)")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,4 +1,4 @@
-"""``brake-faults``: every fault of the fault library over K seeds, the monitor judged on each.
+"""``brake faults``: every fault of the fault library over K seeds, the monitor judged on each.
 
 Each fault is flown on brake lives of the reference PID (fast path) with the HUMS (sensor
 validation, anomaly detector, health-state estimator), in its standard scenario:
@@ -45,8 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from brake_env import cli
-from brake_env.faults import FAULT_NAMES, fault_class
+from brake_env.faults import fault_class
 from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, write_json
 
 from .common import markdown_table, write_csv
@@ -128,7 +127,7 @@ def _pipeline():
 def _life(args: tuple) -> dict[str, Any]:
     """One life of one fault (in a worker), alone: the compact per-life result."""
     name, seed, window_end = args
-    from .lifetime import run_lifetime_with_hums
+    from .lives import run_lifetime_with_hums
 
     r = run_lifetime_with_hums(
         "nominal", seed, faults=fault_spec(name), max_landings=_cap(name, window_end), pipeline=_pipeline()
@@ -138,7 +137,7 @@ def _life(args: tuple) -> dict[str, Any]:
 
 def _lives(chunk: list[tuple]) -> list[dict[str, Any]]:
     """A chunk of (fault, seed) lives flown together in lockstep (:func:`train.lifetime.run_lives_with_hums`)."""
-    from .lifetime import run_lives_with_hums
+    from .lives import run_lives_with_hums
 
     lives = [("nominal", seed, fault_spec(name), _cap(name, end)) for name, seed, end in chunk]
     out: list[dict[str, Any] | None] = [None] * len(chunk)
@@ -395,7 +394,7 @@ def _run(names, seeds, out, processes, window_end, progress, backend, address, l
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake-faults", unit="life")
-    from .lifetime import imap_lives
+    from .montecarlo import imap_lives
 
     lives_iter = imap_lives(_life, _lives, tasks, lanes, backend, processes, address)
     try:
@@ -491,85 +490,3 @@ def _figures(doc: dict) -> dict[str, bytes]:
     fig.savefig(pngs["roc.png"], format="png", dpi=110)
     plt.close(fig)
     return {k: v.getvalue() for k, v in pngs.items()}
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-faults", __doc__)
-    ap.add_argument("--seeds", type=cli.positive_int, default=50, help="lives per fault (seeds 0..K-1; default 50)")
-    ap.add_argument(
-        "--faults", default="all", help="comma-separated fault names (default: every fault, unless --fault is given)"
-    )
-    ap.add_argument(
-        "--fault",
-        action="append",
-        default=[],
-        metavar="NAME:key=value,...",
-        help="a fault with its own magnitudes, in the standard scenario (repeatable), e.g. pressure_bias:bias=-5e5",
-    )
-    ap.add_argument("--window-end", type=cli.positive_int, default=80, help="last landing of the short lives")
-    ap.add_argument("--out", type=cli.output_dir, default=Path("results/faults"), help="output folder")
-    cli.add_processes(ap)
-    cli.add_backend(ap)
-    ap.add_argument(
-        "--lanes",
-        type=cli.positive_int,
-        default=None,
-        help="lives each worker flies at once in lockstep (default 64; 1: one by one; the same lives)",
-    )
-    ap.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the lives and results of another run in --out (without it, another configuration is refused)",
-    )
-    ap.add_argument("--no-progress", action="store_true")
-    ap.add_argument("--show", type=Path, default=None, metavar="DIR", help="print the table of a finished run in DIR")
-    return cli.run(ap, _main, argv)
-
-
-def _main(args) -> int:
-    cli.check_backend_args(args)
-    if args.show is not None:
-        from brake_env.files import read_json_file
-
-        try:
-            doc = read_json_file(args.show / "faults.json", "brake-faults results")
-            print(markdown_table(doc["faults"], COLUMNS))
-        except (ValueError, KeyError, TypeError) as exc:
-            raise cli.UsageError(f"--show {args.show}: {exc}") from None
-        return 0
-    names = list(FAULT_NAMES) if args.faults == "all" else [f.strip() for f in args.faults.split(",") if f.strip()]
-    if args.fault and args.faults == "all":
-        names = []
-    for spec in args.fault:
-        try:
-            from brake_env.faults import parse_faults
-
-            parse_faults(fault_spec(spec))
-        except ValueError as exc:
-            raise cli.UsageError(f"--fault {spec}: {exc}") from None
-        names.append(spec)
-    bad = [n for n in names if any(_base(p).strip() not in FAULT_NAMES for p in _parts(n))]
-    if bad:
-        raise cli.UsageError(f"unknown fault(s) {bad}; expected some of {', '.join(FAULT_NAMES)}")
-    for n in names:
-        try:
-            fault_spec(n)
-        except ValueError as exc:
-            raise cli.UsageError(f"{n}: {exc}") from None
-    if args.window_end < WINDOW[1] + 1:
-        raise cli.UsageError(f"--window-end must be after the fault window (> {WINDOW[1]})")
-    names = list(dict.fromkeys(["nominal", *names]))  # (a fault given twice is one fault)
-    try:
-        doc = run(names, args.seeds, args.out, args.processes, args.window_end, not args.no_progress, args.backend,
-                  args.address, args.lanes, args.overwrite)  # fmt: skip
-    except ValueError as exc:  # another run's log in --out, a log being written, a bad line in it
-        raise cli.UsageError(str(exc)) from None
-    except cli.Interrupted as exc:
-        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
-    print(markdown_table(doc["faults"], COLUMNS))
-    print(f"\n{args.seeds} lives per fault, wall {doc['wall_s']:.0f} s; written to {args.out}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,12 +1,12 @@
-"""Ray Tune for the kit: training seeds as Tune trials, and hyperparameter sweeps of ``brake-train``.
+"""Ray Tune for the kit: training seeds as Tune trials, and hyperparameter sweeps of ``brake train``.
 
-* :func:`train_seeds` trains the seeds of a ``brake-benchmark`` run as the trials of one
+* :func:`train_seeds` trains the seeds of a ``brake benchmark`` run as the trials of one
   :class:`ray.tune.Tuner` (a grid over the seed). Each trial trains into its own trial folder on
   whichever node runs it and reports the model folder as a Tune checkpoint; the driver copies
   every finished checkpoint to ``OUT/seed<s>/`` (atomically: a temp folder, then a rename). On a
   multi-node cluster Tune's ``storage_path`` must be storage every node reaches (NFS, or a cloud
   URI such as ``s3://bucket/path``, ``--storage``), as Ray requires for checkpoints.
-* :func:`sweep` (``brake-sweep``) trains one configuration under sampled hyperparameters
+* :func:`sweep` (``brake sweep``) trains one configuration under sampled hyperparameters
   (``--param learning_rate=loguniform:1e-4:1e-3``) and scores each trial on **validation**
   landings: drawn from the training split's randomized distribution with seeds 200000 + i,
   disjoint from the training seeds and from the benchmark's evaluation seeds, never the 32 test
@@ -24,7 +24,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -149,7 +148,7 @@ def sample_trials(space: dict[str, tuple], samples: int, seed: int) -> list[dict
 
 def train_trial(cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None) -> str:
     """Train one seed of a configuration with ``overrides`` (hyperparameters, ``n_envs``, ``gamma``)."""
-    from .train_agent import train_config
+    from .training import train_config
 
     return train_config(cfg_path, seed, out, timesteps, overrides)
 
@@ -344,46 +343,3 @@ def sweep_markdown(doc: dict) -> str:
              ("val_lock_rate", "lock rate", ".3f")]  # fmt: skip
     rows = [{"trial": r["trial"], **r["params"], **{m: r[m] for m in METRICS}} for r in doc["trials"]]
     return cli.markdown_table(rows, cols)
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-sweep", __doc__)
-    ap.add_argument("--agent", required=True, help="a shipped configuration (ppo_slip, ...) or an RL Zoo YAML")
-    ap.add_argument(
-        "--param",
-        action="append",
-        required=True,
-        metavar="NAME=DIST",
-        help="a hyperparameter and its distribution: loguniform:LOW:HIGH, uniform:LOW:HIGH, int:LOW:HIGH or "
-        "choice:A,B,... (repeat for several)",
-    )
-    ap.add_argument("--samples", type=cli.positive_int, default=8, help="trials (default 8)")
-    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="training steps per trial")
-    cli.add_seed(ap, 0, help="seed of the trial sampler and of every trial's training")
-    ap.add_argument("--metric", choices=METRICS, default="val_return", help="what ranks the trials")
-    ap.add_argument("--landings", type=cli.positive_int, default=32, help="validation landings per trial")
-    ap.add_argument("--workers", type=cli.positive_int, default=2, help="trials at a time")
-    ap.add_argument("--address", default=None, help="Ray cluster (default: a local Ray instance)")
-    ap.add_argument("--storage", default=None, help="Tune storage every node reaches (NFS path, s3://...)")
-    ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
-    ap.add_argument("--overwrite", action="store_true", help="replace another sweep's trials in --out")
-    return cli.run(ap, _main, argv)
-
-
-def _main(args) -> int:
-    try:
-        space = dict(parse_param(p) for p in args.param)
-        doc = sweep(args.agent, space, args.samples, args.out, args.timesteps, args.seed, args.metric,
-                    args.landings, args.workers, args.address, args.storage,
-                    log=lambda m: print(m, file=sys.stderr), overwrite=args.overwrite)  # fmt: skip
-    except ValueError as exc:
-        raise cli.UsageError(str(exc)) from None
-    except cli.Interrupted as exc:
-        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
-    print(sweep_markdown(doc))
-    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

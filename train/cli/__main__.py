@@ -1,0 +1,5 @@
+"""``python -m train.cli``: the ``brake`` program."""
+
+from . import main
+
+raise SystemExit(main())

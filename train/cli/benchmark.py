@@ -1,0 +1,85 @@
+"""``brake benchmark``: the RL benchmark protocol (train, evaluate, lives; the library is :mod:`train.protocol`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from brake_env import cli
+
+from ..protocol import CLASSICAL, run_benchmark, summary_markdown
+
+
+def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
+    """The command line of ``brake benchmark``."""
+    ap = cli.parser(prog, __doc__)
+    ap.add_argument("--agent", required=True, help="pid, a shipped configuration (ppo_direct, ...) or an RL Zoo YAML")
+    ap.add_argument("--seeds", type=cli.positive_int, default=5, help="training (or evaluation) seeds (default 5)")
+    ap.add_argument("--episodes", type=cli.positive_int, default=2, help="evaluation episodes per scenario and seed")
+    ap.add_argument("--wear", default="0,0.5,0.9", help="brake life fractions of the evaluation (default 0,0.5,0.9)")
+    ap.add_argument("--workers", type=cli.positive_int, default=2, help="training processes in parallel")
+    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="override the configuration's steps")
+    ap.add_argument("--lifetime-landings", type=cli.positive_int, default=None, help="cap the RUL-impact lives")
+    ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
+    ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
+    ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    ap.add_argument("--overwrite", action="store_true", help="replace another agent's or configuration's run in --out")
+    cli.add_backend(ap)
+    ap.add_argument(
+        "--storage", default=None, help="with --backend ray: Tune storage every node reaches (NFS path, s3://...)"
+    )
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(build_parser(), _main, argv)
+
+
+def _main(args) -> int:
+    from ..evaluation import parse_wear
+
+    cli.check_backend_args(args)
+    if args.storage is not None and args.backend != "ray":
+        raise cli.UsageError("--storage needs --backend ray")
+    try:
+        wear = parse_wear(args.wear)
+        if args.agent not in CLASSICAL:
+            from ..agent_config import load_config
+
+            load_config(args.agent)  # a bad configuration fails before any work
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    kw: dict[str, Any] = {
+        "episodes": args.episodes,
+        "wear": wear,
+        "workers": args.workers,
+        "timesteps": args.timesteps,
+        "lifetime_landings": args.lifetime_landings,
+        "lifetime": not args.no_lifetime,
+        "backend": args.backend,
+        "address": args.address,
+        "storage": args.storage,
+        "overwrite": args.overwrite,
+    }
+    seeds = args.seeds
+    if args.quick:
+        seeds = min(seeds, 2)
+        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3, reps=200, pi_reps=50)
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr)
+
+    try:
+        doc = run_benchmark(args.agent, seeds, args.out, log=log, **kw)
+    except ValueError as exc:  # e.g. --out holds another run, or another benchmark is writing into it
+        raise cli.UsageError(str(exc)) from None
+    except cli.Interrupted as exc:
+        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
+    print(summary_markdown(doc))
+    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s; {doc['wall_s_total']:.0f} s over every run into it)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""``brake eval``: evaluate a controller on the test split (the library is :mod:`train.evaluation`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from brake_env import cli
+from brake_env.splits import SPLITS
+
+from ..common import ACTION_MODES, ENV_VERSIONS, markdown_table, write_outputs
+from ..evaluation import COLUMNS, evaluate, parse_wear, summary_line
+
+
+def build_parser(prog: str = "brake eval") -> argparse.ArgumentParser:
+    """The command line of ``brake eval``."""
+    ap = cli.parser(prog, __doc__)
+    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random, or an SB3 model .zip")
+    ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its model.json)")
+    ap.add_argument(
+        "--action-mode", choices=ACTION_MODES, default=None, help="action mode (default: from model.json; else direct)"
+    )
+    ap.add_argument(
+        "--vecnormalize",
+        type=Path,
+        default=None,
+        help="VecNormalize statistics of the model (default: found beside it)",
+    )
+    ap.add_argument(
+        "--scenarios",
+        type=cli.scenario_list,
+        default="all",
+        help="all, or comma-separated scenario/config/runway names",
+    )
+    ap.add_argument("--profile", default="nominal", choices=["nominal", "faulty"], help="brake degradation profile")
+    ap.add_argument(
+        "--env", choices=ENV_VERSIONS, default=None, help="env version (default: the model's; v1 for pid/zero/...)"
+    )
+    ap.add_argument(
+        "--wear",
+        type=_wear_arg,
+        default=(0.0,),
+        help="brake life fractions to evaluate at, comma-separated (default 0: a new brake; e.g. 0,0.5,0.9)",
+    )
+    ap.add_argument(
+        "--split", choices=sorted(SPLITS), default=None, help="flag the scenarios this training split held out"
+    )
+    cli.add_seed(ap)
+    ap.add_argument("--json", type=cli.output_file, default=None, help="write records and summary as JSON")
+    ap.add_argument("--csv", type=cli.output_file, default=None, help="write the records as CSV")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(build_parser(), _main, argv)
+
+
+def _main(args) -> int:
+    try:
+        records, summary = evaluate(
+            args.policy,
+            args.scenarios,
+            args.seed,
+            args.algo,
+            args.action_mode,
+            args.profile,
+            progress=not args.no_progress,
+            vecnormalize=args.vecnormalize,
+            env=args.env,
+            wear=args.wear,
+            split=args.split,
+        )
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    rows = [{**r, "brake_energy_J": f"{r['brake_energy_J'] / 1e6:.2f}"} for r in records]
+    cols = COLUMNS if len(args.wear) == 1 else [COLUMNS[0], ("wear_fraction", "brake wear", "g"), *COLUMNS[1:]]
+    print(markdown_table(rows, cols))
+    print()
+    if len(args.wear) == 1:
+        print(summary_line(summary))
+    else:
+        for w, sm in summary["by_wear"].items():
+            print(f"brake wear {float(w):g}: {summary_line(sm)}")
+    write_outputs(
+        records,
+        summary,
+        args.json,
+        args.csv,
+        {
+            "policy": args.policy,
+            "seed": args.seed,
+            "action_mode": args.action_mode,
+            "profile": args.profile,
+            "env": args.env,
+            "wear": list(args.wear),
+            "split": args.split,
+        },
+    )
+    return 0
+
+
+def _wear_arg(text: str) -> tuple[float, ...]:
+    import argparse
+
+    try:
+        return parse_wear(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,59 @@
+"""``brake speed``: the speed benchmark (the library is :mod:`train.speed`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import asdict
+
+from brake_env import cli
+from brake_env.files import write_json
+
+from ..speed import SECTIONS, Figure, machine_info, markdown_table
+
+
+def build_parser(prog: str = "brake speed") -> argparse.ArgumentParser:
+    """The command line of ``brake speed``."""
+    ap = cli.parser(prog, __doc__)
+    ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
+    ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
+    ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(build_parser(), lambda args: _run(args, argv), argv)
+
+
+def _run(args, argv: list[str] | None) -> int:
+    # (cli.parser set OMP_WAIT_POLICY, brake_env.threads.configure_threads, before any OpenMP runtime starts)
+    figs: list[Figure] = []
+    for name, fn in SECTIONS.items():
+        if args.only and name not in args.only:
+            continue
+        t0 = time.perf_counter()
+        new = fn(args.quick)
+        figs.extend(new)
+        print(f"[{name}: {time.perf_counter() - t0:.1f} s]", file=sys.stderr, flush=True)
+    machine = machine_info()  # after the runs: torch's OpenMP must not start before numba's
+    print(
+        f"Machine: {machine['cpu']}, {machine['cores']} cores, numba {machine['numba']} "
+        f"({machine['numba_threading_layer']}, {machine['numba_threads']} threads), torch {machine['torch']} "
+        f"({machine['torch_threads']} threads), Python {machine['python']}"
+    )
+    print()
+    print(markdown_table(figs))
+    if args.json:
+        doc = {
+            "machine": machine,
+            "command": "brake speed " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "quick": args.quick,
+            "results": [asdict(f) for f in figs],
+        }
+        write_json(args.json, doc)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

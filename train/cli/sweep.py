@@ -1,0 +1,58 @@
+"""``brake sweep``: hyperparameter sweeps and training seeds (the library is :mod:`train.sweeps`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from brake_env import cli
+
+from ..sweeps import METRICS, parse_param, sweep, sweep_markdown
+
+
+def build_parser(prog: str = "brake sweep") -> argparse.ArgumentParser:
+    """The command line of ``brake sweep``."""
+    ap = cli.parser(prog, __doc__)
+    ap.add_argument("--agent", required=True, help="a shipped configuration (ppo_slip, ...) or an RL Zoo YAML")
+    ap.add_argument(
+        "--param",
+        action="append",
+        required=True,
+        metavar="NAME=DIST",
+        help="a hyperparameter and its distribution: loguniform:LOW:HIGH, uniform:LOW:HIGH, int:LOW:HIGH or "
+        "choice:A,B,... (repeat for several)",
+    )
+    ap.add_argument("--samples", type=cli.positive_int, default=8, help="trials (default 8)")
+    ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="training steps per trial")
+    cli.add_seed(ap, 0, help="seed of the trial sampler and of every trial's training")
+    ap.add_argument("--metric", choices=METRICS, default="val_return", help="what ranks the trials")
+    ap.add_argument("--landings", type=cli.positive_int, default=32, help="validation landings per trial")
+    ap.add_argument("--workers", type=cli.positive_int, default=2, help="trials at a time")
+    ap.add_argument("--address", default=None, help="Ray cluster (default: a local Ray instance)")
+    ap.add_argument("--storage", default=None, help="Tune storage every node reaches (NFS path, s3://...)")
+    ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
+    ap.add_argument("--overwrite", action="store_true", help="replace another sweep's trials in --out")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(build_parser(), _main, argv)
+
+
+def _main(args) -> int:
+    try:
+        space = dict(parse_param(p) for p in args.param)
+        doc = sweep(args.agent, space, args.samples, args.out, args.timesteps, args.seed, args.metric,
+                    args.landings, args.workers, args.address, args.storage,
+                    log=lambda m: print(m, file=sys.stderr), overwrite=args.overwrite)  # fmt: skip
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    except cli.Interrupted as exc:
+        raise cli.Interrupted(f"{exc}; continue with: {cli.command(args, drop=('--overwrite',))}") from None
+    print(sweep_markdown(doc))
+    print(f"\nwritten to {args.out} ({doc['wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

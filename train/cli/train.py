@@ -1,0 +1,325 @@
+"""``brake train``: train an SB3 agent (the library is :mod:`train.training`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+from pathlib import Path
+
+from brake_env import cli
+from brake_env.cli import Interrupted
+from brake_env.files import check_lock_free, write_json
+from brake_env.splits import SPLITS
+
+from ..common import (
+    ACTION_MODES,
+    ENV_VERSIONS,
+    SB3_ALGOS,
+    markdown_table,
+    read_model_meta,
+)
+from ..evaluation import evaluate
+from ..training import CHECKPOINT_DIR, RESUME_FLAGS, train
+
+
+def default_timesteps(args) -> int:
+    """6M env steps for the direct mode on v1 (about 4.5 min on the batched adapter, 2 cores:
+    PPO stopped 30/32 landings with 2 locks at 3M steps and 32/32 with none at 6M, seed 0),
+    1M otherwise (the PID modes run the Python wrappers, ~10x slower per step)."""
+    return 6_000_000 if args.action_mode == "direct" and args.env == "v1" else 1_000_000
+
+
+def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
+    """The command line of ``brake train``."""
+    ap = cli.parser(prog, __doc__)
+    ap.add_argument("--algo", default=None, type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm (default PPO)")
+    ap.add_argument(
+        "--config",
+        default=None,
+        help="an agent configuration: a shipped name (ppo_direct, ppo_slip, ppo_residual) or an RL Zoo-format "
+        "YAML file; it sets the algorithm, env, action mode, envs, steps, normalization and hyperparameters",
+    )
+    ap.add_argument(
+        "--timesteps",
+        type=cli.positive_int,
+        default=None,
+        help="env steps to train (none given: 6000000 for the direct mode on v1, 1000000 otherwise; "
+        "with --resume the checkpoint's target)",
+    )
+    ap.add_argument("--n-envs", type=cli.positive_int, default=None, help="parallel training envs (default 64)")
+    cli.add_seed(ap, help="training seed (an integer >= 0)")
+    ap.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        default=None,
+        help="(default slip) what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
+        "see the README's results table), a residual on the PID's current, or the current itself (direct)",
+    )
+    ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
+    ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
+    ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
+    ap.add_argument(
+        "--vec",
+        default="auto",
+        choices=["auto", "batched", "dummy"],
+        help="batched: the compiled SB3 adapter (direct mode only, the default there); dummy: DummyVecEnv",
+    )
+    ap.add_argument("--gamma", type=float, default=None, help="discount factor, in (0, 1] (default 0.99)")
+    ap.add_argument(
+        "--normalize",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="VecNormalize observations and rewards (default: on for v1, off for v0)",
+    )
+    ap.add_argument("--env", choices=ENV_VERSIONS, default=None, help="env version to train on (default v1)")
+    ap.add_argument(
+        "--history", type=cli.positive_int, default=None, help="BCU samples per observation (default: the env's; v1 4)"
+    )
+    ap.add_argument(
+        "--split",
+        choices=sorted(SPLITS),
+        default=None,
+        help="training scenarios: a named split (default: v1's randomized distribution; v0: the 32-scenario pool)",
+    )
+    ap.add_argument(
+        "--checkpoint-every", type=int, default=100_000, help="save a resumable checkpoint every N steps (0: never)"
+    )
+    ap.add_argument(
+        "--eval-every",
+        type=int,
+        default=500_000,
+        help="evaluate on the 32 test scenarios every N steps (logged under eval/, the best model saved to "
+        "OUT/best/; 0: never)",
+    )
+    ap.add_argument(
+        "--health-obs",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="health-aware agent: append the HUMS monitor's [RUL, mu_b estimate] of the last landing to the "
+        "observation (monitor.HUMSWrapper(health_obs=True); DummyVecEnv)",
+    )
+    ap.add_argument(
+        "--brake-age",
+        type=_brake_age,
+        default=None,
+        help="LOW,HIGH,EVERY: train on brakes of random age, a brake at life fraction ~U[LOW, HIGH] installed "
+        "every EVERY landings (brake_env.wrappers.RandomBrakeAge; DummyVecEnv), e.g. 0,0.9,5",
+    )
+    ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
+    ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
+    ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
+    ap.add_argument(
+        "--tensorboard", type=cli.output_dir, default=None, help="TensorBoard log folder (needs the [train] extra)"
+    )
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(build_parser(), _main, argv)
+
+
+def _brake_age(text: str) -> dict:
+    """``"0,0.9,5"`` -> RandomBrakeAge arguments (checked by the wrapper itself)."""
+    from brake_env.wrappers import RandomBrakeAge
+
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        low, high, every = float(parts[0]), float(parts[1]), int(parts[2])
+        if len(parts) != 3:
+            raise IndexError
+    except (IndexError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH,EVERY (e.g. 0,0.9,5), got {text!r}") from None
+    try:
+        RandomBrakeAge.check_args(low, high, every)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return {"low": low, "high": high, "every": every}
+
+
+def _apply_config(args) -> dict:
+    """Fill the settings a ``--config`` gives (an explicit flag that contradicts it is an error) and the
+    defaults of the rest; returns the algorithm hyperparameters of the config."""
+    given = {
+        "algo": "PPO",
+        "action_mode": "slip",
+        "env": "v1",
+        "n_envs": 64,
+        "history": None,
+        "health_obs": False,
+        "brake_age": None,
+    }
+    hyper: dict = {}
+    if args.config is not None:
+        from ..agent_config import load_config
+
+        try:
+            cfg = load_config(args.config)
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
+        from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
+        from_cfg["history"] = cfg.history
+        from_cfg["health_obs"], from_cfg["brake_age"] = cfg.health_obs, cfg.brake_age
+        for k, v in from_cfg.items():
+            mine = getattr(args, k)
+            if k == "health_obs" and mine is not None and mine != v:
+                raise cli.UsageError(f"--{'' if mine else 'no-'}health-obs contradicts --config {cfg.name}")
+            if mine is not None and v is not None and mine != v:
+                raise cli.UsageError(f"--{k.replace('_', '-')} {mine} contradicts --config {cfg.name} ({v})")
+            given[k] = v if v is not None else given[k]
+        if args.normalize is not None and args.normalize != cfg.normalize:
+            raise cli.UsageError(f"--normalize/--no-normalize contradicts --config {cfg.name}")
+        args.normalize = cfg.normalize
+        if args.timesteps is None and not args.resume:
+            args.timesteps = cfg.timesteps
+        hyper = dict(cfg.hyperparams)
+        if "gamma" in hyper:
+            g = float(hyper.pop("gamma"))
+            if args.gamma is not None and args.gamma != g:
+                raise cli.UsageError(f"--gamma {args.gamma} contradicts --config {cfg.name} ({g})")
+            args.gamma = g
+    if args.gamma is None:
+        args.gamma = 0.99
+    for k, v in given.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
+    return hyper
+
+
+def _check_resume(args) -> None:
+    """``--resume`` continues the checkpoint's training: a flag the command line gives (not a
+    default) that contradicts the checkpoint's settings, a ``--timesteps`` below its target, or a
+    ``--config`` of other settings is a ``UsageError``."""
+    ck = args.out / CHECKPOINT_DIR
+    try:
+        meta = read_model_meta(ck / "model.zip")
+    except ValueError as exc:
+        raise cli.UsageError(f"--resume: {exc}") from None
+    if not meta or not isinstance(meta.get("settings"), dict):
+        raise cli.UsageError(f"--resume: {ck}/model.json is not a brake-train checkpoint (no settings)")
+    s = dict(meta["settings"])
+    s.setdefault("env", "v0")  # (checkpoints from before v1 trained v0)
+    given = getattr(args, "_given", set())
+    hint = "drop it to resume, or pass --overwrite (without --resume) to train afresh"
+
+    def show(v) -> str:
+        return json.dumps(v) if isinstance(v, (dict, list, bool)) or v is None else str(v)
+
+    for dest, key in RESUME_FLAGS.items():
+        if dest not in given:
+            continue
+        mine = getattr(args, dest)
+        if dest == "vec" and mine == "auto":
+            continue
+        mine = str(mine) if dest == "tensorboard" and mine is not None else mine
+        if json.loads(json.dumps(mine)) != s.get(key):
+            flag = "--" + dest.replace("_", "-")
+            raise cli.UsageError(
+                f"{flag} {show(mine)} contradicts the checkpoint in {ck} ({key} {show(s.get(key))}); {hint}"
+            )
+    if "timesteps" in given and args.timesteps < int(s["timesteps"]):
+        raise cli.UsageError(
+            f"--timesteps {args.timesteps} is below the checkpoint's target ({s['timesteps']} steps; --timesteps "
+            f"may only raise it); {hint}"
+        )
+    if "config" in given:
+        from ..agent_config import load_config
+
+        try:
+            cfg = load_config(args.config)
+        except ValueError as exc:
+            raise cli.UsageError(str(exc)) from None
+        want = {"algo": cfg.algo.upper(), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
+                "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
+                "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
+                "health_obs": bool(cfg.health_obs), "brake_age": cfg.brake_age}  # fmt: skip
+        want = json.loads(json.dumps(want))
+        diff = [f"{k} {show(s.get(k))} there, {show(v)} in it" for k, v in want.items() if s.get(k) != v]
+        if diff:
+            raise cli.UsageError(f"--config {cfg.name} contradicts the checkpoint in {ck} ({'; '.join(diff)}); {hint}")
+
+
+def _main(args) -> int:
+    if args.resume and args.overwrite:
+        raise cli.UsageError("--resume and --overwrite exclude each other")
+    try:
+        check_lock_free(args.out / CHECKPOINT_DIR)  # (a training running there: say so first)
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    if args.resume and (args.out / CHECKPOINT_DIR / "model.json").exists():
+        _check_resume(args)
+    hyper = _apply_config(args)
+    if args.checkpoint_every < 0:
+        raise cli.UsageError("--checkpoint-every must be >= 0")
+    if args.eval_every < 0:
+        raise cli.UsageError("--eval-every must be >= 0")
+    if args.resume and not (args.out / CHECKPOINT_DIR / "model.json").exists():
+        raise cli.UsageError(f"--resume: no unfinished training in {args.out} (no {CHECKPOINT_DIR}/model.json)")
+    if not args.resume and not args.overwrite:
+        if (args.out / "model.zip").exists():
+            raise cli.UsageError(f"{args.out} already holds a model: pass --overwrite to replace it, or another --out")
+        if (args.out / CHECKPOINT_DIR).exists():
+            raise cli.UsageError(f"{args.out} holds an unfinished training: --resume it, or pass --overwrite")
+    try:
+        meta = train(
+            args.algo,
+            args.timesteps if args.resume or args.timesteps is not None else default_timesteps(args),
+            args.n_envs,
+            args.seed,
+            args.out,
+            args.action_mode,
+            args.wear_weight,
+            progress=not args.no_progress,
+            torch_threads=args.torch_threads,
+            vec=args.vec,
+            gamma=args.gamma,
+            normalize=(args.env == "v1") if args.normalize is None else args.normalize,
+            checkpoint_every=args.checkpoint_every,
+            resume=args.resume,
+            tensorboard=args.tensorboard,
+            env=args.env,
+            history=args.history,
+            split=args.split,
+            hyperparams=hyper,
+            eval_every=args.eval_every,
+            health_obs=args.health_obs,
+            brake_age=args.brake_age,
+        )
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    except Interrupted as exc:  # (the command that ran, resumed: its evaluation settings too)
+        again = cli.command(args, add=("--resume",), drop=("--overwrite",))
+        msg = str(exc).rsplit("; continue with: ", 1)
+        raise Interrupted(f"{msg[0]}; continue with: {again}" if len(msg) == 2 else msg[0]) from None
+    try:
+        agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
+        pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
+    except KeyboardInterrupt:
+        raise Interrupted(
+            f"training complete, the model is saved in {args.out / 'model.zip'}; its evaluation against the PID "
+            f"was not written (brake-eval --policy {shlex.quote(str(args.out / 'model.zip'))} evaluates it)"
+        ) from None
+    rows = []
+    for name, sm in (("PID (reference)", pid_sum), (f"{meta['algo']} ({meta['action_mode']})", agent_sum)):
+        rows.append({"policy": name, **sm})
+    cols = [
+        ("policy", "policy", ""),
+        ("n_stopped", "stopped", "d"),
+        ("n_locked", "locked", "d"),
+        ("mean_stopping_distance_m", "mean distance of stopped [m]", ".1f"),
+        ("mean_stopping_time_s", "mean time of stopped [s]", ".2f"),
+        ("mean_slip_rmse", "slip RMSE", ".4f"),
+        ("mean_life_used_pct", "life used/landing [%]", ".3f"),
+        ("mean_return", "mean return", ".3f"),
+    ]
+    print(markdown_table(rows, cols))
+    write_json(
+        args.out / "evaluation.json",
+        {"meta": meta, "agent": {"records": agent, "summary": agent_sum}, "pid": {"records": pid, "summary": pid_sum}},
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

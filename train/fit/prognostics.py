@@ -1,0 +1,55 @@
+"""Fit the health-state estimator's calibration: ``brake fit prognostics`` (``--check``).
+
+Healthy PID lives (nominal profile) and run-to-failure lives of the paper's faulty brake
+(accelerated wear) of the seeds :data:`FIT_SEEDS`, disjoint from every evaluation seed, are flown
+with the HUMS (Archard RUL, no health estimator); :meth:`monitor.prognostics.HealthEstimator.fit`
+learns the observer-vs-law calibration from the first and the flagged brakes' wear-rate prior from
+the second; the result goes to ``monitor/data/prognostics.json``, which the pipeline loads.
+"""
+
+from __future__ import annotations
+
+import argparse
+from importlib import resources
+from pathlib import Path
+
+from brake_env.reproduce import FIT_RTOL, rtol_text
+from brake_env.threads import configure_threads
+
+from ..common import write_or_check_fit
+
+FIT_SEEDS = range(1000, 1012)
+
+
+def fit_records(seeds=FIT_SEEDS) -> tuple[list[dict], list[dict]]:
+    from monitor import HUMSPipeline
+
+    from ..lives import run_lifetime_with_hums
+
+    healthy = [run_lifetime_with_hums("nominal", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
+    faulty = [run_lifetime_with_hums("faulty", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
+    return healthy, faulty
+
+
+def main(argv: list[str] | None = None) -> int:
+    configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
+    from monitor.prognostics import HealthEstimator
+
+    ap = argparse.ArgumentParser(prog="brake fit prognostics", description=__doc__)
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit 1 unless the shipped calibration is reproduced (every number to a relative tolerance of "
+        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
+    )
+    ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
+    args = ap.parse_args(argv)
+    healthy, faulty = fit_records()
+    est = HealthEstimator().fit(healthy, faulty)
+    doc = {**est.to_dict(), "fit_seeds": [FIT_SEEDS.start, FIT_SEEDS.stop]}
+    path = args.out or Path(str(resources.files("monitor").joinpath("data/prognostics.json")))
+    return write_or_check_fit(doc, path, args.check, "prognostics calibration", str(doc["params"]))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

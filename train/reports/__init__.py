@@ -1,0 +1,1 @@
+"""The report printers: ``brake report NAME`` (``python -m train.reports.NAME``)."""

@@ -1,0 +1,433 @@
+"""``brake train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
+
+The agent trains on ``AircraftBrake-v1`` by default (``--env v0`` for v0): landings drawn from
+the training distribution of the split (``--split``, default ``v1``: randomized mass and
+runway friction, the paper's 32 scenarios kept for the test), with persistent brake and tire
+wear (each sub-env flies its brake landing after landing), in one of the
+action modes ``direct`` (servo current; trained on the compiled batched
+adapter :class:`train.sb3_vec.BrakeSB3VecEnv`), ``slip`` (the agent sets the PID's
+slip reference) or ``residual`` (the agent corrects the PID). At the end the
+model is saved (``model.zip`` + ``model.json``) and evaluated with
+``brake eval``'s procedure against the reference PID on every scenario; the
+comparison is written as JSON and printed as a markdown table.
+"""
+
+from __future__ import annotations
+
+import inspect
+import shlex
+import shutil
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from brake_env.cli import Interrupted
+from brake_env.files import atomic_open, log_lock, write_json
+
+from .agent_config import MAX_N_ENVS
+from .common import (
+    ACTION_MODES,
+    OFF_POLICY_ALGOS,
+    SB3_ALGOS,
+    algo_class,
+    check_env_version,
+    make_env,
+    policy_name,
+    read_model_meta,
+)
+
+
+def _progress_callback(total: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class TqdmCallback(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, unit="step", desc="brake-train", file=sys.stderr)
+
+        def _on_step(self) -> bool:
+            self.bar.n = self.num_timesteps
+            self.bar.refresh() if self.num_timesteps % 2048 < self.training_env.num_envs else None
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.n = self.num_timesteps
+            self.bar.close()
+
+    return TqdmCallback()
+
+
+EVAL_SEED = 100_000
+"""Evaluation seed of the periodic test-split evaluation (disjoint from training seeds)."""
+
+CHECKPOINT_DIR = "checkpoint"
+"""Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
+
+
+def _check_hyper(
+    algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str, wrapped: bool = False
+):
+    if algo.upper() not in SB3_ALGOS:
+        raise ValueError(f"unsupported algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    if n_envs > MAX_N_ENVS:
+        raise ValueError(f"n_envs must be at most {MAX_N_ENVS} (each is a full env), got {n_envs}")
+    if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+        raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+    if mode not in ACTION_MODES:
+        raise ValueError(f"unknown action mode {mode!r}; expected one of {ACTION_MODES}")
+    if vec not in ("auto", "batched", "dummy"):
+        raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
+    if vec == "batched" and mode != "direct":
+        raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
+    if vec == "batched" and wrapped:
+        raise ValueError("the batched adapter steps the raw env: use --vec dummy with --health-obs / --brake-age")
+
+
+def _make_venv(settings: dict):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    env_kwargs = {} if settings["wear_weight"] is None else {"wear_weight": settings["wear_weight"]}
+    env = settings.get("env", "v0")  # checkpoints from before v1 trained v0
+    for key in ("history", "split"):
+        if settings.get(key) is not None:
+            env_kwargs[key] = settings[key]
+    n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
+    wrap = {"health_obs": bool(settings.get("health_obs")), "brake_age": settings.get("brake_age")}
+    if settings["vec_env"] == "batched":
+        from train.sb3_vec import BrakeSB3VecEnv
+
+        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), **env_kwargs))
+    else:
+        venv = make_vec_env(lambda: make_env(mode, env, **wrap, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
+    if settings["normalize"]:
+        venv = VecNormalize(venv, gamma=settings["gamma"])
+    return venv
+
+
+def _save_model_files(folder: Path, model, venv, meta: dict, off_policy: bool, checkpoint: bool) -> None:
+    """model.zip, model.json, vecnormalize.pkl (when normalized) and, for a checkpoint, the
+    replay buffer and the training env's state; every file atomically."""
+    import pickle
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    with atomic_open(folder / "model.zip", "wb") as f:
+        model.save(f)
+    stale = folder / "vecnormalize.pkl"
+    if isinstance(venv, VecNormalize):
+        with atomic_open(stale, "wb") as f:
+            pickle.dump(venv, f)  # what VecNormalize.save writes (statistics, not the env)
+    elif stale.exists():
+        stale.unlink()  # from an earlier model in this folder: it does not belong to this one
+    if checkpoint:
+        if off_policy:
+            with atomic_open(folder / "replay_buffer.pkl", "wb") as f:
+                model.save_replay_buffer(f)
+        with atomic_open(folder / "env.pkl", "wb") as f:
+            pickle.dump(_env_snapshot(venv), f)  # the brakes' wear and every landing in flight
+    write_json(folder / "model.json", meta)
+
+
+def _env_snapshot(venv) -> dict:
+    """The training env's state: the innermost VecEnv whole, each VecEnvWrapper's own attributes
+    (SB3's wrappers keep unpicklable class attributes, rebuilt by :func:`_env_restore`)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    wrappers = []
+    while isinstance(venv, VecEnvWrapper):
+        wrappers.append({k: v for k, v in venv.__dict__.items() if k not in ("venv", "class_attributes")})
+        venv = venv.venv
+    return {"wrappers": wrappers, "base": venv}
+
+
+def _env_restore(fresh, snap: dict):
+    """Put a :func:`_env_snapshot` into a freshly built env of the same settings."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    v, last = fresh, None
+    for d in snap["wrappers"]:
+        if not isinstance(v, VecEnvWrapper):
+            raise ValueError("the checkpoint's env does not match its settings")
+        v.__dict__.update(d)
+        last, v = v, v.venv
+    if last is None:
+        return snap["base"]
+    last.venv = snap["base"]
+    return fresh
+
+
+def train(*args, **kwargs) -> dict:
+    with log_lock(Path(inspect.signature(_train).bind(*args, **kwargs).arguments["out"]) / CHECKPOINT_DIR):
+        return _train(*args, **kwargs)
+
+
+def _train(
+    algo: str,
+    timesteps: int,
+    n_envs: int,
+    seed: int,
+    out: Path,
+    action_mode: str,
+    wear_weight: float | None,
+    progress: bool = True,
+    torch_threads: int = 1,
+    vec: str = "auto",
+    gamma: float = 0.99,
+    normalize: bool = False,
+    checkpoint_every: int = 0,
+    resume: bool = False,
+    tensorboard: Path | None = None,
+    env: str = "v1",
+    history: int | None = None,
+    split: str | None = None,
+    hyperparams: dict | None = None,
+    eval_every: int = 0,
+    health_obs: bool = False,
+    brake_age: dict | None = None,
+) -> dict:
+    """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
+
+    A checkpoint (model, normalization statistics, replay buffer of off-policy algorithms and the
+    training env with its brakes) is written every ``checkpoint_every`` steps (0: never) and on
+    Ctrl-C, which then raises :class:`brake_env.cli.Interrupted` (a second Ctrl-C, which does not
+    wait for the checkpoint, too: it names the last checkpoint kept, if any). With ``resume`` the
+    settings come from the checkpoint and training continues to its ``timesteps`` (``timesteps``
+    may raise the target; :func:`main` refuses flags that contradict the checkpoint). One training
+    at a time writes into ``out`` (:func:`brake_env.files.log_lock` of its checkpoint: another
+    one raises ``ValueError``).
+    """
+    import pickle
+
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    ck = out / CHECKPOINT_DIR
+    if resume:
+        meta_ck = read_model_meta(ck / "model.zip")
+        if meta_ck is None or "settings" not in meta_ck:
+            raise ValueError(f"no checkpoint to resume in {ck}")
+        settings = dict(meta_ck["settings"])
+        if timesteps is not None:
+            settings["timesteps"] = max(int(timesteps), int(settings["timesteps"]))
+    else:
+        if vec == "auto":
+            vec = "batched" if action_mode == "direct" and not (health_obs or brake_age) else "dummy"
+        settings = {
+            "algo": algo.upper(),
+            "timesteps": timesteps,
+            "n_envs": n_envs,
+            "seed": seed,
+            "action_mode": action_mode,
+            "wear_weight": wear_weight,
+            "vec_env": vec,
+            "gamma": gamma,
+            "normalize": normalize,
+            "checkpoint_every": checkpoint_every,
+            "tensorboard": None if tensorboard is None else str(tensorboard),
+            "env": check_env_version(env),
+            "history": history,
+            "split": split,
+            "hyperparams": dict(hyperparams or {}),
+            "eval_every": eval_every,
+            "health_obs": bool(health_obs),
+            "brake_age": None if brake_age is None else dict(brake_age),
+        }
+    s = settings
+    _check_hyper(
+        s["algo"],
+        s["timesteps"],
+        s["n_envs"],
+        s["gamma"],
+        torch_threads,
+        s["vec_env"],
+        s["action_mode"],
+        bool(s.get("health_obs") or s.get("brake_age")),
+    )
+    torch.set_num_threads(torch_threads)
+    cls = algo_class(s["algo"])
+    off_policy = s["algo"] in OFF_POLICY_ALGOS
+    if resume:
+        with (ck / "env.pkl").open("rb") as f:
+            venv = _env_restore(_make_venv(s), pickle.load(f))
+        model = cls.load(ck / "model.zip", env=venv, device="cpu")
+        if off_policy:
+            model.load_replay_buffer(ck / "replay_buffer.pkl")
+    else:
+        venv = _make_venv(s)
+        kw = {}
+        if s["algo"] in ("PPO", "RECURRENTPPO"):
+            n_steps = max(64, 2048 // s["n_envs"])
+            kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
+        from .agent_config import check_hyperparams, schedules
+
+        kw.update({"gamma": s["gamma"], **schedules(check_hyperparams("", s.get("hyperparams", {})))})
+        try:
+            model = cls(
+                policy_name(s["algo"]),
+                venv,
+                seed=s["seed"],
+                verbose=0,
+                device="cpu",
+                tensorboard_log=s.get("tensorboard"),
+                **kw,
+            )
+        except TypeError as exc:
+            raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
+    obs_history = int(venv.get_attr("history")[0])  # what the observation holds, recorded for evaluation
+    done_before = int(model.num_timesteps)
+    remaining = s["timesteps"] - done_before
+
+    def meta(status: str, wall: float) -> dict:
+        m = {
+            **{k: s[k] for k in ("algo", "timesteps", "n_envs", "seed", "action_mode", "wear_weight", "gamma")},
+            "env": s.get("env", "v0"),
+            "history": obs_history,
+            "split": s.get("split") or ("v1" if s.get("env") == "v1" else "paper32"),
+            "vec_env": s["vec_env"],
+            "normalize": s["normalize"],
+            "health_obs": bool(s.get("health_obs")),
+            "brake_age": s.get("brake_age"),
+            "status": status,
+            "num_timesteps": int(model.num_timesteps),
+            "train_seconds": wall,
+            "steps_per_second": (model.num_timesteps - done_before) / wall if wall > 0 else None,
+            "settings": s,
+        }
+        return m
+
+    t0 = time.perf_counter()
+
+    def save_checkpoint() -> None:
+        _save_model_files(ck, model, venv, meta("checkpoint", time.perf_counter() - t0), off_policy, True)
+
+    stop = {"requested": False}
+
+    class Checkpoints(BaseCallback):
+        """Periodic checkpoints; ends training cleanly (between env steps) after Ctrl-C."""
+
+        def __init__(self, every: int):
+            super().__init__()
+            self.every, self.next = every, (model.num_timesteps // every + 1) * every if every else None
+
+        def _on_step(self) -> bool:
+            if self.next is not None and self.num_timesteps >= self.next:
+                save_checkpoint()
+                self.next += self.every
+            return not stop["requested"]
+
+    def on_sigint(signum, frame):  # first Ctrl-C: stop at the next env step; a second one aborts
+        stop["requested"] = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    from .callbacks import LandingMetricsCallback, TestSplitEvalCallback, test_split_eval_env
+
+    callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
+    evaluator = None
+    if s.get("eval_every"):
+
+        def save_best() -> None:
+            _save_model_files(out / "best", model, venv, meta("best", time.perf_counter() - t0), off_policy, False)
+
+        evaluator = TestSplitEvalCallback(test_split_eval_env(s, EVAL_SEED), s["eval_every"], EVAL_SEED, save_best)
+        callbacks.append(evaluator)
+    if progress:
+        callbacks.append(_progress_callback(s["timesteps"]))
+    if remaining > 0:
+        # Ctrl-C saves a checkpoint; only the main thread may handle signals (a Ray Tune trial
+        # trains in a worker thread, where Tune itself handles the stop)
+        main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, on_sigint) if main_thread else None
+        again = f"brake train --resume --out {shlex.quote(str(out))}"
+        try:
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList(callbacks),
+                reset_num_timesteps=False,
+                tb_log_name=f"{s['algo']}_{s['action_mode']}_seed{s['seed']}",
+            )
+        except KeyboardInterrupt:  # a second Ctrl-C: no checkpoint now; the last one (if any) is kept
+            last = read_model_meta(ck / "model.zip") if (ck / "model.zip").exists() else None
+            if last is None:
+                raise Interrupted(
+                    f"aborted at {model.num_timesteps}/{s['timesteps']} steps; no checkpoint was saved"
+                ) from None
+            raise Interrupted(
+                f"aborted at {model.num_timesteps}/{s['timesteps']} steps; the last checkpoint "
+                f"({last.get('num_timesteps')} steps) is kept in {ck}; continue with: {again}"
+            ) from None
+        finally:
+            if main_thread:
+                signal.signal(signal.SIGINT, previous)
+        if stop["requested"]:
+            save_checkpoint()
+            raise Interrupted(
+                f"{model.num_timesteps}/{s['timesteps']} steps done; checkpoint saved in {ck}; continue with: {again}"
+            )
+    wall = time.perf_counter() - t0
+    final = meta("complete", wall)
+    if evaluator is not None:
+        final["eval_history"] = evaluator.history  # the periodic test-split evaluations
+    _save_model_files(out, model, venv, final, off_policy, False)
+    if ck.exists():
+        shutil.rmtree(ck)
+    return final
+
+
+train.__doc__ = _train.__doc__
+train.__signature__ = inspect.signature(_train)  # type: ignore[attr-defined]
+
+
+def train_config(cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None) -> str:
+    """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
+    ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
+    ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial)."""
+    from .agent_config import check_count, load_config
+
+    cfg = load_config(cfg_path)
+    hp = {**cfg.hyperparams, **{k: v for k, v in (overrides or {}).items() if k != "n_envs"}}
+    train(
+        cfg.algo,
+        timesteps or cfg.timesteps,
+        check_count("n_envs", (overrides or {}).get("n_envs", cfg.n_envs)),
+        seed,
+        Path(out),
+        cfg.action_mode,
+        None,
+        progress=False,
+        gamma=float(hp.get("gamma", 0.99)),
+        normalize=cfg.normalize,
+        checkpoint_every=0,
+        env=cfg.env,
+        history=cfg.history,
+        hyperparams={k: v for k, v in hp.items() if k != "gamma"},
+        health_obs=cfg.health_obs,
+        brake_age=cfg.brake_age,
+    )
+    return str(Path(out) / "model.zip")
+
+
+RESUME_FLAGS = {
+    "algo": "algo",
+    "action_mode": "action_mode",
+    "n_envs": "n_envs",
+    "seed": "seed",
+    "env": "env",
+    "gamma": "gamma",
+    "wear_weight": "wear_weight",
+    "normalize": "normalize",
+    "history": "history",
+    "split": "split",
+    "health_obs": "health_obs",
+    "brake_age": "brake_age",
+    "vec": "vec_env",
+    "checkpoint_every": "checkpoint_every",
+    "eval_every": "eval_every",
+    "tensorboard": "tensorboard",
+}
+"""The training flags a ``--resume`` takes from the checkpoint (flag dest: settings key)."""
