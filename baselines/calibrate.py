@@ -147,7 +147,7 @@ def compute_task(seeds: tuple[int, ...] = TASK_SEEDS) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("brake-calibrate", __doc__)
+    ap = cli.parser("brake fit calibrate", __doc__)
     ap.add_argument("--seeds", type=cli.positive_int, default=16, help="lifetimes per estimate (seeds 1000..)")
     ap.add_argument("--out", type=cli.output_file, default=None, help="output path (default: the shipped file)")
     ap.add_argument(

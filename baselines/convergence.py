@@ -26,7 +26,7 @@ def stopping_distance(name: str, substeps: int, seed: int = 0) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m baselines.convergence", __doc__)
+    ap = cli.parser("brake fit convergence", __doc__)
     ap.add_argument(
         "--scenarios",
         type=cli.scenario_list,

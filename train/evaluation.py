@@ -1,4 +1,4 @@
-"""``brake eval``: evaluate a policy on the test scenarios (the paper's 32), each landing on a
+"""The library of ``brake eval``: evaluate a policy on the test scenarios (the paper's 32), each landing on a
 brake installed at a given point of its life (``--wear``, default a new brake).
 
 Prints a markdown table and writes one record per scenario and wear (JSON, optionally CSV)

@@ -1,4 +1,4 @@
-"""``brake faults``: every fault of the fault library over K seeds, the monitor judged on each.
+"""The library of ``brake faults``: every fault of the fault library over K seeds, the monitor judged on each.
 
 Each fault is flown on brake lives of the reference PID (fast path) with the HUMS (sensor
 validation, anomaly detector, health-state estimator), in its standard scenario:

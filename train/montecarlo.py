@@ -1,11 +1,9 @@
-"""``brake life``: run-to-failure experiments with the full HUMS pipeline (paper 4, Fig. 6-7).
+"""Monte Carlo over brake lives with the full HUMS pipeline (``brake life monte-carlo K``, paper 4).
 
-One brake is landed from new to end of life on a random sequence of the
-32-scenario pool with the reference PID (compiled fast path); after every
-landing the HUMS pipeline (:class:`monitor.HUMSPipeline`) processes the
-landing's *measured* sensor trace. Outputs a JSON record, a Fig. 6/7-style
-PNG and optionally a per-landing CSV. ``--monte-carlo K`` runs seeds 0..K-1 of
-both profiles on all cores and reports the statistics (markdown + JSON).
+Seeds 0..K-1 of both profiles (or nominal lives against lives with a fault), each life one of
+:mod:`train.lives` (the reference PID's compiled fast path) or of any controller
+(:mod:`train.policy_lifetime`), flown in lockstep chunks on all cores or on Ray; every finished life
+is appended to a JSON Lines log (a run resumes), and the statistics come out as markdown + JSON.
 """
 
 from __future__ import annotations

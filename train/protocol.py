@@ -1,4 +1,4 @@
-"""``brake benchmark``: one agent configuration through the kit's evaluation protocol.
+"""The library of ``brake benchmark``: one agent configuration through the kit's evaluation protocol.
 
 ``brake benchmark --agent CONFIG --seeds S --out DIR``:
 

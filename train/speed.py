@@ -1,4 +1,4 @@
-"""``brake speed``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
+"""The library of ``brake speed``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
 
 Every figure is measured in this one process and run next to its reference
 (CartPole, DummyVecEnv, the Python env loop, ...), so ratios compare like with
@@ -7,7 +7,7 @@ repeats (the least disturbed by other processes). Prints a markdown table;
 ``--json PATH`` also writes ``{"machine": ..., "command": ..., "results": [...]}``
 with one entry per figure: name, value, unit, reference, reference_value, ratio.
 
-    brake-bench [--json PATH] [--quick]
+    brake speed [--json PATH] [--quick]
 
 ``--quick`` shrinks every measurement and skips the whole-lifetime runs, the cold-cache
 JIT probes and the spinning-threads row (a smoke test of the command, not a measurement).

@@ -1,4 +1,4 @@
-"""``brake train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
+"""The library of ``brake train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
 
 The agent trains on ``AircraftBrake-v1`` by default (``--env v0`` for v0): landings drawn from
 the training distribution of the split (``--split``, default ``v1``: randomized mass and
