@@ -97,7 +97,7 @@ class AircraftBrakeEnv(gym.Env):
     runway's peak keeps paying where it shortens the stop (dry cobblestone: 0.3 beats the
     PID's 0.07), and make releasing the brake or locking the wheel cost more than braking.
     `info["landing"]["reward_terms"]` splits every landing's return into these terms;
-    `python -m train.reward_table` prints their means per runway family.
+    `brake report rewards` prints their means per runway family.
 
     ## Starting State
 

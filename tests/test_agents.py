@@ -142,7 +142,7 @@ def test_health_aware_model_is_evaluated_with_its_monitor(tmp_path):
 
 
 def test_shipped_models_are_the_benchmark_seed0_models_and_load():
-    """models/NAME.zip is benchmarks/NAME/seed0 (train.export_models --check), and each runs on the env
+    """models/NAME.zip is benchmarks/NAME/seed0 (brake fit models --check), and each runs on the env
     and normalization its metadata records."""
     from train.common import load_policy
 

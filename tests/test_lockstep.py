@@ -1,4 +1,4 @@
-"""Lockstep lives (baselines.lockstep, train.lifetime.run_lives_with_hums): each life is the single run's."""
+"""Lockstep lives (baselines.lockstep, train.lives.run_lives_with_hums): each life is the single run's."""
 
 from __future__ import annotations
 

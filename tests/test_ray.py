@@ -1,4 +1,4 @@
-"""The Ray backend (train.backends, train.tuning, examples/rllib_ppo.py) on a local Ray instance:
+"""The Ray backend (train.backends, train.sweeps, examples/rllib_ppo.py) on a local Ray instance:
 the same lives, evaluations and models as the local backend, resumable sweeps, and RLlib's PPO."""
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""``brake benchmark``: the RL benchmark protocol (train, evaluate, lives; the library is :mod:`train.protocol`)."""
+"""``brake benchmark``: one agent configuration through the kit's evaluation protocol.
+
+The command line only; the work is :mod:`train.protocol`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""``brake eval``: evaluate a controller on the test split (the library is :mod:`train.evaluation`)."""
+"""``brake eval``: evaluate a policy on the test scenarios (the paper's 32), each landing on a
+brake installed at a given point of its life (``--wear``, default a new brake).
+
+The command line only; the work is :mod:`train.evaluation`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""``brake faults``: the fault detection table (the library is :mod:`train.fault_study`)."""
+"""``brake faults``: every fault of the fault library over K seeds, the monitor judged on each.
+
+The command line only; the work is :mod:`train.fault_study`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""``brake speed``: the speed benchmark (the library is :mod:`train.speed`)."""
+"""``brake speed``: speed of the env, the batched vector env, the SB3 adapter and the fast paths.
+
+The command line only; the work is :mod:`train.speed`."""
 
 from __future__ import annotations
 

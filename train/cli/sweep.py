@@ -1,4 +1,6 @@
-"""``brake sweep``: hyperparameter sweeps and training seeds (the library is :mod:`train.sweeps`)."""
+"""``brake sweep``: a Ray Tune hyperparameter sweep of an agent configuration, ranked on validation landings.
+
+The command line only; the work is :mod:`train.sweeps`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""``brake train``: train an SB3 agent (the library is :mod:`train.training`)."""
+"""``brake train``: train a Stable-Baselines3 agent as the anti-skid controller, then benchmark it.
+
+The command line only; the work is :mod:`train.training`."""
 
 from __future__ import annotations
 
