@@ -76,3 +76,24 @@ def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
     o = np.tile(np.array([1.0, 1.0, 0.0, 0.0, -1.0], np.float32), 4)
     assert not np.array_equal(act.normalize(o), o)
     assert act(o).shape == (1,)
+
+
+def test_brake_life_modes_fly_one_life_and_a_monte_carlo(tmp_path, capsys):
+    """``brake life one`` and ``brake life monte-carlo K``: the two jobs of brake-lifetime, each
+    with its own options, ``--policy`` in both; the resume hint names the mode."""
+    from train.cli import main as brake
+
+    one = tmp_path / "one.json"
+    argv = ["life", "one", "--policy", "pid-env", "--max-landings", "2", "--json", str(one), "--no-progress"]
+    assert brake(argv) == 0
+    assert json.loads(one.read_text())["landings_flown"] == 2
+    mc = tmp_path / "mc.json"
+    argv = ["life", "monte-carlo", "1", "--policy", "pid-env", "--max-landings", "2", "--processes", "1",
+            "--lives", str(tmp_path / "mc.jsonl"), "--json", str(mc), "--no-progress"]  # fmt: skip
+    assert brake(argv) == 0
+    doc = json.loads(mc.read_text())
+    assert doc["k"] == 1 and doc["policy"]["policy"] == "pid-env"
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        brake(argv)  # the log holds that run: --resume it or --overwrite
+    assert e.value.code == 2 and "--resume it, or pass --overwrite" in capsys.readouterr().err

@@ -59,7 +59,7 @@ def _add_fault(ap: argparse.ArgumentParser) -> None:
         metavar="NAME[:key=value,...]",
         help="a fault of brake_env.faults acting on the brake's wheel (repeat, or join with +, for several; "
         "@FILE.json for a profile file), e.g. pressure_bias:bias=1e5,onset_landing=41,end_landing=50; with "
-        "--monte-carlo: nominal lives against lives with the fault",
+        "a Monte Carlo: nominal lives against lives with the fault",
     )
 
 
