@@ -11,7 +11,7 @@ from .landing import BrakeCampaign
 from .params import CONFIGS, RUNWAYS, SCENARIO_NAMES, SCENARIOS, ModelParams, SimulationParams, get_scenario
 from .wear import BrakeState, DegradationProfile, profile
 
-__version__ = "0.1.0"
+__version__ = "0.4.0"
 ENV_ID = "brake_env/AircraftBrake-v0"
 ENV_ID_V1 = "brake_env/AircraftBrake-v1"
 ENV_IDS = {"v0": ENV_ID, "v1": ENV_ID_V1}
@@ -24,7 +24,9 @@ for _version, _id in enumerate((ENV_ID, ENV_ID_V1)):
             entry_point="brake_env.env:AircraftBrakeEnv",
             vector_entry_point="brake_env.vector:make_vector_env",
             max_episode_steps=None,
-            disable_env_checker=False,
+            # (gymnasium's PassiveEnvChecker breaks the env for good when its first reset raises, as a
+            # refused option must: its first step then fails; the env is checked by check_env in the tests)
+            disable_env_checker=True,
             kwargs={"version": _version},
         )
 

@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from . import kernels as K
 from .faults import parse_faults
-from .landing import BrakeCampaign
+from .landing import BrakeCampaign, check_can_fly
 from .params import CONFIGS, SIM_V1, ModelParams, Scenario, SimulationParams, check_number, get_scenario
 from .splits import ScenarioSplit, get_split
 from .wear import PROFILE_NAMES, BrakeState, profile
@@ -192,14 +192,17 @@ class AircraftBrakeEnv(gym.Env):
 
     ## Version History
 
-    * Since 0.3 (both versions): `faults` (the fault library); without faults every
+    * 0.4 (both versions): faults and brake states are checked whole at construction and
+      reset, before anything changes; a simulated sensor fault never stops the monitor.
+      Trajectories unchanged (CHANGELOG.md).
+    * 0.3 (both versions): `faults` (the fault library); without faults every
       trajectory is unchanged. Brake-state version 4 records them.
-    * v1: the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
+    * v1 (0.2): the learning task. Tire tread wear (abrasion law on the tire slip energy, 250 PID
       landings per tire, persisted in brake-state version 3, lock events counted); the reward
       above (time 40 s, brake wear 0.2, tire wear 0.05, lock 4) in which skidding does not
       pay; end of life at the end of the landing; `history` 4; randomized training
       scenarios with named train/test splits (`split`); `tire_replaced` in the reset info.
-    * v0: initial version. Since 0.2: a landing cut short by a reset still wears the brake
+    * v0 (0.1): initial version. Since 0.2: a landing cut short by a reset still wears the brake
       (`interrupted` in the brake state); `render_fps` 100 and `render_every`; the landing
       summary reports tire slip energy, tread wear and lock events (its trajectories and
       rewards are unchanged).
@@ -310,10 +313,18 @@ class AircraftBrakeEnv(gym.Env):
             faults = parse_faults(options["faults"])
         elif new_brake is not None and new_brake.faults:
             faults = parse_faults(new_brake.faults)  # a saved brake brings its wheel's faults
-        if faults is not None:
-            faults.degradation(_profile(prof_name))
-
         camp = self.campaign
+        # the brake that will fly, its profile and faults: all checked before the running landing is booked
+        if new_brake is not None:
+            flying, flying_profile = new_brake, options.get("profile", new_brake.profile)
+        elif seed is not None or prof_name != camp.degradation.name:
+            flying, flying_profile = None, prof_name  # (a new brake)
+        else:
+            flying, flying_profile = camp.brake, camp.degradation
+        camp.check_faults(faults if faults is not None else camp.faults, flying_profile)
+        if flying is not None and not flying.worn_out:  # (a worn-out brake is replaced by a new one)
+            check_can_fly(flying, cut=flying is camp.brake and camp.in_landing)
+
         cut = camp.interrupt_landing()  # a landing cut short still wore the brake
         saved = (camp.brake, camp.degradation, self.profile_name, self._np_random, self._np_random_seed, camp.faults)
         try:
@@ -326,7 +337,7 @@ class AircraftBrakeEnv(gym.Env):
                 if new_brake is not None and "profile" in options:
                     from dataclasses import replace
 
-                    camp.brake = replace(camp.brake, profile=prof_name)
+                    camp.brake = replace(camp.brake, profile=prof_name, faults=camp.faults.spec)
                 camp.degradation = _profile(camp.brake.profile)
                 self.profile_name = camp.brake.profile
             if camp.brake.worn_out:

@@ -14,8 +14,9 @@ from brake_env.env import AircraftBrakeEnv
 from brake_env.vector import AircraftBrakeVectorEnv
 
 ROOT = Path(__file__).resolve().parents[1]
-KERNEL_ABI = {"baselines/fastpath.py", "baselines/lockstep.py"}
-"""Compiled fast paths that run the kernels on the layout itself (the documented kernel ABI)."""
+KERNEL_ABI = {"baselines/fastpath.py", "baselines/lockstep.py", "train/fuzzing.py"}
+"""Compiled fast paths that run the kernels on the layout itself (the documented kernel ABI), and
+the fuzzer, which compares the whole batch state before and after a refused step."""
 
 
 def test_campaign_readouts_are_the_kernel_state():

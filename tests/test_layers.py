@@ -183,7 +183,7 @@ def _scripts() -> dict[str, tuple[str, str]]:
 def test_every_program_applies_the_thread_settings_first():
     # brake_env sets nothing at import (above); each program's main sets OMP_WAIT_POLICY before its work
     progs = _programs()
-    assert {"train.cli:main", "train.cli.train:main", "baselines.calibrate:main", "brake_env.fuzz:main",
+    assert {"train.cli:main", "train.cli.train:main", "baselines.calibrate:main", "train.cli.fuzz:main",
             "train.fit.sensors:main", "train.cli.aliases:train"} <= set(progs)  # fmt: skip
     code = (
         "import contextlib, importlib, io, os, warnings\n"

@@ -24,6 +24,7 @@ def build_parser(prog: str = "brake faults") -> argparse.ArgumentParser:
     ap.add_argument(
         "--fault",
         action="append",
+        type=cli.fault_arg,  # (NAME:key=value,... or @file.json holding one fault)
         default=[],
         metavar="NAME:key=value,...",
         help="a fault with its own magnitudes, in the standard scenario (repeatable), e.g. pressure_bias:bias=-5e5",
