@@ -797,7 +797,7 @@ def _parse_file(name: str, files: tuple[Path, ...]) -> FaultSet:
 
 def fault_text(arg: str) -> str:
     """One fault as a ``NAME[:key=value,...]`` spec, for tools that take one fault per argument
-    (``brake-faults --fault``): ``arg`` itself, checked, or for ``@file.json`` the single fault of
+    (``brake faults --fault``): ``arg`` itself, checked, or for ``@file.json`` the single fault of
     that profile file written in that form. ``ValueError`` (naming the fault and field) otherwise."""
     text = str(arg).strip()
     if not text.startswith("@"):

@@ -81,7 +81,7 @@ def test_the_fast_path_monitor_flags_a_huge_sensor_fault(spec):
 
 
 def test_lifetime_runners_go_through_a_huge_sensor_fault():
-    from train.lifetime import run_lifetime_with_hums, run_lives_with_hums
+    from train.lives import run_lifetime_with_hums, run_lives_with_hums
 
     spec = "speed_gain:gain=3,onset_landing=2,end_landing=3"
     r = run_lifetime_with_hums("nominal", 0, faults=spec, max_landings=4)
@@ -326,13 +326,13 @@ def test_a_profile_file_that_includes_itself_is_refused(tmp_path, monkeypatch):
 def test_brake_faults_takes_a_fault_profile_file(tmp_path, capsys):
     from brake_env.cli import fault_arg
     from brake_env.faults import fault_text
-    from train.fault_table import main
+    from train.cli.faults import main
 
     good = tmp_path / "bias.json"
     good.write_text(json.dumps([{"name": "pressure_bias", "bias": -5e5}]))
     assert fault_text(f"@{good}") == "pressure_bias:bias=-500000.0"
     assert fault_arg(f"@{good}") == "pressure_bias:bias=-500000.0"
-    from train.fault_table import fault_spec
+    from train.fault_study import fault_spec
 
     onsets = tmp_path / "onsets.json"  # (a profile file's usual onsets: brake-faults' standard ones)
     onsets.write_text(json.dumps([{"name": "pressure_bias", "bias": 2e5, "onset_landing": 41, "end_landing": 50}]))
@@ -397,21 +397,21 @@ def test_the_hums_wrapper_follows_a_brake_near_the_maximum():
 
 # ---- the fuzzer ----------------------------------------------------------------------------------------
 def test_fault_spec_fuzzing_holds_its_invariant():
-    from train.fuzz import fuzz_faults
+    from train.fuzzing import fuzz_faults
 
     c = fuzz_faults(40, seed=7)
     assert c["specs"] == 40 and c["rejected"] > 0 and c["landings"] > 0
 
 
 def test_fuzz_cli_runs_the_fault_spec_fuzzing(capsys):
-    from train.fuzz import main
+    from train.cli.fuzz import main
 
     assert main(["--steps", "64", "--fault-specs", "5", "--max-time", "5"]) == 0
     assert "5 fault specs" in capsys.readouterr().out
 
 
 def test_brake_lifetime_cli_goes_through_a_huge_sensor_fault(tmp_path, capsys):
-    from train.lifetime import main
+    from train.cli.life import legacy_main as main
 
     out = tmp_path / "life.json"
     main(["--fault", "speed_gain:gain=3,onset_landing=2,end_landing=3", "--no-progress", "--json", str(out)])

@@ -1,4 +1,4 @@
-"""``python -m train.fuzz --steps N``: fuzz the env and assert its invariants.
+"""Fuzzing the env and asserting its invariants (``brake fuzz --steps N``).
 
 Flies ``N`` env steps through the batched vector env over all 32 scenarios and
 both degradation profiles (a sub-env per scenario and profile), each sub-env
@@ -36,7 +36,6 @@ import time
 
 import numpy as np
 
-from brake_env import cli
 from brake_env.params import SCENARIOS, SIM_V1, SimulationParams
 from brake_env.vector import AircraftBrakeVectorEnv
 from brake_env.wear import BrakeState
@@ -349,45 +348,3 @@ def fuzz_faults(n: int, seed: int = 0, max_time: float = 6.0, version: int = 1) 
             except Exception as exc:  # noqa: BLE001
                 raise InvariantError(f"the fast path under {spec!r}: {type(exc).__name__}: {exc}") from exc
     return counts
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = cli.parser("python -m train.fuzz", __doc__)
-    ap.add_argument("--steps", type=cli.positive_int, default=1_000_000, help="env steps (all sub-envs together)")
-    cli.add_seed(ap, help="seed of every random choice")
-    ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
-    ap.add_argument("--progress", action="store_true", help="print progress to stderr")
-    ap.add_argument("--version", type=int, choices=[0, 1], default=0, help="env version (1: the v1 task)")
-    ap.add_argument(
-        "--fault-specs",
-        type=cli.nonneg_int,
-        default=100,
-        metavar="K",
-        help="random fault specs to parse, install and fly afterwards (0: none)",
-    )
-    return cli.run(ap, _run, argv)
-
-
-def _run(args) -> int:
-    try:
-        c = fuzz(args.steps, args.seed, args.max_time, args.progress, args.version)
-        f = fuzz_faults(args.fault_specs, args.seed, version=args.version) if args.fault_specs else None
-    except InvariantError as exc:
-        print(f"invariant violated: {exc}", file=sys.stderr)
-        return 1
-    print(
-        f"{c['steps']:,} env steps, {c['landings']} landings ended, {c['interrupted']} cut short, "
-        f"{c['replaced']} brakes replaced, {c['bad_actions_rejected']} non-finite actions rejected: "
-        f"all invariants hold ({c['seconds']:.1f} s)"
-    )
-    if f is not None:
-        print(
-            f"{f['specs']} fault specs: {f['rejected']} rejected, {f['refused_installs']} refused at install, "
-            f"{f['landings']} landings flown ({f['sensor_faults']} sensor-fault reports, {f['invalid']} invalid): "
-            "a clear error or a valid result, and the env stayed usable"
-        )
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
