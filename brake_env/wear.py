@@ -35,8 +35,6 @@ MAX_LANDINGS = 10**7
 """Upper bound of a brake's landing counter (a brake lives a few hundred landings)."""
 
 
-
-
 @dataclass(frozen=True)
 class BrakeState:
     """The persistent state of one brake, carried from landing to landing.

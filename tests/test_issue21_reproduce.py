@@ -188,8 +188,14 @@ def test_adaptive_tune_check_accepts_a_tie_in_the_last_bits():
 
 
 @pytest.mark.parametrize(
-    "module", ["baselines.calibrate", "train.fit.characterize", "train.fit.sensors", "train.fit.prognostics",
-               "train.fit.adaptive"],  # fmt: skip
+    "module",
+    [
+        "baselines.calibrate",
+        "train.fit.characterize",
+        "train.fit.sensors",
+        "train.fit.prognostics",
+        "train.fit.adaptive",
+    ],  # fmt: skip
 )
 def test_every_check_states_its_tolerance_in_the_help(module, capsys):
     import importlib

@@ -57,7 +57,7 @@ def test_readme_is_a_front_door():
 def test_ci_runs_the_readme_test_command():
     """``.ci/run`` runs exactly the test command the README gives (after the README's install line)."""
     start = 'pip install torch==2.13.0 && pip install -e ".[test]" && '
-    readme_cmd = next(ln for ln in README.read_text().splitlines() if ln.startswith(start))[len(start):]
+    readme_cmd = next(ln for ln in README.read_text().splitlines() if ln.startswith(start))[len(start) :]
     ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()]
     assert readme_cmd in ci, f".ci/run does not run the README's test command {readme_cmd!r}"
     assert "-n auto" in readme_cmd, "the suite runs on every core (pytest-xdist): docs/development.md"
