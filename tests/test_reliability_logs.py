@@ -14,7 +14,7 @@ import pytest
 
 from brake_env import files
 from brake_env.files import Field, JsonLinesLog, LogBusyError, log_lock
-from train import fault_table
+from train import fault_study as fault_table
 from train.cli.benchmark import main as bench_main
 from train.cli.faults import main as faults_main
 from train.cli.life import legacy_main as lifetime_main

@@ -162,7 +162,7 @@ def test_brake_calibrate_check_is_tolerant_and_names_the_field(tmp_path, capsys,
 
 def test_brake_characterize_check_is_tolerant(monkeypatch, capsys):
     from monitor.gmm import NominalWearModel
-    from train import characterize
+    from train.fit import characterize
 
     shipped = NominalWearModel.load()
     for scale, code in ((1 + 4e-16, 0), (1 + 1e-8, 0), (1 + 1e-5, 1)):
