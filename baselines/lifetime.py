@@ -13,7 +13,8 @@ from brake_env.params import ModelParams, SimulationParams
 from brake_env.wear import BrakeState, profile
 
 MAX_LANDINGS = 2000
-"""Safety stop of a lifetime, landings."""
+"""Safety stop of a lifetime, landings: a brake not worn out by then (a fault that keeps the PID
+from braking, such as a reference-speed sensor reading 3x) ends its life there, not worn out."""
 
 
 def new_life(
@@ -55,25 +56,27 @@ def iter_lifetime(
 
     The scenario sequence is drawn from ``np.random.default_rng(seed)``, the
     same generator as all per-landing randoms, as a Gym env reset with ``seed``
-    and then reset without a seed would do. ``faults``: a :mod:`brake_env.faults` spec.
+    and then reset without a seed would do. ``faults``: a :mod:`brake_env.faults` spec. A life
+    stops after :data:`MAX_LANDINGS` landings even if the brake is not worn out (the last summary's
+    ``end_of_life`` is then False).
     """
     from baselines.fastpath import simulate_landing
 
     campaign, rng = new_life(
         profile_name, seed, model=model, sim=sim, gamma_f=gamma_f, degradation=degradation, faults=faults
     )
-    while not campaign.brake.worn_out:
-        if campaign.brake.landings >= MAX_LANDINGS:
-            raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")
+    while not campaign.brake.worn_out and campaign.brake.landings < MAX_LANDINGS:
         res = simulate_landing(campaign, rng, None, record=record)
         yield res.summary, res
 
 
 def lifetime_length(profile_name: str, seed: int, **kw) -> int:
-    """Landings until end of life."""
-    n = 0
-    for _ in iter_lifetime(profile_name, seed, **kw):
+    """Landings until end of life; ``RuntimeError`` for a brake not worn out after :data:`MAX_LANDINGS`."""
+    n, last = 0, None
+    for last, _ in iter_lifetime(profile_name, seed, **kw):  # noqa: B007 (the last landing's summary)
         n += 1
+    if last is not None and not last["end_of_life"]:
+        raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")
     return n
 
 

@@ -144,10 +144,9 @@ def iter_lives(
         return
     queue.reverse()
 
-    def cap_of(life: Life) -> tuple[int, bool]:
-        """(landings after which the life stops, whether that stop is asked for)."""
-        caps = [int(m) for m in (max_landings, life.max_landings) if m is not None]
-        return (min(caps), True) if caps else (MAX_LANDINGS, False)
+    def cap_of(life: Life) -> int:
+        """Landings after which the life stops (its cap, else :data:`~baselines.lifetime.MAX_LANDINGS`)."""
+        return min(int(m) for m in (max_landings, life.max_landings, MAX_LANDINGS) if m is not None)
 
     S, P = np.zeros((n, K.N_STATE)), np.zeros((n, K.N_PARAMS))
     noise, obs = np.zeros((n, NOISE_BLOCK, 3)), np.zeros((n, K.N_OBS), dtype=np.float32)
@@ -220,10 +219,8 @@ def iter_lives(
             res = LandingResult(summ, trace[i, : tk[i]].copy() if record else None)
             active[i] = False
             yield lane.index, summ, res
-            cap, asked = cap_of(lane.life)
-            if c.brake.worn_out or c.brake.landings >= cap:
-                if not c.brake.worn_out and not asked:
-                    raise RuntimeError(f"brake not worn out after {MAX_LANDINGS} landings")
+            cap = cap_of(lane.life)
+            if c.brake.worn_out or c.brake.landings >= cap:  # (not worn out at MAX_LANDINGS: as iter_lifetime)
                 ended.append((i, lane.index))
             else:
                 start_landing(i)

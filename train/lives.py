@@ -100,6 +100,7 @@ def run_lifetime_with_hums(
             worn = False
             break
         life.add(summ, res)
+        worn = bool(summ["end_of_life"])  # (False after MAX_LANDINGS landings of a brake not worn out)
         if bar is not None:
             bar.update(1)
     if bar is not None:

@@ -131,7 +131,10 @@ def read_lives(log: JsonLinesLog, groups=None, policy: bool = False) -> tuple[di
 def _mc_summary(label: str, r: dict[str, Any]) -> dict[str, Any]:
     # through JSON, so that a life read back from the log on --resume is the very same value
     keys = (*_SUMMARY_KEYS, *(_POLICY_KEYS if "policy" in r else ()))
-    return json.loads(json.dumps(jsonable({"group": label, **{k: r.get(k) for k in keys}})))
+    out = {"group": label, **{k: r.get(k) for k in keys}}
+    if "policy" not in r and r.get("worn_out") is False:  # (a PID life a fault kept from wearing out)
+        out.update(life_landings=None, worn_out=False, landings_flown=len(r["flag"]))
+    return json.loads(json.dumps(jsonable(out)))
 
 
 def _mc_task(args: tuple) -> dict[str, Any]:
@@ -449,7 +452,9 @@ def _profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         "tire_replacements_per_life": float(np.mean([_num(x.get("tire_replacements")) for x in lives])),
         "lock_events_total": int(np.nansum([_num(x.get("lock_events")) for x in lives])),
     }
-    if lives and "landings_flown" in lives[0]:  # a policy's lives: what the controller did
+    if any(x.get("worn_out") is False for x in lives):  # (PID lives capped at the safety stop)
+        s["lives_not_worn_out"] = len(lives) - int(life.size)
+    if lives and "landings_flown" in lives[0] and "policy" in lives[0]:  # a policy's lives: what the controller did
         flown = sum(x["landings_flown"] or x["life_landings"] or 0 for x in lives)
         stopped = [x for x in lives if x["landings_stopped"]]
         s["lives_not_worn_out"] = len(lives) - int(life.size)

@@ -296,10 +296,21 @@ def _main(args) -> int:
             r if args.profile == "nominal" else run_lifetime_with_hums("nominal", args.seed, detector_params=dparams)
         )
         plot_lifetime(r, args.plot, nominal)
-    if r["life_landings"] is None:
+    if r["life_landings"] is None or not r.get("worn_out", True):
+        what = ", ".join(
+            f"{w} {r[k]}"
+            for w, k in (
+                ("stopped", "landings_stopped"),
+                ("locked", "landings_locked"),
+                ("time limit", "landings_time_limit"),
+            )
+            if k in r
+        )
         print(
-            f"{args.policy}: brake not worn out after {r['landings_flown']} landings "
-            f"(stopped {r['landings_stopped']}, locked {r['landings_locked']}, time limit {r['landings_time_limit']})"
+            f"{args.policy}: brake not worn out after {r.get('landings_flown') or r['life_landings']} landings"
+            + (f" ({what})" if what else "")
+            + f"; first flag {r['first_flag']}, false alarms {r['false_alarms']}, "
+            f"landings with a sensor fault {len(r.get('sensor_fault_landings') or [])}"
         )
         return 0
     keys = (
