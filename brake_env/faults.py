@@ -733,7 +733,7 @@ def _parse(spec: Any, files: tuple[Path, ...]) -> FaultSet:
         s = spec.strip()
         if s.startswith("@"):
             return _parse_file(s[1:], files)
-        if s.startswith("["):
+        if s.startswith(("[", "{")):  # (a JSON list of faults, or one fault as a JSON object)
             return _parse(_json(s, "faults"), files)
         return FaultSet(tuple(_parse_one(part) for part in s.split("+")))
     if isinstance(spec, dict):

@@ -518,3 +518,13 @@ def test_a_friction_drop_beyond_the_level_never_breaks_a_landing(spec):
     for _ in range(3):
         info = _land(env)
         assert info["landing"]["mu_b_level"] >= 0.0 and info["brake_state"]["energy"] >= 0.0
+
+
+def test_one_fault_as_a_json_object_string_is_parsed_like_a_list_of_one():
+    """A JSON object given as text is one fault, as a dict is (it was read as NAME:key=value)."""
+    obj = '{"name": "pressure_bias", "bias": 1e5}'
+    assert parse_faults(obj).faults == parse_faults(f"[{obj}]").faults == parse_faults(json.loads(obj)).faults
+    with pytest.raises(ValueError, match="pressure_bias: bias must be a finite number"):
+        parse_faults('{"name": "pressure_bias", "bias": true}')
+    with pytest.raises(ValueError, match="not valid JSON"):
+        parse_faults('{"name": "pressure_bias", "bias": 1e5')
