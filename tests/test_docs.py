@@ -87,7 +87,7 @@ def _block_params():
 
 @pytest.mark.parametrize("lang, code", _block_params())
 def test_code_block_runs_as_written(lang, code, tmp_path):
-    for shipped in ("benchmarks", "models"):  # the README runs from the repository root
+    for shipped in ("benchmarks", "models", "examples"):  # the README runs from the repository root
         (tmp_path / shipped).symlink_to(ROOT / shipped)
     if lang == "python":
         cmd = [sys.executable, "-c", code]

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium as gym
@@ -282,7 +284,8 @@ def load_policy(
     env: str | None = None,
 ) -> Policy:
     """The policy ``pid``, ``pid-adaptive`` (the PID with a peak-seeking slip reference,
-    :mod:`baselines.adaptive`), ``zero`` (brake released), ``full``, ``random`` or an SB3 model ``.zip``.
+    :mod:`baselines.adaptive`), ``zero`` (brake released), ``full``, ``random``, an SB3 model ``.zip``
+    or its folder, a TorchScript/ONNX file or ``module:callable``.
 
     For a model trained by ``brake train``, the algorithm, action mode and observation
     normalization come from its metadata (``model.json`` beside the ``.zip``); an explicit
@@ -292,7 +295,11 @@ def load_policy(
     model's sub-folders (RL Zoo's ``<env-id>/vecnormalize.pkl``), or given as ``vecnormalize``.
     A model without metadata (RL Zoo, plain SB3) needs ``algo`` and ``action_mode``; a
     normalization file found for it is applied and named in :attr:`Policy.normalization_file`.
-    The PID acts in the direct mode only. ``env`` is the env version (default: a model's
+    A folder is searched for its model (:func:`_model_in_folder`: the kit's, an RL Zoo run folder, a
+    huggingface_sb3 repository; ``vec_normalize.pkl`` is huggingface_sb3's name for the statistics).
+    ``module:attr`` (or ``file.py:attr``) is a Python callable or object, ``.pt``/``.ts`` a
+    TorchScript and ``.onnx`` an ONNX file mapping an observation batch to actions
+    (:mod:`train.external`). The PID acts in the direct mode only. ``env`` is the env version (default: a model's
     metadata, ``"v0"`` for a model without it, else ``"v1"``); one that contradicts the
     metadata raises ``ValueError``.
     """
@@ -318,10 +325,156 @@ def load_policy(
             return Policy(spec, mode, lambda o: np.ones(1, np.float32), env=e)
         rng = np.random.default_rng(seed)
         return Policy(spec, mode, lambda o: rng.uniform(-1, 1, 1).astype(np.float32), env=e)
+    from . import external
+
     path = Path(spec)
+    if external.is_callable_spec(spec) and not path.exists():
+        if vecnormalize is not None:
+            raise ValueError(f"--vecnormalize applies to SB3 models, not to the policy {spec!r}")
+        return _callable_policy(spec, action_mode, env)
+    if path.suffix in external.FILE_SUFFIXES:
+        if vecnormalize is not None:
+            raise ValueError(
+                f"--vecnormalize applies to SB3 models, not to {spec!r} (export it with the normalization)"
+            )
+        return _file_policy(path, action_mode, env)
+    if path.is_dir():
+        path, algo, action_mode, env = _model_in_folder(path, algo, action_mode, env)
     if path.suffix != ".zip" or not path.is_file():
-        raise ValueError(f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)} or the path of an SB3 model .zip")
+        raise ValueError(
+            f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)}, an SB3 model .zip or its folder, "
+            "a TorchScript/ONNX file (.pt, .ts, .onnx) or module:callable"
+        )
     return _load_sb3(path, algo, action_mode, vecnormalize, env)
+
+
+def _batch_policy(
+    name: str,
+    fn: Callable[[np.ndarray], Any],
+    action_mode: str,
+    env: str,
+    reset: Callable | None = None,
+    masked: bool = False,
+    env_kwargs: dict | None = None,
+) -> Policy:
+    """A Policy of a batch function (:mod:`train.external`'s contract): ``act`` on one observation,
+    ``act_batch`` on K lanes unless ``reset`` takes no mask (then one landing at a time)."""
+    from .external import checked_batch
+
+    batch = checked_batch(name, fn)
+
+    def act(o):
+        return batch(o)[0]
+
+    if reset is None:
+        return Policy(name, action_mode, act, env=env, env_kwargs=env_kwargs, act_batch=lambda o, start: batch(o))
+    if not masked:
+        return Policy(name, action_mode, act, reset, env=env, env_kwargs=env_kwargs)
+
+    def act_batch(o, start):
+        start = np.asarray(start, bool)
+        if start.any():
+            reset(start)
+        return batch(o)
+
+    return Policy(
+        name, action_mode, act, lambda: reset(np.ones(1, bool)), env=env, env_kwargs=env_kwargs, act_batch=act_batch
+    )
+
+
+def as_policy(obj: Any, action_mode: str | None = None, env: str | None = None, name: str | None = None) -> Policy:
+    """A Python callable or object (:mod:`train.external`'s rule, without the import) as a Policy;
+    a :class:`Policy` is returned as it is."""
+    from . import external
+
+    if isinstance(obj, Policy):
+        return obj
+    label = name or getattr(obj, "__name__", type(obj).__name__)
+    if not (callable(getattr(obj, "predict", None)) or callable(obj)):
+        raise ValueError(f"policy {label!r}: neither callable nor has a predict(obs) method")
+    mode = external.option(label, obj, None, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = external.option(label, obj, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    fn, reset, masked = external.hooks(label, obj)
+    return _batch_policy(label, fn, mode, e, reset, masked)
+
+
+def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Policy:
+    """A ``module:attr`` policy (see :mod:`train.external` for the rule)."""
+    from . import external
+
+    obj, module = external.resolve(spec)
+    mode = external.option(spec, obj, module, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = external.option(spec, obj, module, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    fn, reset, masked = external.hooks(spec, obj)
+    return _batch_policy(spec, fn, mode, e, reset, masked)
+
+
+def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy:
+    """A TorchScript or ONNX policy file, its settings from ``<file>.json`` beside it if there is one."""
+    from brake_env.files import read_json_file
+
+    from . import external
+
+    fn = external.file_function(path)
+    side = path.with_name(path.name + ".json")
+    meta = read_json_file(side, "policy metadata") if side.is_file() else {}
+    if not isinstance(meta, dict):
+        raise ValueError(f"policy metadata {side} is not a JSON object")
+    env_kwargs = {k: meta[k] for k in ("history", "health_obs") if meta.get(k)}
+    declared = SimpleNamespace(**{k: meta[k] for k in ("action_mode", "env") if k in meta})
+    mode = external.option(str(path), declared, None, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = external.option(str(path), declared, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    return _batch_policy(str(path), fn, mode, e, env_kwargs=env_kwargs)
+
+
+def _model_in_folder(
+    folder: Path, algo: str | None, action_mode: str | None, env: str | None
+) -> tuple[Path, str | None, str | None, str | None]:
+    """The SB3 model in a folder: the kit's (one ``.zip``), an RL Zoo run folder
+    (``<algo>/<env-id>_<n>/<env-id>.zip``, ``<env-id>/config.yml``) or a huggingface_sb3 repository
+    (``<algo>-<env-id>.zip``, ``vec_normalize.pkl``, ``config.yml``); the action mode is the RL Zoo
+    config's ``env_wrapper`` (none: direct; no config: give it); returns (model, algo, action mode, env) with
+    what the layout tells filled in where not given."""
+    zips = sorted(folder.glob("*.zip"))
+    m = re.fullmatch(r"(.+)_\d+", folder.name)
+    zoo_id = m.group(1) if m else None
+    pick = [z for z in zips if z.stem == zoo_id] if zoo_id else []
+    if not pick:
+        plain = [z for z in zips if z.stem != "best_model" and not z.stem.startswith("rl_model_")]
+        pick = plain if len(plain) == 1 else [z for z in zips if z.stem == "best_model"] if not plain else plain
+    if len(pick) != 1:
+        found = [z.name for z in zips] or "none"
+        raise ValueError(f"policy folder {folder}: cannot tell which model to load (.zip files: {found})")
+    path = pick[0]
+    if read_model_meta(path) is not None:
+        return path, algo, action_mode, env
+    env_id = zoo_id if pick[0].stem == zoo_id else None
+    if zoo_id and algo is None and folder.parent.name.upper() in SB3_ALGOS:
+        algo = folder.parent.name
+    if env_id is None:  # huggingface_sb3: <algo>-<env-id>.zip
+        head, _, tail = path.stem.partition("-")
+        if tail and head.upper() in SB3_ALGOS:
+            algo = algo or head
+            env_id = tail
+    versions = {v.split("/")[-1]: k for k, v in ENV_IDS.items()}
+    if env is None and env_id is not None:
+        env = versions.get(env_id.split("/")[-1].replace("brake_env-", ""))
+    if action_mode is None and env_id is not None:  # RL Zoo: <env-id>/config.yml; its Hub upload: config.yml
+        config = folder / env_id / "config.yml" if env_id == zoo_id else folder / "config.yml"
+        action_mode = _zoo_action_mode(config)
+    return path, algo, action_mode, env
+
+
+def _zoo_action_mode(config: Path) -> str | None:
+    """The action mode an RL Zoo ``config.yml`` trained in (its ``env_wrapper``); None if there is none."""
+    if not config.is_file():
+        return None
+    text = config.read_text(errors="replace")
+    if "SlipReferenceWrapper" in text:
+        return "slip"
+    if "ResidualPIDWrapper" in text:
+        return "residual"
+    return "direct"
 
 
 def read_model_meta(path: Path) -> dict[str, Any] | None:
@@ -415,9 +568,16 @@ def _find_vecnormalize(path: Path, given: str | Path | None, required: bool) -> 
         if not g.is_file():
             raise ValueError(f"--vecnormalize {g} is not a file")
         return g
-    for beside in (path.with_suffix(".vecnormalize.pkl"), path.with_name("vecnormalize.pkl")):
-        if beside.is_file():  # NAME.vecnormalize.pkl (several models in one folder) or brake-train's
-            return beside
+    beside = path.with_suffix(".vecnormalize.pkl")
+    if beside.is_file():  # NAME.vecnormalize.pkl (several models in one folder)
+        return beside
+    found = [p for p in (path.with_name("vecnormalize.pkl"), path.with_name("vec_normalize.pkl")) if p.is_file()]
+    if len(found) > 1:  # brake-train's and RL Zoo's name, huggingface_sb3's
+        raise ValueError(
+            f"two normalization files beside {path}: {[str(p) for p in found]}; pick one with --vecnormalize"
+        )
+    if found:
+        return found[0]
     nested = sorted(path.parent.glob("*/vecnormalize.pkl"))
     if len(nested) == 1:
         return nested[0]

@@ -12,6 +12,7 @@ records); ``--split`` marks the scenarios its training held out.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ from brake_env.params import select_scenarios
 from brake_env.splits import family_of, get_split
 from brake_env.wear import calibration
 
-from .common import load_policy
+from .common import Policy, as_policy, load_policy
 
 COLUMNS = [
     ("scenario", "scenario", ""),
@@ -162,7 +163,7 @@ def parse_wear(text: str) -> tuple[float, ...]:
 
 
 def evaluate(
-    policy: str = "pid",
+    policy: str | Policy | Callable[[np.ndarray], Any] = "pid",
     scenarios: str = "all",
     seed: int = 0,
     algo: str | None = None,
@@ -177,10 +178,14 @@ def evaluate(
     """One landing per scenario and wear fraction, each on a brake reset with ``seed`` and
     installed at that point of its life (0: new); returns (records, summary).
 
-    The policy is loaded with :func:`train.common.load_policy`: an SB3 model runs in the action
-    mode and with the normalization its metadata records (``algo``/``action_mode``/``vecnormalize``
-    only confirm it, or give it for a model without metadata). SB3 models in the direct action
-    mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
+    ``policy`` is a spec string (loaded with :func:`train.common.load_policy`: ``pid``, an SB3 model,
+    ``module:callable``, a TorchScript/ONNX file), a :class:`train.common.Policy`, or a Python
+    callable or object mapping an observation batch to actions (:func:`train.common.as_policy`, the
+    rule of :mod:`train.external`); the records are those ``brake eval`` writes. An SB3 model runs
+    in the action mode and with the normalization its metadata records
+    (``algo``/``action_mode``/``vecnormalize`` only confirm it, or give it for a model without
+    metadata). Batched policies (SB3 models, callables without a no-argument ``reset``) in the
+    direct action mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
     them) unless they observe the HUMS health (that needs the monitor on every landing); everything
     else runs the single env. ``env``: the env version (see
     :func:`train.common.load_policy`); ``split``: a split name whose held-out scenarios the
@@ -191,7 +196,12 @@ def evaluate(
     for w in wear:
         parse_wear(str(w))
     sp = None if split is None else get_split(split)
-    pol = load_policy(policy, algo, seed, action_mode, vecnormalize, env)
+    if isinstance(policy, str):
+        pol = load_policy(policy, algo, seed, action_mode, vecnormalize, env)
+    else:
+        if algo is not None or vecnormalize is not None:
+            raise ValueError("algo and vecnormalize apply to a policy given by name (an SB3 model path)")
+        pol = as_policy(policy, action_mode, env)
     records: list[dict[str, Any]] = []
     if pol.act_batch is not None and pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs"):
         for w in wear:
@@ -207,7 +217,7 @@ def evaluate(
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(it, desc=f"brake-eval {policy}", unit="landing", file=sys.stderr)
+        it = tqdm(it, desc=f"brake-eval {pol.name}", unit="landing", file=sys.stderr)
     for w, sc in it:
         obs, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(w) or {})})
         pol.reset()

@@ -18,7 +18,12 @@ from ..evaluation import COLUMNS, evaluate, parse_wear, summary_line
 def build_parser(prog: str = "brake eval") -> argparse.ArgumentParser:
     """The command line of ``brake eval``."""
     ap = cli.parser(prog, __doc__)
-    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random, or an SB3 model .zip")
+    ap.add_argument(
+        "--policy",
+        default="pid",
+        help="pid, pid-adaptive, zero, full, random, an SB3 model .zip or its folder (RL Zoo, huggingface_sb3), "
+        "a TorchScript/ONNX file (.pt, .ts, .onnx), or module:callable / file.py:callable (docs/training.md)",
+    )
     ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its model.json)")
     ap.add_argument(
         "--action-mode", choices=ACTION_MODES, default=None, help="action mode (default: from model.json; else direct)"

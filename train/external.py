@@ -1,0 +1,201 @@
+"""Policies from outside the kit: a Python callable (``module:attr``), a TorchScript or an ONNX file.
+
+All follow one batch contract: observations ``float32 [n, obs_dim]`` in, actions ``[n, 1]`` (or
+``[n]``) out, finite. :func:`train.common.load_policy` turns them into a :class:`train.common.Policy`.
+
+A ``module:attr`` spec names an importable module (``pkg.mod:policy``) or a Python file
+(``path/to/file.py:policy``) and an attribute of it, resolved by one rule:
+
+* a class is instantiated with no arguments; a function with no parameters is a factory and is
+  called; what either returns (or the attribute itself otherwise) is the policy;
+* the policy is an object with a ``predict(obs)`` method (used; a returned tuple gives its first
+  item, as SB3's ``(actions, state)``) or a callable ``f(obs)``;
+* an optional ``reset`` hook: ``reset()`` (no parameter) is called at the start of every landing,
+  and the policy then runs one landing at a time; ``reset(mask)`` (one parameter) is called with
+  the bool array of the lanes whose landing starts now, and the policy runs all lanes in one batch;
+  no hook: a stateless policy, run in one batch;
+* optional attributes ``action_mode`` (``"direct"`` default, ``"slip"``, ``"residual"``) and
+  ``env`` (``"v1"`` default), on the policy or its module.
+
+A TorchScript (``.pt``, ``.ts``) or ONNX (``.onnx``) file maps the observation batch to actions;
+its action mode, env version and observation settings come from ``<file>.json`` beside it (as
+:func:`train.export.export_policy` writes it), else from the arguments (default direct, v1).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FILE_SUFFIXES = (".pt", ".ts", ".onnx")
+"""The policy files :func:`train.common.load_policy` loads besides SB3 ``.zip`` models."""
+
+
+def is_callable_spec(spec: str) -> bool:
+    """Whether ``spec`` reads ``module:attr`` (or ``file.py:attr``)."""
+    mod, sep, attr = str(spec).rpartition(":")
+    return bool(sep and mod and attr) and all(p.isidentifier() for p in attr.split("."))
+
+
+def _import(spec: str, mod: str):
+    if mod.endswith(".py"):
+        path = Path(mod)
+        if not path.is_file():
+            raise ValueError(f"policy {spec!r}: no file {mod}")
+        name = f"_brake_policy_{abs(hash(str(path.resolve())))}"
+        try:
+            s = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(s)  # type: ignore[arg-type]
+            sys.modules[name] = module
+            s.loader.exec_module(module)  # type: ignore[union-attr]
+        except Exception as exc:
+            sys.modules.pop(name, None)
+            raise ValueError(f"policy {spec!r}: cannot import {mod}: {type(exc).__name__}: {exc}") from None
+        return module
+    try:
+        return importlib.import_module(mod)
+    except Exception as exc:
+        raise ValueError(f"policy {spec!r}: cannot import {mod}: {type(exc).__name__}: {exc}") from None
+
+
+def _n_required(fn) -> int | None:
+    """The number of parameters ``fn`` needs (None if its signature cannot be read)."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return None
+    kinds = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    if any(p.kind == inspect.Parameter.VAR_POSITIONAL for p in sig.parameters.values()):
+        return None
+    return sum(p.kind in kinds and p.default is inspect.Parameter.empty for p in sig.parameters.values())
+
+
+def resolve(spec: str) -> tuple[Any, Any]:
+    """(policy object, module) of a ``module:attr`` spec (see the module's rule)."""
+    mod, _, attr = str(spec).rpartition(":")
+    module = _import(spec, mod)
+    obj: Any = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"policy {spec!r}: {mod} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    try:
+        if inspect.isclass(obj):
+            obj = obj()
+        elif inspect.isfunction(obj) and not inspect.signature(obj).parameters:
+            obj = obj()
+    except Exception as exc:
+        raise ValueError(f"policy {spec!r}: building the policy failed: {type(exc).__name__}: {exc}") from None
+    if not (callable(getattr(obj, "predict", None)) or callable(obj)):
+        raise ValueError(f"policy {spec!r}: {attr} is neither callable nor has a predict(obs) method")
+    return obj, module
+
+
+def checked_batch(name: str, fn: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], np.ndarray]:
+    """``fn`` on a float32 ``[n, obs_dim]`` batch, its output checked: ``[n, 1]`` float32, finite."""
+
+    def call(obs: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(obs, dtype=np.float32)
+        if x.ndim == 1:
+            x = x[None]
+        n = x.shape[0]
+        try:
+            out = fn(x)
+        except Exception as exc:
+            raise ValueError(f"policy {name!r}: failed on a batch of {n}: {type(exc).__name__}: {exc}") from None
+        if isinstance(out, tuple) and out:
+            out = out[0]
+        try:
+            a = np.asarray(out, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise ValueError(f"policy {name!r}: returned {type(out).__name__}, not an array of actions") from None
+        if a.shape == (n,):
+            a = a.reshape(n, 1)
+        if a.shape != (n, 1):
+            raise ValueError(
+                f"policy {name!r}: returned actions of shape {a.shape} for {n} observations; want ({n}, 1)"
+            )
+        if not np.isfinite(a).all():
+            raise ValueError(f"policy {name!r}: returned non-finite actions")
+        return a
+
+    return call
+
+
+def option(
+    spec: str, obj: Any, module: Any, key: str, given: str | None, allowed: tuple[str, ...], default: str
+) -> str:
+    """A policy's ``action_mode``/``env``: its attribute (or its module's), the argument, else the default."""
+    own = getattr(obj, key, getattr(module, key, None))
+    if own is not None:
+        if own not in allowed:
+            raise ValueError(f"policy {spec!r}: {key} {own!r} is not one of {allowed}")
+        if given is not None and given != own:
+            raise ValueError(f"policy {spec!r}: {key} {given!r} given, but the policy declares {own!r}")
+        return own
+    return given or default
+
+
+def hooks(spec: str, obj: Any) -> tuple[Callable[[np.ndarray], Any], Callable | None, bool]:
+    """(batch function, reset hook, whether the hook takes the lanes' mask)."""
+    fn = obj.predict if callable(getattr(obj, "predict", None)) else obj
+    reset = getattr(obj, "reset", None)
+    if reset is None:
+        return fn, None, False
+    if not callable(reset):
+        raise ValueError(f"policy {spec!r}: its reset attribute is not callable")
+    n = _n_required(reset)
+    if n not in (0, 1):
+        raise ValueError(f"policy {spec!r}: reset must take no argument or one (the mask of lanes that start)")
+    return fn, reset, n == 1
+
+
+def file_function(path: Path) -> Callable[[np.ndarray], np.ndarray]:
+    """The batch function of a TorchScript (``.pt``/``.ts``) or ONNX (``.onnx``) policy file."""
+    if not path.is_file():
+        raise ValueError(f"policy {str(path)!r}: no such file")
+    if path.suffix == ".onnx":
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise ValueError(
+                f"policy {str(path)!r}: ONNX policies need onnxruntime (pip install 'aircraft-brake-gym[onnx]')"
+            ) from None
+        try:
+            sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        except Exception as exc:
+            raise ValueError(f"policy {str(path)!r}: cannot load as ONNX: {type(exc).__name__}: {exc}") from None
+        inp = sess.get_inputs()[0].name
+
+        def run_onnx(x: np.ndarray) -> np.ndarray:
+            return sess.run(None, {inp: x})[0]
+
+        return run_onnx
+    import torch as th
+
+    try:
+        with warnings.catch_warnings():  # torch.jit is deprecated for new code, still the file format
+            warnings.simplefilter("ignore", DeprecationWarning)
+            mod = th.jit.load(str(path), map_location="cpu")
+    except Exception as exc:
+        raise ValueError(f"policy {str(path)!r}: cannot load as TorchScript: {type(exc).__name__}: {exc}") from None
+    mod.eval()
+
+    def run_ts(x: np.ndarray) -> np.ndarray:
+        before = th.get_num_threads()  # one thread, as the SB3 models run (train.common.sb3_actor)
+        th.set_num_threads(1)
+        try:
+            with th.no_grad():
+                return mod(th.from_numpy(x)).float().numpy()
+        finally:
+            th.set_num_threads(before)
+
+    return run_ts
