@@ -230,3 +230,25 @@ def test_folder_without_a_clear_model(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match=r"cannot tell which model to load \(.zip files: none\)"):
         load_policy(str(tmp_path / "empty"))
+
+
+@pytest.mark.sb3
+def test_brake_eval_module_callable_writes_the_sb3_models_records(tmp_path):
+    """The acceptance check on the command line: ``brake eval --policy file.py:callable`` and the model."""
+    import json
+
+    from train.cli.eval import main
+
+    path = _module(
+        tmp_path,
+        "import numpy as np\nfrom train.common import load_policy\n"
+        f"_P = load_policy({str(MODEL)!r})\n"
+        "def policy(obs):\n    return _P.act_batch(obs, np.zeros(len(obs), bool))\n",
+    )
+    out = {}
+    for name, spec in (("callable", f"{path}:policy"), ("sb3", str(MODEL))):
+        out[name] = tmp_path / f"{name}.json"
+        assert main(["--policy", spec, "--scenarios", FEW, "--no-progress", "--json", str(out[name])]) == 0
+    docs = {k: json.loads(p.read_text()) for k, p in out.items()}
+    assert docs["callable"]["records"] == docs["sb3"]["records"]
+    assert docs["callable"]["summary"] == docs["sb3"]["summary"]
