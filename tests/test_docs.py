@@ -18,6 +18,7 @@ temporary folder (so files they write land there) that links the committed ``ben
 
 from __future__ import annotations
 
+import contextlib
 import re
 import shlex
 import subprocess
@@ -25,6 +26,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from exclusive import exclusive
 from subproc import child_env
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +95,9 @@ def test_code_block_runs_as_written(lang, code, tmp_path):
         cmd = [sys.executable, "-c", code]
     else:
         cmd = ["bash", "-euo", "pipefail", "-c", code]
-    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1200, env=child_env())
+    uses_ray = re.search(r"--backend ray|\bray\.|rllib", code) is not None
+    with exclusive("ray") if uses_ray else contextlib.nullcontext():  # (one local Ray instance at a time)
+        p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1200, env=child_env())
     assert p.returncode == 0, f"exit {p.returncode}\n--- stdout\n{p.stdout[-3000:]}\n--- stderr\n{p.stderr[-3000:]}"
 
 

@@ -11,6 +11,8 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
+from exclusive import exclusive  # noqa: E402
+
 from train import backends  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,9 +20,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def local_ray():
-    backends.ray_init(None, 2)
-    yield ray
-    ray.shutdown()
+    with exclusive("ray"):  # (one local Ray instance at a time across the xdist workers)
+        backends.ray_init(None, 2)
+        yield ray
+        ray.shutdown()
 
 
 def test_imap_unordered_gives_the_same_results_on_both_backends(local_ray):
