@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import re
 from collections.abc import Callable, Sequence
@@ -633,6 +634,29 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 markdown_table = cli.markdown_table
+
+
+def fit_parser(prog: str, doc: str | None, what: str) -> argparse.ArgumentParser:
+    """The parser of a fit script that writes one shipped file: ``--check`` (``what`` names the
+    file's content in its help) and ``--out``."""
+    from brake_env.reproduce import FIT_RTOL, rtol_text
+
+    ap = argparse.ArgumentParser(prog=prog, description=doc)
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit 1 unless the shipped {what} is reproduced (every number to a relative tolerance of "
+        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
+    )
+    ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
+    return ap
+
+
+def write_figures(out: Path, figures: dict[str, bytes]) -> None:
+    """Each rendered figure (file name -> PNG bytes) into ``out``, atomically."""
+    for name, png in figures.items():
+        with atomic_open(out / name, "wb") as f:
+            f.write(png)
 
 
 def write_or_check_fit(doc: dict, path: Path, check: bool, what: str, done: str, rtol: float | None = None) -> int:

@@ -48,7 +48,7 @@ import numpy as np
 from brake_env.faults import fault_class
 from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, write_json
 
-from .common import markdown_table, write_csv
+from .common import markdown_table, write_csv, write_figures
 
 WINDOW = (41, 50)
 """Landings the sensor, actuator and runway faults act on."""
@@ -435,9 +435,7 @@ def _run(names, seeds, out, processes, window_end, progress, backend, address, l
     write_csv(out / "roc.csv", roc_rows)
     md = markdown_table(rows, COLUMNS)
     atomic_write_text(out / "faults.md", md + "\n")
-    for name, png in figures.items():
-        with atomic_open(out / name, "wb") as f:
-            f.write(png)
+    write_figures(out, figures)
     write_json(out / "faults.json", doc)
     return doc
 

@@ -57,7 +57,7 @@ from brake_env.files import Field, JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
-from .common import markdown_table, read_model_meta, write_csv
+from .common import markdown_table, read_model_meta, write_csv, write_figures
 from .training import CHECKPOINT_DIR, train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
@@ -617,7 +617,7 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
         "wall_s": wall,
         "wall_s_total": wall_total,
     }
-    from brake_env.files import atomic_open, atomic_write_text
+    from brake_env.files import atomic_write_text
 
     figures = _figures(doc, records, pid_records)  # (the slow part, before any output is replaced)
     for name in OUTPUTS:  # benchmark.json first: the set of an earlier run is not left half-replaced
@@ -628,9 +628,7 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
         write_csv(out / "lifetimes.csv", life)
     md = summary_markdown(doc)
     atomic_write_text(out / "summary.md", md + "\n")
-    for name, png in figures.items():
-        with atomic_open(out / name, "wb") as f:
-            f.write(png)
+    write_figures(out, figures)
     write_json(out / "benchmark.json", doc)
     return doc
 

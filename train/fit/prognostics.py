@@ -9,14 +9,12 @@ the second; the result goes to ``monitor/data/prognostics.json``, which the pipe
 
 from __future__ import annotations
 
-import argparse
 from importlib import resources
 from pathlib import Path
 
-from brake_env.reproduce import FIT_RTOL, rtol_text
 from brake_env.threads import configure_threads
 
-from ..common import write_or_check_fit
+from ..common import fit_parser, write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
 
@@ -35,14 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
     from monitor.prognostics import HealthEstimator
 
-    ap = argparse.ArgumentParser(prog="brake fit prognostics", description=__doc__)
-    ap.add_argument(
-        "--check",
-        action="store_true",
-        help=f"exit 1 unless the shipped calibration is reproduced (every number to a relative tolerance of "
-        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
-    )
-    ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
+    ap = fit_parser("brake fit prognostics", __doc__, "calibration")
     args = ap.parse_args(argv)
     healthy, faulty = fit_records()
     est = HealthEstimator().fit(healthy, faulty)

@@ -9,15 +9,13 @@ the pipeline loads by default. A test reruns it.
 
 from __future__ import annotations
 
-import argparse
 from importlib import resources
 from pathlib import Path
 
-from brake_env.reproduce import FIT_RTOL, rtol_text
 from brake_env.threads import configure_threads
 from monitor.sensor_checks import SensorValidator
 
-from ..common import write_or_check_fit
+from ..common import fit_parser, write_or_check_fit
 
 FIT_SEEDS = range(1000, 1012)
 """The healthy PID lives the shipped thresholds are fitted on (disjoint from every evaluation seed)."""
@@ -94,14 +92,7 @@ def nominal_landing(traces, configs) -> dict[str, dict[str, float]]:
 
 def main(argv: list[str] | None = None) -> int:
     configure_threads()  # the kit's thread settings, before any OpenMP runtime starts
-    ap = argparse.ArgumentParser(prog="brake fit sensors", description=__doc__)
-    ap.add_argument(
-        "--check",
-        action="store_true",
-        help=f"exit 1 unless the shipped thresholds are reproduced (every number to a relative tolerance of "
-        f"{rtol_text(FIT_RTOL)}, the rest exactly; each differing field is printed)",
-    )
-    ap.add_argument("--out", type=Path, default=None, help="where to write (default: the shipped file)")
+    ap = fit_parser("brake fit sensors", __doc__, "thresholds")
     args = ap.parse_args(argv)
     traces, configs = healthy_traces()
     v = SensorValidator().fit(traces, configs)
