@@ -86,20 +86,20 @@ def _scalar_tags(folder):
 @pytest.mark.sb3
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["direct", "slip"])
-def test_training_logs_landing_metrics_and_test_split_evaluations(tmp_path, mode):
+def test_training_logs_landing_metrics_and_validation_evaluations(tmp_path, mode):
     """Both training paths (batched adapter, DummyVecEnv of wrapped envs) log per-landing metrics;
-    the periodic test-split evaluation logs eval/ and saves the best model, loadable as any model."""
+    the periodic validation evaluation logs val/ and saves the best model, loadable as any model."""
     from train.cli.train import main as train_main
     from train.common import load_policy
 
     out, tb = tmp_path / "m", tmp_path / "tb"
     steps = 4096 if mode == "direct" else 12288  # the PID under the agent: landings end after ~7-30 s
-    args = ["--action-mode", mode, "--timesteps", str(steps), "--n-envs", "8", "--eval-every", str(steps // 2)]
+    args = ["--action-mode", mode, "--timesteps", str(steps), "--n-envs", "8", "--eval-every", str(steps // 2), "--val-landings", "4"]
     args += ["--out", str(out)]
     assert train_main([*args, "--tensorboard", str(tb), "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0
     tags = _scalar_tags(tb)
     for t in ("landing/stop_rate", "landing/lock_rate", "landing/peak_slip", "landing/tire_life_used_pct",
-              "landing/rul_true", "eval/mean_return", "eval/stop_rate"):  # fmt: skip
+              "landing/rul_true", "val/mean_return", "val/stop_rate", "val/usable_rate"):  # fmt: skip
         assert t in tags, (t, sorted(tags))
     meta = json.loads((out / "model.json").read_text())
     assert [h["timesteps"] for h in meta["eval_history"]] == [steps // 2, steps]

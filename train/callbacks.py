@@ -80,86 +80,82 @@ class LandingMetricsCallback(BaseCallback):
         self._landings, self._hums = [], []
 
 
-def test_split_eval_env(settings: dict, seed: int):
-    """The 32 test scenarios as one batched SB3 VecEnv (sub-env i flies scenario i), in the training
-    settings' env version and history, reseeded with ``seed`` before every evaluation."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+class ValidationEvalCallback(BaseCallback):
+    """Every ``every`` steps: the deterministic policy on the validation set
+    (:mod:`train.validation`: landings drawn from the training distribution at seeds 200000 + j,
+    each on a new, a mid-life and a worn brake; never the test split), with the training
+    normalization; logged under ``val/``. A new best by :func:`train.validation.rank` calls
+    ``on_best()`` (``brake train`` saves ``best/``). The first evaluation at which every
+    validation landing stopped with no lock is kept as :attr:`first_usable` (training steps and
+    training wall seconds, evaluation time excluded): the time to a usable anti-skid."""
 
-    from brake_env.params import SCENARIO_NAMES
-    from train.sb3_vec import BrakeSB3VecEnv
+    def __init__(self, eval_env, every: int, on_best, landings: int | None = None, verbose: int = 0):
+        from .validation import VALIDATION_LANDINGS, VALIDATION_WEAR
 
-    from .common import make_env
-
-    env = settings.get("env", "v0")
-    kw = {} if settings.get("history") is None else {"history": settings["history"]}
-    health = bool(settings.get("health_obs"))
-    if settings["action_mode"] == "direct" and not health:
-        venv = VecMonitor(
-            BrakeSB3VecEnv(len(SCENARIO_NAMES), version=int(env[1:]), scenario=list(SCENARIO_NAMES), **kw)
-        )
-    else:
-        from stable_baselines3.common.vec_env import DummyVecEnv
-
-        fns = [
-            lambda s=s: make_env(settings["action_mode"], env, health_obs=health, scenario=s, **kw)
-            for s in SCENARIO_NAMES
-        ]
-        venv = VecMonitor(DummyVecEnv(fns))
-    if settings["normalize"]:
-        venv = VecNormalize(venv, training=False, norm_reward=False)
-    return venv
-
-
-class TestSplitEvalCallback(BaseCallback):
-    """Every ``every`` steps: the deterministic policy on the 32 test scenarios (one landing each,
-    evaluation seed ``seed``, the training normalization), logged under ``eval/``; on a new best
-    mean return ``on_best()`` is called (brake-train saves ``best/``)."""
-
-    def __init__(self, eval_env, every: int, seed: int, on_best, verbose: int = 0):
         super().__init__(verbose)
-        self.eval_env, self.every, self.seed, self.on_best = eval_env, every, seed, on_best
-        self.best = -np.inf
+        self.eval_env, self.every, self.on_best = eval_env, every, on_best
+        self.landings = VALIDATION_LANDINGS if landings is None else landings
+        self.wear = VALIDATION_WEAR
+        self.best: tuple[float, float] | None = None
         self.next = every
-        self.history: list[dict[str, float]] = []
+        self.history: list[dict[str, Any]] = []
+        self.first_usable: dict[str, float] | None = None
+        self._t0: float | None = None
+        self._eval_s = 0.0
+        self.seconds_before = 0.0  # training seconds of the runs before a resume
+
+    def state(self) -> dict[str, Any]:
+        """What a checkpoint keeps so that a resumed run goes on with the same history and best."""
+        import time
+
+        now = self.seconds_before + (time.perf_counter() - self._t0 - self._eval_s if self._t0 is not None else 0.0)
+        return {"history": self.history, "first_usable": self.first_usable, "best": self.best, "train_seconds": now}
+
+    def restore(self, state: dict[str, Any] | None) -> None:
+        """Go on from a checkpoint's :meth:`state` (None: nothing to restore)."""
+        if state:
+            self.history = list(state.get("history") or [])
+            self.first_usable = state.get("first_usable")
+            self.best = None if state.get("best") is None else tuple(state["best"])
+            self.seconds_before = float(state.get("train_seconds") or 0.0)
+
+    def _on_training_start(self) -> None:
+        import time
+
+        self._t0 = time.perf_counter()
+        self.next = (self.num_timesteps // self.every + 1) * self.every if self.every else None
 
     def _on_step(self) -> bool:
-        if self.every and self.num_timesteps >= self.next:
+        if self.every and self.next is not None and self.num_timesteps >= self.next:
             self.next += self.every
             self.evaluate()
         return True
 
-    def evaluate(self) -> dict[str, float]:
+    def evaluate(self) -> dict[str, Any]:
+        import time
+
         from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
+        from .validation import fly, rank, score
+
+        t = time.perf_counter()
         if isinstance(self.eval_env, VecNormalize):
             sync_envs_normalization(self.training_env, self.eval_env)
-        env = self.eval_env
-        env.seed(self.seed)
-        obs = env.reset()
-        n = env.num_envs
-        done = np.zeros(n, bool)
-        ret = np.zeros(n)
-        lands: list[dict | None] = [None] * n
-        state, start = None, np.ones(n, bool)  # the LSTM state of a recurrent policy
-        while not done.all():
-            act, state = self.model.predict(obs, state=state, episode_start=start, deterministic=True)
-            obs, r, d, infos = env.step(act)
-            start = d
-            ret += np.where(done, 0.0, r if not isinstance(env, VecNormalize) else env.get_original_reward())
-            for i in np.flatnonzero(d & ~done):
-                lands[i] = infos[i].get("landing")
-            done |= d
-        stopped = [x for x in lands if x and x["stopped"]]
-        res = {
-            "mean_return": float(ret.mean()),
-            "stop_rate": len(stopped) / n,
-            "lock_rate": sum(bool(x and x["locked"]) for x in lands) / n,
-            "stopping_distance_m": float(np.mean([x["stopping_distance_m"] for x in stopped])) if stopped else np.nan,
-        }
+
+        def predict(obs, state, start):
+            return self.model.predict(obs, state=state, episode_start=start, deterministic=True)
+
+        train_s = None if self._t0 is None else self.seconds_before + (t - self._t0 - self._eval_s)
+        res = score(fly(predict, self.eval_env, self.landings, self.wear), self.wear)
+        self._eval_s += time.perf_counter() - t
         for k, v in res.items():
-            self.logger.record(f"eval/{k}", v)
-        self.history.append({"timesteps": int(self.num_timesteps), **res})
-        if res["mean_return"] > self.best:
-            self.best = res["mean_return"]
+            if k != "by_wear":
+                self.logger.record(f"val/{k}", float(v))
+        row = {"timesteps": int(self.num_timesteps), "train_seconds": train_s, **res}
+        self.history.append(row)
+        if res["usable"] and self.first_usable is None:
+            self.first_usable = {"timesteps": int(self.num_timesteps), "train_seconds": train_s}
+        if self.best is None or rank(res) > self.best:
+            self.best = rank(res)
             self.on_best()
         return res

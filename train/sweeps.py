@@ -8,13 +8,14 @@
   URI such as ``s3://bucket/path``, ``--storage``), as Ray requires for checkpoints.
 * :func:`sweep` (``brake sweep``) trains one configuration under sampled hyperparameters
   (``--param learning_rate=loguniform:1e-4:1e-3``) and scores each trial on **validation**
-  landings: drawn from the training split's randomized distribution with seeds 200000 + i,
-  disjoint from the training seeds and from the benchmark's evaluation seeds, never the 32 test
-  scenarios (selecting on the test split would make the benchmark's numbers optimistic). The
-  trial configurations are drawn from ``numpy.random.default_rng(seed)`` before Tune starts, so
-  a sweep is reproducible and resumable: every finished trial is appended to
-  ``OUT/trials.jsonl`` and a rerun into the same folder runs only the missing ones. Outputs:
-  ``trials.jsonl``, ``sweep.json``, ``sweep.csv`` and ``sweep.md`` (trials ranked by the metric).
+  landings (:mod:`train.validation`): drawn from the training split's randomized distribution
+  with seeds 200000 + i, each on a new, a mid-life and a worn brake, disjoint from the training
+  seeds and from the benchmark's evaluation seeds, never the 32 test scenarios (selecting on the
+  test split would make the benchmark's numbers optimistic). The trial configurations are drawn
+  from ``numpy.random.default_rng(seed)`` before Tune starts, so a sweep is reproducible and
+  resumable: every finished trial is appended to ``OUT/trials.jsonl`` and a rerun into the same
+  folder runs only the missing ones. Outputs: ``trials.jsonl``, ``sweep.json``, ``sweep.csv``
+  and ``sweep.md`` (trials ranked by the metric).
 
 Needs the ``[ray]`` extra (``pip install "aircraft-brake-gym[ray]"``).
 """
@@ -36,11 +37,9 @@ from brake_env import cli
 from brake_env.files import Field, JsonLinesLog, atomic_write_text, write_json
 
 from .backends import ray_init
+from .validation import VALIDATION_SEED_BASE, VALIDATION_WEAR  # noqa: F401  (VALIDATION_SEED_BASE: brake sweep's seeds)
 
-VALIDATION_SEED_BASE = 200_000
-"""Reset seed of validation landing i: 200000 + i (training seeds are small; test seeds 100000+)."""
-
-METRICS = ("val_return", "val_stop_rate", "val_lock_rate")
+METRICS = ("val_return", "val_stop_rate", "val_lock_rate", "val_usable_rate")
 TUNABLE_FIELDS = ("n_envs", "gamma")
 """Configuration fields a sweep may set besides the algorithm's hyperparameters."""
 
@@ -61,26 +60,18 @@ def validation_landings(policy, env, seeds) -> Iterator[tuple[int, dict]]:
         yield s, info["landing"]
 
 
-def validate(spec: str, landings: int = 32, seed_base: int = VALIDATION_SEED_BASE) -> dict[str, float]:
-    """The policy ``spec`` on ``landings`` validation landings (new brake each; the scenario drawn
-    by the env from its training split with reset seed ``seed_base + i``): mean return, stop and
-    lock rates."""
-    from .common import load_policy
+def validate(spec: str, landings: int = 32) -> dict[str, float]:
+    """The policy ``spec`` on the validation set (:mod:`train.validation`: ``landings`` reset seeds
+    200000 + j from the training distribution, each on a new, a mid-life and a worn brake): mean
+    return, stop, lock and usable rates."""
+    from .validation import validate_policy
 
-    pol = load_policy(spec)
-    env = pol.make_env()
-    returns, stops, locks = [], [], []
-    try:
-        for _, s in validation_landings(pol, env, range(seed_base, seed_base + landings)):
-            returns.append(float(s["return"]))
-            stops.append(bool(s["stopped"]))
-            locks.append(bool(s["locked"]))
-    finally:
-        env.close()
+    res = validate_policy(spec, landings)
     return {
-        "val_return": float(np.mean(returns)),
-        "val_stop_rate": float(np.mean(stops)),
-        "val_lock_rate": float(np.mean(locks)),
+        "val_return": float(res["mean_return"]),
+        "val_stop_rate": float(res["stop_rate"]),
+        "val_lock_rate": float(res["lock_rate"]),
+        "val_usable_rate": float(res["usable_rate"]),
     }
 
 
@@ -265,6 +256,7 @@ def sweep(
     jl = JsonLinesLog(out / "trials.jsonl")
     header = json.loads(json.dumps({"kind": "brake-sweep", "agent": cfg.name, "config": cfg.path, "seed": seed,
                                     "timesteps": timesteps or cfg.timesteps, "landings": landings,
+                                    "validation_wear": list(VALIDATION_WEAR),
                                     "space": {k: list(v) for k, v in space.items()}}))  # fmt: skip
     with jl.lock():
         try:
@@ -281,6 +273,7 @@ TRIAL_SCHEMA = {
     "val_return": Field("number"),
     "val_stop_rate": Field("number", low=0, high=1),
     "val_lock_rate": Field("number", low=0, high=1),
+    "val_usable_rate": Field("number", low=0, high=1),
     "train_s": Field("number", low=0),
 }
 """The schema of a line of ``trials.jsonl``."""

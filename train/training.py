@@ -59,9 +59,6 @@ def _progress_callback(total: int):
     return TqdmCallback()
 
 
-EVAL_SEED = 100_000
-"""Evaluation seed of the periodic test-split evaluation (disjoint from training seeds)."""
-
 CHECKPOINT_DIR = "checkpoint"
 """Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
 
@@ -92,11 +89,10 @@ def _make_venv(settings: dict):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    env_kwargs = {} if settings["wear_weight"] is None else {"wear_weight": settings["wear_weight"]}
+    from .validation import env_kwargs as _env_kwargs
+
+    env_kwargs = _env_kwargs(settings)
     env = settings.get("env", "v0")  # checkpoints from before v1 trained v0
-    for key in ("history", "split"):
-        if settings.get(key) is not None:
-            env_kwargs[key] = settings[key]
     n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
     wrap = {"health_obs": bool(settings.get("health_obs")), "brake_age": settings.get("brake_age")}
     if settings["vec_env"] == "batched":
@@ -190,6 +186,7 @@ def _train(
     eval_every: int = 0,
     health_obs: bool = False,
     brake_age: dict | None = None,
+    val_landings: int = 32,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -235,6 +232,7 @@ def _train(
             "split": split,
             "hyperparams": dict(hyperparams or {}),
             "eval_every": eval_every,
+            "val_landings": int(val_landings),
             "health_obs": bool(health_obs),
             "brake_age": None if brake_age is None else dict(brake_age),
         }
@@ -303,8 +301,13 @@ def _train(
 
     t0 = time.perf_counter()
 
+    evaluator = None
+
     def save_checkpoint() -> None:
-        _save_model_files(ck, model, venv, meta("checkpoint", time.perf_counter() - t0), off_policy, True)
+        m = meta("checkpoint", time.perf_counter() - t0)
+        if evaluator is not None:
+            m["validation_state"] = evaluator.state()
+        _save_model_files(ck, model, venv, m, off_policy, True)
 
     stop = {"requested": False}
 
@@ -325,16 +328,21 @@ def _train(
         stop["requested"] = True
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    from .callbacks import LandingMetricsCallback, TestSplitEvalCallback, test_split_eval_env
+    from .callbacks import LandingMetricsCallback, ValidationEvalCallback
+    from .validation import validation_vec_env
 
     callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
-    evaluator = None
     if s.get("eval_every"):
 
         def save_best() -> None:
-            _save_model_files(out / "best", model, venv, meta("best", time.perf_counter() - t0), off_policy, False)
+            m = meta("best", time.perf_counter() - t0)
+            m["validation"] = evaluator.history[-1]
+            _save_model_files(out / "best", model, venv, m, off_policy, False)
 
-        evaluator = TestSplitEvalCallback(test_split_eval_env(s, EVAL_SEED), s["eval_every"], EVAL_SEED, save_best)
+        n_val = int(s.get("val_landings", 32))
+        evaluator = ValidationEvalCallback(validation_vec_env(s, n_val), s["eval_every"], save_best, n_val)
+        if resume:
+            evaluator.restore(meta_ck.get("validation_state"))
         callbacks.append(evaluator)
     if progress:
         callbacks.append(_progress_callback(s["timesteps"]))
@@ -372,7 +380,15 @@ def _train(
     wall = time.perf_counter() - t0
     final = meta("complete", wall)
     if evaluator is not None:
-        final["eval_history"] = evaluator.history  # the periodic test-split evaluations
+        from .validation import VALIDATION_LANDINGS, VALIDATION_SEED_BASE, VALIDATION_WEAR
+
+        final["eval_history"] = evaluator.history  # the periodic validation evaluations (never the test split)
+        final["validation"] = {
+            "seed_base": VALIDATION_SEED_BASE,
+            "landings": s.get("val_landings", VALIDATION_LANDINGS),
+            "wear": list(VALIDATION_WEAR),
+        }
+        final["time_to_usable"] = evaluator.first_usable  # None: no validation pass had every landing usable
     _save_model_files(out, model, venv, final, off_policy, False)
     if ck.exists():
         shutil.rmtree(ck)
@@ -428,6 +444,7 @@ RESUME_FLAGS = {
     "vec": "vec_env",
     "checkpoint_every": "checkpoint_every",
     "eval_every": "eval_every",
+    "val_landings": "val_landings",
     "tensorboard": "tensorboard",
 }
 """The training flags a ``--resume`` takes from the checkpoint (flag dest: settings key)."""

@@ -91,8 +91,14 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         "--eval-every",
         type=int,
         default=500_000,
-        help="evaluate on the 32 test scenarios every N steps (logged under eval/, the best model saved to "
-        "OUT/best/; 0: never)",
+        help="evaluate on the validation landings every N steps (never the test scenarios: train.validation; "
+        "logged under val/, the best model saved to OUT/best/, the time to a usable anti-skid in model.json; 0: never)",
+    )
+    ap.add_argument(
+        "--val-landings",
+        type=cli.positive_int,
+        default=32,
+        help="validation landings per wear state (reset seeds 200000+j, each on a new, a mid-life and a worn brake)",
     )
     ap.add_argument(
         "--health-obs",
@@ -285,6 +291,7 @@ def _main(args) -> int:
             split=args.split,
             hyperparams=hyper,
             eval_every=args.eval_every,
+            val_landings=args.val_landings,
             health_obs=args.health_obs,
             brake_age=args.brake_age,
         )

@@ -1,0 +1,96 @@
+"""The validation protocol: training, model selection and tuning never fly a test scenario."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from brake_env.landing import BrakeCampaign
+from brake_env.params import SCENARIO_NAMES
+
+
+@pytest.fixture
+def flown(monkeypatch):
+    """The name of every scenario any env in this process begins a landing on."""
+    names: list[str] = []
+    begin = BrakeCampaign._begin_landing
+
+    def spy(self, rng, scenario):
+        obs = begin(self, rng, scenario)
+        names.append(self.scenario.name)
+        return obs
+
+    monkeypatch.setattr(BrakeCampaign, "_begin_landing", spy)
+    return names
+
+
+def test_validation_set_is_seeds_200000_on_three_wears():
+    from train.protocol import EVAL_SEED_BASE
+    from train.validation import VALIDATION_SEED_BASE, validation_set
+
+    vset = validation_set(4)
+    assert vset[:4] == tuple((VALIDATION_SEED_BASE + j, 0.0) for j in range(4))
+    assert [w for _, w in vset] == [0.0] * 4 + [0.5] * 4 + [0.9] * 4
+    assert VALIDATION_SEED_BASE > EVAL_SEED_BASE + 100 * 999 + 99  # above the evaluation seeds of seeds < 1000
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="validation landings"):
+            validation_set(bad)
+    with pytest.raises(ValueError, match="wear"):
+        validation_set(2, (0.0, 1.0))
+
+
+def test_batched_validation_equals_the_single_env(flown):
+    """The batched validation pass flies exactly the landings the single env resets to (seeds,
+    scenarios, wear), and none of them is a test scenario."""
+    from train.common import load_policy
+    from train.validation import validate_policy
+
+    pid = load_policy("pid")
+    single = validate_policy(pid, 3)
+    n_single = len(flown)
+    assert n_single == 9 and not set(flown) & set(SCENARIO_NAMES)
+    assert single["stop_rate"] == 1.0 and set(single["by_wear"]) == {"0.0", "0.5", "0.9"}
+
+    class Batched:  # the PID's law needs state: a batch of PIDs behind act_batch
+        def __init__(self):
+            self.pids = None
+
+        def __call__(self, obs, start):
+            if self.pids is None:
+                self.pids = [load_policy("pid") for _ in obs]
+            for p, s in zip(self.pids, start, strict=True):
+                if s:
+                    p.reset()
+            return np.stack([p(o) for p, o in zip(self.pids, obs, strict=True)])
+
+    pid.act_batch = Batched()
+    batched = validate_policy(pid, 3)
+    assert flown[n_single : n_single + 9] == flown[:n_single]  # the same landings, in the same order
+    assert json.dumps(batched, sort_keys=True) == json.dumps(single, sort_keys=True)
+
+
+@pytest.mark.sb3
+def test_training_selection_and_tuning_fly_no_test_scenario(tmp_path, flown):
+    """brake train's periodic evaluation, its best/ model and a sweep trial's score: every landing
+    any env begins in those paths is drawn from the training distribution, none is a test scenario
+    (the final brake-eval is the only test-split flight, and it is not run here)."""
+    from train.sweeps import validate
+    from train.training import train
+
+    out = tmp_path / "m"
+    hp = {"n_steps": 128, "batch_size": 128, "n_epochs": 1}
+    meta = train("PPO", 1024, 4, 0, out, "direct", None, False, eval_every=512, val_landings=2, hyperparams=hp)
+    assert flown and not set(flown) & set(SCENARIO_NAMES), sorted(set(flown) & set(SCENARIO_NAMES))
+    hist = meta["eval_history"]
+    assert [h["timesteps"] for h in hist] == [512, 1024]
+    assert all(set(h["by_wear"]) == {"0.0", "0.5", "0.9"} for h in hist)
+    assert meta["validation"] == {"seed_base": 200_000, "landings": 2, "wear": [0.0, 0.5, 0.9]}
+    assert "time_to_usable" in meta
+    best = json.loads((out / "best" / "model.json").read_text())
+    assert best["validation"]["timesteps"] in (512, 1024)
+    before = len(flown)
+    scores = validate(str(out / "best" / "model.zip"), 2)
+    assert len(flown) - before >= 6 and not set(flown) & set(SCENARIO_NAMES)  # (+ autoresets)
+    assert set(scores) == {"val_return", "val_stop_rate", "val_lock_rate", "val_usable_rate"}
