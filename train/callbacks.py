@@ -84,16 +84,18 @@ class ValidationEvalCallback(BaseCallback):
     """Every ``every`` steps: the deterministic policy on the validation set
     (:mod:`train.validation`: landings drawn from the training distribution at seeds 200000 + j,
     each on a new, a mid-life and a worn brake; never the test split), with the training
-    normalization; logged under ``val/``. A new best by :func:`train.validation.rank` calls
+    normalization; logged under ``val/``; ``on_result(score)`` returning False stops training
+    (:attr:`stopped`; a pruned tuning trial). A new best by :func:`train.validation.rank` calls
     ``on_best()`` (``brake train`` saves ``best/``). The first evaluation at which every
     validation landing stopped with no lock is kept as :attr:`first_usable` (training steps and
     training wall seconds, evaluation time excluded): the time to a usable anti-skid."""
 
-    def __init__(self, eval_env, every: int, on_best, landings: int | None = None, verbose: int = 0):
+    def __init__(self, eval_env, every: int, on_best, landings: int | None = None, on_result=None, verbose: int = 0):
         from .validation import VALIDATION_LANDINGS, VALIDATION_WEAR
 
         super().__init__(verbose)
-        self.eval_env, self.every, self.on_best = eval_env, every, on_best
+        self.eval_env, self.every, self.on_best, self.on_result = eval_env, every, on_best, on_result
+        self.stopped = False  # on_result asked to stop (a pruned tuning trial)
         self.landings = VALIDATION_LANDINGS if landings is None else landings
         self.wear = VALIDATION_WEAR
         self.best: tuple[float, float] | None = None
@@ -128,7 +130,10 @@ class ValidationEvalCallback(BaseCallback):
     def _on_step(self) -> bool:
         if self.every and self.next is not None and self.num_timesteps >= self.next:
             self.next += self.every
-            self.evaluate()
+            res = self.evaluate()
+            if self.on_result is not None and self.on_result({**res, "timesteps": int(self.num_timesteps)}) is False:
+                self.stopped = True
+                return False
         return True
 
     def evaluate(self) -> dict[str, Any]:

@@ -330,9 +330,13 @@ def _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, land
 
 
 def sweep_markdown(doc: dict) -> str:
+    """The trials of a sweep (random or TPE) as a markdown table, in the document's order."""
     names = list(doc["space"])
-    cols = [("trial", "trial", "")] + [(n, n, ".4g") for n in names]
+    cols = [("trial", "trial", "")]
+    if any("state" in r for r in doc["trials"]):
+        cols += [("state", "state", ""), ("steps", "steps", "")]
+    cols += [(n, n, ".4g") for n in names]
     cols += [("val_return", "validation return", ".3f"), ("val_stop_rate", "stop rate", ".3f"),
-             ("val_lock_rate", "lock rate", ".3f")]  # fmt: skip
-    rows = [{"trial": r["trial"], **r["params"], **{m: r[m] for m in METRICS}} for r in doc["trials"]]
+             ("val_lock_rate", "lock rate", ".3f"), ("val_usable_rate", "usable rate", ".3f")]  # fmt: skip
+    rows = [{**r, **r["params"], **{m: r.get(m) for m in METRICS}} for r in doc["trials"]]
     return cli.markdown_table(rows, cols)

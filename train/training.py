@@ -21,6 +21,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from brake_env.cli import Interrupted
@@ -187,6 +188,7 @@ def _train(
     health_obs: bool = False,
     brake_age: dict | None = None,
     val_landings: int = 32,
+    on_validation: Callable[[dict], bool] | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -340,7 +342,9 @@ def _train(
             _save_model_files(out / "best", model, venv, m, off_policy, False)
 
         n_val = int(s.get("val_landings", 32))
-        evaluator = ValidationEvalCallback(validation_vec_env(s, n_val), s["eval_every"], save_best, n_val)
+        evaluator = ValidationEvalCallback(
+            validation_vec_env(s, n_val), s["eval_every"], save_best, n_val, on_result=on_validation
+        )
         if resume:
             evaluator.restore(meta_ck.get("validation_state"))
         callbacks.append(evaluator)
@@ -378,7 +382,7 @@ def _train(
                 f"{model.num_timesteps}/{s['timesteps']} steps done; checkpoint saved in {ck}; continue with: {again}"
             )
     wall = time.perf_counter() - t0
-    final = meta("complete", wall)
+    final = meta("stopped" if evaluator is not None and evaluator.stopped else "complete", wall)
     if evaluator is not None:
         from .validation import VALIDATION_LANDINGS, VALIDATION_SEED_BASE, VALIDATION_WEAR
 
@@ -399,10 +403,21 @@ train.__doc__ = _train.__doc__
 train.__signature__ = inspect.signature(_train)  # type: ignore[attr-defined]
 
 
-def train_config(cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None) -> str:
+def train_config(
+    cfg_path: str,
+    seed: int,
+    out: str,
+    timesteps: int | None,
+    overrides: dict | None = None,
+    eval_every: int = 0,
+    val_landings: int = 32,
+    on_validation: Callable[[dict], bool] | None = None,
+) -> str:
     """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
     ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
-    ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial)."""
+    ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial).
+    ``eval_every``/``val_landings``/``on_validation``: the periodic validation of :func:`train`
+    (``on_validation(score)`` returning False stops training there: a pruned trial)."""
     from .agent_config import check_count, load_config
 
     cfg = load_config(cfg_path)
@@ -422,6 +437,9 @@ def train_config(cfg_path: str, seed: int, out: str, timesteps: int | None, over
         env=cfg.env,
         history=cfg.history,
         hyperparams={k: v for k, v in hp.items() if k != "gamma"},
+        eval_every=eval_every,
+        val_landings=val_landings,
+        on_validation=on_validation,
         health_obs=cfg.health_obs,
         brake_age=cfg.brake_age,
     )
