@@ -108,6 +108,16 @@ def pid_update(c, g, obs, slip_ref):
     return 2.0 * u - 1.0
 
 
+@nb.njit(**_JIT)
+def pid_update_batch(C, g, obs, slip_refs, out):
+    """:func:`pid_update` for every row: PID states ``C`` (n, N_CSTATE), observations ``obs`` (n, 5),
+    slip references ``slip_refs`` (n,); the actions into ``out`` (n,). Row i is bit for bit the
+    scalar call (the same compiled function), which the batched SB3 adapter's slip and residual
+    modes rely on."""
+    for i in range(C.shape[0]):
+        out[i] = pid_update(C[i], g, obs[i], slip_refs[i])
+
+
 class PIDPolicy:
     """The reference PID as a policy callable ``obs -> action`` (float32 array of shape (1,)).
 

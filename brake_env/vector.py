@@ -223,6 +223,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
             :func:`parallel_min_envs` sub-envs on a multi-core machine.
+        brake_age: ``{"low", "high", "every"}``: every sub-env draws the age of its brake as
+            :class:`~brake_env.wrappers.RandomBrakeAge` does (its own generator, seeded by its
+            reset seed; the reset info carries ``brake_age``), bit for bit the wrapped single env.
         render_mode: only ``None`` is supported.
         max_episode_steps: not supported (use ``sim.max_time``); accepted as ``None`` only.
     """
@@ -248,6 +251,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         history: int | None = None,
         split=None,
         faults=None,
+        brake_age: dict | None = None,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -287,6 +291,14 @@ class AircraftBrakeVectorEnv(VectorEnv):
         ]
         self.version = self.envs[0].version
         self.history = self.envs[0].history
+        self.brake_age = None if brake_age is None else dict(brake_age)
+        self._ages = None
+        if brake_age is not None:
+            from .wrappers import BrakeAgeDraws
+
+            if not isinstance(brake_age, dict) or set(brake_age) - {"low", "high", "every"}:
+                raise ValueError(f"brake_age must be a dict of low, high, every, got {brake_age!r}")
+            self._ages = [BrakeAgeDraws(**brake_age) for _ in range(n)]
         # with history k > 1 the observation is the last k BCU samples of every sub-env, oldest first
         self._hist = np.zeros((n, K.N_OBS * self.history), dtype=np.float32) if self.history > 1 else None
         self.S = np.zeros((n, K.N_STATE))
@@ -328,6 +340,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.__dict__.update(state)
         if "measurements" not in state:  # (pickled before the vector env kept them)
             self.measurements = np.zeros((self.num_envs, 3))
+        if "_ages" not in state:  # (pickled before brake_age)
+            self.brake_age, self._ages = None, None
         self._bind_rows()
 
     # ---- properties ------------------------------------------------------------------
@@ -371,7 +385,12 @@ class AircraftBrakeVectorEnv(VectorEnv):
             camp = env.campaign
             camp.row = int(self.row[i])
             camp.reward_sum = float(self.rsum[i])
+        age = None
+        if self._ages is not None:
+            options, age = self._ages[i].options(seed, options)
         _, info = env.reset(seed=seed, options=options)
+        if self._ages is not None:
+            info = {**info, "brake_age": age}
         self.row[i] = env.campaign.row
         self.measurements[i] = env.campaign.last_measurement
         self.rsum[i] = 0.0

@@ -16,6 +16,37 @@ import gymnasium as gym
 import numpy as np
 
 
+class BrakeAgeDraws:
+    """The brake ages of :class:`RandomBrakeAge` for one wheel: a generator and a landing count.
+
+    :meth:`options` turns one reset's ``(seed, options)`` into the options that reset installs
+    (``wear_fraction`` every ``every`` landings) and the drawn age; the wrapper and the vector env
+    (``AircraftBrakeVectorEnv(brake_age=...)``, one per sub-env) share it, so that both draw the
+    same ages."""
+
+    def __init__(self, low: float = 0.0, high: float = 0.9, every: int = 5):
+        RandomBrakeAge.check_args(low, high, every)
+        self.low, self.high, self.every = float(low), float(high), int(every)
+        self._rng: np.random.Generator | None = None
+        self._count = 0  # landings flown on the current drawn brake
+
+    def options(self, seed: int | None, options: dict[str, Any] | None) -> tuple[dict[str, Any] | None, float | None]:
+        """(the reset's options, the drawn wear fraction or None) for a reset with ``seed``."""
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(None if seed is None else [int(seed), 0xB4A6E])
+            self._count = 0
+        opts = dict(options or {})
+        age = None
+        if opts.get("brake_state") is not None or opts.get("wear_fraction") is not None:
+            self._count = 1
+        else:
+            if self._count % self.every == 0:
+                age = float(self._rng.uniform(self.low, self.high))
+                opts["wear_fraction"] = age
+            self._count += 1
+        return opts or None, age
+
+
 class RandomBrakeAge(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Install a brake of random age every ``every`` landings.
 
@@ -34,10 +65,8 @@ class RandomBrakeAge(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, low: float = 0.0, high: float = 0.9, every: int = 5):
         gym.utils.RecordConstructorArgs.__init__(self, low=low, high=high, every=every)
         gym.Wrapper.__init__(self, env)
-        self.check_args(low, high, every)
-        self.low, self.high, self.every = float(low), float(high), int(every)
-        self._rng: np.random.Generator | None = None
-        self._count = 0  # landings flown on the current drawn brake
+        self.draws = BrakeAgeDraws(low, high, every)
+        self.low, self.high, self.every = self.draws.low, self.draws.high, self.draws.every
 
     @staticmethod
     def check_args(low: float, high: float, every: int) -> None:
@@ -51,20 +80,9 @@ class RandomBrakeAge(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"RandomBrakeAge: every must be an integer >= 1, got {every!r}")
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None or self._rng is None:
-            self._rng = np.random.default_rng(None if seed is None else [int(seed), 0xB4A6E])
-            self._count = 0
-        opts = dict(options or {})
-        age = None
-        if opts.get("brake_state") is not None or opts.get("wear_fraction") is not None:
-            self._count = 1
-        else:
-            if self._count % self.every == 0:
-                age = float(self._rng.uniform(self.low, self.high))
-                opts["wear_fraction"] = age
-            self._count += 1
-        obs, info = self.env.reset(seed=seed, options=opts or None)
+        opts, age = self.draws.options(seed, options)
+        obs, info = self.env.reset(seed=seed, options=opts)
         return obs, {**info, "brake_age": age}
 
 
-__all__ = ["RandomBrakeAge"]
+__all__ = ["BrakeAgeDraws", "RandomBrakeAge"]

@@ -50,15 +50,16 @@ def test_brake_train_smoke(tmp_path, capsys, mode):
     assert train_main([*args, "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0
     assert (out / "model.zip").exists()
     ev = json.loads((out / "evaluation.json").read_text())
-    assert ev["meta"]["vec_env"] == ("batched" if mode == "direct" else "dummy")
+    assert ev["meta"]["vec_env"] == "batched"  # (every action mode trains on the batched adapter)
     assert ev["pid"]["summary"]["n_stopped"] == 1
     assert len(ev["agent"]["records"]) == 1
     assert f"PPO ({mode})" in capsys.readouterr().out
 
 
-def test_brake_train_rejects_batched_wrappers(tmp_path):
+def test_brake_train_rejects_the_batched_adapter_under_the_monitor(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        train_main(["--timesteps", "64", "--action-mode", "slip", "--vec", "batched", "--out", str(tmp_path)])
+        train_main(["--timesteps", "64", "--health-obs", "--vec", "batched", "--out", str(tmp_path)])
+    assert "batched adapter has no monitor" in capsys.readouterr().err
 
 
 @pytest.mark.sb3

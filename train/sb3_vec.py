@@ -17,6 +17,14 @@ a terminal step is the reset observation of the next landing,
 ``"end_reason"``, ``"landing"`` (summary), ``"brake_state"`` and ``"true_state"``;
 ``reset_infos[i]`` holds the reset info of the landing that starts.
 
+Action modes: ``action_mode="slip"`` and ``"residual"`` put the reference PID under the agent
+inside the adapter, bit for bit :class:`baselines.SlipReferenceWrapper` /
+:class:`baselines.ResidualPIDWrapper` over the single env (the same compiled
+:func:`baselines.pid.pid_update`, one call for all sub-envs: :func:`baselines.pid.pid_update_batch`;
+the observation gains the PID's integrator and derivative term in v1). ``brake_age=`` draws every
+sub-env's brake age as :class:`brake_env.wrappers.RandomBrakeAge` does. So the slip, residual and
+random-brake-age configurations train on the compiled batched path, as the direct one does.
+
 Seeding follows SB3: ``venv.seed(s)`` then ``reset()`` seeds sub-env i with s + i,
 which is the vector env's ``reset(seed=s)`` and the single env's ``reset(seed=s + i)``.
 A plain ``reset()`` continues every brake campaign (new landings on the worn brakes).
@@ -31,7 +39,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from brake_env.kernels import N_OBS
 from brake_env.vector import AircraftBrakeVectorEnv
+
+ACTION_MODES = ("direct", "slip", "residual")
 
 
 class BrakeSB3VecEnv(VecEnv):
@@ -41,8 +52,12 @@ class BrakeSB3VecEnv(VecEnv):
         num_envs: number of sub-envs (or pass ``vec_env``).
         seed: if given, the first ``reset()`` seeds sub-env i with ``seed + i``.
         vec_env: an existing :class:`AircraftBrakeVectorEnv` in ``SAME_STEP`` mode.
+        action_mode: ``"direct"`` (the servo current), ``"slip"`` or ``"residual"`` (the PID
+            under the agent, as the wrappers of :mod:`baselines.wrappers`).
+        slip_range, scale, pid, observe_pid_state: the wrappers' arguments (slip and residual
+            modes).
         **env_kwargs: constructor arguments of the vector env (``scenario``, ``profile``,
-            ``sim``, ``model``, ``parallel``, ...).
+            ``sim``, ``model``, ``parallel``, ``brake_age``, ...).
     """
 
     def __init__(
@@ -50,6 +65,11 @@ class BrakeSB3VecEnv(VecEnv):
         num_envs: int | None = None,
         seed: int | None = None,
         vec_env: AircraftBrakeVectorEnv | None = None,
+        action_mode: str = "direct",
+        slip_range: tuple[float, float] = (0.0, 0.3),
+        scale: float = 0.5,
+        pid=None,
+        observe_pid_state: bool | None = None,
         **env_kwargs: Any,
     ):
         if vec_env is None:
@@ -60,12 +80,84 @@ class BrakeSB3VecEnv(VecEnv):
             raise ValueError("with vec_env, pass no other constructor arguments")
         if vec_env.autoreset_mode is not AutoresetMode.SAME_STEP:
             raise ValueError("the SB3 adapter needs a vector env with autoreset_mode=SAME_STEP")
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action mode {action_mode!r}; expected one of {ACTION_MODES}")
         self.venv = vec_env
-        super().__init__(vec_env.num_envs, vec_env.single_observation_space, vec_env.single_action_space)
+        self.action_mode = action_mode
+        obs_space = vec_env.single_observation_space
+        if action_mode != "direct":
+            obs_space = self._setup_pid(vec_env, slip_range, scale, pid, observe_pid_state)
+        super().__init__(vec_env.num_envs, obs_space, vec_env.single_action_space)
         self.render_mode = None
         self._actions: np.ndarray | None = None
         if seed is not None:
             self.seed(seed)
+
+    # ---- the PID under the agent (slip and residual modes) -----------------------------
+    def _setup_pid(self, vec_env, slip_range, scale, pid, observe_pid_state):
+        """The wrappers' settings and checks (:mod:`baselines.wrappers`); returns the observation space."""
+        import gymnasium as gym
+
+        from baselines.pid import N_CSTATE, PIDParams
+        from baselines.wrappers import N_PID_OBS
+
+        n = vec_env.num_envs
+        self.pid_params = pid or PIDParams(dt=vec_env.sim.control_period)
+        self._g = self.pid_params.as_array()
+        self._C = np.zeros((n, N_CSTATE))
+        self._pid_obs = np.zeros((n, N_OBS), dtype=np.float32)
+        self._pid_out = np.zeros(n)
+        if self.action_mode == "slip":
+            lo, hi = slip_range
+            if not (0.0 <= lo < hi <= 1.0):
+                raise ValueError(f"slip_range must satisfy 0 <= lo < hi <= 1, got {slip_range}")
+            self.slip_range = (float(lo), float(hi))
+        else:
+            if not (np.isfinite(scale) and scale > 0):
+                raise ValueError(f"scale must be finite and > 0, got {scale}")
+            self.scale = float(scale)
+            self._refs = np.full(n, self._g[0])
+        self.observe_pid_state = bool(vec_env.version >= 1 if observe_pid_state is None else observe_pid_state)
+        space = vec_env.single_observation_space
+        if not self.observe_pid_state:
+            return space
+        lo = np.concatenate([space.low, -np.ones(N_PID_OBS, np.float32)])
+        hi = np.concatenate([space.high, np.ones(N_PID_OBS, np.float32)])
+        return gym.spaces.Box(lo, hi, lo.shape, np.float32)
+
+    def _pid_extras(self, rows) -> np.ndarray:
+        """The PID state the wrappers append to the observation, float32 (len(rows), 2)."""
+        from baselines.pid import C_D, C_I
+
+        c = self._C[rows]
+        extra = np.stack([c[:, C_I], self._g[3] * c[:, C_D]], axis=1).astype(np.float32)
+        return np.clip(extra, -1.0, 1.0)
+
+    def _with_pid(self, obs: np.ndarray) -> np.ndarray:
+        if self.action_mode == "direct" or not self.observe_pid_state:
+            return obs
+        return np.concatenate([obs, self._pid_extras(slice(None))], axis=1)
+
+    def _env_actions(self, actions) -> np.ndarray:
+        """The servo currents of the agent's slip references / residuals (the wrappers' ``action``)."""
+        from baselines.pid import pid_update_batch
+        from brake_env.env import numeric_action_array
+
+        n = self.num_envs
+        a = numeric_action_array(actions)
+        if a.shape not in ((n, 1), (n,)):
+            raise ValueError(f"actions must have shape ({n}, 1) or ({n},), got {a.shape}")
+        a = a.reshape(n).astype(np.float64)
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a))
+            raise ValueError(f"actions must be finite; sub-envs {bad.tolist()} got {a[bad]}")
+        a = np.minimum(1.0, np.maximum(-1.0, a))
+        if self.action_mode == "slip":
+            lo, hi = self.slip_range
+            pid_update_batch(self._C, self._g, self._pid_obs, lo + 0.5 * (a + 1.0) * (hi - lo), self._pid_out)
+            return self._pid_out.astype(np.float32)
+        pid_update_batch(self._C, self._g, self._pid_obs, self._refs, self._pid_out)
+        return np.minimum(1.0, np.maximum(-1.0, self._pid_out + self.scale * a)).astype(np.float32)
 
     # ---- core ------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
@@ -83,15 +175,25 @@ class BrakeSB3VecEnv(VecEnv):
             self.reset_infos[i] = info
         self._reset_seeds()
         self._reset_options()
-        return self.venv.observations()
+        if self.action_mode != "direct":
+            self._C[idx] = 0.0
+            self._pid_obs[:] = self.venv.obs
+        return self._with_pid(self.venv.observations())
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         venv = self.venv
-        ended, end_infos, resets, reset_infos, final_obs = venv.step_core(self._actions)
-        obs = venv.observations()
+        pid = self.action_mode != "direct"
+        actions = self._env_actions(self._actions) if pid else self._actions
+        ended, end_infos, resets, reset_infos, final_obs = venv.step_core(actions)
+        if pid:
+            if self.observe_pid_state and ended:  # the ended landings' last PID state, before the reset
+                final_obs = [np.concatenate([fo, x]) for fo, x in zip(final_obs, self._pid_extras(ended), strict=True)]
+            self._C[resets] = 0.0
+            self._pid_obs[:] = venv.obs
+        obs = self._with_pid(venv.observations())
         rewards = venv.reward.astype(np.float32)
         dones = venv.status != 0
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]

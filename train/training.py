@@ -80,10 +80,8 @@ def _check_hyper(
         raise ValueError(f"unknown action mode {mode!r}; expected one of {ACTION_MODES}")
     if vec not in ("auto", "batched", "dummy"):
         raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
-    if vec == "batched" and mode != "direct":
-        raise ValueError("the batched adapter steps the raw env: use --vec dummy for the slip/residual modes")
     if vec == "batched" and wrapped:
-        raise ValueError("the batched adapter steps the raw env: use --vec dummy with --health-obs / --brake-age")
+        raise ValueError("the batched adapter has no monitor: use --vec dummy with --health-obs")
 
 
 def _make_venv(settings: dict):
@@ -99,7 +97,8 @@ def _make_venv(settings: dict):
     if settings["vec_env"] == "batched":
         from train.sb3_vec import BrakeSB3VecEnv
 
-        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), **env_kwargs))
+        age = {} if wrap["brake_age"] is None else {"brake_age": wrap["brake_age"]}
+        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), action_mode=mode, **age, **env_kwargs))
     else:
         venv = make_vec_env(lambda: make_env(mode, env, **wrap, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
     if settings["normalize"]:
@@ -216,7 +215,7 @@ def _train(
             settings["timesteps"] = max(int(timesteps), int(settings["timesteps"]))
     else:
         if vec == "auto":
-            vec = "batched" if action_mode == "direct" and not (health_obs or brake_age) else "dummy"
+            vec = "dummy" if health_obs else "batched"  # (every action mode and brake age run batched)
         settings = {
             "algo": algo.upper(),
             "timesteps": timesteps,
@@ -247,7 +246,7 @@ def _train(
         torch_threads,
         s["vec_env"],
         s["action_mode"],
-        bool(s.get("health_obs") or s.get("brake_age")),
+        bool(s.get("health_obs")),
     )
     torch.set_num_threads(torch_threads)
     cls = algo_class(s["algo"])

@@ -63,9 +63,9 @@ def env_kwargs(settings: dict) -> dict[str, Any]:
 
 def validation_vec_env(settings: dict, landings: int = VALIDATION_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR):
     """The validation set as one SB3 ``VecEnv`` (sub-env i flies validation landing i) in the
-    training settings' env version, split, reward and observation; batched for the direct mode,
-    a ``DummyVecEnv`` of the wrapped single envs otherwise, normalized (frozen statistics) when
-    training normalizes. Call :func:`reset_validation` before each pass."""
+    training settings' env version, split, reward and observation; batched (every action mode),
+    a ``DummyVecEnv`` of the wrapped single envs under the monitor's health observation;
+    normalized (frozen statistics) when training normalizes. Call :func:`reset_validation` before each pass."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from .common import make_env
@@ -74,10 +74,10 @@ def validation_vec_env(settings: dict, landings: int = VALIDATION_LANDINGS, wear
     env = settings.get("env", "v0")
     kw = env_kwargs(settings)
     health = bool(settings.get("health_obs"))
-    if settings["action_mode"] == "direct" and not health:
+    if not health:
         from .sb3_vec import BrakeSB3VecEnv
 
-        venv = BrakeSB3VecEnv(n, version=int(env[1:]), **kw)
+        venv = BrakeSB3VecEnv(n, version=int(env[1:]), action_mode=settings["action_mode"], **kw)
     else:
         venv = DummyVecEnv([lambda: make_env(settings["action_mode"], env, health_obs=health, **kw)] * n)
     venv = VecMonitor(venv)
