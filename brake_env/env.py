@@ -179,11 +179,17 @@ class AircraftBrakeEnv(gym.Env):
       weights, time limit, ...; default `SIM_V1` in v1); `control_period` and `substeps`
       are also accepted as keywords, as are `wear_weight`.
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
-    * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure); `metadata["render_fps"]`
+    * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure: `render()` returns
+      it as an (H, W, 3) uint8 array) or `"human"` (the same figure in a live matplotlib window,
+      drawn by `reset` and `step` themselves every `render_every` steps and paced by `plt.pause`
+      to play the landing in real time; `render()` returns None. Under a non-interactive backend,
+      `MPLBACKEND=Agg`, the frames are drawn off screen and nothing is shown). `metadata["render_fps"]`
       is one frame per control step (100), so `gymnasium.wrappers.RecordVideo` plays a landing in
       real time.
     * `render_every`: draw a new frame every this many control steps (default 5; the frames in
-      between repeat the last one, which keeps a video of a landing to a few seconds of work).
+      between repeat the last one, which keeps a video of a landing to a few seconds of work; a
+      video of one frame per drawing plays in real time at `render_fps / render_every` frames per
+      second).
     * `true_state_info`: put the true state into every step's `info`.
     * `faults`: faults of the sensors, actuator, brake or runway (`brake_env.faults`: a name
       spec such as `"pressure_bias:bias=1e5,onset_landing=41,end_landing=50"`, a list of
@@ -208,7 +214,7 @@ class AircraftBrakeEnv(gym.Env):
       rewards are unchanged).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(
         self,
@@ -275,6 +281,7 @@ class AircraftBrakeEnv(gym.Env):
         self._renderer = None
         self._frame = None
         self._frame_len = 0
+        self._window = None  # (render_mode="human": brake_env.render.LiveWindow)
         self._needs_reset = True
 
     # ------------------------------------------------------------------------------
@@ -360,6 +367,8 @@ class AircraftBrakeEnv(gym.Env):
             if self._renderer is not None:
                 self._renderer.reset()
             self._record()
+            if self.render_mode == "human":
+                self._show()
         info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
         if self.version >= 1:
             info["tire_replaced"] = bool(camp.tire_replaced)
@@ -404,6 +413,8 @@ class AircraftBrakeEnv(gym.Env):
             info["brake_state"] = camp.brake.to_dict()
         if self.render_mode is not None:
             self._record()
+            if self.render_mode == "human":
+                self._show()
         return self._next_obs(camp.obs), reward, terminated, truncated, info
 
     # ---- rendering -------------------------------------------------------------------
@@ -414,10 +425,30 @@ class AircraftBrakeEnv(gym.Env):
 
     def render(self) -> np.ndarray | None:
         """The landing so far as an (H, W, 3) uint8 image; a new drawing every ``render_every`` steps
-        and at the landing's end, the previous frame in between (a few ms per drawing)."""
+        and at the landing's end, the previous frame in between (a few ms per drawing). In
+        ``"human"`` mode the live window shows it (``reset`` and ``step`` do that already) and
+        None is returned."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
+        if self.render_mode == "human":
+            self._show()
+            return None
+        return self._draw()
+
+    def _show(self) -> None:
+        """``render_mode="human"``: a new drawing into the live window (none between drawings)."""
+        before = self._frame
+        frame = self._draw()
+        if frame is before:
+            return
+        if self._window is None:
+            from .render import LiveWindow
+
+            self._window = LiveWindow("AircraftBrake")
+        self._window.show(frame, self.render_every * self.sim.control_period)
+
+    def _draw(self) -> np.ndarray:
         n = len(self._history)
         if self._frame is not None and not self._needs_reset and n - self._frame_len < self.render_every:
             return self._frame
@@ -436,6 +467,20 @@ class AircraftBrakeEnv(gym.Env):
         self._history = []
         self._renderer = None
         self._frame = None
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # a copy (deepcopy, pickle: a vector env's checkpoint) leaves the drawing objects behind:
+        # they are rebuilt on the next render
+        state = self.__dict__.copy()
+        state["_renderer"] = state["_window"] = state["_frame"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state.setdefault("_window", None)  # (pickled before the human mode)
+        self.__dict__.update(state)
 
 
 def _profile(name: str):

@@ -1,4 +1,5 @@
-"""Rendering of a landing (speeds, slip, pressure) to an RGB array, fast enough for video.
+"""Rendering of a landing (speeds, slip, pressure) to an RGB array, fast enough for video, and the
+live window of ``render_mode="human"``.
 
 :class:`LandingRenderer` draws the figure's axes, labels and title once, keeps them as a
 background and, per frame, only restores that background and draws the four curves (matplotlib
@@ -18,9 +19,7 @@ class LandingRenderer:
     """
 
     def __init__(self, v_max: float = 65.0, p_max_bar: float = 200.0, size: tuple[float, float] = (6, 5), dpi=80):
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
+        # (the figure has its own Agg canvas: pyplot's backend, a human window's, is left as it is)
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
@@ -76,6 +75,51 @@ class LandingRenderer:
         self.t_window = 10.0
         self.axs[-1].set_xlim(0.0, self.t_window)
         self._background = None
+
+
+class LiveWindow:
+    """A pyplot window showing the frames of :class:`LandingRenderer` (``render_mode="human"``).
+
+    ``show(frame, interval)`` draws the frame and runs the GUI event loop for ``interval`` seconds
+    (``plt.pause``), less the time spent since the last call, so that a landing plays in real time.
+    Under a non-interactive backend (``MPLBACKEND=Agg``) the window is an off-screen figure:
+    nothing is shown, the frames are still drawn. A window the user closed opens again.
+    """
+
+    def __init__(self, title: str = "AircraftBrake") -> None:
+        self.title = title
+        self.fig = None
+        self.image = None
+        self.frames = 0
+        """Frames shown so far."""
+        self._last = None
+
+    def show(self, frame: np.ndarray, interval: float) -> None:
+        import time
+
+        import matplotlib.pyplot as plt
+
+        if self.fig is None or not plt.fignum_exists(self.fig.number):
+            h, w = frame.shape[:2]
+            self.fig = plt.figure(figsize=(w / 80, h / 80), dpi=80)
+            self.fig.canvas.manager.set_window_title(self.title)
+            ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
+            ax.set_axis_off()
+            self.image = ax.imshow(frame)
+        else:
+            self.image.set_data(frame)
+        self.frames += 1
+        now = time.perf_counter()
+        wait = interval if self._last is None else interval - (now - self._last)
+        plt.pause(max(1e-3, wait))
+        self._last = time.perf_counter()
+
+    def close(self) -> None:
+        if self.fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self.fig)
+        self.fig = self.image = None
 
 
 def landing_figure_rgb(history: np.ndarray, title: str, landing: int, rul: float) -> np.ndarray:

@@ -45,6 +45,7 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from gymnasium import logger
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -223,11 +224,15 @@ class AircraftBrakeVectorEnv(VectorEnv):
         autoreset_mode: ``AutoresetMode`` (or its value string), default ``NEXT_STEP``.
         parallel: force the threaded (True) or serial (False) kernel; default: threaded from
             :func:`parallel_min_envs` sub-envs on a multi-core machine.
-        render_mode: only ``None`` is supported.
+        render_mode: ``None`` or ``"rgb_array"``: :meth:`render` returns sub-env 0's frame (the single
+            env's ``rgb_array``, ``render_every`` control steps apart); the other sub-envs do not
+            render. Under ``SAME_STEP`` autoreset the frame after a landing's last step is already the
+            next landing's touchdown.
+        render_every: as for the single env (sub-env 0's drawings).
         max_episode_steps: not supported (use ``sim.max_time``); accepted as ``None`` only.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -248,18 +253,22 @@ class AircraftBrakeVectorEnv(VectorEnv):
         history: int | None = None,
         split=None,
         faults=None,
+        render_every: int = 5,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if render_mode is not None:
-            raise ValueError("the vector env does not render; use a single AircraftBrakeEnv(render_mode='rgb_array')")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(
+                f"render_mode must be 'rgb_array' (sub-env 0's frame) or None, got {render_mode!r}; "
+                "a live window: a single AircraftBrakeEnv(render_mode='human')"
+            )
         if max_episode_steps is not None:
             raise ValueError("max_episode_steps is not supported by the vector env: set SimulationParams.max_time")
         n = int(num_envs)
         self.num_envs = n
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.render_mode = None
+        self.render_mode = render_mode
         self.true_state_info = bool(true_state_info)
         if parallel is None:
             parallel = n >= parallel_min_envs() and nb.config.NUMBA_NUM_THREADS > 1
@@ -282,9 +291,12 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 history=history,
                 split=split,
                 faults=fault_sets[i],
+                render_mode=render_mode if i == 0 else None,
+                render_every=render_every,
             )
             for i in range(n)
         ]
+        self.metadata["render_fps"] = self.envs[0].metadata["render_fps"]
         self.version = self.envs[0].version
         self.history = self.envs[0].history
         # with history k > 1 the observation is the last k BCU samples of every sub-env, oldest first
@@ -533,6 +545,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.measurements,
             *self._scratch,
         )
+        if self.render_mode is not None and self.active[0]:
+            self.envs[0]._record()  # (before an autoreset of this step clears its drawing)
         if resets:
             self.active[resets] = True
         if self._hist is not None:
@@ -630,6 +644,13 @@ class AircraftBrakeVectorEnv(VectorEnv):
         out = {k: S[:, c].copy() for k, c in zip(_TRUE_STATE_KEYS[:-1], cols, strict=True)}
         out["gamma"] = P[:, K.P_GAMMA0] + S[:, K.S_GAMMA]
         return out
+
+    def render(self) -> np.ndarray | None:
+        """Sub-env 0's landing so far as an (H, W, 3) uint8 image (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        return self.envs[0].render()
 
     def close_extras(self, **kwargs) -> None:
         for e in self.envs:

@@ -223,7 +223,7 @@ def test_bad_options_and_arguments():
     with pytest.raises(ValueError):
         AircraftBrakeEnv(scenario="nowhere/ice")
     with pytest.raises(ValueError):
-        AircraftBrakeEnv(render_mode="human")
+        AircraftBrakeEnv(render_mode="ansi")
     with pytest.raises(ValueError, match="substeps"):
         AircraftBrakeEnv(substeps=0)
 

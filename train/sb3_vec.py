@@ -24,7 +24,6 @@ A plain ``reset()`` continues every brake campaign (new landings on the worn bra
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -42,7 +41,9 @@ class BrakeSB3VecEnv(VecEnv):
         seed: if given, the first ``reset()`` seeds sub-env i with ``seed + i``.
         vec_env: an existing :class:`AircraftBrakeVectorEnv` in ``SAME_STEP`` mode.
         **env_kwargs: constructor arguments of the vector env (``scenario``, ``profile``,
-            ``sim``, ``model``, ``parallel``, ...).
+            ``sim``, ``model``, ``parallel``, ``render_mode``, ...). With
+            ``render_mode="rgb_array"``, ``render()`` and ``get_images()`` give sub-env 0's frame
+            (SB3's ``VecVideoRecorder`` records it).
     """
 
     def __init__(
@@ -62,7 +63,7 @@ class BrakeSB3VecEnv(VecEnv):
             raise ValueError("the SB3 adapter needs a vector env with autoreset_mode=SAME_STEP")
         self.venv = vec_env
         super().__init__(vec_env.num_envs, vec_env.single_observation_space, vec_env.single_action_space)
-        self.render_mode = None
+        self.render_mode = vec_env.render_mode
         self._actions: np.ndarray | None = None
         if seed is not None:
             self.seed(seed)
@@ -107,11 +108,17 @@ class BrakeSB3VecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
+    def get_images(self) -> list[np.ndarray | None]:
+        """Sub-env 0's frame, the only one drawn (``render_mode="rgb_array"``)."""
+        return [self.venv.render()] if self.render_mode is not None else [None] * self.num_envs
+
     # ---- attribute access (on the single-env sub-envs) ----------------------------------
     def _subenvs(self, indices: VecEnvIndices) -> list:
         return [self.venv.envs[i] for i in self._get_indices(indices)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":  # (the adapter's: sub-env 0 draws for all of them)
+            return [self.venv.render_mode] * len(self._get_indices(indices))
         return [getattr(e, attr_name) for e in self._subenvs(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
@@ -123,9 +130,6 @@ class BrakeSB3VecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
-
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
 
 
 def make_sb3_vec_env(num_envs: int, seed: int | None = None, **env_kwargs: Any) -> BrakeSB3VecEnv:
