@@ -56,6 +56,15 @@ def build_parser(prog: str = "brake eval") -> argparse.ArgumentParser:
     cli.add_seed(ap)
     ap.add_argument("--json", type=cli.output_file, default=None, help="write records and summary as JSON")
     ap.add_argument("--csv", type=cli.output_file, default=None, help="write the records as CSV")
+    ap.add_argument(
+        "--video",
+        type=cli.output_file,
+        default=None,
+        help="also film the first landing(s) into this MP4 (real-time duration; needs the [train] extra)",
+    )
+    ap.add_argument(
+        "--video-landings", type=cli.positive_int, default=1, help="landings in the --video, in evaluation order"
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
 
@@ -65,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    video = _video_landings(args) if args.video is not None else None
     try:
         records, summary = evaluate(
             args.policy,
@@ -105,7 +115,37 @@ def _main(args) -> int:
             "split": args.split,
         },
     )
+    if video is not None:
+        _film(args, video)
     return 0
+
+
+def _video_landings(args) -> list[tuple[str, float]]:
+    """The ``--video`` landings (scenario, wear), checked before the evaluation runs."""
+    from brake_env.params import select_scenarios
+
+    from ..video import check_video_path
+
+    try:
+        check_video_path(args.video)
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    pairs = [(sc.name, w) for w in args.wear for sc in select_scenarios(args.scenarios)]
+    if args.video_landings > len(pairs):
+        raise cli.UsageError(f"--video-landings {args.video_landings}: the evaluation flies {len(pairs)} landing(s)")
+    return pairs[: args.video_landings]
+
+
+def _film(args, landings: list[tuple[str, float]]) -> None:
+    from ..common import load_policy
+    from ..video import record_landings
+
+    try:
+        pol = load_policy(args.policy, args.algo, args.seed, args.action_mode, args.vecnormalize, args.env)
+        shots = record_landings(pol, args.video, landings, args.seed, args.profile)
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
+    print(f"{args.video}: {len(shots)} landing(s), {sum(s['video_s'] for s in shots):.2f} s of video")
 
 
 def _wear_arg(text: str) -> tuple[float, ...]:

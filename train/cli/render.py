@@ -1,4 +1,5 @@
-"""``brake render``: one landing under a controller rendered to a PNG (the env's rgb_array).
+"""``brake render``: one landing under a controller rendered to a PNG (the env's rgb_array), or
+filmed into an MP4 (``--video``, real-time duration, :mod:`train.video`).
 
 The controller is the reference PID by default, or any ``--policy`` that ``brake eval`` accepts
 (an SB3 model runs in the action mode of its metadata).
@@ -13,7 +14,7 @@ import matplotlib.image
 from brake_env import cli
 from brake_env.files import atomic_open
 
-from ..common import load_policy, make_env
+from ..common import load_policy
 
 
 def build_parser(prog: str = "brake render") -> argparse.ArgumentParser:
@@ -22,7 +23,10 @@ def build_parser(prog: str = "brake render") -> argparse.ArgumentParser:
     ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
     ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random or an SB3 model .zip")
     cli.add_seed(ap)
-    ap.add_argument("--out", type=cli.output_file, default="landing.png", help="PNG file")
+    ap.add_argument(
+        "--out", type=cli.output_file, default=None, help="PNG file (default landing.png, none with --video alone)"
+    )
+    ap.add_argument("--video", type=cli.output_file, default=None, help="MP4 file of the landing (the [train] extra)")
     return ap
 
 
@@ -31,21 +35,35 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    if args.out is None and args.video is None:
+        args.out = cli.output_file("landing.png")
     try:
         pol = load_policy(args.policy, seed=args.seed)
+        if args.video is not None:
+            from ..video import check_video_path, fly_filmed, video_fps, video_writer
+
+            check_video_path(args.video)
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
-    env = make_env(pol.action_mode, render_mode="rgb_array")
-    obs, _ = env.reset(seed=args.seed, options={"scenario": args.scenario})
-    pol.reset()
-    while True:
-        obs, _, te, tr, info = env.step(pol(obs))
-        if te or tr:
-            break
-    with atomic_open(args.out, "wb") as f:
-        matplotlib.image.imsave(f, env.render(), format="png")
-    s = info["landing"]
-    print(f"{args.out}: {args.scenario} under {args.policy}, {s['end_reason']}, {s['stopping_distance_m']:.1f} m")
+    env = pol.make_env(render_mode="rgb_array")  # (its version and observation settings)
+    reset = {"seed": args.seed, "options": {"scenario": args.scenario}}
+    if args.video is not None:
+        with video_writer(args.video, video_fps(env)) as add:
+            s, frames = fly_filmed(env, pol, add, **reset)
+        print(f"{args.video}: {frames} frames, {frames * 1.0 / video_fps(env):.2f} s of video")
+    else:
+        obs, _ = env.reset(**reset)
+        pol.reset()
+        while True:
+            obs, _, te, tr, info = env.step(pol(obs))
+            if te or tr:
+                break
+        s = info["landing"]
+    if args.out is not None:
+        with atomic_open(args.out, "wb") as f:
+            matplotlib.image.imsave(f, env.render(), format="png")
+    where = args.out if args.out is not None else args.video
+    print(f"{where}: {args.scenario} under {args.policy}, {s['end_reason']}, {s['stopping_distance_m']:.1f} m")
     return 0
 
 
