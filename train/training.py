@@ -190,6 +190,7 @@ def _train(
     eval_every: int = 0,
     health_obs: bool = False,
     brake_age: dict | None = None,
+    tracker=None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -201,6 +202,9 @@ def _train(
     may raise the target; :func:`main` refuses flags that contradict the checkpoint). One training
     at a time writes into ``out`` (:func:`brake_env.files.log_lock` of its checkpoint: another
     one raises ``ValueError``).
+
+    ``tracker``: a :class:`train.tracking.WandbRun` (``brake train --wandb``), started when training
+    starts, syncing the TensorBoard log (``out/tensorboard`` unless the settings name one).
     """
     import pickle
 
@@ -239,6 +243,8 @@ def _train(
             "brake_age": None if brake_age is None else dict(brake_age),
         }
     s = settings
+    if tracker is not None and s.get("tensorboard") is None:
+        s["tensorboard"] = str(out / "tensorboard")  # (what W&B syncs)
     _check_hyper(
         s["algo"],
         s["timesteps"],
@@ -256,6 +262,8 @@ def _train(
         with (ck / "env.pkl").open("rb") as f:
             venv = _env_restore(_make_venv(s), pickle.load(f))
         model = cls.load(ck / "model.zip", env=venv, device="cpu")
+        if tracker is not None:
+            model.tensorboard_log = s["tensorboard"]  # (a checkpoint trained without TensorBoard)
         if off_policy:
             model.load_replay_buffer(ck / "replay_buffer.pkl")
     else:
@@ -338,6 +346,17 @@ def _train(
         callbacks.append(evaluator)
     if progress:
         callbacks.append(_progress_callback(s["timesteps"]))
+    tb_log_name = f"{s['algo']}_{s['action_mode']}_seed{s['seed']}"
+    if tracker is not None:
+        from brake_env import __version__
+
+        from .tracking import model_hyperparams, tensorboard_run_dir
+
+        config = {**s, "kit_version": __version__, "algo_params": model_hyperparams(model)}
+        config.pop("wandb_run", None)
+        s["wandb_run"] = tracker.start(
+            config, tensorboard_run_dir(s["tensorboard"], tb_log_name), out, s.get("wandb_run")
+        )
     if remaining > 0:
         # Ctrl-C saves a checkpoint; only the main thread may handle signals (a Ray Tune trial
         # trains in a worker thread, where Tune itself handles the stop)
@@ -349,7 +368,7 @@ def _train(
                 total_timesteps=remaining,
                 callback=CallbackList(callbacks),
                 reset_num_timesteps=False,
-                tb_log_name=f"{s['algo']}_{s['action_mode']}_seed{s['seed']}",
+                tb_log_name=tb_log_name,
             )
         except KeyboardInterrupt:  # a second Ctrl-C: no checkpoint now; the last one (if any) is kept
             last = read_model_meta(ck / "model.zip") if (ck / "model.zip").exists() else None

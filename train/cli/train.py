@@ -114,8 +114,43 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
     ap.add_argument(
         "--tensorboard", type=cli.output_dir, default=None, help="TensorBoard log folder (needs the [train] extra)"
     )
+    ap.add_argument(
+        "--wandb",
+        metavar="PROJECT",
+        default=None,
+        help="track the training in this Weights & Biases project: TensorBoard scalars (implies --tensorboard, "
+        "default OUT/tensorboard), landing metrics, settings, final evaluation; WANDB_MODE=offline keeps it on disk",
+    )
+    ap.add_argument("--wandb-entity", default=None, help="W&B entity (user or team; default: W&B's)")
+    ap.add_argument("--wandb-group", default=None, help="W&B run group (e.g. one per configuration)")
+    ap.add_argument("--wandb-tags", type=_tags, default=(), help="W&B run tags, comma-separated")
+    ap.add_argument(
+        "--wandb-mode", choices=["online", "offline", "disabled"], default=None, help="W&B mode (default: WANDB_MODE)"
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
+
+
+def _tags(text: str) -> tuple[str, ...]:
+    return tuple(t.strip() for t in str(text).split(",") if t.strip())
+
+
+def _wandb_options(args):
+    """The ``--wandb*`` flags as :class:`train.tracking.WandbOptions` (None without ``--wandb``)."""
+    extra = [f for f in ("wandb_entity", "wandb_group", "wandb_tags", "wandb_mode") if f in getattr(args, "_given", ())]
+    if args.wandb is None:
+        if extra:
+            raise cli.UsageError(f"--{extra[0].replace('_', '-')} needs --wandb PROJECT")
+        return None
+    from ..tracking import WandbOptions, require_wandb
+
+    try:
+        require_wandb()
+        return WandbOptions(
+            args.wandb, args.wandb_entity, args.wandb_group, tuple(args.wandb_tags), mode=args.wandb_mode
+        )
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -243,6 +278,13 @@ def _check_resume(args) -> None:
 
 
 def _main(args) -> int:
+    from ..tracking import session
+
+    with session(_wandb_options(args)) as tracker:
+        return _run(args, tracker)
+
+
+def _run(args, tracker) -> int:
     if args.resume and args.overwrite:
         raise cli.UsageError("--resume and --overwrite exclude each other")
     try:
@@ -287,6 +329,7 @@ def _main(args) -> int:
             eval_every=args.eval_every,
             health_obs=args.health_obs,
             brake_age=args.brake_age,
+            tracker=tracker,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
@@ -316,6 +359,9 @@ def _main(args) -> int:
         ("mean_return", "mean return", ".3f"),
     ]
     print(markdown_table(rows, cols))
+    if tracker is not None:
+        tracker.summary({"final": {"agent": agent_sum, "pid": pid_sum}})
+        tracker.summary({k: meta[k] for k in ("num_timesteps", "train_seconds", "steps_per_second")})
     write_json(
         args.out / "evaluation.json",
         {"meta": meta, "agent": {"records": agent, "summary": agent_sum}, "pid": {"records": pid, "summary": pid_sum}},
