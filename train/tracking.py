@@ -153,8 +153,10 @@ class WandbRun:
 
 @contextlib.contextmanager
 def session(options: WandbOptions | None) -> Iterator[WandbRun | None]:
-    """A :class:`WandbRun` for ``options`` (None: no tracking), finished when the block ends (exit
-    code 1 if it raised)."""
+    """A command's :class:`WandbRun` for ``options`` (None: no tracking), finished when the block ends
+    (exit code 1 if it raised), then W&B's service shut down (``wandb.teardown``): ``finish()``
+    returns before the service has written the run's last records, a command is done only when its
+    run directory is complete."""
     if options is None:
         yield None
         return
@@ -163,5 +165,7 @@ def session(options: WandbOptions | None) -> Iterator[WandbRun | None]:
         yield tracker
     except BaseException:
         tracker.finish(exit_code=1)
+        tracker.wandb.teardown(1)
         raise
     tracker.finish(0)
+    tracker.wandb.teardown(0)
