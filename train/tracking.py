@@ -109,7 +109,7 @@ class WandbRun:
         # with a root given, W&B does not wait 10 s at the end to guess it
         wandb.tensorboard.patch(root_logdir=str(tb_run_dir))
         try:
-            self.run = wandb.init(
+            run = wandb.init(
                 project=o.project,
                 entity=o.entity,
                 group=o.group,
@@ -121,10 +121,15 @@ class WandbRun:
                 id=run_id,
                 resume="allow" if run_id else None,
             )
-        except Exception:
+        except Exception as exc:  # (not logged in, no network, a bad WANDB_* setting: one line)
             wandb.tensorboard.unpatch()
-            raise
-        return self.run.id
+            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            raise ValueError(
+                f"--wandb: W&B could not start the run: {type(exc).__name__}: {msg} "
+                "(WANDB_MODE=offline keeps it on disk without an account)"
+            ) from None
+        self.run = run
+        return run.id
 
     def summary(self, values: dict[str, Any], prefix: str = "") -> None:
         """Put ``values`` (nested dicts flattened to ``a/b`` keys) into the run's summary."""
