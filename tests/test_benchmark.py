@@ -94,8 +94,8 @@ def test_training_logs_landing_metrics_and_validation_evaluations(tmp_path, mode
 
     out, tb = tmp_path / "m", tmp_path / "tb"
     steps = 4096 if mode == "direct" else 12288  # the PID under the agent: landings end after ~7-30 s
-    args = ["--action-mode", mode, "--timesteps", str(steps), "--n-envs", "8", "--eval-every", str(steps // 2), "--val-landings", "4"]
-    args += ["--out", str(out)]
+    args = ["--action-mode", mode, "--timesteps", str(steps), "--n-envs", "8", "--eval-every", str(steps // 2)]
+    args += ["--val-landings", "4", "--out", str(out)]
     assert train_main([*args, "--tensorboard", str(tb), "--scenarios", "light/dry_asphalt", "--no-progress"]) == 0
     tags = _scalar_tags(tb)
     for t in ("landing/stop_rate", "landing/lock_rate", "landing/peak_slip", "landing/tire_life_used_pct",
