@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "ppo_direct.zip"
 NORM = ROOT / "models" / "ppo_direct.vecnormalize.pkl"
 FEW = "light/dry_asphalt,medium_b/wet_concrete,heavy/snow"
+ONNX_RECORD_RTOL = {"stopping_distance_m": 0.02, "life_used_pct": 0.02, "tire_life_used_pct": 0.05, "return": 0.05}
+"""How far an exported ONNX policy's records may be from its SB3 model's (train.export)."""
 
 
 def _module(tmp_path: Path, text: str, name: str = "mypol.py") -> str:
@@ -133,8 +135,9 @@ def test_callable_wrapping_the_sb3_model_gives_its_records(tmp_path):
 
 @pytest.mark.sb3
 def test_exported_torchscript_and_onnx_act_like_the_sb3_model(tmp_path):
-    """TorchScript: the same records, bit for bit. ONNX (onnxruntime's own tanh): actions within
-    float32 rounding (< 1e-6), which the closed loop may amplify, so its records are not compared."""
+    """TorchScript: the same records, bit for bit. ONNX: actions within float32 rounding (< 1e-6;
+    PyTorch's tanh is MKL's, which no ONNX graph reproduces), which the closed loop amplifies:
+    the records agree within the tolerance train.export states, not bit for bit."""
     pytest.importorskip("onnxruntime")
     from train.export import export_policy
 
@@ -156,7 +159,33 @@ def test_exported_torchscript_and_onnx_act_like_the_sb3_model(tmp_path):
     (tmp_path / "ppo.pt.json").write_text('{"action_mode": "residual", "env": "v0"}')
     assert (load_policy(str(ts)).action_mode, load_policy(str(ts)).env) == ("residual", "v0")
     recs, _ = evaluate(str(ox), FEW)
-    assert [r["scenario"] for r in recs] == [r["scenario"] for r in ref] and all(r["stopped"] for r in recs)
+    assert [r["scenario"] for r in recs] == [r["scenario"] for r in ref]
+    for r, o in zip(ref, recs, strict=True):
+        assert (o["stopped"], o["locked"]) == (r["stopped"], r["locked"]), r["scenario"]
+        for key, rtol in ONNX_RECORD_RTOL.items():
+            assert o[key] == pytest.approx(r[key], rel=rtol), (r["scenario"], key)
+
+
+def test_onnx_tanh_is_within_one_ulp_of_torchs():
+    """The exported tanh is float64's rounded to float32 (ONNX Runtime's float32 Tanh is up to
+    ~100 ulp from PyTorch's): within 1 ulp of torch.tanh over the activations' range."""
+    pytest.importorskip("onnxruntime")
+    import onnxruntime as ort
+    import torch as th
+
+    from train.export import _onnx_model
+
+    one = [(th.nn.functional.linear, (th.ones(1, 1), th.zeros(1))), (th.tanh, ())]
+    inf = np.float32([np.inf])
+    model = _onnx_model(one, None, (-inf, inf))
+    sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+    rng = np.random.default_rng(0)
+    grid = np.arange(1, np.float32(9.5).view(np.int32), 4099, dtype=np.int32).view(np.float32)  # (no 0: +0 + -0)
+    x = np.concatenate([grid, -grid, rng.uniform(-10, 10, 200_000).astype(np.float32)])
+    got = sess.run(None, {"obs": x[:, None]})[0][:, 0]
+    want = th.tanh(th.from_numpy(x)).numpy()
+    ulp = np.abs(got.view(np.int32).astype(np.int64) - want.view(np.int32))
+    assert ulp.max() <= 1
 
 
 def test_torchscript_and_onnx_file_errors(tmp_path):

@@ -5,6 +5,18 @@ predicts deterministically: the VecNormalize observation normalization (in float
 computes it), the actor network and the clip to the action space are all inside it. Beside it,
 ``<file>.json`` records the action mode, env version and observation settings, so that
 ``brake eval --policy FILE`` runs it in the same env as the model.
+
+TorchScript runs PyTorch's own operations: the SB3 model's records, bit for bit. ONNX cannot:
+PyTorch's CPU ``tanh`` is MKL's ``vsTanh``, whose last bit depends on the CPU (the SB3 model's own
+records change under ``MKL_CBWR=AVX2``), and with one observation row PyTorch's matrix product
+takes another summation order; the exported tanh is the correctly rounded one (float64, then
+float32; :func:`_onnx_tanh`), within 1 ulp of PyTorch's, so the actions are within 1e-6. The
+closed loop amplifies those last bits: measured on ``ppo_direct`` (32 test scenarios x wear 0 and
+0.9), no record is bit-identical, every stop/lock outcome is the same, the mean stopping distance
+differs by 0.17 % and per landing by < 1 % on most scenarios; the SB3 model against itself under
+``MKL_CBWR=AVX2`` differs more (1.5 % mean distance, one landing locks). The tolerance the tests
+hold an exported ONNX policy's records to (tests/test_any_policy.py ``ONNX_RECORD_RTOL``): the
+same stop and lock flags; distance and brake life used within 2 %, tire life used and return within 5 %.
 """
 
 from __future__ import annotations
@@ -78,6 +90,23 @@ def _torch_module(layers, norm, bounds):
     return Actor().eval()
 
 
+def _onnx_tanh(x: str, out: str) -> list:
+    """ONNX nodes of ``out = tanh(x)`` on float32: in float64, rounded once to float32.
+
+    ONNX Runtime's float32 ``Tanh`` (MLAS's rational approximation) is up to 104 ulp from the
+    exact value; the float64 one rounded to float32 is the correctly rounded tanh. PyTorch's CPU
+    ``tanh`` (MKL's VML ``vsTanh``, 1 ulp, its result depending on the CPU's instruction set:
+    ``MKL_CBWR=AVX2`` changes it on an AVX-512 machine) is within 1 ulp of it everywhere and equal
+    on most inputs (tests/test_any_policy.py). No ONNX graph computes MKL's function bit for bit."""
+    from onnx import TensorProto, helper
+
+    return [
+        helper.make_node("Cast", [x], [f"{out}_x64"], to=TensorProto.DOUBLE),
+        helper.make_node("Tanh", [f"{out}_x64"], [f"{out}_y64"]),
+        helper.make_node("Cast", [f"{out}_y64"], [out], to=TensorProto.FLOAT),
+    ]
+
+
 def _onnx_model(layers, norm, bounds):
     import onnx
     import torch as th
@@ -109,7 +138,7 @@ def _onnx_model(layers, norm, bounds):
             w, b = (a.detach().cpu().numpy().astype(np.float32) for a in args)
             nodes.append(helper.make_node("Gemm", [x, const(f"w{i}", w), const(f"b{i}", b)], [out], transB=1))
         else:
-            nodes.append(helper.make_node("Tanh" if f is th.tanh else "Relu", [x], [out]))
+            nodes += _onnx_tanh(x, out) if f is th.tanh else [helper.make_node("Relu", [x], [out])]
         x = out
     nodes += [
         helper.make_node("Min", [x, const("high", bounds[1])], ["capped"]),
