@@ -89,7 +89,7 @@ def run_policy_lives(
     from baselines.lockstep import check_count
     from brake_env.faults import parse_faults
 
-    from .common import load_policy
+    from .common import BUILTIN_POLICIES, load_policy
     from .lifetime_record import PROFILES
 
     lanes = check_count("lanes", lanes)
@@ -99,15 +99,18 @@ def run_policy_lives(
         if not isinstance(x, (tuple, list)) or len(x) not in (2, 3) or x[0] not in PROFILES:
             raise ValueError(f"a life is (profile, seed[, faults]) with profile in {PROFILES}, got {x!r}")
         specs.append((x[0], x[1], parse_faults(x[2] if len(x) == 3 else None)))
-    builtin = policy == "pid-env" or not str(policy).endswith(".zip")
+    builtin = policy == "pid-env" or policy in BUILTIN_POLICIES
     # the paper's run-to-failure: landings drawn from its 32 scenarios; built-in policies fly v0
-    # (so "pid-env" is the compiled PID lifetime bit for bit), a model flies the env it was trained on
+    # (so "pid-env" is the compiled PID lifetime bit for bit); a model, a policy file or a callable
+    # flies the env it declares (a model: the one it was trained on; see load_policy)
     env_version = env or ("v0" if builtin else None)
 
     def load(seed: int):
         return load_policy("pid" if policy == "pid-env" else policy, algo, seed, action_mode, vecnormalize, env_version)
 
     shared = None if builtin else load(0)  # (a model is the same for every life)
+    if shared is not None and shared.act_batch is None:  # a policy with a reset() hook: one per life
+        shared = None
     batched = shared is not None and shared.act_batch is not None
     queue = list(enumerate(specs))[::-1]
     n = min(lanes, len(queue))

@@ -106,8 +106,8 @@ LIFE_SCHEMA = {
     "rul_err_max": _N0,
 }
 """The schema of a line of ``lifetimes.jsonl``."""
-OUTPUTS = ("seeds.csv", "families.csv", "lifetimes.csv", "summary.md", "pareto.png", "families.png", "profile.png",
-           "benchmark.json")  # fmt: skip
+OUTPUTS = ("seeds.csv", "families.csv", "lifetimes.csv", "summary.md", "pareto.png", "families.png", "aggregates.png",
+           "profile.png", "improvement.png", "benchmark.json")  # fmt: skip
 """What a run writes into DIR after its work (``benchmark.json`` last: there, the set is complete)."""
 LOGS = ("records.jsonl", "pid_records.jsonl", "lifetimes.jsonl")
 
@@ -148,10 +148,17 @@ def _differences(old: dict | None, new: dict) -> str:
     new = json.loads(json.dumps(new))
     diff = [f"{k} {old.get(k)} (this run: {v})" for k, v in new.items() if k != "policies" and old.get(k) != v]
     pols = old.get("policies") if isinstance(old.get("policies"), dict) else {}
-    if not diff:  # (the same settings, another policy: a seed's model elsewhere)
-        diff = [f"seed {k}'s policy {pols[k]} (this run: {v})" for k, v in new["policies"].items()
-                if k in pols and pols[k] != v][:1]  # fmt: skip
+    if not diff:  # (the same settings, another policy: a seed's model elsewhere, or changed)
+        diff = [f"seed {k}'s policy {_policy_id(pols[k])} (this run: {_policy_id(v)})" for k, v in
+                new["policies"].items() if k in pols and pols[k] != v][:1]  # fmt: skip
     return ", ".join(diff) or "other settings"
+
+
+def _policy_id(p: Any) -> str:
+    """A log header's policy of one seed, in words (an external one: its file and hash)."""
+    if isinstance(p, dict) and "sha256" in p:
+        return f"{p.get('file')} sha256 {str(p['sha256'])[:12]}"
+    return str(p)
 
 
 def _planned(agent: str, seeds: int, out: Path) -> dict[int, str]:
@@ -159,6 +166,141 @@ def _planned(agent: str, seeds: int, out: Path) -> dict[int, str]:
     if agent in CLASSICAL:
         return {s: agent for s in range(seeds)}
     return {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
+
+
+MODEL_SUFFIXES = (".zip", ".pt", ".ts", ".onnx", ".py")
+"""The policy files ``--models DIR`` takes as ``seed<k><suffix>`` (besides ``seed<k>/`` folders)."""
+SIDECAR_SUFFIXES = (".json", ".pkl")
+"""Files beside a policy that it reads (``seed<k>.json``, ``seed<k>.pt.json``, ``seed<k>.vecnormalize.pkl``)."""
+_SEED_NAME = re.compile(r"seed(\d+)")
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file's bytes (hex)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def model_sources(models: Path) -> dict[int, dict[str, Any]]:
+    """The policy of every training seed in ``models`` (``brake benchmark --models DIR``), by seed:
+    ``{"spec": what load_policy loads, "path": the policy's file or folder, "file": its name in
+    DIR, "sha256": ..., "files": {name: sha256} of every file it reads (the model, its metadata and
+    normalization)}``, the seeds read from the names ``seed<k>.zip|.pt|.ts|.onnx|.py`` (a
+    ``.py`` file's ``policy`` attribute) or ``seed<k>/`` (a model folder: the kit's, RL Zoo's,
+    huggingface_sb3's). ``ValueError`` for a missing or empty DIR, a name that is not ``seed<k>``,
+    two policies of one seed, or policies of different observation or action spaces
+    (:func:`check_spaces`). Other files (a README, records) are ignored."""
+    if not models.is_dir():
+        raise ValueError(f"--models {models}: no such folder")
+    found: dict[int, Path] = {}
+    for p in sorted(models.iterdir()):
+        if p.name.startswith("."):
+            continue
+        if p.is_dir():
+            stem = p.name
+        elif p.suffix in MODEL_SUFFIXES:
+            stem = p.name[: -len(p.suffix)]
+        elif re.match(r"seed\d+\.", p.name) and p.suffix not in SIDECAR_SUFFIXES:
+            raise ValueError(
+                f"--models {models}: {p.name} is not a policy file (seed<k> with one of {', '.join(MODEL_SUFFIXES)})"
+            )
+        else:
+            continue  # a sidecar (seed<k>.json, seed<k>.vecnormalize.pkl, ...) or another file
+        m = _SEED_NAME.fullmatch(stem)
+        if m is None:
+            if p.is_dir() and not any(p.glob("*.zip")) and not stem.startswith("seed"):
+                continue  # (a folder without a model: not a seed's)
+            raise ValueError(
+                f"--models {models}: cannot read the seed from {p.name!r}: name each policy seed<k> "
+                f"(seed<k>{'/' if p.is_dir() else p.suffix}, k = 0, 1, ...)"
+            )
+        seed = int(m.group(1))
+        if seed in found:
+            raise ValueError(f"--models {models}: two policies of seed {seed}: {found[seed].name} and {p.name}")
+        found[seed] = p
+    if not found:
+        raise ValueError(
+            f"--models {models}: no policies in it (seed<k>{'|'.join(MODEL_SUFFIXES)} files or seed<k>/ folders)"
+        )
+    out = {}
+    for seed, p in sorted(found.items()):
+        spec = f"{p}:policy" if p.suffix == ".py" and p.is_file() else str(p)
+        out[seed] = {"spec": spec, "path": str(p), "file": p.name}
+    check_spaces(models, out)
+    return out
+
+
+def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
+    """Load every seed's policy, act once in its env, and check that all act in one env (version,
+    action mode, observation settings); fills each source's ``sha256`` and ``files``."""
+    from .common import load_policy
+
+    seen = None
+    for src in sources.values():
+        try:
+            pol = load_policy(src["spec"])
+            env = pol.make_env()
+            obs, _ = env.reset(seed=0)
+            if pol.act_batch is not None:
+                a = np.asarray(pol.act_batch(np.asarray(obs, np.float32)[None], np.ones(1, bool)))[0]
+            else:
+                pol.reset()
+                a = np.asarray(pol.act(obs))
+            env.close()
+        except Exception as exc:  # (an SB3 model of another observation shape, a broken callable, ...)
+            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ValueError(f"--models {models}: {src['file']}: {msg}") from None
+        if np.shape(a) != env.action_space.shape:
+            raise ValueError(
+                f"--models {models}: {src['file']} gives actions of shape {np.shape(a)}, "
+                f"its env wants {env.action_space.shape}"
+            )
+        space = {"env": pol.env, "action_mode": pol.action_mode, **pol.env_kwargs}
+        if seen is not None and space != seen[1]:
+            raise ValueError(
+                f"--models {models}: {src['file']} acts in {_space(space)}, {seen[0]} in {_space(seen[1])}: "
+                "every seed's policy must act in the same observation and action spaces"
+            )
+        seen = seen or (src["file"], space)
+        src["space"] = space
+        read = [Path(src["path"])] if Path(src["path"]).is_file() else []
+        name = Path(str(pol.name).rpartition(":")[0] if src["spec"].endswith(":policy") else pol.name)
+        if name.is_file() and name not in read:
+            read.append(name)  # (a folder's model)
+        for side in (name.with_suffix(".json"), name.with_name(name.name + ".json"), pol.normalization_file):
+            if side is not None and Path(side).is_file() and Path(side) not in read:
+                read.append(Path(side))
+        src["files"] = {(str(f.relative_to(models)) if f.is_relative_to(models) else str(f)): sha256_file(f)
+                        for f in read}  # fmt: skip
+        src["sha256"] = src["files"][next(iter(src["files"]))] if Path(src["path"]).is_file() else _tree_sha(src)
+
+
+def _tree_sha(src: dict) -> str:
+    """One SHA-256 of a folder policy: of the sorted ``sha256  name`` lines of the files it reads."""
+    import hashlib
+
+    return hashlib.sha256("".join(f"{h}  {n}\n" for n, h in sorted(src["files"].items())).encode()).hexdigest()
+
+
+def _models_dir(sources: dict[int, dict[str, Any]]) -> str:
+    """The ``--models`` folder the sources were read from."""
+    return str(Path(next(iter(sources.values()))["path"]).parent)
+
+
+def _space(space: dict) -> str:
+    rest = ", ".join(f"{k} {v}" for k, v in space.items() if k not in ("env", "action_mode"))
+    return f"env {space['env']} {space['action_mode']} mode" + (f" ({rest})" if rest else "")
+
+
+def _model_ids(sources: dict[int, dict[str, Any]]) -> dict[int, dict[str, Any]]:
+    """What a run's log headers record of each external seed's policy: its name in DIR and the
+    hashes of the files it reads (the same files moved elsewhere are the same run)."""
+    return {s: {"file": v["file"], "sha256": v["sha256"], "files": v["files"]} for s, v in sources.items()}
 
 
 def _eval_key(agent: str, specs: dict, episodes: int, wear, scenarios: str) -> dict[str, Any]:
@@ -180,11 +322,14 @@ def check_out(
     lifetime_landings: int | None,
     lifetime: bool,
     overwrite: bool = False,
+    models: dict[int, dict] | None = None,
 ) -> None:
     """Before any work: ``ValueError`` if DIR holds another run (another agent, other evaluation or
-    lifetime settings, models of another configuration), unless ``overwrite``, which removes that
-    run's logs, results and models (see the module docstring). Every log line is checked."""
-    specs = _planned(agent, seeds, out)
+    lifetime settings, models of another configuration, externally trained policies that changed),
+    unless ``overwrite``, which removes that run's logs, results and models (see the module
+    docstring; never the ``--models`` policies). Every log line is checked. ``models``: an external
+    run's :func:`_model_ids`."""
+    specs = _planned(agent, seeds, out) if models is None else models
     keys = {"records.jsonl": _eval_key(agent, specs, episodes, wear, scenarios)}
     if agent != "pid":
         keys["pid_records.jsonl"] = _eval_key("pid", dict.fromkeys(specs, "pid"), episodes, wear, scenarios)
@@ -210,15 +355,18 @@ def check_out(
                 raise
             doc = {}
         was = {k: doc.get(k) for k in ("agent", "episodes", "wear")} if isinstance(doc, dict) else {}
-        now = {"agent": agent, "episodes": episodes, "wear": list(wear)}
+        was["external"] = bool(isinstance(doc, dict) and doc.get("models"))
+        now = {"agent": agent, "episodes": episodes, "wear": list(wear), "external": models is not None}
         if was != now:
             other.append(f"benchmark.json of another run: {_differences(was, {**now, 'policies': {}})}")
     cfg = None
-    if agent not in CLASSICAL:
+    if agent not in CLASSICAL and models is None:
         from .agent_config import load_config
 
         cfg = load_config(agent)
     seed_dirs = sorted(d for d in out.glob("seed*") if d.is_dir() and re.fullmatch(r"seed\d+", d.name))
+    if models is not None:  # (OUT's seed folders are not this run's: the policies are in --models)
+        seed_dirs = []
     foreign = []
     for d in seed_dirs:
         try:
@@ -467,11 +615,12 @@ def lifetime_rows(
     backend: str = "local",
     workers: int = 2,
     address: str | None = None,
+    ids: dict | None = None,
 ) -> list[dict]:
     """A whole nominal brake life with the HUMS for every seed's policy (appended to
     ``out/lifetimes.jsonl`` as each finishes; a rerun of the same experiment resumes)."""
     jl = JsonLinesLog(out / "lifetimes.jsonl") if out is not None else None
-    key = _life_key(specs, max_landings)
+    key = _life_key(ids or specs, max_landings)
     done: dict[int, dict] = {}
     if jl is not None:
         done = _open_log(jl, key, LIFE_SCHEMA)
@@ -502,8 +651,13 @@ def run_benchmark(
     address: str | None = None,
     storage: str | None = None,
     overwrite: bool = False,
+    models: Path | None = None,
 ) -> dict[str, Any]:
     """The protocol of the module docstring; writes DIR's files and returns the JSON document.
+
+    ``models``: a folder of externally trained policies, one per training seed (:func:`model_sources`):
+    ``agent`` is then their label and ``seeds`` is ignored (the seeds are the folder's); nothing is
+    trained, and the run records where each seed's policy came from (path and SHA-256).
 
     ``backend="ray"``: training seeds as Ray Tune trials, evaluations and brake lives as Ray tasks on
     the cluster at ``address`` (a local Ray instance when None); the same numbers as ``local``.
@@ -513,22 +667,29 @@ def run_benchmark(
     from .backends import check_backend
 
     check_backend(backend)
+    sources = None
+    if models is not None:
+        if agent in CLASSICAL:
+            raise ValueError(f"--agent {agent} is a classical controller: --models gives another agent's policies")
+        sources = model_sources(Path(models))
+        seeds = len(sources)
     out.mkdir(parents=True, exist_ok=True)
+    ids = _model_ids(sources) if sources is not None else None
     with JsonLinesLog(out / "records.jsonl").lock():  # (the run folder: one benchmark at a time)
-        check_out(out, agent, seeds, episodes, wear, scenarios, timesteps, lifetime_landings, lifetime, overwrite)
+        check_out(out, agent, seeds, episodes, wear, scenarios, timesteps, lifetime_landings, lifetime, overwrite, ids)
         try:
             return _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime,
-                                  scenarios, log, reps, pi_reps, backend, address, storage)  # fmt: skip
+                                  scenarios, log, reps, pi_reps, backend, address, storage, sources)  # fmt: skip
         except KeyboardInterrupt:
             from brake_env.cli import Interrupted
 
-            raise Interrupted(_kept(out, agent, seeds)) from None
+            raise Interrupted(_kept(out, agent, seeds, sources is not None)) from None
 
 
-def _kept(out: Path, agent: str, seeds: int) -> str:
+def _kept(out: Path, agent: str, seeds: int, external: bool = False) -> str:
     """What an interrupted benchmark keeps in DIR (what a rerun takes up)."""
     parts = []
-    if agent not in CLASSICAL:
+    if agent not in CLASSICAL and not external:
         meta = [read_model_meta(out / f"seed{s}" / "model.zip") if (out / f"seed{s}" / "model.zip").exists() else None
                 for s in range(seeds)]  # fmt: skip
         parts.append(f"{sum((m or {}).get('status') == 'complete' for m in meta)}/{seeds} models trained")
@@ -543,11 +704,17 @@ def _kept(out: Path, agent: str, seeds: int) -> str:
 
 
 def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime, scenarios,
-                   log, reps, pi_reps, backend, address, storage) -> dict[str, Any]:  # fmt: skip
+                   log, reps, pi_reps, backend, address, storage, sources=None) -> dict[str, Any]:  # fmt: skip
     t0 = time.perf_counter()
     where = {"backend": backend, "workers": workers, "address": address}
-    specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage)
-    records = _evaluated(agent, specs, episodes, wear, scenarios, out, log, **where)
+    if sources is None:
+        specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage)
+        ids = None
+    else:
+        specs = {s: src["spec"] for s, src in sources.items()}
+        ids = _model_ids(sources)
+        log(f"brake-benchmark: {agent}: the policies of seeds {sorted(specs)} from {_models_dir(sources)}")
+    records = _evaluated(agent, specs, episodes, wear, scenarios, out, log, ids=ids, **where)
     pid_specs = dict.fromkeys(specs, "pid")
     pid_records = (
         records
@@ -581,7 +748,9 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
     per_seed = []
     for s in seed_list:
         rs = [r for r in records if r["seed"] == s]
-        per_seed.append({"seed": s, "policy": specs[s], "landings": len(rs), **{n: _metric(rs, n) for n in METRICS}})
+        src = {"sha256": sources[s]["sha256"]} if sources is not None else {}
+        per_seed.append({"seed": s, "policy": specs[s], **src, "landings": len(rs),
+                         **{n: _metric(rs, n) for n in METRICS}})  # fmt: skip
     families = family_rows(records, seed_list)
     by_wear = {}
     for w in wear:  # the same aggregates on the new, the mid-life and the worn brake alone
@@ -594,7 +763,7 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
         by_wear[str(w)] = agg_w
     # the acceptance count: seeds whose every test landing stopped with no lock
     clean = [p["seed"] for p in per_seed if p["stop_rate"] == 1.0 and p["lock_rate"] == 0.0]
-    life = lifetime_rows(specs, lifetime_landings, log, out, **where) if lifetime else []
+    life = lifetime_rows(specs, lifetime_landings, log, out, ids=ids, **where) if lifetime else []
     wall = time.perf_counter() - t0
     before = read_json_file(out / "benchmark.json", "benchmark results") if (out / "benchmark.json").is_file() else {}
     same_run = before.get("agent") == agent and before.get("seeds") == seed_list and before.get("wear") == list(wear)
@@ -614,12 +783,13 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
         "by_wear": by_wear,
         "seeds_all_stopped_no_lock": clean,
         "lifetimes": life,
+        **({"models": {"dir": _models_dir(sources), "sources": sources}} if sources else {}),
         "wall_s": wall,
         "wall_s_total": wall_total,
     }
     from brake_env.files import atomic_write_text
 
-    figures = _figures(doc, records, pid_records)  # (the slow part, before any output is replaced)
+    figures = _figures(doc, records, pid_records, reps)  # (the slow part, before any output is replaced)
     for name in OUTPUTS:  # benchmark.json first: the set of an earlier run is not left half-replaced
         (out / name).unlink(missing_ok=True)
     write_csv(out / "seeds.csv", per_seed)
@@ -650,10 +820,12 @@ def _evaluated(
     backend: str = "local",
     workers: int = 2,
     address: str | None = None,
+    ids: dict | None = None,
 ) -> list[dict]:
-    """Evaluate every seed not yet in ``out/name`` (appended as each seed finishes) and return all."""
+    """Evaluate every seed not yet in ``out/name`` (appended as each seed finishes) and return all
+    (``ids``: what the log's header records of each seed's policy, default its spec)."""
     jl = JsonLinesLog(out / name)
-    kept = _open_log(jl, _eval_key(agent, specs, episodes, wear, scenarios), SEED_SCHEMA)
+    kept = _open_log(jl, _eval_key(agent, ids or specs, episodes, wear, scenarios), SEED_SCHEMA)
     rows = list(kept.values())
     done = set(kept)
     todo = [(spec, s, episodes, tuple(wear), scenarios) for s, spec in specs.items() if s not in done]
@@ -781,17 +953,112 @@ def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
     return f"{num(v[which])} [{num(v.get(lo))}, {num(v.get(hi))}]"
 
 
-def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path) -> None:
-    """pareto.png, families.png, profile.png (see the module docstring), each written atomically."""
-    from brake_env.files import atomic_open
-
-    for name, png in _figures(doc, records, pid_records).items():
-        with atomic_open(out / name, "wb") as f:
-            f.write(png)
+def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path, reps: int = 2000) -> None:
+    """The figures of the module docstring (``pareto.png``, ``families.png``, ``aggregates.png``,
+    ``profile.png``, ``improvement.png``), each written atomically."""
+    write_figures(out, _figures(doc, records, pid_records, reps))
 
 
-def _figures(doc: dict, records: list[dict], pid_records: list[dict]) -> dict[str, bytes]:
-    """The PNG files of :func:`plot_benchmark` (by name)."""
+RETURN_MAX = 1.0
+"""The most a landing's return can be (the progress term sums to ~1; every other term is <= 0):
+the target of the optimality gap in ``aggregates.png``."""
+
+
+_PI_LABELS = {
+    "return": "higher return",
+    "brake_life_used_pct": "less brake wear",
+    "tire_life_used_pct": "less tire wear",
+    "brake_plus_tire_life_used_pct": "less brake + tire wear",
+}
+
+
+def _seeded(fn, *args, **kwargs):
+    """``fn(...)`` with NumPy's global generator seeded with 0, and restored after: rliable 1.2's
+    bootstraps draw from it whatever ``random_state`` says (see :func:`_quiet_estimates`)."""
+    import warnings
+
+    state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            return fn(*args, **kwargs)
+    finally:
+        np.random.set_state(state)
+
+
+def _rliable_figures(doc: dict, records: list[dict], pid_records: list[dict], reps: int) -> dict[str, Any]:
+    """rliable's figures of the per-(seed, scenario) return, the agent beside the reference PID, each
+    with 95 % stratified bootstrap CIs: ``aggregates.png`` (IQM, mean, median, optimality gap to
+    :data:`RETURN_MAX`; ``plot_utils.plot_interval_estimates``), ``profile.png`` (performance
+    profiles with CI bands; ``library.create_performance_profile`` +
+    ``plot_utils.plot_performance_profiles``) and, for an agent other than the PID,
+    ``improvement.png`` (the probability of improvement over the PID of the return and of the
+    brake and tire life used, from ``benchmark.json``; ``plot_utils.plot_probability_of_improvement``)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rliable's imports (arch, seaborn) warn about their own deps
+        from rliable import plot_utils
+
+    rly, metrics = _rliable()
+    seeds, scs = doc["seeds"], doc["scenarios"]
+    agent, pid = str(doc["agent"]), "reference PID"
+    if agent == "pid":
+        scores = {pid: score_matrix(pid_records, seeds, "return", scs)}
+    else:
+        scores = {
+            agent: score_matrix(records, seeds, "return", scs),
+            pid: score_matrix(pid_records, seeds, "return", scs),
+        }
+    figs: dict[str, Any] = {}
+
+    def four(x):
+        return np.array([
+            metrics.aggregate_iqm(x), metrics.aggregate_mean(x), metrics.aggregate_median(x),
+            metrics.aggregate_optimality_gap(x, RETURN_MAX),
+        ])  # fmt: skip
+
+    point, interval = _seeded(rly.get_interval_estimates, scores, four, reps=reps)
+    fig, _ = plot_utils.plot_interval_estimates(
+        point, interval, ["IQM", "Mean", "Median", "Optimality gap"], algorithms=list(scores),
+        xlabel="return of a landing (mean over episodes and wears)", subfigure_width=3.6, row_height=0.9,
+        xlabel_y_coordinate=-0.45, max_ticks=3,
+    )  # fmt: skip
+    fig.suptitle(f"{len(seeds)} seeds x {len(scs)} scenarios, 95 % stratified bootstrap CIs", y=1.12)
+    figs["aggregates.png"] = fig
+
+    lo, hi = min(float(np.min(m)) for m in scores.values()), max(float(np.max(m)) for m in scores.values())
+    taus = np.linspace(lo - 0.05 * (hi - lo + 1e-9), hi + 0.05 * (hi - lo + 1e-9), 101)
+    profiles, cis = _seeded(rly.create_performance_profile, scores, taus, reps=reps)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plot_utils.plot_performance_profiles(
+        profiles, taus, performance_profile_cis=cis, ax=ax, xlabel=r"return of a landing ($\tau$)",
+        ylabel=r"fraction of (seed, scenario) with return $> \tau$", labelsize="large", ticklabelsize="large",
+    )  # fmt: skip
+    ax.legend(ax.get_lines()[: len(scores)], list(scores), loc="lower left")
+    figs["profile.png"] = fig
+
+    improvement = doc.get("probability_of_improvement_over_pid") or {}
+    shown = {k: v for k, v in improvement.items() if np.isfinite(v["p"])}
+    if shown:
+        sep = "\x1f"  # (a separator no agent name holds)
+        label = {k: f"{agent}: {_PI_LABELS.get(k, k)}{sep}{pid}" for k in shown}
+        probs = {label[k]: v["p"] for k, v in shown.items()}
+        ivals = {label[k]: np.array([v["ci_low"], v["ci_high"]]) for k, v in shown.items()}
+        fig, ax = plt.subplots(figsize=(7, 0.8 + 0.7 * len(probs)))
+        plot_utils.plot_probability_of_improvement(
+            probs, ivals, pair_separator=sep, ax=ax, xlabel="P(agent better than the PID)", left_ylabel="",
+            right_ylabel="", ticklabelsize="medium",
+        )  # fmt: skip
+        figs["improvement.png"] = fig
+    return figs
+
+
+def _figures(doc: dict, records: list[dict], pid_records: list[dict], reps: int = 2000) -> dict[str, bytes]:
+    """The PNG files of :func:`plot_benchmark` (by name), drawn headless (Agg)."""
     import io
 
     import matplotlib
@@ -801,9 +1068,9 @@ def _figures(doc: dict, records: list[dict], pid_records: list[dict]) -> dict[st
 
     pngs: dict[str, bytes] = {}
 
-    def save(fig, name):
+    def save(fig, name, **kw):
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
+        fig.savefig(buf, format="png", dpi=110, **kw)
         plt.close(fig)
         pngs[name] = buf.getvalue()
 
@@ -830,12 +1097,6 @@ def _figures(doc: dict, records: list[dict], pid_records: list[dict]) -> dict[st
     fig.tight_layout()
     save(fig, "families.png")
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for label, rs in ((doc["agent"], records), ("reference PID", pid_records)):
-        v = np.sort([r["return"] for r in rs])
-        ax.plot(v, 1.0 - np.arange(v.size) / v.size, label=label)
-    ax.set_xlabel("return of a landing, tau")
-    ax.set_ylabel("fraction of landings with return > tau")
-    ax.legend()
-    save(fig, "profile.png")
+    for name, fig in _rliable_figures(doc, records, pid_records, reps).items():
+        save(fig, name, bbox_inches="tight")  # (rliable's layouts place labels outside the axes)
     return pngs

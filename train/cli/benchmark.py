@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from brake_env import cli
@@ -16,8 +17,18 @@ from ..protocol import CLASSICAL, run_benchmark, summary_markdown
 def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
     """The command line of ``brake benchmark``."""
     ap = cli.parser(prog, __doc__)
-    ap.add_argument("--agent", required=True, help="pid, a shipped configuration (ppo_direct, ...) or an RL Zoo YAML")
-    ap.add_argument("--seeds", type=cli.positive_int, default=5, help="training (or evaluation) seeds (default 5)")
+    ap.add_argument(
+        "--agent",
+        required=True,
+        help="pid, a shipped configuration (ppo_direct, ...) or an RL Zoo YAML; with --models, the agent's name",
+    )
+    ap.add_argument(
+        "--models",
+        type=Path,
+        default=None,
+        help="folder of externally trained policies, one per training seed: seed<k>.zip|.pt|.ts|.onnx|.py or seed<k>/",
+    )
+    ap.add_argument("--seeds", type=cli.positive_int, default=None, help="training (or evaluation) seeds (default 5)")
     ap.add_argument("--episodes", type=cli.positive_int, default=2, help="evaluation episodes per scenario and seed")
     ap.add_argument("--wear", default="0,0.5,0.9", help="brake life fractions of the evaluation (default 0,0.5,0.9)")
     ap.add_argument("--workers", type=cli.positive_int, default=2, help="training processes in parallel")
@@ -44,9 +55,17 @@ def _main(args) -> int:
     cli.check_backend_args(args)
     if args.storage is not None and args.backend != "ray":
         raise cli.UsageError("--storage needs --backend ray")
+    if args.models is not None:
+        for flag, value in (("--seeds", args.seeds), ("--timesteps", args.timesteps), ("--storage", args.storage)):
+            if value is not None:
+                raise cli.UsageError(f"{flag}: nothing is trained with --models (the seeds are its seed<k> policies)")
+        if args.agent in CLASSICAL:
+            raise cli.UsageError(f"--agent {args.agent} is a classical controller; with --models, name the agent")
+        if not args.agent.strip() or any(c in args.agent for c in "|\n\r"):
+            raise cli.UsageError(f"--agent {args.agent!r}: with --models, a name for the tables (no '|', one line)")
     try:
         wear = parse_wear(args.wear)
-        if args.agent not in CLASSICAL:
+        if args.agent not in CLASSICAL and args.models is None:
             from ..agent_config import load_config
 
             load_config(args.agent)  # a bad configuration fails before any work
@@ -63,10 +82,11 @@ def _main(args) -> int:
         "address": args.address,
         "storage": args.storage,
         "overwrite": args.overwrite,
+        "models": args.models,
     }
-    seeds = args.seeds
+    seeds = 5 if args.seeds is None else args.seeds
     if args.quick:
-        seeds = min(seeds, 2)
+        seeds = min(seeds, 2)  # (with --models: every seed in it)
         kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3, reps=200, pi_reps=50)
 
     def log(msg: str) -> None:
