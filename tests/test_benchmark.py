@@ -18,7 +18,8 @@ def test_quick_benchmark_writes_every_output_and_resumes(tmp_path, capsys):
     assert main(["--agent", "ppo_direct", "--quick", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     for name in ("benchmark.json", "seeds.csv", "families.csv", "lifetimes.csv", "summary.md", "pareto.png",
-                 "families.png", "profile.png", "records.jsonl", "pid_records.jsonl"):  # fmt: skip
+                 "families.png", "aggregates.png", "profile.png", "improvement.png", "records.jsonl",
+                 "pid_records.jsonl"):  # fmt: skip
         assert (out / name).is_file(), name
     doc = json.loads((out / "benchmark.json").read_text())
     assert doc["seeds"] == [0, 1] and len(doc["scenarios"]) == 32 and doc["wear"] == [0.0]

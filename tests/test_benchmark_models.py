@@ -119,3 +119,24 @@ def test_model_folders_and_zips_are_hashed_and_must_share_one_space(tmp_path):
     _policy(tmp_path / "seed2.py", 0.0)
     with pytest.raises(ValueError, match=r"seed2.py acts in env v1 direct mode, seed0 in env v1 direct mode \(history"):
         model_sources(tmp_path)
+
+
+def test_brake_life_flies_a_policy_in_the_env_brake_eval_gives_it(tmp_path):
+    """run_policy_lives took every spec but a .zip for a built-in policy and forced env v0 on it:
+    a policy declaring v1 (a TorchScript/ONNX file's .json, a callable's ``env``) failed, and a
+    callable flew v0 while brake eval (and brake benchmark --models) evaluate it on v1."""
+    import sys
+
+    from train.common import load_policy
+    from train.policy_lifetime import run_policy_lifetime
+
+    p = tmp_path / "lifepol.py"
+    p.write_text("import numpy as np\nDIMS = []\n\n\ndef policy(obs):\n    DIMS.append(obs.shape[1])\n"
+                 "    return np.zeros((len(obs), 1))\n")  # fmt: skip
+    (tmp_path / "declared.py").write_text(p.read_text() + "\nenv = 'v1'\n")
+    r = run_policy_lifetime(f"{tmp_path / 'declared.py'}:policy", "nominal", 0, max_landings=1)
+    assert len(r["flag"]) == 1
+    run_policy_lifetime(f"{p}:policy", "nominal", 0, max_landings=1)
+    mod = next(m for m in list(sys.modules.values()) if getattr(m, "__file__", None) == str(p))
+    want = load_policy(f"{p}:policy").make_env().observation_space.shape[0]
+    assert set(mod.DIMS) == {want}

@@ -1,6 +1,7 @@
 """The library of ``brake benchmark``: one agent configuration through the kit's evaluation protocol.
 
-``brake benchmark --agent CONFIG --seeds S --out DIR``:
+``brake benchmark --agent CONFIG --seeds S --out DIR`` (or ``--agent NAME --models MODELS``: the
+policies of seeds trained elsewhere, one per seed, :func:`model_sources`; nothing is trained):
 
 1. **Training seeds.** A learned agent (``CONFIG``: a shipped name such as ``ppo_direct`` or an
    RL Zoo-format YAML file, :mod:`train.agent_config`) is trained S times, seeds 0..S-1, in
@@ -23,9 +24,12 @@
 
 Outputs in DIR: ``benchmark.json`` (everything), ``seeds.csv``, ``families.csv``,
 ``summary.md`` (the markdown tables, also printed), ``pareto.png`` (stopping distance against
-brake + tire life used per landing, per seed, with the PID), ``families.png`` and
-``profile.png`` (performance profile of the per-landing return). ``--quick`` is the smoke
-version CI runs: 2 seeds, 2048 training steps, 1 episode, a new brake, 3-landing lives.
+brake + tire life used per landing, per seed, with the PID), ``families.png``, and rliable's
+figures of the per-(seed, scenario) return with 95 % stratified bootstrap CIs
+(:func:`_rliable_figures`): ``aggregates.png`` (IQM, mean, median, optimality gap),
+``profile.png`` (performance profiles with CI bands) and ``improvement.png`` (probability of
+improvement over the PID). ``--quick`` is the smoke version CI runs: 2 seeds, 2048 training
+steps, 1 episode, a new brake, 3-landing lives.
 
 DIR holds one run: a rerun of the same agent and evaluation settings resumes (more ``--seeds``
 add seeds); DIR holding another agent's or another configuration's run (its logs, results or

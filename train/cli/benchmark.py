@@ -1,6 +1,7 @@
 """``brake benchmark``: one agent configuration through the kit's evaluation protocol.
 
-The command line only; the work is :mod:`train.protocol`."""
+``--models DIR``: the policies of seeds trained elsewhere (``seed<k>.zip|.pt|.ts|.onnx|.py`` or
+``seed<k>/``) instead of training. The command line only; the work is :mod:`train.protocol`."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
         default=None,
         help="folder of externally trained policies, one per training seed: seed<k>.zip|.pt|.ts|.onnx|.py or seed<k>/",
     )
-    ap.add_argument("--seeds", type=cli.positive_int, default=None, help="training (or evaluation) seeds (default 5)")
+    ap.add_argument("--seeds", type=cli.positive_int, default=None, help="training (or evaluation) seeds; 5 if not set")
     ap.add_argument("--episodes", type=cli.positive_int, default=2, help="evaluation episodes per scenario and seed")
     ap.add_argument("--wear", default="0,0.5,0.9", help="brake life fractions of the evaluation (default 0,0.5,0.9)")
     ap.add_argument("--workers", type=cli.positive_int, default=2, help="training processes in parallel")
