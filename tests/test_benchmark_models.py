@@ -48,20 +48,22 @@ def test_models_dir_gets_the_protocol_records_its_sources_and_resumes(tmp_path):
         assert (out / name).read_bytes()[:8] == PNG, name
     saved = json.loads((out / "benchmark.json").read_text())
     assert saved["models"]["sources"]["3"]["sha256"] == sha
-    # the same folder again: nothing is evaluated again, the same numbers
+    # a seed's policy changed: another run, refused before any work (unless --overwrite)
     logs = {n: (out / n).read_bytes() for n in ("records.jsonl", "pid_records.jsonl", "lifetimes.jsonl")}
-    again = _run(models, out, lifetime=True, lifetime_landings=1)
-    assert json.dumps(again["aggregate"]) == json.dumps(doc["aggregate"])
-    assert {n: (out / n).read_bytes() for n in logs} == logs
-    # a seed's policy changed: another run, refused before any work, unless --overwrite
     _policy(models / "seed3.py", 0.5)
     with pytest.raises(ValueError, match=r"another configuration's benchmark run .*seed 3's policy seed3.py sha256"):
         _run(models, out, lifetime=True, lifetime_landings=1)
     assert {n: (out / n).read_bytes() for n in logs} == logs
-    _policy(models / "seed1.py", 0.0)  # (and a new seed)
-    assert _run(models, out, overwrite=True)["seeds"] == [0, 1, 3]
-    assert sorted(p.name for p in models.glob("seed*.py")) == ["seed0.py", "seed1.py", "seed3.py"]  # (kept)
-    assert not (out / "lifetimes.jsonl").exists()  # (the other run's logs are replaced)
+    # the folder as it was, and a new seed: the run resumes, only the new seed is evaluated and flown
+    _policy(models / "seed3.py", -0.2)
+    _policy(models / "seed1.py", 0.0)
+    again = _run(models, out, lifetime=True, lifetime_landings=1)
+    assert again["seeds"] == [0, 1, 3] and len(again["lifetimes"]) == 3
+    lines = {n: (out / n).read_text().splitlines() for n in logs}
+    for n, old in logs.items():
+        assert lines[n][1:3] == old.decode().splitlines()[1:3] and len(lines[n]) == 4, n  # (header + 3 seeds)
+    same = [json.dumps(p, sort_keys=True) for p in doc["per_seed"]]
+    assert [json.dumps(p, sort_keys=True) for p in again["per_seed"] if p["seed"] != 1] == same
 
 
 @pytest.mark.parametrize(
@@ -85,6 +87,16 @@ def test_bad_models_dirs_are_one_line_errors(tmp_path, names, message):
     assert str(info.value).startswith(f"--models {tmp_path}: ") and "\n" not in str(info.value)
 
 
+def test_policies_of_other_spaces_or_that_fail_are_refused(tmp_path):
+    _policy(tmp_path / "seed0.py", 0.0)
+    (tmp_path / "seed1.py").write_text(_policy(tmp_path / "seed1.py", 0.0).read_text() + "action_mode = 'slip'\n")
+    with pytest.raises(ValueError, match=r"seed1.py acts in env v1 slip mode, seed0.py in env v1 direct mode: every"):
+        model_sources(tmp_path)
+    (tmp_path / "seed1.py").write_text("def policy(obs):\n    return obs\n")  # (one action per observation)
+    with pytest.raises(ValueError, match=r"seed1.py \(acting in env v1 direct mode\): policy .*want \(1, 1\)"):
+        model_sources(tmp_path)
+
+
 def test_models_cli_refuses_contradicting_flags(tmp_path, capsys):
     _policy(tmp_path / "seed0.py", 0.0)
     for args, message in (
@@ -102,23 +114,24 @@ def test_models_cli_refuses_contradicting_flags(tmp_path, capsys):
 
 
 @pytest.mark.sb3
-def test_model_folders_and_zips_are_hashed_and_must_share_one_space(tmp_path):
-    """A seed<k>/ folder (the kit's layout) and a seed<k>.zip with its sidecars: every file each
-    reads is hashed; a policy of another observation space (no history) is refused."""
+def test_model_folders_zips_and_torchscript_are_hashed(tmp_path):
+    """A seed<k>/ folder (the kit's layout), a seed<k>.zip and a seed<k>.pt with their sidecars:
+    every file each reads is hashed."""
     model = ROOT / "models" / "ppo_direct"
     (tmp_path / "seed0").mkdir()
     for suffix, name in ((".zip", "model.zip"), (".json", "model.json"), (".vecnormalize.pkl", "vecnormalize.pkl")):
         shutil.copy(f"{model}{suffix}", tmp_path / "seed0" / name)
         shutil.copy(f"{model}{suffix}", tmp_path / f"seed1{suffix}")
+    from train.export import export_policy
+
+    export_policy(tmp_path / "seed1.zip", tmp_path / "seed2.pt")  # (with seed2.pt.json: its history)
     src = model_sources(tmp_path)
     assert set(src[0]["files"]) == {"seed0/model.zip", "seed0/model.json", "seed0/vecnormalize.pkl"}
+    assert set(src[2]["files"]) == {"seed2.pt", "seed2.pt.json"} and src[2]["space"] == src[1]["space"]
     assert set(src[1]["files"]) == {"seed1.zip", "seed1.json", "seed1.vecnormalize.pkl"}
     zip_sha = hashlib.sha256((tmp_path / "seed1.zip").read_bytes()).hexdigest()
     assert src[1]["sha256"] == zip_sha == src[0]["files"]["seed0/model.zip"] and src[0]["sha256"] != zip_sha
     assert src[0]["space"] == src[1]["space"] == {"env": "v1", "action_mode": "direct", "history": 4}
-    _policy(tmp_path / "seed2.py", 0.0)
-    with pytest.raises(ValueError, match=r"seed2.py acts in env v1 direct mode, seed0 in env v1 direct mode \(history"):
-        model_sources(tmp_path)
 
 
 def test_brake_life_flies_a_policy_in_the_env_brake_eval_gives_it(tmp_path):

@@ -246,6 +246,7 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
 
     seen = None
     for src in sources.values():
+        pol = None
         try:
             pol = load_policy(src["spec"])
             env = pol.make_env()
@@ -258,7 +259,10 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
             env.close()
         except Exception as exc:  # (an SB3 model of another observation shape, a broken callable, ...)
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ValueError(f"--models {models}: {src['file']}: {msg}") from None
+            where = ""
+            if pol is not None:  # (a .pt/.onnx file's settings come from <file>.json: missing, or another history?)
+                where = f" (acting in {_space({'env': pol.env, 'action_mode': pol.action_mode, **pol.env_kwargs})})"
+            raise ValueError(f"--models {models}: {src['file']}{where}: {msg}") from None
         if np.shape(a) != env.action_space.shape:
             raise ValueError(
                 f"--models {models}: {src['file']} gives actions of shape {np.shape(a)}, "
