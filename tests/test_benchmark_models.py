@@ -90,10 +90,10 @@ def test_bad_models_dirs_are_one_line_errors(tmp_path, names, message):
 def test_policies_of_other_spaces_or_that_fail_are_refused(tmp_path):
     _policy(tmp_path / "seed0.py", 0.0)
     (tmp_path / "seed1.py").write_text(_policy(tmp_path / "seed1.py", 0.0).read_text() + "action_mode = 'slip'\n")
-    with pytest.raises(ValueError, match=r"seed1.py acts in env v1 slip mode, seed0.py in env v1 direct mode: every"):
+    with pytest.raises(ValueError, match=r"seed1.py acts in env v1 slip mode \(observation \[\d+\]\), seed0.py in"):
         model_sources(tmp_path)
     (tmp_path / "seed1.py").write_text("def policy(obs):\n    return obs\n")  # (one action per observation)
-    with pytest.raises(ValueError, match=r"seed1.py \(acting in env v1 direct mode\): policy .*want \(1, 1\)"):
+    with pytest.raises(ValueError, match=r"seed1.py \(in env v1 direct mode\): policy .*want \(1, 1\)"):
         model_sources(tmp_path)
 
 
@@ -131,7 +131,10 @@ def test_model_folders_zips_and_torchscript_are_hashed(tmp_path):
     assert set(src[1]["files"]) == {"seed1.zip", "seed1.json", "seed1.vecnormalize.pkl"}
     zip_sha = hashlib.sha256((tmp_path / "seed1.zip").read_bytes()).hexdigest()
     assert src[1]["sha256"] == zip_sha == src[0]["files"]["seed0/model.zip"] and src[0]["sha256"] != zip_sha
-    assert src[0]["space"] == src[1]["space"] == {"env": "v1", "action_mode": "direct", "history": 4}
+    direct = {"env": "v1", "action_mode": "direct", "observation": [20]}
+    assert src[0]["space"] == src[1]["space"] == {**direct, "history": 4}
+    (tmp_path / "seed2.pt.json").unlink()  # (no settings: v1's default history, the same observations)
+    assert model_sources(tmp_path)[2]["space"] == direct
 
 
 def test_brake_life_flies_a_policy_in_the_env_brake_eval_gives_it(tmp_path):

@@ -261,20 +261,22 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             where = ""
             if pol is not None:  # (a .pt/.onnx file's settings come from <file>.json: missing, or another history?)
-                where = f" (acting in {_space({'env': pol.env, 'action_mode': pol.action_mode, **pol.env_kwargs})})"
+                where = f" (in {_space({'env': pol.env, 'action_mode': pol.action_mode, **pol.env_kwargs})})"
             raise ValueError(f"--models {models}: {src['file']}{where}: {msg}") from None
         if np.shape(a) != env.action_space.shape:
             raise ValueError(
                 f"--models {models}: {src['file']} gives actions of shape {np.shape(a)}, "
                 f"its env wants {env.action_space.shape}"
             )
-        space = {"env": pol.env, "action_mode": pol.action_mode, **pol.env_kwargs}
-        if seen is not None and space != seen[1]:
+        space = {"env": pol.env, "action_mode": pol.action_mode, "observation": list(env.observation_space.shape),
+                 **pol.env_kwargs}  # fmt: skip
+        key = (pol.env, pol.action_mode, env.observation_space, env.action_space)  # (Box ==: shape, bounds, dtype)
+        if seen is not None and not all(a == b for a, b in zip(key, seen[2], strict=True)):
             raise ValueError(
                 f"--models {models}: {src['file']} acts in {_space(space)}, {seen[0]} in {_space(seen[1])}: "
                 "every seed's policy must act in the same observation and action spaces"
             )
-        seen = seen or (src["file"], space)
+        seen = seen or (src["file"], space, key)
         src["space"] = space
         read = [Path(src["path"])] if Path(src["path"]).is_file() else []
         name = Path(str(pol.name).rpartition(":")[0] if src["spec"].endswith(":policy") else pol.name)
@@ -301,6 +303,7 @@ def _models_dir(sources: dict[int, dict[str, Any]]) -> str:
 
 
 def _space(space: dict) -> str:
+    """``env v1 direct mode (observation [20], history 4)``."""
     rest = ", ".join(f"{k} {v}" for k, v in space.items() if k not in ("env", "action_mode"))
     return f"env {space['env']} {space['action_mode']} mode" + (f" ({rest})" if rest else "")
 
