@@ -10,13 +10,15 @@ TorchScript runs PyTorch's own operations: the SB3 model's records, bit for bit.
 PyTorch's CPU ``tanh`` is MKL's ``vsTanh``, whose last bit depends on the CPU (the SB3 model's own
 records change under ``MKL_CBWR=AVX2``), and with one observation row PyTorch's matrix product
 takes another summation order; the exported tanh is the correctly rounded one (float64, then
-float32; :func:`_onnx_tanh`), within 1 ulp of PyTorch's, so the actions are within 1e-6. The
+float32; :func:`_onnx_tanh`), within 1 ulp of PyTorch's, so the actions are within 1e-6 (56 %
+of them equal; the same at every ONNX Runtime graph optimization level). The
 closed loop amplifies those last bits: measured on ``ppo_direct`` (32 test scenarios x wear 0 and
 0.9), no record is bit-identical, every stop/lock outcome is the same, the mean stopping distance
-differs by 0.17 % and per landing by < 1 % on most scenarios; the SB3 model against itself under
+differs by 0.17 %, per landing by < 1 % on most and by 17 % on the worst; the SB3 model against itself under
 ``MKL_CBWR=AVX2`` differs more (1.5 % mean distance, one landing locks). The tolerance the tests
-hold an exported ONNX policy's records to (tests/test_any_policy.py ``ONNX_RECORD_RTOL``): the
-same stop and lock flags; distance and brake life used within 2 %, tire life used and return within 5 %.
+hold an exported ONNX policy's records to on three scenarios (tests/test_any_policy.py
+``ONNX_RECORD_RTOL``): the same stop and lock flags; distance and brake life used within 2 %,
+tire life used and return within 5 %.
 """
 
 from __future__ import annotations
