@@ -34,6 +34,7 @@ def test_bench_quick_writes_table_and_json(tmp_path):
         "single env step",
         "vector env K=16",
         "PPO adapter 64 envs",
+        "PPO v1 slip, adapter 64 envs",
         "PID landing, compiled fast path",
         "import + first step, warm cache",
     ):

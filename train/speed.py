@@ -321,6 +321,25 @@ def bench_ppo(quick: bool) -> list[Figure]:
                 "same PPO settings; target ratio >= 2 at 64 envs" if k == 64 else "same PPO settings",
             )
         )
+    # the agent configurations of v1 at the direct configuration's scale (64 envs), in this run:
+    # the PID under the agent and the drawn brake ages inside the batched adapter
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from train.common import make_env
+
+    age = {"low": 0.0, "high": 0.9, "every": 5}
+    direct = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1))
+    out.append(Figure("PPO v1 direct, adapter 64 envs", direct, "steps/s", note="the reference of the rows below"))
+    configs = [("slip", {"action_mode": "slip"}), ("residual", {"action_mode": "residual"}),
+               ("direct + brake age", {"brake_age": age})]  # fmt: skip
+    for name, kw in configs[:1] if quick else configs:
+        v = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1, **kw))
+        out.append(Figure(f"PPO v1 {name}, adapter 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
+                          direct, v / direct, "same PPO settings; target ratio >= 0.8"))  # fmt: skip
+    if not quick:  # what the slip configuration trained on before: a DummyVecEnv of wrapped single envs
+        v = steps_per_s(make_vec_env(lambda: make_env("slip", "v1"), n_envs=64, seed=0))
+        out.append(Figure("PPO v1 slip, DummyVecEnv 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
+                          direct, v / direct, "the wrappers over single envs (before the batched modes)"))  # fmt: skip
     torch.set_num_threads(threads)
     return out
 
