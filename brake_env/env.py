@@ -149,10 +149,13 @@ class AircraftBrakeEnv(gym.Env):
       next reset. v1 landings end only stopped, locked or at the time limit;
     * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
 
-    `info` at a reset holds `"scenario"`, `"landing_number"` (1-based index of the
-    landing on this brake) and `"brake_replaced"` (and `"faults"`, the faults acting on
-    this landing, when any are installed).
-    `info` on the last step holds `"landing"` (stopping distance and time,
+    `info`: every `info`, at a reset and at every step, holds the same five keys:
+    `"scenario"` (name of the landing's scenario), `"landing_number"` (1-based index of the
+    landing on this brake), `"brake_replaced"` and `"tire_replaced"` (a new brake, a new tire
+    was installed at this reset because the old one was worn out; always False on a step) and
+    `"end_reason"` (`"running"` at a reset and until the landing ends). Events add keys:
+    a reset's `"faults"` (the faults acting on this landing, when any are installed) and
+    `"interrupted_landing"`; the last step's `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
     energy (`tire_energy_J`, the integral of F_x (v_a - omega r): what the tire dissipates),
     tread wear (`tire_wear`, fraction of the tread; `tire_wear_cumulative`), `lock_event`
@@ -162,9 +165,15 @@ class AircraftBrakeEnv(gym.Env):
     the aircraft rolls (`wheel_stopped_s`; `low_speed_lock` when that happened below the lock
     speed, where no lock ends the landing), wear
     increment, cumulative gamma, true RUL, `reward_terms`, scenario, runway `family`, ...),
-    `"true_state"` and `"brake_state"` (dict). Every `info` has `"scenario"`
-    and `"end_reason"`; with `true_state_info=True` every step carries
-    `"true_state"`.
+    `"true_state"` and `"brake_state"` (dict); with `true_state_info=True` every reset and
+    step carries `"true_state"`.
+
+    With `fixed_info=True` every `info` has exactly the same structure (the five keys and
+    `"true_state"`, nothing else), which is what `minari.DataCollector(env,
+    record_infos=True)` needs to record the infos; the event keys are left out (the landing's
+    summary is `env.unwrapped.campaign.summary()` once it ended, the brake state
+    `env.unwrapped.brake_state`). `brake dataset` writes Minari datasets from the batched
+    kernels directly (docs/datasets.md).
 
     ## Arguments
 
@@ -189,9 +198,13 @@ class AircraftBrakeEnv(gym.Env):
       spec such as `"pressure_bias:bias=1e5,onset_landing=41,end_landing=50"`, a list of
       dicts, a `FaultSet`, or `"@file.json"`); each acts on its landings, recorded in
       `info["landing"]["faults"]` and the brake state. Default: none.
+    * `fixed_info`: the same `info` structure at every reset and step (see Episode End).
 
     ## Version History
 
+    * unreleased (both versions): every reset and step `info` holds `scenario`, `landing_number`,
+      `brake_replaced`, `tire_replaced` and `end_reason` (v0's reset info gains `tire_replaced`,
+      steps the landing's keys); `fixed_info`. Trajectories unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
       Trajectories unchanged (CHANGELOG.md).
@@ -226,6 +239,7 @@ class AircraftBrakeEnv(gym.Env):
         history: int | None = None,
         split: str | ScenarioSplit | None = None,
         faults: Any = None,
+        fixed_info: bool = False,
     ):
         if isinstance(version, bool) or version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")
@@ -254,6 +268,8 @@ class AircraftBrakeEnv(gym.Env):
         self.render_mode = render_mode
         self.render_every = int(check_number(self, "render_every", 1, 10_000, integer=True, value=render_every))
         self.true_state_info = bool(true_state_info)
+        self.fixed_info = bool(fixed_info)
+        self._landing_info: dict[str, Any] = {}
         fault_set = parse_faults(faults)
         fault_set.degradation(_profile(profile))  # a profile with its own fault cannot take accelerated_wear
         self.campaign = BrakeCampaign(
@@ -360,9 +376,16 @@ class AircraftBrakeEnv(gym.Env):
             if self._renderer is not None:
                 self._renderer.reset()
             self._record()
-        info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1, "brake_replaced": replaced}
-        if self.version >= 1:
-            info["tire_replaced"] = bool(camp.tire_replaced)
+        self._landing_info = {"scenario": camp.scenario.name, "landing_number": camp.brake.landings + 1}
+        info = {
+            **self._landing_info,
+            "brake_replaced": replaced,
+            "tire_replaced": bool(camp.tire_replaced),
+            "end_reason": K.STATUS_NAMES[K.RUNNING],
+        }
+        if self.fixed_info:
+            info["true_state"] = camp.true_state()
+            return self._first_obs(obs), info
         if camp.faults:
             info["faults"] = camp.active_faults()
         if cut is not None:
@@ -395,13 +418,19 @@ class AircraftBrakeEnv(gym.Env):
         reward, status = camp.step(a)
         terminated = status == K.STOPPED or status == K.LOCKED or status == K.END_OF_LIFE
         truncated = status == K.TIME_LIMIT
-        info: dict[str, Any] = {"end_reason": K.STATUS_NAMES[status]}
-        if self.true_state_info or status != K.RUNNING:
+        info: dict[str, Any] = {
+            **self._landing_info,
+            "brake_replaced": False,
+            "tire_replaced": False,
+            "end_reason": K.STATUS_NAMES[status],
+        }
+        if self.true_state_info or self.fixed_info or status != K.RUNNING:
             info["true_state"] = camp.true_state()
         if status != K.RUNNING:
             self._needs_reset = True
-            info["landing"] = camp.summary()
-            info["brake_state"] = camp.brake.to_dict()
+            if not self.fixed_info:
+                info["landing"] = camp.summary()
+                info["brake_state"] = camp.brake.to_dict()
         if self.render_mode is not None:
             self._record()
         return self._next_obs(camp.obs), reward, terminated, truncated, info

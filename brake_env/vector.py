@@ -376,6 +376,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.measurements[i] = env.campaign.last_measurement
         self.rsum[i] = 0.0
         self._ended.discard(i)
+        info.pop("end_reason", None)  # (the vector env's infos carry events only: no "running")
         if self.true_state_info:
             info.pop("true_state", None)
         return info

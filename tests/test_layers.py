@@ -326,7 +326,7 @@ def test_brake_help_lists_every_command():
     bad = _brake("-m", "train.cli", "trian")
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
         "brake: error: unknown command 'trian' (choose from train, eval, life, benchmark, faults, sweep, speed, "
-        "render, fuzz, fit, report)"
+        "render, dataset, fuzz, fit, report)"
     ]
 
 

@@ -59,6 +59,7 @@ COMMANDS: dict[str, Command | dict[str, Command]] = {
     "sweep": Command("train.cli.sweep", "hyperparameter sweeps of brake train on Ray Tune"),
     "speed": Command("train.cli.speed", "speed of the env, the vector env, the SB3 adapter and the fast paths"),
     "render": Command("train.cli.render", "one landing under a controller rendered to a PNG"),
+    "dataset": Command("train.cli.dataset", "an offline-RL dataset (Minari) of a controller's landings"),
     "fuzz": Command("train.cli.fuzz", "fuzz the env and assert its invariants"),
     "fit": FIT,
     "report": REPORT,
