@@ -642,14 +642,19 @@ class _ArrowWriter:
 
 # ---- replay -------------------------------------------------------------------------------------
 def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, Any]:
-    """Fly episode ``episode_id`` of a ``brake dataset`` dataset again in a single env: its
-    campaign (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or
+    """Fly episode ``episode_id`` of a ``brake dataset`` dataset again in a single env (the
+    dataset's, :func:`train.common.make_env` of its metadata): its campaign (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or
     the recorded policy's with ``actions=False``) up to that landing; returns its return, actions
-    and observations (they equal the dataset's bit for bit)."""
+    and observations. With the dataset's actions they equal the dataset's bit for bit; with the
+    policy too for the PID and other policies that act on each lane alone (an SB3 or TorchScript
+    network may round a batch of observations differently from one, and the landing then drifts)."""
     meta = dataset.storage.metadata["brake"]
     em = next(iter(dataset.storage.get_episode_metadata([episode_id])))
     n = int(meta["n_envs"])
-    env = dataset.recover_environment()
+    from .common import make_env
+
+    # the recorded env: Minari's env_spec, under the policy's action-mode and health wrappers if any
+    env = make_env(meta["action_mode"], meta["env"], health_obs=bool(meta["health_obs"]), **meta["env_kwargs"])
     pol = None if actions else resolve_policy(meta["policy"], meta["env"])
     try:
         out: dict[str, Any] = {}
