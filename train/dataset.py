@@ -643,8 +643,9 @@ class _ArrowWriter:
 # ---- replay -------------------------------------------------------------------------------------
 def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, Any]:
     """Fly episode ``episode_id`` of a ``brake dataset`` dataset again in a single env (the
-    dataset's, :func:`train.common.make_env` of its metadata): its campaign (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or
-    the recorded policy's with ``actions=False``) up to that landing; returns its return, actions
+    dataset's, :func:`train.common.make_env` of its metadata): its campaign
+    (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or the
+    recorded policy's with ``actions=False``) up to that landing; returns its return, actions
     and observations. With the dataset's actions they equal the dataset's bit for bit; with the
     policy too for the PID and other policies that act on each lane alone (an SB3 or TorchScript
     network may round a batch of observations differently from one, and the landing then drifts)."""
