@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="training seeds 0..K-1, one policy each")
     ap.add_argument("--steps", type=int, default=1500, help="gradient steps per seed")
     ap.add_argument("--out", type=Path, default=Path("results/bc"), help="folder of the seed<k>.pt policies")
+    ap.add_argument("--scenarios", default="all", help="test scenarios to evaluate on (brake eval --scenarios)")
     ap.add_argument("--no-eval", action="store_true", help="do not evaluate the policies on the test scenarios")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.steps < 1:
@@ -120,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_eval:
             from train.evaluation import evaluate, summary_line
 
-            _, summary = evaluate(str(path), scenarios="all", seed=0)
+            _, summary = evaluate(str(path), scenarios=args.scenarios, seed=0)
             line += f"\n  test scenarios: {summary_line(summary)}"
         print(line)
     return 0

@@ -211,11 +211,13 @@ def test_test_scenarios_kept_out_unless_asked():
 
 
 def test_a_policy_of_one_landing_at_a_time_runs_in_lockstep(tmp_path, monkeypatch):
-    """pid-adaptive (Python, one copy per sub-env) through the single envs; the replay re-flies it."""
+    """pid-adaptive (Python, one copy per sub-env) through the single envs; the replay re-flies it.
+    (A relative root, too: Minari's storage joined relative paths twice.)"""
     from train.dataset import replay_landing, write_dataset
 
-    res = write_dataset("adaptive-v0", "pid-adaptive", landings=3, seed=1, n_envs=2, root=tmp_path)
-    assert res["episodes"] == 3
+    monkeypatch.chdir(tmp_path)
+    res = write_dataset("adaptive-v0", "pid-adaptive", landings=3, seed=1, n_envs=2, root=".")
+    assert res["episodes"] == 3 and res["path"] == str(tmp_path / "adaptive-v0")
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
     ds = minari.load_dataset("adaptive-v0")
     ep = next(iter(ds.iterate_episodes([2])))

@@ -44,7 +44,7 @@ def test_readme_is_a_front_door():
     for section in ("## Install", "## Quick start", "## Three tasks", "## Results", "## Command-line tools",
                     "## Documentation"):  # fmt: skip
         assert f"\n{section}\n" in text, section
-    for extra in ("[train]", "[benchmark]", "[ray]", "[test]"):
+    for extra in ("[train]", "[benchmark]", "[ray]", "[dataset]", "[test]"):
         assert f"`{extra}`" in text, f"the install section names the {extra} extra"
     start = 'pip install torch==2.13.0 && pip install -e ".[test]"'
     test_line = [ln for ln in text.splitlines() if ln.startswith(start)]

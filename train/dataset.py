@@ -130,9 +130,11 @@ def check_dataset_id(dataset_id: str) -> str:
 def datasets_root(root: str | os.PathLike | None = None) -> Path:
     """Where datasets live: ``root``, else ``MINARI_DATASETS_PATH``, else Minari's ``~/.minari/datasets``."""
     if root is not None:
-        return Path(root)
-    env = os.environ.get("MINARI_DATASETS_PATH")
-    return Path(env) if env else Path.home() / ".minari" / "datasets"
+        path = Path(root)
+    else:
+        env = os.environ.get("MINARI_DATASETS_PATH")
+        path = Path(env) if env else Path.home() / ".minari" / "datasets"
+    return path.expanduser().absolute()  # (Minari's storage joins relative paths twice)
 
 
 def resolve_split(split: str | None, version: int, include_test: bool) -> str:
