@@ -208,6 +208,23 @@ def test_test_scenarios_kept_out_unless_asked():
     test = [x for x in mixed if x.summary["scenario"] in TEST_NAMES]
     assert 0 < len(test) < 8 and all(x.test_scenario for x in test)
     assert sum(x.test_scenario for x in mixed) == len(test)
+    assert all(x.scenario_option == x.summary["scenario"] for x in test)
+    pool = list(fly_landings("pid", 3, seed=0, n_envs=3, split="paper32", include_test=True))
+    assert all(x.test_scenario and x.summary["scenario"] in TEST_NAMES for x in pool)
+
+
+def test_test_scenario_landings_replay(tmp_path, monkeypatch):
+    from train.dataset import replay_landing, write_dataset
+
+    write_dataset("mixed-v0", "pid", landings=6, seed=0, n_envs=2, include_test=True, root=tmp_path)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    ds = minari.load_dataset("mixed-v0")
+    meta = _meta(ds)
+    assert ds.storage.metadata["brake"]["include_test"] and any(m["scenario_option"] for m in meta)
+    j = max(i for i, m in enumerate(meta) if m["scenario_option"])  # (its campaign's earlier landings too)
+    r = replay_landing(ds, j, actions=False)
+    ep = next(iter(ds.iterate_episodes([j])))
+    assert r["return"] == meta[j]["return"] and np.array_equal(r["observations"], ep.observations)
 
 
 def test_a_policy_of_one_landing_at_a_time_runs_in_lockstep(tmp_path, monkeypatch):

@@ -79,7 +79,11 @@ class Landing:
     summary: dict[str, Any]
     brake_state: dict[str, Any]
     test_scenario: bool
+    """The landing was on one of the 32 test scenarios."""
     held_out: bool
+    """The landing's scenario is one the split holds out."""
+    scenario_option: str | None = None
+    """The scenario its reset was given (``include_test``'s test-scenario landings), else None (drawn)."""
 
     @property
     def steps(self) -> int:
@@ -93,6 +97,7 @@ class Landing:
                 "family": self.summary["family"],
                 "test_scenario": self.test_scenario,
                 "held_out": self.held_out,
+                "scenario_option": self.scenario_option,
                 "sub_env": self.sub_env,
                 "campaign_seed": self.campaign_seed,
                 "campaign_landing": self.campaign_landing,
@@ -205,6 +210,13 @@ class BatchPID:
         return self._out.reshape(-1, 1).copy()
 
 
+def _pid_params(pol: Policy):
+    """The PID's parameters if ``pol`` is the reference PID (:class:`baselines.PIDPolicy`), else None."""
+    from baselines import PIDPolicy
+
+    return pol.act.params if type(pol.act) is PIDPolicy else None
+
+
 # ---- flying the landings --------------------------------------------------------------------
 def _plan(landings: int, seed: int, include_test: bool) -> list[str | None]:
     """Each landing's fixed scenario (a test scenario's name) or None (drawn by the env), by index."""
@@ -261,7 +273,7 @@ def fly_landings(
         bar = tqdm(total=landings, desc=f"brake dataset {pol.name}", unit="landing", file=sys.stderr)
     try:
         fast = pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs")
-        if fast and (pol.act_batch is not None or pol.name == "pid"):
+        if fast and (pol.act_batch is not None or _pid_params(pol) is not None):
             flown = _fly_vector(pol, landings, int(seed), n, split_name, plan, version)
         else:
             flown = _fly_single(pol, policy, env, landings, int(seed), n, split_name, plan)
@@ -274,9 +286,13 @@ def fly_landings(
             bar.close()
 
 
-def _flags(scenario: str | None, split_name: str) -> tuple[bool, bool]:
-    if scenario is None:
-        return False, False
+_TEST_NAMES = frozenset(s.name for s in SCENARIOS)
+
+
+def _flags(scenario: str, split_name: str) -> tuple[bool, bool]:
+    """(on a test scenario, held out by the split) for the scenario a landing flew."""
+    if scenario not in _TEST_NAMES:
+        return False, False  # (a drawn training scenario: never held out)
     from brake_env.params import get_scenario
 
     return True, get_split(split_name).is_held_out(get_scenario(scenario))
@@ -299,7 +315,7 @@ def _fly_vector(pol: Policy, landings: int, seed: int, n: int, split_name: str, 
         n, autoreset_mode=AutoresetMode.DISABLED, version=version, **_env_kwargs(pol, split_name)
     )
     act_batch: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    act_batch = BatchPID(n) if pol.act_batch is None else pol.act_batch  # (pol.name == "pid")
+    act_batch = BatchPID(n, _pid_params(pol)) if pol.act_batch is None else pol.act_batch
     try:
         quota = [len(range(i, landings, n)) for i in range(n)]
         flown = [0] * n
@@ -365,7 +381,7 @@ def _landing_of(lane: _Lane, info: dict, j: int, i: int, seed: int, k: int, scen
         trunc[-1] = True
     else:
         term[-1] = True
-    test, held = _flags(scenario, split_name)
+    test, held = _flags(info["landing"]["scenario"], split_name)
     return Landing(
         index=j,
         sub_env=i,
@@ -380,6 +396,7 @@ def _landing_of(lane: _Lane, info: dict, j: int, i: int, seed: int, k: int, scen
         brake_state=info["brake_state"],
         test_scenario=test,
         held_out=held,
+        scenario_option=scenario,
     )
 
 
@@ -664,7 +681,7 @@ def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, 
         for k in range(int(em["campaign_landing"]) + 1):
             j = k * n + int(em["sub_env"])
             ep_meta = next(iter(dataset.storage.get_episode_metadata([j])))
-            sc = ep_meta["scenario"] if ep_meta["test_scenario"] else None
+            sc = ep_meta.get("scenario_option")
             opts = None if sc is None else {"scenario": sc}
             o, _ = env.reset(seed=int(em["campaign_seed"]), options=opts) if k == 0 else env.reset(options=opts)
             ep = next(iter(dataset.iterate_episodes([j]))) if actions or k == int(em["campaign_landing"]) else None
