@@ -163,6 +163,23 @@ def test_existing_dataset_is_refused_then_overwritten(pid_root, tmp_path, monkey
     assert [p.name for p in (root / "brake").iterdir() if p.name.startswith(".")] == []  # no temporary left
 
 
+def test_a_failed_overwrite_keeps_the_old_dataset(pid_root, tmp_path, monkeypatch):
+    import shutil
+
+    from train.dataset import write_dataset
+
+    root = tmp_path / "root"
+    shutil.copytree(pid_root / "brake", root / "brake")
+    before = {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+    def nan_policy(obs):  # (fails a few steps into the first landing)
+        return np.full((len(obs), 1), np.nan, np.float32)
+
+    with pytest.raises(ValueError, match="finite"):
+        write_dataset("brake/pid-v0", nan_policy, landings=2, n_envs=2, root=root, overwrite=True)
+    assert {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()} == before
+
+
 @pytest.mark.parametrize(
     "argv, words",
     [
