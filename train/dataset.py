@@ -19,8 +19,8 @@ one Minari episode per landing: observations (T + 1 rows, the touchdown one firs
 applied (clipped to [-1, 1]), rewards, terminations, truncations; each episode's metadata holds the
 landing summary (``info["landing"]``), the brake state after it (wear, tire, faults), the scenario,
 the sub-env, its campaign seed and the landing's index in it. The dataset's metadata records the
-kit version, the policy, seed, split, the env's id and keyword arguments (Minari's ``env_spec``:
-``dataset.recover_environment()`` builds the env back). The dataset is built in a temporary folder
+kit version, the policy, seed, split, the env's id, keyword arguments and the policy's wrappers
+(Minari's ``env_spec``: ``dataset.recover_environment()`` builds the env back). The dataset is built in a temporary folder
 beside its target and moved into place at the end: an interrupted run leaves no partial dataset,
 and ``overwrite`` replaces an existing one only once the new one is complete.
 """
@@ -468,14 +468,6 @@ def _fly_single(pol: Policy, spec, env, landings: int, seed: int, n: int, split_
 
 
 # ---- the Minari dataset -----------------------------------------------------------------------
-def _env_spec(pol: Policy, split_name: str):
-    """The registered env's ``EnvSpec`` with the dataset's keyword arguments (what Minari records)."""
-    import gymnasium as gym
-
-    spec = gym.spec(ENV_IDS[pol.env])
-    return dataclasses.replace(spec, kwargs={**spec.kwargs, **_env_kwargs(pol, split_name)})
-
-
 @contextlib.contextmanager
 def _datasets_path(root: Path) -> Iterator[None]:
     """``MINARI_DATASETS_PATH`` set to ``root`` for the block (Minari's namespace helpers read it)."""
@@ -538,8 +530,8 @@ def write_dataset(
     pol = resolve_policy(policy, env)
     split_name = resolve_split(split, int(pol.env[1:]), include_test)
     spec_str = policy if isinstance(policy, str) else pol.name
-    probe = pol.make_env(**_env_kwargs(pol, split_name))
-    obs_space, act_space = probe.observation_space, probe.action_space
+    probe = pol.make_env(**_env_kwargs(pol, split_name))  # (the env the policy flies in, its wrappers included)
+    obs_space, act_space, env_spec = probe.observation_space, probe.action_space, probe.spec
     probe.close()
     base = datasets_root(root)
     base.mkdir(parents=True, exist_ok=True)
@@ -548,7 +540,7 @@ def write_dataset(
     try:
         data = tmp / "data"
         storage = MinariStorage.new(
-            data, observation_space=obs_space, action_space=act_space, env_spec=_env_spec(pol, split_name),
+            data, observation_space=obs_space, action_space=act_space, env_spec=env_spec,
             data_format=DATA_FORMAT,
         )  # fmt: skip
         writer = _ArrowWriter(data, obs_space, act_space)
