@@ -331,3 +331,29 @@ def test_data_collector_records_infos(tmp_path, monkeypatch):
     assert len(ep.infos["end_reason"]) == steps[0] + 1 and ep.infos["end_reason"][0] == "running"
     assert ep.infos["end_reason"][-1] in ("stopped", "locked")
     assert json.loads(json.dumps(ds.spec.env_spec.kwargs))["fixed_info"] is True
+
+
+def test_an_action_mode_policy_records_its_wrapped_env(tmp_path, monkeypatch):
+    """A slip-mode policy (a stateless batch callable) flies its wrapped env; Minari's env_spec
+    names the wrapper, so recover_environment() rebuilds the env of the dataset's observations."""
+    from train.dataset import replay_landing, write_dataset
+
+    class SlipReference:
+        action_mode = "slip"
+
+        def __call__(self, obs):
+            return np.full((len(obs), 1), -0.5, np.float32)
+
+    write_dataset("slip-v0", SlipReference(), landings=2, n_envs=2, seed=4, root=tmp_path)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    ds = minari.load_dataset("slip-v0")
+    assert ds.storage.metadata["brake"]["action_mode"] == "slip"
+    env = ds.recover_environment()
+    assert "SlipReferenceWrapper" in str(env) and env.observation_space == ds.observation_space
+    ep = next(iter(ds.iterate_episodes([1])))
+    o, _ = env.reset(seed=5)
+    assert np.array_equal(o, ep.observations[0])
+    for a in ep.actions:
+        o, *_ = env.step(a)
+    assert np.array_equal(o, ep.observations[-1])
+    assert replay_landing(ds, 1)["return"] == _meta(ds, [1])[0]["return"]
