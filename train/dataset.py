@@ -20,9 +20,10 @@ applied (clipped to [-1, 1]), rewards, terminations, truncations; each episode's
 landing summary (``info["landing"]``), the brake state after it (wear, tire, faults), the scenario,
 the sub-env, its campaign seed and the landing's index in it. The dataset's metadata records the
 kit version, the policy, seed, split, the env's id, keyword arguments and the policy's wrappers
-(Minari's ``env_spec``: ``dataset.recover_environment()`` builds the env back). The dataset is built in a temporary folder
-beside its target and moved into place at the end: an interrupted run leaves no partial dataset,
-and ``overwrite`` replaces an existing one only once the new one is complete.
+(Minari's ``env_spec``: ``dataset.recover_environment()`` builds the env back). The dataset is
+built in a temporary folder beside its target and moved into place at the end: an interrupted run
+leaves no partial dataset, and ``overwrite`` replaces an existing one only once the new one is
+complete.
 """
 
 from __future__ import annotations
@@ -626,8 +627,10 @@ def _size_mb(folder: Path) -> float:
 
 
 class _ArrowWriter:
-    """Minari's Arrow storage writing one episode at a time (its ``update_episodes``), without
-    re-measuring the whole dataset's size after each episode (once, at the end)."""
+    """Minari's Arrow storage (its ``update_episodes``) fed ``BATCH`` episodes at a time, without
+    re-measuring and re-writing the dataset's size after each episode (once, at the end)."""
+
+    BATCH = 32
 
     def __init__(self, data: Path, obs_space, act_space):
         from minari.dataset._storages.arrow_storage import ArrowStorage
@@ -636,23 +639,37 @@ class _ArrowWriter:
             def get_size(self) -> float:  # (the size is measured once, by write_dataset)
                 return 0.0
 
+            def update_metadata(self, metadata: dict) -> None:
+                if set(metadata) != {"dataset_size"}:  # (each episode's size update: skipped)
+                    super().update_metadata(metadata)
+
         self.storage = _Storage(data, obs_space, act_space, jpeg_encoding=True)
+        self._pending: list = []
 
     def write(self, land: Landing) -> None:
         from minari.data_collector.episode_buffer import EpisodeBuffer
 
-        buf = EpisodeBuffer(
-            id=land.index,
-            seed=land.campaign_seed if land.campaign_landing == 0 else None,
-            observations=land.observations,
-            actions=land.actions,
-            rewards=land.rewards,
-            terminations=land.terminations,
-            truncations=land.truncations,
+        self._pending.append(
+            EpisodeBuffer(
+                id=land.index,
+                seed=land.campaign_seed if land.campaign_landing == 0 else None,
+                observations=land.observations,
+                actions=land.actions,
+                rewards=land.rewards,
+                terminations=land.terminations,
+                truncations=land.truncations,
+            )
         )
-        self.storage.update_episodes([buf])
+        if len(self._pending) >= self.BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._pending:
+            self.storage.update_episodes(self._pending)
+            self._pending = []
 
     def finish(self, episodes: int, steps: int) -> None:
+        self._flush()
         self.storage.update_metadata({"total_episodes": int(episodes), "total_steps": int(steps)})
 
 
