@@ -18,7 +18,15 @@ import numba as nb
 import numpy as np
 
 from brake_env.files import atomic_open
-from brake_env.params import AircraftConfig, ModelParams, Scenario, SimulationParams, check_number, get_config
+from brake_env.params import (
+    GRAVITY,
+    AircraftConfig,
+    ModelParams,
+    Scenario,
+    SimulationParams,
+    check_number,
+    get_config,
+)
 from brake_env.wear import MAX_LANDINGS
 
 from .detector import AnomalyDetector, DetectorParams
@@ -246,6 +254,15 @@ class LandingReport:
         rul_low, rul_high: the 90 % interval of ``rul``.
         wear_rate: the estimated wear-rate multiplier (1: healthy).
         rul_landings, rul_landings_low, rul_landings_high: the RUL in landings, its 90 % interval.
+        hypothesis: the most probable brake hypothesis (:mod:`monitor.hypotheses`: ``nominal``,
+            ``wear``, ``friction_step``, ``friction_ramp``, ``friction_intermittent``; ``nominal``
+            before the first brake flag, ``""`` without a health-state estimator).
+        hypothesis_prob: its model probability.
+        mu_x: the landing's tire-runway friction estimate: the observer's mean F_x_hat over the
+            braked samples over the braked wheel's weight m_eq g. A landing whose mu_x is far from
+            the healthy landings' on its runway (``HealthEstimator.runway_anomaly``, the scenario
+            known) met another runway (a patch of ice): it is not tested (no brake flag from it)
+            and its ``hypothesis`` is ``runway``.
         pressure_checked: the pressure-chain sensor checks ran on this landing (False: the trace had
             no commanded current, the pipeline has no sensor validator, or the landing was not
             checked at all: invalid, or a channel out of range). A +1 bar pressure offset is
@@ -277,6 +294,9 @@ class LandingReport:
     rul_landings_low: float = float("nan")
     rul_landings_high: float = float("nan")
     pressure_checked: bool = False
+    hypothesis: str = ""
+    hypothesis_prob: float = float("nan")
+    mu_x: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """Every field by name (the tuples as lists); the values are plain numbers and strings,
@@ -287,6 +307,24 @@ class LandingReport:
 
 
 _REPORT_FIELDS = tuple(f.name for f in fields(LandingReport))
+
+
+def tire_friction(est, mass: float) -> float:
+    """The tire-runway friction estimate of a landing: the observer's mean tire force over its
+    braked samples (those of the mu_b mean) over m_eq g (NaN without a braked sample)."""
+    braked = np.isfinite(est.mu_b)
+    if not braked.any():
+        return float("nan")
+    return float(np.mean(est.force[braked]) / (mass * GRAVITY))
+
+
+def _scenario_name(config) -> str | None:
+    """``config/runway`` when the landing's runway is known (a scenario or its name), else None."""
+    if isinstance(config, Scenario):
+        return config.name
+    if isinstance(config, str) and "/" in config:
+        return config
+    return None
 
 
 class HUMSPipeline:
@@ -496,6 +534,15 @@ class HUMSPipeline:
         self._seen[trace.fingerprint()] = self.landings
         mu = est.mu_b_mean
         tested = bool(np.isfinite(mu) and est.n_guarded * dt >= self.min_braking_time)
+        mu_x = tire_friction(est, self.observer.vehicle(cfg).mass)
+        runway = _scenario_name(config)
+        off_runway = bool(
+            tested and runway is not None and self.prognostics is not None
+            and getattr(self.prognostics, "runway_anomaly", None) is not None
+            and self.prognostics.runway_anomaly(runway, mu_x)
+        )  # fmt: skip
+        if off_runway:  # the tire met another runway: its friction estimate is not the brake's
+            tested = False
         if tested:
             w = self.detector.update(self.c_e, mu)
             z, comp, flag, expected = w.z, w.component, w.flag, w.expected_mu_b
@@ -515,8 +562,13 @@ class HUMSPipeline:
             expected,
             tested,
             pressure_checked=checked,
+            mu_x=mu_x,
         )
         rep = self._with_health(rep, d_gamma, mu if tested else None)
+        if off_runway:
+            from dataclasses import replace
+
+            rep = replace(rep, hypothesis="runway", hypothesis_prob=1.0)
         self.last_report = rep
         return rep
 
@@ -563,7 +615,7 @@ class HUMSPipeline:
             n = h.rul_landings
             return replace(
                 rep, rul_archard=rep.rul, rul_low=rep.rul, rul_high=rep.rul, rul_landings=n, rul_landings_low=n,
-                rul_landings_high=n,
+                rul_landings_high=n, hypothesis=h.hypothesis, hypothesis_prob=h.hypothesis_prob,
             )  # fmt: skip
         return replace(
             rep,
@@ -575,6 +627,8 @@ class HUMSPipeline:
             rul_landings=h.rul_landings,
             rul_landings_low=h.rul_landings_low,
             rul_landings_high=h.rul_landings_high,
+            hypothesis=h.hypothesis,
+            hypothesis_prob=h.hypothesis_prob,
         )
 
     def _problem(self, trace: SensorTrace, landing: int | None, simulated: bool) -> tuple[str | None, bool]:

@@ -44,6 +44,12 @@ import numpy as np
 
 from brake_env.params import ModelParams
 
+from .hypotheses import HISTORY, HypothesisBank
+
+U_SPAN = 30.0
+"""Landings of the exponential average of the Archard increment that converts an RUL fraction
+into landings after the first flag (a friction change changes the pressure, and the wear, per
+landing)."""
 Z90 = 1.6448536269514722
 """Half-width of a two-sided 90 % normal interval, in standard deviations."""
 
@@ -104,6 +110,10 @@ class HealthState:
         rul_landings: mean RUL in landings at the healthy mean increment times m.
         rul_landings_low, rul_landings_high: its 90 % interval.
         filtering: whether the fault filter runs (after the first brake-anomaly flag).
+        hypothesis: the most probable brake hypothesis (:mod:`monitor.hypotheses`; ``nominal``
+            before the first flag).
+        hypothesis_prob: its probability (1 before the first flag).
+        p_wear: the probability that the wear rate changed (the weight of the filter's RUL).
     """
 
     rul: float
@@ -114,6 +124,9 @@ class HealthState:
     rul_landings_low: float
     rul_landings_high: float
     filtering: bool
+    hypothesis: str = "nominal"
+    hypothesis_prob: float = 1.0
+    p_wear: float = 0.0
 
 
 class HealthEstimator:
@@ -123,11 +136,26 @@ class HealthEstimator:
         params: the calibration (default: the shipped ``monitor/data/prognostics.json``, fitted
             by ``brake fit prognostics``): ``c0``, ``c1``, ``sigma_mu`` (observer vs the
             nominal law), ``u_bar`` (healthy mean increment), ``m_prior`` and ``m_prior_std`` (the
-            fleet's flagged brakes), ``lag`` (mean landings from onset to flag).
+            fleet's flagged brakes), ``lag`` (mean landings flown faulty by the first flag, the
+            onset and the flag included), ``wear_drop`` and ``wear_drop_max`` (the flagged brakes'
+            friction signature after the onset: a fall per landing and its most, the ``wear``
+            hypothesis of :mod:`monitor.hypotheses`), ``archard_std`` (std of Archard's wear
+            against the true wear per square root of a landing: the friction hypotheses' interval).
         model: the nominal model (the mu_b law).
     """
 
-    KEYS = ("c0", "c1", "sigma_mu", "u_bar", "m_prior", "m_prior_std", "lag")
+    KEYS = (
+        "c0",
+        "c1",
+        "sigma_mu",
+        "u_bar",
+        "m_prior",
+        "m_prior_std",
+        "lag",
+        "wear_drop",
+        "wear_drop_max",
+        "archard_std",
+    )
 
     def __init__(self, params: dict[str, float] | None = None, model: ModelParams | None = None):
         self.model = model or ModelParams()
@@ -146,22 +174,32 @@ class HealthEstimator:
             doc = read_json_file(path, "prognostics calibration")
         if not isinstance(doc, dict) or not isinstance(doc.get("params"), dict):
             raise ValueError("prognostics calibration: expected {'params': {...}}")
-        return cls(doc["params"])
+        est = cls(doc["params"])
+        if doc.get("runway") is not None:
+            est.runway_ = _checked_runway(doc["runway"])
+        return est
 
     def fit(self, healthy: list[dict[str, Any]], faulty: list[dict[str, Any]]) -> HealthEstimator:
         """Learn the calibration from lifetime records (``brake life`` JSON records).
 
         ``healthy``: nominal lives: c0, c1, sigma_mu by least squares of the tested landings'
-        mu_b_hat on mu_law(Archard wear), and u_bar, the mean Archard increment per landing.
+        mu_b_hat on mu_law(Archard wear), u_bar, the mean Archard increment per landing, and
+        archard_std: the std per square root of a landing whose 90 % band holds every healthy
+        landing's |Archard wear - true wear| (the largest |error| / sqrt(landing), over 1.645).
         ``faulty``: run-to-failure lives of flagged brakes: per life m = (1 - w_flag) /
-        (Archard wear flown after the flag), its mean and std over the lives, and the mean
-        landings from the onset to the flag.
+        (Archard wear flown after the flag), its mean and std over the lives, the mean landings
+        flown faulty by the flag (``onset_landing``: the first faulty landing, 1-based), and the
+        friction signature after the onset: the mean residual n landings after it fitted as
+        -min(wear_drop n, wear_drop_max) over the first 30.
         """
         brake = self.model.brake
-        x, y, incs = [], [], []
+        x, y, incs, errs = [], [], [], []
         for r in healthy:
             w = 1.0 - np.asarray(r["rul_archard"] if "rul_archard" in r else r["rul_est"], float)
             incs.append(np.diff(np.concatenate([[0.0], w])))
+            if "rul_true" in r:
+                e = w - (1.0 - np.asarray(r["rul_true"], float))
+                errs.append(np.abs(e) / np.sqrt(np.arange(1, len(e) + 1)))
             for k, (mu, tested) in enumerate(zip(r["mu_b_est"], r["tested"], strict=True)):
                 if tested and mu is not None and np.isfinite(mu):
                     x.append(brake.mu_level(float(w[k])))
@@ -172,18 +210,27 @@ class HealthEstimator:
         coef, *_ = np.linalg.lstsq(a, np.asarray(y), rcond=None)
         resid = np.asarray(y) - a @ coef
         ms, lags = [], []
+        after: list[list[float]] = [[] for _ in range(30)]
         for r in faulty:
             first = r.get("first_flag")
             if first is None or r.get("life_landings") is None:
                 continue
             w = 1.0 - np.asarray(r["rul_archard"] if "rul_archard" in r else r["rul_est"], float)
-            after = w[-1] - w[first - 1]
-            if after > 0:
-                ms.append((1.0 - w[first - 1]) / after)
-            if r.get("onset_landing") is not None:
-                lags.append(first - r["onset_landing"])
+            flown = w[-1] - w[first - 1]
+            if flown > 0:
+                ms.append((1.0 - w[first - 1]) / flown)
+            onset = r.get("onset_landing")
+            if onset is not None:
+                lags.append(first - onset + 1)
+                for n in range(30):
+                    k = onset - 1 + n
+                    mu = r["mu_b_est"][k] if k < len(w) else None
+                    if mu is not None and r["tested"][k] and np.isfinite(mu):
+                        after[n].append(float(mu) - (coef[0] + coef[1] * brake.mu_level(float(w[k]))))
         if not ms:
             raise ValueError("fit needs run-to-failure lives of flagged brakes")
+        self.runway_ = _fit_runway(healthy)
+        drop, drop_max = _signature([float(np.mean(v)) if v else float("nan") for v in after])
         self.params_ = _checked(
             {
                 "c0": float(coef[0]),
@@ -193,6 +240,9 @@ class HealthEstimator:
                 "m_prior": float(np.mean(ms)),
                 "m_prior_std": float(max(np.std(ms), 0.05)),
                 "lag": float(np.mean(lags)) if lags else 0.0,
+                "wear_drop": drop,
+                "wear_drop_max": drop_max,
+                "archard_std": float(np.max(np.concatenate(errs)) / Z90) if errs else 1e-6,
             }
         )
         self.n_fitted_ = (len(healthy), len(ms))
@@ -202,9 +252,13 @@ class HealthEstimator:
     def reset(self, wear: float = 0.0) -> None:
         """A new brake (or one of known wear fraction ``wear``): Archard mode, no filter."""
         self.w = float(wear)
+        self.wa = float(wear)  # Archard's wear (the friction hypotheses' estimate)
         self.filter = None
+        self.bank: HypothesisBank | None = None
         self.k = 0
-        self._recent: list[tuple[float, float]] = []  # (w, mu_b_hat) of the last tested landings
+        self.u_hat = None  # the recent Archard increment per landing (EWMA, U_SPAN landings)
+        self._wear_at: dict[int, float] = {}  # Archard's wear after landing k (the bank's onsets)
+        self._recent: list[tuple[int, float]] = []  # (landing, residual) of the last tested landings
 
     def update(self, u: float, mu: float | None, flag: bool) -> HealthState:
         """One landing: its healthy-rate Archard increment ``u`` (fraction of gamma_f), the observer's
@@ -213,30 +267,46 @@ class HealthEstimator:
             raise RuntimeError("HealthEstimator: fit() or load() first")
         self.k += 1
         ok = mu is not None and np.isfinite(mu)
+        self.wa += u
+        self.u_hat = self.params_["u_bar"] if self.u_hat is None else self.u_hat + (u - self.u_hat) / U_SPAN
+        self._wear_at[self.k] = self.wa
+        r = float(mu) - self._law(self.wa) if ok else None
         if self.filter is None:
-            self.w += u
-            if ok:
-                self._recent = [*self._recent[-4:], (self.w, float(mu))]
+            self.w = self.wa
+            if r is not None:
+                self._recent = [*self._recent[-(HISTORY - 1) :], (self.k, r)]
             if flag:
                 self._start()
             return self.state()
         self._step(u, float(mu) if ok else None)
+        if r is not None:
+            self.bank.update(self.k, r)
         return self.state()
 
     def _law(self, w: float) -> float:
         p = self.params_
         return p["c0"] + p["c1"] * self.model.brake.mu_level(w)
 
+    def _law_term(self, tau: int, k: int) -> float:
+        """The ``wear`` hypothesis' wear-law term at landing k for an onset at tau: the law at the
+        fleet's faster wear (Archard's at tau plus m_prior times what Archard wore since) minus
+        the law at Archard's wear (:mod:`monitor.hypotheses`)."""
+        w0 = self._wear_at.get(tau - 1, 0.0)
+        wk = self._wear_at[k]
+        return self._law(w0 + self.params_["m_prior"] * (wk - w0)) - self._law(wk)
+
     def _start(self) -> None:
-        """The first flag: the filter starts from Archard's wear plus what the fault wore since
-        its onset (the fleet's lag at the prior multiplier), the prior multiplier and the friction
-        offset of the recent landings."""
+        """The first flag: the hypothesis bank starts on the recent residuals; the wear filter
+        starts from Archard's wear plus what the fault wore since its onset (the fleet's lag at
+        the prior multiplier), the prior multiplier and the friction offset of the recent landings."""
         _, ukf_cls, mvn = _progpy()
         p = self.params_
+        self.bank = HypothesisBank(p["sigma_mu"], p["wear_drop"], p["wear_drop_max"], self._recent, self._law_term)
         m0, sm = p["m_prior"], p["m_prior_std"]
         extra = max(m0 - 1.0, 0.0) * p["lag"] * p["u_bar"]
         w0 = self.w + extra
-        b0 = float(np.mean([mu - self._law(w) for w, mu in self._recent])) if self._recent else 0.0
+        recent = self._recent[-5:]
+        b0 = float(np.mean([r for _, r in recent])) if recent else 0.0
         sw = max(0.5 * extra, 1e-3) + sm * p["lag"] * p["u_bar"]
         cov = np.diag([sw**2, sm**2, (2.0 * p["sigma_mu"]) ** 2])
         self._model = brake_wear_model(p, self.model)
@@ -264,26 +334,123 @@ class HealthEstimator:
         self.w = float(x[0])
 
     def state(self, samples: int = 200) -> HealthState:
-        """The current estimate (mean RUL, 90 % intervals, multiplier)."""
+        """The current estimate: before the first flag Archard's; after it the mixture over the
+        hypotheses of the wear filter's RUL (weight p_wear) and Archard's with its calibrated
+        uncertainty (the friction hypotheses): mean, 90 % intervals (the mixture's 5 and 95 %
+        quantiles), multiplier, the most probable hypothesis."""
         p = self.params_
+        rul_a = min(1.0, max(0.0, 1.0 - self.wa))
         if self.filter is None:
-            rul = min(1.0, max(0.0, 1.0 - self.w))
-            n = rul / p["u_bar"]
-            return HealthState(rul, rul, rul, 1.0, n, n, n, False)
+            n = rul_a / p["u_bar"]
+            return HealthState(rul_a, rul_a, rul_a, 1.0, n, n, n, False)
         x, cov = self.filter.filter.x, self.filter.filter.P
+        pw = self.bank.p_wear()
         sw = math.sqrt(max(cov[0, 0], 0.0))
-        rul = min(1.0, max(0.0, 1.0 - x[0]))
-        lo, hi = min(1.0, max(0.0, 1.0 - x[0] - Z90 * sw)), min(1.0, max(0.0, 1.0 - x[0] + Z90 * sw))
+        sa = max(p["archard_std"] * math.sqrt(self.k), 1e-9)
+        rul_w = 1.0 - float(x[0])
+        comps = [(pw, rul_w, max(sw, 1e-9)), (1.0 - pw, 1.0 - self.wa, sa)]
+        rul = min(1.0, max(0.0, pw * rul_w + (1.0 - pw) * (1.0 - self.wa)))
+        lo, hi = (min(1.0, max(0.0, _mixture_quantile(comps, q))) for q in (0.05, 0.95))
         rng = np.random.default_rng(self.k)  # reproducible samples of the posterior
         xs = rng.multivariate_normal(x[:2], cov[:2, :2] + 1e-15 * np.eye(2), size=samples)
-        nl = np.clip(1.0 - xs[:, 0], 0.0, 1.0) / (np.maximum(xs[:, 1], 0.5) * p["u_bar"])
+        u = max(self.u_hat, 1e-9)
+        nl_w = np.clip(1.0 - xs[:, 0], 0.0, 1.0) / (np.maximum(xs[:, 1], 0.5) * u)
+        nl_a = np.clip(1.0 - self.wa + sa * rng.standard_normal(samples), 0.0, 1.0) / u
         m = float(max(x[1], 0.5))
-        return HealthState(
-            rul, lo, hi, m, rul / (m * p["u_bar"]), float(np.quantile(nl, 0.05)), float(np.quantile(nl, 0.95)), True
-        )
+        n_mean = pw * min(1.0, max(0.0, rul_w)) / (m * u) + (1.0 - pw) * rul_a / u
+        vals = np.concatenate([nl_w, nl_a])
+        wts = np.concatenate([np.full(samples, pw), np.full(samples, 1.0 - pw)])
+        n_lo, n_hi = (_weighted_quantile(vals, wts, q) for q in (0.05, 0.95))
+        best, prob = self.bank.best()
+        return HealthState(rul, lo, hi, pw * m + (1.0 - pw), n_mean, n_lo, n_hi, True, best, prob, pw)
+
+    def runway_anomaly(self, scenario: str, mu_x: float) -> bool:
+        """Whether a landing's tire-runway friction estimate ``mu_x`` is beyond the healthy
+        landings' on its scenario (``config/runway``): |mu_x - mean| > ``z`` std (False for a
+        scenario the calibration lacks, or a NaN)."""
+        rw = getattr(self, "runway_", None)
+        if not rw or scenario not in rw["stats"] or not np.isfinite(mu_x):
+            return False
+        m, sd = rw["stats"][scenario]
+        return abs(mu_x - m) > rw["z"] * sd
 
     def to_dict(self) -> dict[str, Any]:
-        return {"params": dict(self.params_), "n_fitted": list(getattr(self, "n_fitted_", ()))}
+        out = {"params": dict(self.params_), "n_fitted": list(getattr(self, "n_fitted_", ()))}
+        if getattr(self, "runway_", None):
+            out["runway"] = self.runway_
+        return out
+
+
+def _mixture_quantile(comps: list[tuple[float, float, float]], q: float) -> float:
+    """The q-quantile of a mixture of normals ((weight, mean, std), ...) by bisection of its CDF."""
+    from scipy.special import ndtr
+
+    comps = [c for c in comps if c[0] > 0]
+    lo = min(m - 10 * s for _, m, s in comps)
+    hi = max(m + 10 * s for _, m, s in comps)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if sum(w * float(ndtr((mid - m) / s)) for w, m, s in comps) < q:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _weighted_quantile(x: np.ndarray, w: np.ndarray, q: float) -> float:
+    i = np.argsort(x)
+    c = np.cumsum(w[i])
+    return float(x[i][min(int(np.searchsorted(c, q * c[-1])), len(x) - 1)])
+
+
+def _signature(mean_after: list[float]) -> tuple[float, float]:
+    """(wear_drop, wear_drop_max) > 0: the least-squares fit of -min(d n, D) to the mean residual
+    n = 1, 2, ... landings after the onset (NaN: no landing)."""
+    r = np.asarray(mean_after, float)
+    n = np.arange(1, len(r) + 1, dtype=float)
+    ok = np.isfinite(r)
+    if ok.sum() < 3:
+        raise ValueError("fit needs the flagged brakes' landings after the onset")
+    best = (math.inf, 0.0, 0.0)
+    for d in np.linspace(0.001, 0.1, 199):
+        for big in np.linspace(0.005, 0.3, 119):
+            sse = float(np.sum((r[ok] + np.minimum(d * n[ok], big)) ** 2))
+            if sse < best[0]:
+                best = (sse, float(d), float(big))
+    return best[1], best[2]
+
+
+RUNWAY_MARGIN = 1.5
+"""The runway check's threshold: this times the largest |z| of the healthy fit landings."""
+
+
+def _fit_runway(healthy: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Per scenario, the mean and std of the healthy tested landings' tire-runway friction
+    estimate ``mu_x`` and the threshold ``z`` (:data:`RUNWAY_MARGIN` times the largest |z| of
+    those landings); None if the records lack ``mu_x``."""
+    by: dict[str, list[float]] = {}
+    for r in healthy:
+        if "mu_x" not in r:
+            return None
+        for sc, mx, t in zip(r["scenario"], r["mu_x"], r["tested"], strict=True):
+            if t and mx is not None and np.isfinite(mx):
+                by.setdefault(sc, []).append(float(mx))
+    stats = {sc: [float(np.mean(v)), float(max(np.std(v), 1e-6))] for sc, v in sorted(by.items()) if len(v) >= 5}
+    if not stats:
+        return None
+    zs = [abs(x - stats[sc][0]) / stats[sc][1] for sc, v in by.items() if sc in stats for x in v]
+    return {"stats": stats, "z": float(RUNWAY_MARGIN * max(zs))}
+
+
+def _checked_runway(doc: Any) -> dict[str, Any]:
+    try:
+        z = float(doc["z"])
+        stats = {str(k): [float(v[0]), float(v[1])] for k, v in doc["stats"].items()}
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+        raise ValueError("prognostics calibration: runway must be {'stats': {scenario: [mean, std]}, 'z': z}") from None
+    if not (math.isfinite(z) and z > 0) or any(not (math.isfinite(m) and sd > 0) for m, sd in stats.values()):
+        raise ValueError("prognostics calibration: runway: z and every std must be finite and > 0")
+    return {"stats": stats, "z": z}
 
 
 def _checked(params: dict) -> dict[str, float]:
@@ -296,35 +463,73 @@ def _checked(params: dict) -> dict[str, float]:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ValueError(f"prognostics calibration: {k} must be a finite number, got {v!r}")
         out[k] = float(v)
-    for k in ("sigma_mu", "u_bar", "m_prior", "m_prior_std"):
+    for k in ("sigma_mu", "u_bar", "m_prior", "m_prior_std", "wear_drop", "wear_drop_max", "archard_std"):
         if out[k] <= 0:
             raise ValueError(f"prognostics calibration: {k} must be > 0, got {out[k]}")
     return out
 
 
-# ---- prognostics metrics -----------------------------------------------------------------
+# ---- prognostics metrics (NASA ProgPy's) ------------------------------------------------
+QUADRATURE = 41
+"""Points of the deterministic sample that stands for a report's RUL distribution."""
+
+
+def rul_distribution(mean: float, low: float, high: float):
+    """A report's RUL in landings (mean, 90 % interval) as ProgPy ``UnweightedSamples`` of the end
+    of life: the normal with that mean and interval at its ``QUADRATURE`` quantiles (a sample
+    that gives the same metrics on every run; a zero-width interval is the mean itself)."""
+    from scipy.special import ndtri
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from progpy.uncertain_data import UnweightedSamples
+    sd = max(high - low, 0.0) / (2.0 * Z90)
+    z = ndtri((np.arange(QUADRATURE) + 0.5) / QUADRATURE)
+    return UnweightedSamples([{"EOL": float(mean + sd * q)} for q in z])
+
+
 def prognostics_metrics(
-    rul_pred: np.ndarray, rul_true: np.ndarray, start: int, alpha: float = 0.2
+    rul_landings, rul_low, rul_high, start: int, alpha: float = 0.2, beta: float = 0.5
 ) -> dict[str, float | None]:
-    """Standard prognostics metrics of RUL predictions in landings from landing index ``start``
-    (0-based) to the end of life: alpha-lambda accuracy (the fraction of those landings whose
-    prediction is within +-alpha of the true RUL), the prognostic horizon (landings before the end
-    of life from which every prediction stays within alpha of the true RUL, in the alpha bounds
-    around the true RUL) and the mean relative error."""
-    pred = np.asarray(rul_pred, float)[start:]
-    true = np.asarray(rul_true, float)[start:]
-    ok = true > 0
-    pred, true = pred[ok], true[ok]
-    if true.size == 0:
-        return {"alpha_lambda": None, "prognostic_horizon": None, "mean_relative_error": None}
-    inside = np.abs(pred - true) <= alpha * true
-    ph = None
-    bad = np.flatnonzero(~inside)
-    first_good = 0 if bad.size == 0 else int(bad[-1]) + 1
-    if first_good < true.size:
-        ph = float(true[first_good])
+    """The PHM metrics of a run-to-failure life's RUL predictions in landings (the reports'
+    ``rul_landings``, ``rul_landings_low``/``_high``), from landing index ``start`` (0-based) to the
+    end of life, computed by ``progpy.metrics`` on the time-of-event profile (prediction time:
+    the landing, 1-based; ground truth: the life's last landing):
+
+    * ``alpha_lambda``: the fraction of prediction times at which ProgPy's alpha-lambda metric
+      is met (at least ``beta`` of the distribution within +-``alpha`` of the true RUL);
+    * ``prognostic_horizon``: ProgPy's PH (landings from the first prediction meeting that
+      criterion to the end of life; None if none does);
+    * ``relative_accuracy``: ProgPy's cumulative relative accuracy (the mean over the
+      predictions of 1 - |true RUL - mean RUL| / true RUL, on the RUL distributions).
+
+    None for all where no prediction has a true RUL > 0."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from progpy import metrics
+        from progpy.predictors import ToEPredictionProfile
+    mean, lo, hi = (np.asarray(a, float) for a in (rul_landings, rul_low, rul_high))
+    n = mean.size
+    none = {"alpha_lambda": None, "prognostic_horizon": None, "relative_accuracy": None}
+    times = [t for t in range(start + 1, n) if np.isfinite(mean[t - 1])]  # (landing n: true RUL 0)
+    if not times:
+        return none
+    toe, tte = ToEPredictionProfile(), ToEPredictionProfile()
+    for t in times:
+        d = rul_distribution(mean[t - 1], lo[t - 1], hi[t - 1])
+        toe.add_prediction(t, d + t)
+        tte.add_prediction(t, d)
+    truth = {"EOL": float(n)}
+
+    def criterion(pred, gt):  # ProgPy's TtE criterion of the horizon: alpha-bounds hold beta of it
+        b = {k: [v * (1.0 - alpha), v * (1.0 + alpha)] for k, v in gt.items()}
+        return {k: f >= beta for k, f in pred.percentage_in_bounds(b).items()}
+
+    met = [metrics.alpha_lambda(toe, truth, lambda_value=t, alpha=alpha, beta=beta)["EOL"] for t in times]
+    ph = metrics.prognostic_horizon(toe, criterion, truth)["EOL"]
+    ra = [tte[t].relative_accuracy({"EOL": float(n - t)})["EOL"] for t in times]
     return {
-        "alpha_lambda": float(inside.mean()),
-        "prognostic_horizon": ph,
-        "mean_relative_error": float(np.mean(np.abs(pred - true) / true)),
+        "alpha_lambda": float(np.mean(met)),
+        "prognostic_horizon": None if ph is None else float(ph),
+        "relative_accuracy": float(np.mean(ra)),
     }

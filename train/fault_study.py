@@ -20,7 +20,11 @@ Per fault (over its K lives; landings 1-based):
 * ``brake_flags_in_window`` (sensor, actuator and runway faults): brake-anomaly flags from the
   onset to the end of the flown landings, per life (0 is the target: a sensor is not a brake);
 * ``rul_err_max`` over the flown landings, and for brake faults ``rul_err_after_detection`` (from 10
-  landings after the first flag), ``rul_coverage`` (90 % interval), ``alpha_lambda`` (0.2).
+  landings after the first flag), ``rul_coverage`` (the 90 % interval's, over the same landings),
+  ``isolation_accuracy`` (the flagged lives whose last report names the fault's hypothesis,
+  :mod:`monitor.hypotheses`; for runway faults the fault's landings reported as ``runway``), and
+  ProgPy's ``alpha_lambda`` (alpha 0.2), ``prognostic_horizon`` and ``relative_accuracy``
+  (:func:`monitor.prognostics.prognostics_metrics`), means over the lives.
 
 It also replays the anomaly detector on the recorded (c_e, mu_b) pairs of the nominal and brake-
 fault lives over a grid of significance levels alpha and windows N: the detection rate within 7
@@ -175,6 +179,7 @@ def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
     brake = [bool(f) for f in r["flag"]]
     sensor = [bool(f) for f in r["sensor_fault"]]
     sus = [s.split(",")[0] if s else "" for s in r["suspected"]]
+    hyps = r.get("hypothesis", [])
     before = slice(0, min(onset - 1, n))
     inside = range(onset - 1, min(end, n))
     out: dict[str, Any] = {
@@ -195,6 +200,11 @@ def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
         "rul_err_after_detection": r.get("rul_err_max_after_detection"),
         "rul_coverage": r.get("rul_interval_coverage"),
         "alpha_lambda": r.get("alpha_lambda"),
+        "prognostic_horizon": r.get("prognostic_horizon"),
+        "relative_accuracy": r.get("relative_accuracy"),
+        "hypothesis": _final_hypothesis(r),
+        "runway_inside": int(sum(1 for k in inside if k < len(hyps) and hyps[k] == "runway")),
+        "landings_inside": len(inside),
     }
     want = EXPECTED.get(cls)
     hit = [k for k in inside if (brake[k] if want == "brake" else sensor[k] if want == "sensor" else False)]
@@ -207,6 +217,31 @@ def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
         out["pairs"] = [[c, m] for c, m, t in zip(r["c_e_est"], r["mu_b_est"], r["tested"], strict=True) if t]
         out["pair_landings"] = [i + 1 for i, t in enumerate(r["tested"]) if t]
     return json.loads(json.dumps(out))
+
+
+def _final_hypothesis(r: dict[str, Any]) -> str | None:
+    """The most probable brake hypothesis at the life's last landing after a brake flag (None
+    without a flag)."""
+    if not any(r["flag"]):
+        return None
+    hyps = [h for h in r.get("hypothesis", []) if h]
+    return hyps[-1] if hyps else None
+
+
+def _isolation(name: str, lives: list[dict[str, Any]]) -> float | None:
+    """Of the brake fault's flagged lives, the fraction whose final hypothesis is the fault's own
+    (:data:`monitor.hypotheses.FAULT_OF`); for a runway fault, the fraction of its landings
+    reported as ``runway``; None for another class, a combination or no flag."""
+    from monitor.hypotheses import FAULT_OF
+
+    want = FAULT_OF.get(_base(name)) if "+" not in name else None
+    if want == "runway":  # (per landing: the fault's landings reported as another runway)
+        n = sum(x.get("landings_inside", 0) for x in lives)
+        return sum(x.get("runway_inside", 0) for x in lives) / n if n else None
+    got = [x.get("hypothesis") for x in lives if x.get("hypothesis")]
+    if want is None or not got:
+        return None
+    return sum(h == want for h in got) / len(got)
 
 
 def _aggregate(name: str, lives: list[dict[str, Any]]) -> dict[str, Any]:
@@ -238,6 +273,9 @@ def _aggregate(name: str, lives: list[dict[str, Any]]) -> dict[str, Any]:
         else None,
         "rul_coverage": float(np.mean(vals("rul_coverage"))) if vals("rul_coverage") else None,
         "alpha_lambda": float(np.mean(vals("alpha_lambda"))) if vals("alpha_lambda") else None,
+        "prognostic_horizon": float(np.mean(vals("prognostic_horizon"))) if vals("prognostic_horizon") else None,
+        "relative_accuracy": float(np.mean(vals("relative_accuracy"))) if vals("relative_accuracy") else None,
+        "isolation_accuracy": _isolation(name, lives),
     }  # fmt: skip
     if name == "nominal":
         row["false_alarm_rate"] = sum(x["false_alarms_before_onset"] for x in lives) / max(before, 1)
@@ -300,6 +338,11 @@ LIFE_SCHEMA = {
     "rul_err_after_detection": Field("number", nullable=True, low=0),
     "rul_coverage": Field("number", nullable=True, low=0, high=1),
     "alpha_lambda": Field("number", nullable=True, low=0, high=1),
+    "prognostic_horizon": Field("number", required=False, nullable=True, low=0),
+    "relative_accuracy": Field("number", required=False, nullable=True),
+    "hypothesis": Field("str", required=False, nullable=True),
+    "runway_inside": Field("int", required=False, low=0),
+    "landings_inside": Field("int", required=False, low=0),
     "detected": Field("bool"),
     "delay": Field("int", nullable=True, low=0),
     "pairs": Field("list", required=False),
@@ -453,6 +496,10 @@ COLUMNS = [
     ("rul_err_max", "RUL error max", ".3f"),
     ("rul_err_after_detection", "RUL error after detection", ".3f"),
     ("rul_coverage", "90 % interval coverage", ".3f"),
+    ("isolation_accuracy", "right hypothesis", ".2f"),
+    ("alpha_lambda", "alpha-lambda (0.2)", ".2f"),
+    ("prognostic_horizon", "prognostic horizon [landings]", ".0f"),
+    ("relative_accuracy", "relative accuracy", ".2f"),
 ]
 
 

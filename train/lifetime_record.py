@@ -34,6 +34,9 @@ RECORD_KEYS = (
     "sensor_fault",
     "suspected",
     "valid",
+    "hypothesis",
+    "hypothesis_prob",
+    "mu_x",
 )
 """Per-landing lists of a lifetime record (index i = landing i + 1)."""
 
@@ -71,18 +74,23 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     rec["sensor_fault"].append(bool(hums.get("sensor_fault", False)))
     rec["valid"].append(bool(hums.get("valid", True)))
     rec["suspected"].append(",".join(hums.get("suspected", [])))
+    rec["hypothesis"].append(hums.get("hypothesis", ""))
+    rec["hypothesis_prob"].append(hums.get("hypothesis_prob", float("nan")))
+    rec["mu_x"].append(hums.get("mu_x", float("nan")))
 
 
 def fault_onset(profile: str, faults) -> int | None:
-    """The landing after which a life is faulty (``onset_landing`` of the record: flags up to it
-    are false alarms), from the profile or the earliest fault; None for a healthy life."""
+    """The first faulty landing of a life (1-based: ``onset_landing`` of the record; flags before it
+    are false alarms), from the earliest fault or the profile (whose own ``onset_landing`` is the
+    last healthy landing); None for a healthy life."""
     from brake_env.faults import parse_faults
     from brake_env.wear import profile as get_profile
 
     fs = parse_faults(faults)
     if fs:
-        return min(f.onset_landing for f in fs.faults) - 1
-    return get_profile(profile).onset_landing
+        return min(f.onset_landing for f in fs.faults)
+    onset = get_profile(profile).onset_landing
+    return None if onset is None else onset + 1
 
 
 def finish_record(rec: dict[str, list], profile: str, seed: int, onset: int | None, det, t0: float) -> dict[str, Any]:
@@ -121,8 +129,9 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
     ok = np.isfinite(mt) & np.isfinite(me) & np.asarray(r.get("tested", [True] * n), bool)
     tested = [i + 1 for i, z in enumerate(r["z"]) if z is not None and np.isfinite(z)]
     m: dict[str, Any] = {
-        "false_alarms": len(flags) if onset is None else sum(1 for f in flags if f <= onset),
-        "detection_delay": None if (onset is None or first is None or first <= onset) else first - onset,
+        "false_alarms": len(flags) if onset is None else sum(1 for f in flags if f < onset),
+        # landings from the onset to the first flag (0: flagged on the onset landing itself)
+        "detection_delay": None if (onset is None or first is None or first < onset) else first - onset,
         "missed_after_first_flag": 0 if first is None else sum(1 for k in tested if k > first and k not in set(flags)),
         "rul_err_max": float(np.max(np.abs(re_ - rt))) if n else float("nan"),
         "rul_err_rms": float(np.sqrt(np.mean((re_ - rt) ** 2))) if n else float("nan"),
@@ -131,12 +140,12 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
     }
     m.update(prognostics_summary(r))
     z = np.array([np.nan if v is None else v for v in r["z"]], float)
-    healthy = z[: min(onset, n)] if onset is not None else z
+    healthy = z[: min(onset - 1, n)] if onset is not None else z
     m["max_abs_z_healthy"] = float(np.nanmax(np.abs(healthy))) if np.isfinite(healthy).any() else float("nan")
     if onset is not None:
-        pre = slice(0, min(onset, n))
+        pre = slice(0, min(onset - 1, n))
         # (a fault from the first landing leaves no landing before its onset)
-        m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre]))) if min(onset, n) else float("nan")
+        m["rul_err_max_before_onset"] = float(np.max(np.abs(re_[pre] - rt[pre]))) if min(onset - 1, n) else float("nan")
         after = z[first:] if first is not None else z[:0]
         m["min_abs_z_after_first_flag"] = float(np.nanmin(np.abs(after))) if np.isfinite(after).any() else None
     return m
@@ -144,9 +153,11 @@ def lifetime_metrics(r: dict[str, Any]) -> dict[str, Any]:
 
 def prognostics_summary(r: dict[str, Any]) -> dict[str, Any]:
     """The health-state estimator's record over a life: the RUL error from 10 landings after the
-    first brake flag to the end of life, the 90 % interval's coverage of the true RUL from the
-    first flag on, alpha-lambda accuracy (alpha = 0.2) and prognostic horizon of the RUL in
-    landings from the first flag, and the sensor-fault landings (None where undefined)."""
+    first brake flag to the end of life and the 90 % interval's coverage of the true RUL over the
+    same landings, ProgPy's alpha-lambda (alpha 0.2, beta 0.5), prognostic horizon and cumulative
+    relative accuracy of the RUL in landings from the first flag
+    (:func:`monitor.prognostics.prognostics_metrics`), and the sensor-fault landings (None where
+    undefined)."""
     from monitor.prognostics import prognostics_metrics
 
     n = r["life_landings"]
@@ -157,6 +168,7 @@ def prognostics_summary(r: dict[str, Any]) -> dict[str, Any]:
         "rul_interval_coverage": None,
         "alpha_lambda": None,
         "prognostic_horizon": None,
+        "relative_accuracy": None,
     }
     if first is None or not n or "rul_low" not in r or len(r["rul_low"]) != n:
         return out
@@ -165,9 +177,9 @@ def prognostics_summary(r: dict[str, Any]) -> dict[str, Any]:
     k = first - 1
     if k + 9 < n:
         out["rul_err_max_after_detection"] = float(np.max(np.abs(re_[k + 9 :] - rt[k + 9 :])))
-    out["rul_interval_coverage"] = float(np.mean((lo[k:] <= rt[k:] + 1e-12) & (rt[k:] <= hi[k:] + 1e-12)))
+        c = slice(k + 9, n)  # (from 10 landings after the flag on, as the error)
+        out["rul_interval_coverage"] = float(np.mean((lo[c] <= rt[c] + 1e-12) & (rt[c] <= hi[c] + 1e-12)))
     worn = bool(rt[-1] <= 0.0)
     if worn:  # the true RUL in landings is known only for a life flown to its end
-        true_l = n - np.arange(1, n + 1, dtype=float)
-        out.update(prognostics_metrics(np.asarray(r["rul_landings"], float), true_l, k, alpha=0.2))
+        out.update(prognostics_metrics(r["rul_landings"], r["rul_landings_low"], r["rul_landings_high"], k))
     return out

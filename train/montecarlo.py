@@ -57,7 +57,7 @@ _SUMMARY_KEYS = (
     "rul_interval_coverage",
     "alpha_lambda",
     "prognostic_horizon",
-    "mean_relative_error",
+    "relative_accuracy",
 )
 _POLICY_KEYS = ("policy", "action_mode", "worn_out", "landings_flown", "landings_stopped", "landings_locked",
                 "landings_time_limit", "mean_stopping_distance_m")  # fmt: skip
@@ -69,7 +69,7 @@ LIFE_SCHEMA = {
     "profile": Field("str", choices=PROFILES),
     "seed": Field("int", low=0),
     "life_landings": Field("int", nullable=True, low=1),
-    "onset_landing": Field("int", nullable=True, low=0),
+    "onset_landing": Field("int", nullable=True, low=1),
     "window_n": Field("int", nullable=True, low=1),
     "flags": Field("list"),
     "first_flag": Field("int", nullable=True, low=1),
@@ -474,8 +474,9 @@ def _profile_stats(lives: list[dict[str, Any]]) -> dict[str, Any]:
         s["detection_delay_mean_ci95"] = mean_ci(dd)
         s["detection_delay_median"] = float(np.median(dd)) if dd.size else None
         s["detection_delay_max"] = float(dd.max()) if dd.size else None
-        s["detected_within_7"] = int((dd <= 7).sum())
-        s["detected_within_7_frac"] = float((dd <= 7).sum() / len(lives))
+        # (the onset landing and the 6 after it: delay 0-6, as brake faults counts it)
+        s["detected_within_7"] = int((dd <= 6).sum())
+        s["detected_within_7_frac"] = float((dd <= 6).sum() / len(lives))
         before = np.array([_num(x["rul_err_max_before_onset"]) for x in lives])  # (NaN: a fault from landing 1)
         s["rul_err_max_before_onset"] = float(np.nanmax(before)) if np.isfinite(before).any() else None
         zs = [x["min_abs_z_after_first_flag"] for x in lives if x["min_abs_z_after_first_flag"] is not None]
