@@ -72,20 +72,20 @@ HISTORY = 14
 
 
 class _Filter:
-    """One (hypothesis, onset) model: a Kalman filter on its parameters theta (module docstring)."""
+    """One (hypothesis, onset) model: a Kalman filter on its parameters theta (module docstring),
+    in plain floats (theta has one or two entries: the bank runs 55 of them per landing)."""
 
-    __slots__ = ("kind", "tau", "x", "P", "started")
+    __slots__ = ("kind", "tau", "b", "s", "pbb", "pbs", "pss", "started")
 
     def __init__(self, kind: str, tau: int):
         self.kind, self.tau, self.started = kind, tau, False
-        if kind == "friction_ramp":
-            self.x, self.P = np.zeros(2), np.diag([0.0, S_STD**2])
-        elif kind == "wear":
-            self.x, self.P = np.ones(1), np.array([[A_STD**2]])
-        elif kind in ("friction_step", "friction_intermittent"):
-            self.x, self.P = np.zeros(1), np.array([[B_STD**2]])
-        else:
-            self.x, self.P = np.zeros(0), np.zeros((0, 0))
+        self.pbs = self.pss = self.s = 0.0
+        if kind == "friction_ramp":  # level b (0 until the onset) and slope s
+            self.b, self.pbb, self.pss = 0.0, 0.0, S_STD**2
+        elif kind == "wear":  # b: the scale of the fleet's signature
+            self.b, self.pbb = 1.0, A_STD**2
+        else:  # b: the friction change (step, intermittent); nominal: unused
+            self.b, self.pbb = 0.0, B_STD**2
 
     def step(self, k: int, r: float, sig2: float, g: float, lk: float) -> float:
         """Log predictive density of residual ``r`` at tested landing ``k`` (its index in the life),
@@ -94,34 +94,40 @@ class _Filter:
             return _lognorm(r, 0.0, sig2)
         if self.kind == "friction_ramp":
             if self.started:  # level += slope; the slope walks
-                f = np.array([[1.0, 1.0], [0.0, 1.0]])
-                self.x = f @ self.x
-                self.P = f @ self.P @ f.T + np.diag([0.0, S_WALK**2])
+                self.b += self.s
+                self.pbb, self.pbs = self.pbb + 2.0 * self.pbs + self.pss, self.pbs + self.pss
+                self.pss += S_WALK**2
             else:  # the first faulty landing: the level is one slope
-                self.x = np.array([self.x[1], self.x[1]])
-                self.P = np.array([[self.P[1, 1]] * 2] * 2)
+                self.b, self.pbb, self.pbs = self.s, self.pss, self.pss
             self.started = True
-            h, off = np.array([1.0, 0.0]), 0.0
+            pred, hp = self.b, self.pbb  # h = (1, 0): h P h'
         elif self.kind == "wear":
-            h, off = np.array([g]), lk
+            pred, hp = g * self.b + lk, g * g * self.pbb
         else:
-            h, off = np.array([1.0]), 0.0
-        pred = float(h @ self.x) + off
-        s = float(h @ self.P @ h) + sig2
+            pred, hp = self.b, self.pbb
+        var = hp + sig2
         if self.kind == "friction_intermittent":
-            l1 = math.log(P_INT) + _lognorm(r, pred, s)
+            l1 = math.log(P_INT) + _lognorm(r, pred, var)
             l0 = math.log(1.0 - P_INT) + _lognorm(r, 0.0, sig2)
             top = max(l0, l1)
             ll = top + math.log(math.exp(l0 - top) + math.exp(l1 - top))
             gamma = math.exp(l1 - ll)  # the landing's responsibility of the change
             if gamma < 1e-9:
                 return ll
-            s = float(h @ self.P @ h) + sig2 / gamma
+            var = hp + sig2 / gamma
         else:
-            ll = _lognorm(r, pred, s)
-        kg = (self.P @ h) / s
-        self.x = self.x + kg * (r - pred)
-        self.P = self.P - np.outer(kg, h @ self.P)
+            ll = _lognorm(r, pred, var)
+        e = r - pred
+        if self.kind == "friction_ramp":
+            kb, ks = self.pbb / var, self.pbs / var
+            self.b += kb * e
+            self.s += ks * e
+            self.pbb, self.pbs, self.pss = self.pbb - kb * self.pbb, self.pbs - kb * self.pbs, self.pss - ks * self.pbs
+        else:
+            h = g if self.kind == "wear" else 1.0
+            kb = self.pbb * h / var
+            self.b += kb * e
+            self.pbb -= kb * h * self.pbb
         return ll
 
 

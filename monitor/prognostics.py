@@ -383,14 +383,12 @@ class HealthEstimator:
 
 def _mixture_quantile(comps: list[tuple[float, float, float]], q: float) -> float:
     """The q-quantile of a mixture of normals ((weight, mean, std), ...) by bisection of its CDF."""
-    from scipy.special import ndtr
-
     comps = [c for c in comps if c[0] > 0]
     lo = min(m - 10 * s for _, m, s in comps)
     hi = max(m + 10 * s for _, m, s in comps)
-    for _ in range(80):
+    for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if sum(w * float(ndtr((mid - m) / s)) for w, m, s in comps) < q:
+        if sum(w * 0.5 * math.erfc((m - mid) / (s * math.sqrt(2.0))) for w, m, s in comps) < q:
             lo = mid
         else:
             hi = mid

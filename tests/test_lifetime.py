@@ -39,8 +39,8 @@ def test_nominal_default_seed_meets_paper_targets(nominal):
 def test_faulty_default_seed_meets_paper_targets(faulty):
     r = faulty
     assert abs(r["life_landings"] - 154) <= 15
-    assert r["onset_landing"] == 50
-    assert r["first_flag"] is not None and 50 < r["first_flag"] <= 57
+    assert r["onset_landing"] == 51  # the first faulty landing (1-based)
+    assert r["first_flag"] is not None and 51 <= r["first_flag"] <= 57
     assert all(f > 50 for f in r["flags"])
     assert r["missed_after_first_flag"] == 0
     assert r["flags"] == list(range(r["first_flag"], r["life_landings"] + 1)) or r["tested"][-1] is False
@@ -94,7 +94,7 @@ def test_detector_claims_hold_over_ten_seeds():
     assert nom["n"] == fau["n"] == 10
     assert nom["false_alarms_total"] == 0 and fau["false_alarms_total"] == 0
     assert fau["detected"] == 10 and fau["detected_within_7"] == 10
-    assert fau["detection_delay_max"] <= 7  # measured 4
+    assert fau["detection_delay_max"] <= 6  # landings after the onset landing (measured 3)
     assert fau["missed_after_first_flag_total"] == 0
     # every life within the spec's +-15 of the paper (measured 290-312 and 146-157)
     assert 303 - 15 <= nom["life_min"] and nom["life_max"] <= 303 + 15

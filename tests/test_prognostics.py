@@ -3,6 +3,7 @@ wear on the paper's faulty brake, with an interval that covers it; prognostics m
 
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -58,15 +59,82 @@ def test_estimator_input_checks(tmp_path):
                                 "tested": [True] * 20}], [])  # fmt: skip
 
 
-def test_prognostics_metrics():
-    true = np.arange(100, 0, -1, dtype=float)
-    m = prognostics_metrics(true * 1.1, true, 0)
-    assert m["alpha_lambda"] == 1.0 and m["prognostic_horizon"] == 100.0
+def test_prognostics_metrics_are_progpys():
+    # a life of 100 landings: at landing t the true RUL is 100 - t
+    true = 100.0 - np.arange(1, 101, dtype=float)
+    m = prognostics_metrics(true * 1.1, true * 1.1, true * 1.1, 0)
+    assert m["alpha_lambda"] == 1.0 and m["prognostic_horizon"] == 99.0
+    assert m["relative_accuracy"] == pytest.approx(0.9)
     pred = true.copy()
-    pred[:50] *= 1.5  # wrong early, right from the true RUL 50 on
-    m = prognostics_metrics(pred, true, 0)
-    assert m["alpha_lambda"] == pytest.approx(0.5) and m["prognostic_horizon"] == 50.0
-    assert prognostics_metrics(pred, true, 100)["alpha_lambda"] is None
+    pred[:50] *= 1.5  # wrong early, right from landing 51 on
+    m = prognostics_metrics(pred, pred * 0.9, pred * 1.1, 0)
+    assert m["alpha_lambda"] == pytest.approx(49 / 99) and m["prognostic_horizon"] == 49.0  # landings 51-99
+    assert prognostics_metrics(pred, pred, pred, 100) == {
+        "alpha_lambda": None, "prognostic_horizon": None, "relative_accuracy": None
+    }  # fmt: skip
+    # a wide interval: less than beta = 0.5 of it within +-20 % of the truth
+    assert prognostics_metrics(true, true * 0.0, true * 3.0, 0)["alpha_lambda"] == 0.0
+
+
+# ---- the hypothesis bank (monitor.hypotheses) on synthetic residuals: no physics ------------
+ONSET, FLAG, LIFE = 51, 53, 120
+
+
+def _residuals(kind: str, seed: int = 0) -> np.ndarray:
+    """The friction residual of landings 1..LIFE of a synthetic fault from landing ONSET (noise:
+    the calibration's sigma_mu)."""
+    rng = np.random.default_rng(seed)
+    n = np.arange(1, LIFE + 1) - ONSET + 1  # landings since the onset (1 at the onset)
+    r = {
+        "nominal": np.zeros(LIFE),
+        "friction_step": np.where(n >= 1, -0.06, 0.0),
+        "friction_ramp": np.where(n >= 1, -0.004 * n, 0.0),
+        "friction_intermittent": np.where((n >= 1) & (np.arange(LIFE) % 3 == 0), -0.1, 0.0),
+        "wear": np.where(n >= 1, -np.minimum(0.012 * n, 0.06), 0.0),
+    }[kind]
+    return r + 0.0105 * rng.standard_normal(LIFE)
+
+
+@functools.cache
+def _fly(kind: str, seed: int = 1):
+    """A HealthEstimator fed the synthetic residuals at the healthy mean increment, flagged from
+    FLAG; under ``wear`` the true wear runs at the fleet's multiplier from the onset, and the
+    friction follows the law at it."""
+    est = HealthEstimator.load()
+    p = est.params_
+    states, w, true = [], 0.0, 0.0
+    for k, r in enumerate(_residuals(kind, seed), start=1):
+        w += p["u_bar"]
+        true += p["u_bar"] * (p["m_prior"] if kind == "wear" and k >= ONSET else 1.0)
+        mu = est._law(true) + r
+        states.append(est.update(p["u_bar"], mu, k >= FLAG))
+    return est, states, 1.0 - true
+
+
+@pytest.mark.parametrize("kind", ["friction_step", "friction_ramp", "friction_intermittent", "wear", "nominal"])
+def test_the_bank_names_the_hypothesis(kind):
+    _, states, _ = _fly(kind)
+    states = list(states)
+    assert all(s.hypothesis == "nominal" and s.hypothesis_prob == 1.0 for s in states[: FLAG - 1])
+    last = states[-1]
+    assert last.hypothesis == kind and last.hypothesis_prob > 0.5, (last.hypothesis, last.hypothesis_prob)
+
+
+@pytest.mark.parametrize("kind", ["friction_step", "friction_ramp", "friction_intermittent"])
+def test_friction_faults_do_not_move_the_wear_estimate(kind):
+    est, states, true = _fly(kind)
+    assert true == pytest.approx(1.0 - est.wa)  # (a friction fault wears at the healthy rate)
+    for s in states[FLAG + 9 :]:  # from 10 landings after the flag: Archard's RUL, within its band
+        assert abs(s.rul - (1.0 - est._wear_at[states.index(s) + 1])) < 0.03 and s.rul_low <= s.rul_high
+    assert states[-1].p_wear < 0.05 and states[-1].wear_rate == pytest.approx(1.0, abs=0.06)
+    assert states[-1].rul == pytest.approx(true, abs=2e-3) and states[-1].rul_low <= true <= states[-1].rul_high
+
+
+def test_accelerated_wear_moves_it():
+    est, states, true = _fly("wear")
+    assert states[-1].p_wear > 0.9 and states[-1].wear_rate > 1.8
+    assert states[-1].rul < 1.0 - est.wa - 0.05  # faster than Archard's wear
+    assert abs(states[-1].rul - true) < 0.05 and states[-1].rul_low <= true <= states[-1].rul_high
 
 
 @pytest.mark.slow
@@ -74,3 +142,36 @@ def test_shipped_calibration_is_reproduced():
     from train.fit.prognostics import main
 
     assert main(["--check"]) == 0
+
+
+def test_onsets_are_first_faulty_landings():
+    """One convention, 1-based landings: a record's onset_landing is the fault's first faulty landing
+    (issue 24: --fault ...,onset_landing=31 was summarised as 30), the paper's profile's is 51, and
+    the delay counts from it (0: flagged on the onset landing)."""
+    from train.lifetime_record import fault_onset, lifetime_metrics
+    from train.montecarlo import _mc_summary
+
+    assert fault_onset("nominal", "mu_step:onset_landing=31") == 31
+    assert fault_onset("nominal", "pressure_bias:onset_landing=41,end_landing=50+mu_step:onset_landing=45") == 41
+    assert fault_onset("faulty", None) == 51 and fault_onset("nominal", None) is None
+    n = 40
+    rec = {"onset_landing": 31, "life_landings": n, "rul_true": [1.0] * n, "rul_est": [1.0] * n,
+           "mu_b_true": [0.4] * n, "mu_b_est": [0.4] * n, "z": [0.0] * n, "tested": [True] * n}  # fmt: skip
+    for flags, false_alarms, delay in (([31, 32], 0, 0), ([30, 33], 1, None), ([34], 0, 3)):
+        m = lifetime_metrics({**rec, "flags": flags, "first_flag": flags[0]})
+        assert (m["false_alarms"], m["detection_delay"]) == (false_alarms, delay)
+    assert _mc_summary("fault", {**rec, "flags": [], "first_flag": None})["onset_landing"] == 31
+
+
+def test_runway_patches_raise_no_brake_flag():
+    """Ice under the landing is in the tire-runway friction estimate, not in mu_b: the patch
+    landings are reported as ``runway`` and not tested (seed 39 raised brake flags on landings 50
+    and 51 before the runway check)."""
+    from train.fault_study import fault_spec
+    from train.lives import run_lifetime_with_hums
+
+    r = run_lifetime_with_hums("nominal", 39, faults=fault_spec("runway_patches"), max_landings=52)
+    assert r["flags"] == []
+    runway = [k + 1 for k, h in enumerate(r["hypothesis"]) if h == "runway"]
+    assert set(runway) <= set(range(41, 51)) and len(runway) >= 8
+    assert not any(r["tested"][k - 1] for k in runway) and all(np.isfinite(r["mu_x"][k - 1]) for k in runway)

@@ -220,11 +220,11 @@ def _row(name: str, seed: int, r: dict[str, Any]) -> dict[str, Any]:
 
 
 def _final_hypothesis(r: dict[str, Any]) -> str | None:
-    """The most probable brake hypothesis at the life's last landing after a brake flag (None
-    without a flag)."""
+    """The most probable brake hypothesis of the bank at the life's last report after a brake flag
+    (a landing judged ``runway`` is not the bank's; None without a flag)."""
     if not any(r["flag"]):
         return None
-    hyps = [h for h in r.get("hypothesis", []) if h]
+    hyps = [h for h in r.get("hypothesis", []) if h and h != "runway"]
     return hyps[-1] if hyps else None
 
 
