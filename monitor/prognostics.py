@@ -25,9 +25,15 @@ run-to-failure records: m = wear left at the flag over the Archard wear flown af
 friction offset seen in the flagged window, and fuses every later landing's Archard increment
 and mu_b_hat. Landings without a usable mu_b_hat (untested, a sensor fault) are predicted only.
 
-RUL (fraction of the life, as the paper's): 1 - w, with a 90 % interval from the filter's
-posterior of w; in landings: (1 - w) / (m u_bar) with u_bar the healthy mean increment, its
-interval from samples of the posterior (ProgPy's ``MultivariateNormalDist.sample``).
+That filter is the ``wear`` hypothesis of a bank (:mod:`monitor.hypotheses`) that also weighs
+a false alarm and the friction-only faults (step, ramp, intermittent) on each landing's friction
+residual, IMM style; under the friction hypotheses the wear is Archard's (a friction change
+with unchanged wear does not shorten the life), with std ``archard_std`` sqrt(landings).
+
+RUL (fraction of the life, as the paper's): the mixture p_wear (1 - w_UKF) + (1 - p_wear)
+(1 - w_Archard), its 90 % interval the mixture's 5 and 95 % quantiles; in landings: the same over
+the recent Archard increment per landing (an exponential average over ``U_SPAN`` landings; the
+filter's over m times it), its interval from samples of the posterior.
 """
 
 from __future__ import annotations
