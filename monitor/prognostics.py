@@ -113,7 +113,8 @@ class HealthState:
         rul: mean RUL, fraction of the life (1 - w).
         rul_low, rul_high: its 90 % interval.
         wear_rate: the wear-rate multiplier m (1: healthy).
-        rul_landings: mean RUL in landings at the healthy mean increment times m.
+        rul_landings: mean RUL in landings: at the healthy mean increment before the first flag,
+            then at the recent Archard increment (times m under ``wear``).
         rul_landings_low, rul_landings_high: its 90 % interval.
         filtering: whether the fault filter runs (after the first brake-anomaly flag).
         hypothesis: the most probable brake hypothesis (:mod:`monitor.hypotheses`; ``nominal``
