@@ -264,8 +264,8 @@ class HealthEstimator:
         self.bank: HypothesisBank | None = None
         self.k = 0
         self.u_hat = None  # the recent Archard increment per landing (EWMA, U_SPAN landings)
-        self._wear_at: dict[int, float] = {}  # Archard's wear after landing k (the bank's onsets)
-        self._recent: list[tuple[int, float]] = []  # (landing, residual) of the last tested landings
+        # (landing, residual, Archard's wear before and after it) of the last tested landings
+        self._recent: list[tuple[int, float, float, float]] = []
 
     def update(self, u: float, mu: float | None, flag: bool) -> HealthState:
         """One landing: its healthy-rate Archard increment ``u`` (fraction of gamma_f), the observer's
@@ -274,14 +274,14 @@ class HealthEstimator:
             raise RuntimeError("HealthEstimator: fit() or load() first")
         self.k += 1
         ok = mu is not None and np.isfinite(mu)
+        before = self.wa
         self.wa += u
         self.u_hat = self.params_["u_bar"] if self.u_hat is None else self.u_hat + (u - self.u_hat) / U_SPAN
-        self._wear_at[self.k] = self.wa
         r = float(mu) - self._law(self.wa) if ok else None
         if self.filter is None:
             self.w = self.wa
             if r is not None:
-                self._recent = [*self._recent[-(HISTORY - 1) :], (self.k, r)]
+                self._recent = [*self._recent[-(HISTORY - 1) :], (self.k, r, before, self.wa)]
             if flag:
                 self._start()
             return self.state()
@@ -298,8 +298,8 @@ class HealthEstimator:
         """The ``wear`` hypothesis' wear-law term at landing k for an onset at tau: the law at the
         fleet's faster wear (Archard's at tau plus m_prior times what Archard wore since) minus
         the law at Archard's wear (:mod:`monitor.hypotheses`)."""
-        w0 = self._wear_at.get(tau - 1, 0.0)
-        wk = self._wear_at[k]
+        w0 = self._w_before[tau]
+        wk = self._w_hist.get(k, self.wa)  # (a landing of the flagged history, or this one)
         return self._law(w0 + self.params_["m_prior"] * (wk - w0)) - self._law(wk)
 
     def _start(self) -> None:
@@ -308,12 +308,15 @@ class HealthEstimator:
         the prior multiplier), the prior multiplier and the friction offset of the recent landings."""
         _, ukf_cls, mvn = _progpy()
         p = self.params_
-        self.bank = HypothesisBank(p["sigma_mu"], p["wear_drop"], p["wear_drop_max"], self._recent, self._law_term)
+        self._w_before = {k: wb for k, _, wb, _ in self._recent}
+        self._w_hist = {k: wk for k, _, _, wk in self._recent}
+        history = [(k, r) for k, r, _, _ in self._recent]
+        self.bank = HypothesisBank(p["sigma_mu"], p["wear_drop"], p["wear_drop_max"], history, self._law_term)
         m0, sm = p["m_prior"], p["m_prior_std"]
         extra = max(m0 - 1.0, 0.0) * p["lag"] * p["u_bar"]
         w0 = self.w + extra
         recent = self._recent[-5:]
-        b0 = float(np.mean([r for _, r in recent])) if recent else 0.0
+        b0 = float(np.mean([x[1] for x in recent])) if recent else 0.0
         sw = max(0.5 * extra, 1e-3) + sm * p["lag"] * p["u_bar"]
         cov = np.diag([sw**2, sm**2, (2.0 * p["sigma_mu"]) ** 2])
         self._model = brake_wear_model(p, self.model)

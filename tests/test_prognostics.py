@@ -124,8 +124,8 @@ def test_the_bank_names_the_hypothesis(kind):
 def test_friction_faults_do_not_move_the_wear_estimate(kind):
     est, states, true = _fly(kind)
     assert true == pytest.approx(1.0 - est.wa)  # (a friction fault wears at the healthy rate)
-    for s in states[FLAG + 9 :]:  # from 10 landings after the flag: Archard's RUL, within its band
-        assert abs(s.rul - (1.0 - est._wear_at[states.index(s) + 1])) < 0.03 and s.rul_low <= s.rul_high
+    for k, s in enumerate(states[FLAG + 9 :], start=FLAG + 10):  # from 10 after the flag: Archard's RUL
+        assert abs(s.rul - (1.0 - k * est.params_["u_bar"])) < 0.03 and s.rul_low <= s.rul_high
     assert states[-1].p_wear < 0.05 and states[-1].wear_rate == pytest.approx(1.0, abs=0.06)
     assert states[-1].rul == pytest.approx(true, abs=2e-3) and states[-1].rul_low <= true <= states[-1].rul_high
 
