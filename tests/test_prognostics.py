@@ -54,6 +54,15 @@ def test_estimator_input_checks(tmp_path):
         (tmp_path / "p.json").write_text(json.dumps({"params": bad}))
         with pytest.raises(ValueError):
             HealthEstimator.load(tmp_path / "p.json")
+    doc = json.loads(json.dumps(HealthEstimator.load().to_dict()))
+    for bad in ({"z": -1.0, "stats": {}}, {"z": 5.0, "stats": {"heavy/ice": [0.05, 0.0]}}, {"stats": {}}):
+        (tmp_path / "p.json").write_text(json.dumps({**doc, "runway": bad}))
+        with pytest.raises(ValueError, match="runway"):
+            HealthEstimator.load(tmp_path / "p.json")
+    old = {k: v for k, v in doc["params"].items() if k not in ("wear_drop", "wear_drop_max", "archard_std")}
+    (tmp_path / "p.json").write_text(json.dumps({"params": old}))  # a calibration of before issue 24
+    with pytest.raises(ValueError, match="archard_std"):
+        HealthEstimator.load(tmp_path / "p.json")
     with pytest.raises(ValueError, match="flagged"):
         HealthEstimator().fit([{"rul_est": [1.0 - 0.003 * k for k in range(20)], "mu_b_est": [0.36] * 20,
                                 "tested": [True] * 20}], [])  # fmt: skip
