@@ -326,6 +326,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.measurements = np.zeros((n, 3))
         """The BCU's measurements of each sub-env's last step (v_meas, omega_meas, P_meas in SI; the
         single env's ``campaign.last_measurement``; at a reset, the touchdown sample)."""
+        self.ended_landings: dict[int, tuple] = {}
+        """The landings the last step ended, by sub-env: (the last BCU sample (t, v_meas, omega_meas,
+        P_meas, current), the scenario flown, the brake after it), taken before an autoreset."""
         self._actions = np.zeros(n)
         self._scratch = (np.zeros(n), np.zeros(n), np.zeros(n), scratch(-(-n // LANE_BLOCK)))
         self._bind_rows()
@@ -352,6 +355,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.__dict__.update(state)
         if "measurements" not in state:  # (pickled before the vector env kept them)
             self.measurements = np.zeros((self.num_envs, 3))
+        if "ended_landings" not in state:
+            self.ended_landings = {}
         if "_ages" not in state:  # (pickled before brake_age)
             self.brake_age, self._ages = None, None
         self._bind_rows()
@@ -573,6 +578,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self._push_history()
             self._fill_history(resets)
         ended, end_infos, final_obs = [], [], []
+        self.ended_landings = {}
         for i in self._events[:m].tolist():
             st = int(self.status[i])
             env = self.envs[i]
@@ -584,7 +590,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
             camp.row = int(self.row[i])
             camp.status = st
             camp.reward_sum = float(self.rsum[i])
+            last = (float(self.S[i, K.S_T]), *self.measurements[i].tolist(), float(self.S[i, K.S_CURRENT]))
             camp.finish_landing()
+            self.ended_landings[i] = (last, camp.scenario, camp.brake)
             env._needs_reset = True
             info: dict[str, Any] = {"end_reason": K.STATUS_NAMES[st]}
             if not self.true_state_info:

@@ -38,6 +38,71 @@ from gymnasium import spaces
 from .pipeline import HUMSPipeline, SensorTrace
 
 
+class LandingMonitor:
+    """The monitor of one wheel, landing by landing: the pipeline, the running landing's BCU samples
+    and the health observation. :class:`HUMSWrapper` drives one over a single env, the batched SB3
+    adapter (:class:`train.sb3_vec.BrakeSB3VecEnv`, ``health_obs=True``) one per sub-env: the same
+    code, so the same reports and observations."""
+
+    def __init__(self, pipeline: HUMSPipeline):
+        self.pipeline = pipeline
+        self.rows: list = []
+        self.brake_id: int | None = None
+        self.health = np.array([1.0, 0.0], dtype=np.float32)
+        self.open = False  # a landing is being recorded and was not processed yet
+
+    def record(self, t: float, v_meas: float, omega_meas: float, p_meas: float, current: float) -> None:
+        """One control instant's BCU sample (time s, v m/s, omega rad/s, P Pa, servo current A)."""
+        self.rows.append((t, v_meas, omega_meas, p_meas, current))
+
+    def sync_brake(self, brake) -> None:
+        """Follow the installed brake: a new one restarts the pipeline, a used one from its record."""
+        if brake.landings == 0 or self.brake_id != id(brake) and self.pipeline.landings != brake.landings:
+            if brake.landings == 0:
+                self.pipeline.reset()
+            else:
+                self.pipeline.reset(gamma=brake.gamma, c_e=brake.energy, landings=brake.landings)
+            mu0 = self.pipeline.detector.model_.expected_mu_b(self.pipeline.c_e)
+            self.health = np.array([self.pipeline.rul, np.clip(mu0, 0.0, 1.0)], dtype=np.float32)
+        self.brake_id = id(brake)
+
+    def pending(self) -> bool:
+        """Whether a landing cut short now would be processed (two samples or more recorded)."""
+        return self.open and len(self.rows) >= 2
+
+    def process(self, config) -> dict[str, Any]:
+        """The HUMS report of the landing recorded so far (flown in ``config``); the recording is
+        closed first, so that a failure cannot leave it to be processed again."""
+        rows = np.array(self.rows)
+        self.rows, self.open = [], False
+        try:
+            trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
+        except ValueError as exc:  # (non-finite samples: nothing to estimate from)
+            rep = self.pipeline.invalid_report(f"unusable trace: {exc}")
+        else:
+            rep = self.pipeline.process(trace, config, simulated=True)
+        mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self.health[1])
+        self.health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
+        return rep.to_dict()
+
+    def begin(self, brake, sample: tuple[float, float, float, float, float]) -> None:
+        """A landing starts on ``brake`` with its touchdown ``sample``."""
+        self.sync_brake(brake)
+        self.rows = [tuple(sample)]
+        self.open = True
+
+    def end(self, config, brake) -> dict[str, Any]:
+        """The landing ended (its last sample recorded) on ``brake``: its report."""
+        rep = self.process(config)
+        self.brake_id = id(brake)
+        return rep
+
+
+def _sample(camp) -> tuple[float, float, float, float, float]:
+    vm, wm, pm = camp.last_measurement
+    return (camp.time, vm, wm, pm, camp.current)
+
+
 class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Run the HUMS pipeline after every landing; report in ``info["hums"]``.
 
@@ -64,71 +129,34 @@ class HUMSWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 (base.shape[0] + 2,),
                 np.float32,
             )
-        self._rows: list[tuple[float, float, float, float, float]] = []
-        self._brake_id: int | None = None
-        self._health = np.array([1.0, 0.0], dtype=np.float32)
-        self._open = False  # a landing is being recorded and was not processed yet
-
-    # ---- helpers ----------------------------------------------------------------------
-    def _record(self) -> None:
-        camp = self.env.unwrapped.campaign
-        vm, wm, pm = camp.last_measurement
-        self._rows.append((camp.time, vm, wm, pm, camp.current))
-
-    def _sync_brake(self) -> None:
-        camp = self.env.unwrapped.campaign
-        brake = camp.brake
-        if brake.landings == 0 or self._brake_id != id(brake) and self.pipeline.landings != brake.landings:
-            if brake.landings == 0:
-                self.pipeline.reset()
-            else:
-                self.pipeline.reset(gamma=brake.gamma, c_e=brake.energy, landings=brake.landings)
-            mu0 = self.pipeline.detector.model_.expected_mu_b(self.pipeline.c_e)
-            self._health = np.array([self.pipeline.rul, np.clip(mu0, 0.0, 1.0)], dtype=np.float32)
-        self._brake_id = id(brake)
+        self.monitor = LandingMonitor(self.pipeline)
 
     def _obs(self, obs: np.ndarray) -> np.ndarray:
         if not self.health_obs:
             return obs
-        return np.concatenate([np.asarray(obs, dtype=np.float32), self._health]).astype(np.float32)
-
-    def _process(self, config) -> dict[str, Any]:
-        """The HUMS report of the landing recorded so far (flown in ``config``); the recording is
-        closed first, so that a failure cannot leave it to be processed again."""
-        rows = np.array(self._rows)
-        self._rows, self._open = [], False
-        try:
-            trace = SensorTrace(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], current=rows[:, 4])
-        except ValueError as exc:  # (non-finite samples: nothing to estimate from)
-            rep = self.pipeline.invalid_report(f"unusable trace: {exc}")
-        else:
-            rep = self.pipeline.process(trace, config, simulated=True)
-        mu = rep.mu_b if np.isfinite(rep.mu_b) else float(self._health[1])
-        self._health = np.array([rep.rul, np.clip(mu, 0.0, 1.0)], dtype=np.float32)
-        return rep.to_dict()
+        return np.concatenate([np.asarray(obs, dtype=np.float32), self.monitor.health]).astype(np.float32)
 
     # ---- gym API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         # a landing cut short (e.g. by an outer TimeLimit) still wore the brake: the monitor sees it too
-        pending = self._open and len(self._rows) >= 2
+        mon = self.monitor
+        pending = mon.pending()
         config = self.env.unwrapped.campaign.scenario.config  # (of the running landing)
         obs, info = self.env.reset(seed=seed, options=options)  # (a refused reset changes nothing)
+        camp = self.env.unwrapped.campaign
         try:
-            cut = self._process(config) if pending else None
+            cut = mon.process(config) if pending else None
         finally:  # (whatever happened to the cut landing, the new one is recorded from its touchdown)
-            self._sync_brake()
-            self._rows = []
-            self._record()
-            self._open = True
+            mon.begin(camp.brake, _sample(camp))
         if cut is not None:
             info = {**info, "hums_interrupted": cut}
         return self._obs(obs), info
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._record()
+        camp = self.env.unwrapped.campaign
+        self.monitor.record(*_sample(camp))
         if terminated or truncated:
             info = dict(info)
-            info["hums"] = self._process(self.env.unwrapped.campaign.scenario.config)
-            self._brake_id = id(self.env.unwrapped.campaign.brake)
+            info["hums"] = self.monitor.end(camp.scenario.config, camp.brake)
         return self._obs(obs), reward, terminated, truncated, info

@@ -137,8 +137,6 @@ def test_health_aware_model_is_evaluated_with_its_monitor(tmp_path):
     assert pol.env_kwargs == {"history": 4, "health_obs": True} and pol.make_env().observation_space.shape == (22,)
     records, summary = evaluate(str(tmp_path / "h" / "model.zip"), "light/snow", 3, wear=(0.0, 0.9))
     assert [r["wear_fraction"] for r in records] == [0.0, 0.9] and "by_wear" in summary
-    with pytest.raises(ValueError, match="batched adapter"):
-        train("PPO", 256, 2, 0, tmp_path / "x", "direct", None, progress=False, vec="batched", health_obs=True)
 
 
 def test_shipped_models_are_the_benchmark_seed0_models_and_load():

@@ -1,6 +1,6 @@
-"""The batched SB3 adapter's slip and residual modes and brake ages: bit for bit the wrapped single
-envs in a DummyVecEnv (observations, rewards, dones, landing summaries, terminal observations,
-reset infos), over autoresets."""
+"""The batched SB3 adapter's slip and residual modes, brake ages and the monitor's health
+observation: bit for bit the wrapped single envs in a DummyVecEnv (observations, rewards, dones,
+landing summaries, HUMS reports, terminal observations, reset infos), over autoresets."""
 
 from __future__ import annotations
 
@@ -59,3 +59,31 @@ def test_batched_mode_errors():
         BrakeSB3VecEnv(2, brake_age={"low": 0.0, "hi": 0.5})
     with pytest.raises(ValueError, match="RandomBrakeAge"):
         BrakeSB3VecEnv(2, brake_age={"low": 0.5, "high": 0.1})
+
+
+@pytest.mark.parametrize(("mode", "age", "low", "high"), [("slip", None, -1.2, 1.2), ("direct", AGE, -0.3, 0.2)])
+def test_batched_health_observation_equals_the_hums_wrapper(mode, age, low, high):
+    """HUMSWrapper(health_obs=True) outermost over the wrappers, against the adapter's monitors."""
+    import json
+
+    n, steps = 2, 2800
+    extra = {} if age is None else {"brake_age": age}
+    batched = BrakeSB3VecEnv(n, seed=3, version=1, action_mode=mode, health_obs=True, **extra)
+    dummy = make_vec_env(lambda: make_env(mode, "v1", health_obs=True, brake_age=age), n_envs=n, seed=3)
+    assert batched.observation_space == dummy.observation_space
+    assert np.array_equal(batched.reset(), dummy.reset())
+    rng = np.random.default_rng(1)
+    reports = 0
+    for t in range(steps):
+        a = rng.uniform(low, high, (n, 1)).astype(np.float32)
+        o1, r1, d1, i1 = batched.step(a)
+        o2, r2, d2, i2 = dummy.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2), t
+        for k in np.flatnonzero(d2):
+            reports += 1
+            assert json.dumps(i1[k]["hums"], sort_keys=True) == json.dumps(i2[k]["hums"], sort_keys=True)
+            assert np.array_equal(i1[k]["terminal_observation"], i2[k]["terminal_observation"])
+    assert reports >= 2
+    batched.reset(), dummy.reset()  # a reset mid-landing: the cut landing's report, as the wrapper's
+    cut1, cut2 = batched.reset_infos[0].get("hums_interrupted"), dummy.reset_infos[0].get("hums_interrupted")
+    assert cut1 is not None and json.dumps(cut1, sort_keys=True) == json.dumps(cut2, sort_keys=True)

@@ -56,10 +56,10 @@ def test_brake_train_smoke(tmp_path, capsys, mode):
     assert f"PPO ({mode})" in capsys.readouterr().out
 
 
-def test_brake_train_rejects_the_batched_adapter_under_the_monitor(tmp_path, capsys):
+def test_brake_train_rejects_an_unknown_vec(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        train_main(["--timesteps", "64", "--health-obs", "--vec", "batched", "--out", str(tmp_path)])
-    assert "batched adapter has no monitor" in capsys.readouterr().err
+        train_main(["--timesteps", "64", "--vec", "subproc", "--out", str(tmp_path)])
+    assert "invalid choice" in capsys.readouterr().err
 
 
 @pytest.mark.sb3

@@ -22,8 +22,12 @@ inside the adapter, bit for bit :class:`baselines.SlipReferenceWrapper` /
 :class:`baselines.ResidualPIDWrapper` over the single env (the same compiled
 :func:`baselines.pid.pid_update`, one call for all sub-envs: :func:`baselines.pid.pid_update_batch`;
 the observation gains the PID's integrator and derivative term in v1). ``brake_age=`` draws every
-sub-env's brake age as :class:`brake_env.wrappers.RandomBrakeAge` does. So the slip, residual and
-random-brake-age configurations train on the compiled batched path, as the direct one does.
+sub-env's brake age as :class:`brake_env.wrappers.RandomBrakeAge` does, and ``health_obs=True``
+(``hums=True``: the reports only) runs the monitor on every sub-env's landings with the code of
+:class:`monitor.HUMSWrapper` (:class:`monitor.wrappers.LandingMonitor`): ``info["hums"]`` on a
+landing's last step, ``reset_infos[i]["hums_interrupted"]`` for a landing cut short, [RUL, mu_b
+estimate] appended to the observation. So every agent configuration trains on the compiled
+batched path, as the direct one does.
 
 Seeding follows SB3: ``venv.seed(s)`` then ``reset()`` seeds sub-env i with s + i,
 which is the vector env's ``reset(seed=s)`` and the single env's ``reset(seed=s + i)``.
@@ -55,6 +59,9 @@ class BrakeSB3VecEnv(VecEnv):
             under the agent, as the wrappers of :mod:`baselines.wrappers`).
         slip_range, scale, pid, observe_pid_state: the wrappers' arguments (slip and residual
             modes).
+        health_obs: the monitor on every sub-env, its [RUL, mu_b estimate] appended to the
+            observation (``HUMSWrapper(health_obs=True)`` outermost); ``hums``: the monitor's
+            reports in the infos without the observation.
         **env_kwargs: constructor arguments of the vector env (``scenario``, ``profile``,
             ``sim``, ``model``, ``parallel``, ``brake_age``, ``render_mode``, ...). With
             ``render_mode="rgb_array"``, ``render()`` and ``get_images()`` give sub-env 0's frame
@@ -71,6 +78,8 @@ class BrakeSB3VecEnv(VecEnv):
         scale: float = 0.5,
         pid=None,
         observe_pid_state: bool | None = None,
+        health_obs: bool = False,
+        hums: bool = False,
         **env_kwargs: Any,
     ):
         if vec_env is None:
@@ -88,6 +97,10 @@ class BrakeSB3VecEnv(VecEnv):
         obs_space = vec_env.single_observation_space
         if action_mode != "direct":
             obs_space = self._setup_pid(vec_env, slip_range, scale, pid, observe_pid_state)
+        self.health_obs = bool(health_obs)
+        self._monitors = None
+        if hums or health_obs:
+            obs_space = self._setup_hums(vec_env, obs_space)
         super().__init__(vec_env.num_envs, obs_space, vec_env.single_action_space)
         self.render_mode = vec_env.render_mode
         self._actions: np.ndarray | None = None
@@ -160,6 +173,36 @@ class BrakeSB3VecEnv(VecEnv):
         pid_update_batch(self._C, self._g, self._pid_obs, self._refs, self._pid_out)
         return np.minimum(1.0, np.maximum(-1.0, self._pid_out + self.scale * a)).astype(np.float32)
 
+    # ---- the monitor on every sub-env (hums, health_obs) ----------------------------------
+    def _setup_hums(self, vec_env, space):
+        """One :class:`monitor.wrappers.LandingMonitor` per sub-env (the code of ``HUMSWrapper``);
+        returns the observation space (with [RUL, mu_b estimate] appended for ``health_obs``)."""
+        import gymnasium as gym
+
+        from monitor.pipeline import HUMSPipeline
+        from monitor.wrappers import LandingMonitor
+
+        self._monitors = [LandingMonitor(HUMSPipeline(model=e.campaign.model)) for e in vec_env.envs]
+        if not self.health_obs:
+            return space
+        return gym.spaces.Box(
+            np.concatenate([space.low, [0.0, 0.0]]).astype(np.float32),
+            np.concatenate([space.high, [1.0, 1.0]]).astype(np.float32),
+            (space.shape[0] + 2,),
+            np.float32,
+        )
+
+    def _samples(self) -> list[list[float]]:
+        """Every sub-env's BCU sample of this control instant: (t, v_meas, omega_meas, P_meas, current)."""
+        v = self.venv
+        return np.column_stack([v.times, v.measurements, v.currents]).tolist()
+
+    def _with_health(self, obs: np.ndarray) -> np.ndarray:
+        if not self.health_obs:
+            return obs
+        health = np.stack([m.health for m in self._monitors])
+        return np.concatenate([obs.astype(np.float32), health], axis=1).astype(np.float32)
+
     # ---- core ------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
         seeds = self._seeds
@@ -171,6 +214,9 @@ class BrakeSB3VecEnv(VecEnv):
         # SB3's options are one dict per sub-env: as the vector env's per-sub-env lists (a list value,
         # such as several faults for one wheel, stays that sub-env's own)
         per_env = {k: [o[k] for o in opts] for k in keys}
+        mons = self._monitors
+        if mons is not None:  # a landing cut short still wore the brake: the monitor sees it (as HUMSWrapper)
+            cut_short = [(m.pending(), e.campaign.scenario.config) for m, e in zip(mons, self.venv.envs, strict=True)]
         idx, infos = self.venv.reset_core(seed, per_env or None)
         for i, info in zip(idx, infos, strict=True):
             self.reset_infos[i] = info
@@ -179,7 +225,17 @@ class BrakeSB3VecEnv(VecEnv):
         if self.action_mode != "direct":
             self._C[idx] = 0.0
             self._pid_obs[:] = self.venv.obs
-        return self._with_pid(self.venv.observations())
+        if mons is not None:
+            samples = self._samples()
+            for i in idx:
+                pending, config = cut_short[i]
+                try:
+                    cut = mons[i].process(config) if pending else None
+                finally:
+                    mons[i].begin(self.venv.envs[i].campaign.brake, samples[i])
+                if cut is not None:
+                    self.reset_infos[i] = {**self.reset_infos[i], "hums_interrupted": cut}
+        return self._with_health(self._with_pid(self.venv.observations()))
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -194,7 +250,22 @@ class BrakeSB3VecEnv(VecEnv):
                 final_obs = [np.concatenate([fo, x]) for fo, x in zip(final_obs, self._pid_extras(ended), strict=True)]
             self._C[resets] = 0.0
             self._pid_obs[:] = venv.obs
-        obs = self._with_pid(venv.observations())
+        mons = self._monitors
+        if mons is not None:
+            samples, done_now = self._samples(), venv.ended_landings
+            for i, m in enumerate(mons):
+                if i not in done_now:
+                    m.rows.append(tuple(samples[i]))
+            for k, i in enumerate(ended):
+                last, scenario, brake = done_now[i]
+                m = mons[i]
+                m.record(*last)
+                end_infos[k]["hums"] = m.end(scenario.config, brake)
+                if self.health_obs:
+                    final_obs[k] = np.concatenate([np.asarray(final_obs[k], np.float32), m.health]).astype(np.float32)
+            for i in resets:
+                mons[i].begin(venv.envs[i].campaign.brake, samples[i])
+        obs = self._with_health(self._with_pid(venv.observations()))
         rewards = venv.reward.astype(np.float32)
         dones = venv.status != 0
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]

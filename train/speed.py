@@ -331,7 +331,8 @@ def bench_ppo(quick: bool) -> list[Figure]:
     direct = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1))
     out.append(Figure("PPO v1 direct, adapter 64 envs", direct, "steps/s", note="the reference of the rows below"))
     configs = [("slip", {"action_mode": "slip"}), ("residual", {"action_mode": "residual"}),
-               ("direct + brake age", {"brake_age": age})]  # fmt: skip
+               ("direct + brake age", {"brake_age": age}),
+               ("direct + health obs + brake age", {"brake_age": age, "health_obs": True})]  # fmt: skip
     for name, kw in configs[:1] if quick else configs:
         v = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1, **kw))
         out.append(Figure(f"PPO v1 {name}, adapter 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",

@@ -64,9 +64,7 @@ CHECKPOINT_DIR = "checkpoint"
 """Sub-folder of ``--out`` holding the resumable state of an unfinished training."""
 
 
-def _check_hyper(
-    algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str, wrapped: bool = False
-):
+def _check_hyper(algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str):
     if algo.upper() not in SB3_ALGOS:
         raise ValueError(f"unsupported algorithm {algo!r}; expected one of {SB3_ALGOS}")
     for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
@@ -80,8 +78,6 @@ def _check_hyper(
         raise ValueError(f"unknown action mode {mode!r}; expected one of {ACTION_MODES}")
     if vec not in ("auto", "batched", "dummy"):
         raise ValueError(f"unknown --vec {vec!r}; expected auto, batched or dummy")
-    if vec == "batched" and wrapped:
-        raise ValueError("the batched adapter has no monitor: use --vec dummy with --health-obs")
 
 
 def _make_venv(settings: dict):
@@ -98,7 +94,10 @@ def _make_venv(settings: dict):
         from train.sb3_vec import BrakeSB3VecEnv
 
         age = {} if wrap["brake_age"] is None else {"brake_age": wrap["brake_age"]}
-        venv = VecMonitor(BrakeSB3VecEnv(n, seed=seed, version=int(env[1:]), action_mode=mode, **age, **env_kwargs))
+        venv = BrakeSB3VecEnv(
+            n, seed=seed, version=int(env[1:]), action_mode=mode, health_obs=wrap["health_obs"], **age, **env_kwargs
+        )
+        venv = VecMonitor(venv)
     else:
         venv = make_vec_env(lambda: make_env(mode, env, **wrap, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
     if settings["normalize"]:
@@ -219,7 +218,7 @@ def _train(
             settings["timesteps"] = max(int(timesteps), int(settings["timesteps"]))
     else:
         if vec == "auto":
-            vec = "dummy" if health_obs else "batched"  # (every action mode and brake age run batched)
+            vec = "batched"  # (every configuration runs on the batched adapter; dummy: the wrapped single envs)
         settings = {
             "algo": algo.upper(),
             "timesteps": timesteps,
@@ -252,7 +251,6 @@ def _train(
         torch_threads,
         s["vec_env"],
         s["action_mode"],
-        bool(s.get("health_obs")),
     )
     torch.set_num_threads(torch_threads)
     cls = algo_class(s["algo"])

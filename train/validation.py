@@ -63,23 +63,18 @@ def env_kwargs(settings: dict) -> dict[str, Any]:
 
 def validation_vec_env(settings: dict, landings: int = VALIDATION_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR):
     """The validation set as one SB3 ``VecEnv`` (sub-env i flies validation landing i) in the
-    training settings' env version, split, reward and observation; batched (every action mode),
-    a ``DummyVecEnv`` of the wrapped single envs under the monitor's health observation;
-    normalized (frozen statistics) when training normalizes. Call :func:`reset_validation` before each pass."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
-
-    from .common import make_env
+    training settings' env version, split, reward and observation, on the batched adapter (every
+    action mode, the monitor's health observation); normalized (frozen statistics) when training
+    normalizes. Call :func:`reset_validation` before each pass."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     n = len(validation_set(landings, wear))
     env = settings.get("env", "v0")
     kw = env_kwargs(settings)
     health = bool(settings.get("health_obs"))
-    if not health:
-        from .sb3_vec import BrakeSB3VecEnv
+    from .sb3_vec import BrakeSB3VecEnv
 
-        venv = BrakeSB3VecEnv(n, version=int(env[1:]), action_mode=settings["action_mode"], **kw)
-    else:
-        venv = DummyVecEnv([lambda: make_env(settings["action_mode"], env, health_obs=health, **kw)] * n)
+    venv = BrakeSB3VecEnv(n, version=int(env[1:]), action_mode=settings["action_mode"], health_obs=health, **kw)
     venv = VecMonitor(venv)
     if settings.get("normalize"):
         venv = VecNormalize(venv, training=False, norm_reward=False)

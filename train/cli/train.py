@@ -65,8 +65,8 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         "--vec",
         default="auto",
         choices=["auto", "batched", "dummy"],
-        help="batched: the compiled SB3 adapter (every action mode and --brake-age; the default except with "
-        "--health-obs); dummy: a DummyVecEnv of wrapped single envs (the same trajectories, slower)",
+        help="batched: the compiled SB3 adapter (every configuration: action modes, --brake-age, --health-obs; "
+        "the default); dummy: a DummyVecEnv of wrapped single envs (the same trajectories, slower)",
     )
     ap.add_argument("--gamma", type=float, default=None, help="discount factor, in (0, 1] (default 0.99)")
     ap.add_argument(
