@@ -106,14 +106,14 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="health-aware agent: append the HUMS monitor's [RUL, mu_b estimate] of the last landing to the "
-        "observation (monitor.HUMSWrapper(health_obs=True); DummyVecEnv)",
+        "observation (monitor.HUMSWrapper(health_obs=True); on the batched adapter)",
     )
     ap.add_argument(
         "--brake-age",
         type=_brake_age,
         default=None,
         help="LOW,HIGH,EVERY: train on brakes of random age, a brake at life fraction ~U[LOW, HIGH] installed "
-        "every EVERY landings (brake_env.wrappers.RandomBrakeAge; DummyVecEnv), e.g. 0,0.9,5",
+        "every EVERY landings (brake_env.wrappers.RandomBrakeAge; on the batched adapter), e.g. 0,0.9,5",
     )
     ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
     ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
