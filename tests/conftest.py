@@ -38,3 +38,21 @@ def pid_eval(tmp_path_factory):
                    "--csv", str(d / "pid.csv"), "--no-progress"])  # fmt: skip
     assert rc == 0
     return json.loads((d / "pid.json").read_text()), out.getvalue(), d / "pid.csv"
+
+
+@pytest.fixture
+def flown(monkeypatch):
+    """The name of every scenario any env in this process begins a landing on (the guard of the
+    validation protocol: no training, selection or tuning path flies a test scenario)."""
+    from brake_env.landing import BrakeCampaign
+
+    names: list[str] = []
+    begin = BrakeCampaign._begin_landing
+
+    def spy(self, rng, scenario):
+        obs = begin(self, rng, scenario)
+        names.append(self.scenario.name)
+        return obs
+
+    monkeypatch.setattr(BrakeCampaign, "_begin_landing", spy)
+    return names

@@ -6,26 +6,16 @@ import json
 
 import pytest
 
-from brake_env.landing import BrakeCampaign
 from brake_env.params import SCENARIO_NAMES
 
 SPACE = {"learning_rate": ("loguniform", 1e-4, 1e-3)}
 
 
 @pytest.mark.sb3
-def test_study_trains_resumes_and_flies_no_test_scenario(tmp_path, monkeypatch):
+def test_study_trains_resumes_and_flies_no_test_scenario(tmp_path, monkeypatch, flown):
     from train import training
     from train.tuning import study
 
-    flown: list[str] = []
-    begin = BrakeCampaign._begin_landing
-
-    def spy(self, rng, scenario):
-        obs = begin(self, rng, scenario)
-        flown.append(self.scenario.name)
-        return obs
-
-    monkeypatch.setattr(BrakeCampaign, "_begin_landing", spy)
     space = {**SPACE, "n_envs": ("choice", (16,))}
     kw = {"timesteps": 1024, "landings": 1, "reports": 1, "log": lambda m: None}
     doc = study("ppo_direct", space, 1, tmp_path, **kw)

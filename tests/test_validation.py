@@ -7,23 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from brake_env.landing import BrakeCampaign
 from brake_env.params import SCENARIO_NAMES
-
-
-@pytest.fixture
-def flown(monkeypatch):
-    """The name of every scenario any env in this process begins a landing on."""
-    names: list[str] = []
-    begin = BrakeCampaign._begin_landing
-
-    def spy(self, rng, scenario):
-        obs = begin(self, rng, scenario)
-        names.append(self.scenario.name)
-        return obs
-
-    monkeypatch.setattr(BrakeCampaign, "_begin_landing", spy)
-    return names
 
 
 def test_validation_set_is_seeds_200000_on_three_wears():
