@@ -78,3 +78,17 @@ def test_training_selection_and_tuning_fly_no_test_scenario(tmp_path, flown):
     scores = validate(str(out / "best" / "model.zip"), 2)
     assert len(flown) - before >= 6 and not set(flown) & set(SCENARIO_NAMES)  # (+ autoresets)
     assert set(scores) == {"val_return", "val_stop_rate", "val_lock_rate", "val_usable_rate"}
+
+
+def test_time_to_usable_column_reads_the_seeds_validation():
+    """brake benchmark validates its trainings (every 5 % of the steps) and brake report benchmark
+    shows the median time to a usable anti-skid over the seeds that became usable."""
+    from train.protocol import usable_eval_every
+    from train.reports.benchmark import _usable
+
+    assert usable_eval_every(2048) == 0 and usable_eval_every(6_000_000) == 300_000
+    assert _usable([{"seed": 0}, {"seed": 1}]) == "-"  # trained before the validation protocol
+    seeds = [{"validated": True, "usable_after_steps": s, "usable_after_s": t} for s, t in ((4e5, 20), (6e5, 30))]
+    seeds.append({"validated": True, "usable_after_steps": None, "usable_after_s": None})
+    assert _usable(seeds) == "500,000 steps, 25 s (2 of 3)"
+    assert _usable(seeds[2:]) == "never (0 of 1)"

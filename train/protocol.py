@@ -469,18 +469,40 @@ def policies(
     cfg = load_config(agent)
     todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
     specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
+    every = usable_eval_every(timesteps or cfg.timesteps)
     if todo and backend == "ray":
         from .sweeps import train_seeds
 
         log(f"brake-benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
-        train_seeds(cfg.path, todo, out, timesteps, workers, address, storage)
+        train_seeds(cfg.path, todo, out, timesteps, workers, address, storage, every)
     elif todo:
         log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
         with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo)))) as pool:
-            futs = [pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps) for s in todo]
+            futs = [pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps, None, every) for s in todo]
             for f in futs:
                 f.result()
     return specs
+
+
+USABLE_EVALS = 20
+"""Validation passes per benchmark training (every 5 % of its steps), from which each seed's time to
+a usable anti-skid is read (:mod:`train.validation`); none for trainings under 100,000 steps
+(``--quick``)."""
+
+
+def usable_eval_every(steps: int) -> int:
+    """The validation period of a benchmark training of ``steps`` steps (0: none)."""
+    return 0 if steps < 100_000 else max(1, steps // USABLE_EVALS)
+
+
+def time_to_usable(spec: str) -> dict | None:
+    """A trained seed's time to a usable anti-skid (``model.json``'s ``time_to_usable``: the
+    training steps and seconds at its first validation pass with every landing stopped and no
+    lock), ``{"timesteps": None}`` if it was validated and never usable, None if never validated."""
+    meta = read_model_meta(Path(spec)) if str(spec).endswith(".zip") and Path(spec).is_file() else None
+    if not meta or "time_to_usable" not in meta:
+        return None
+    return meta["time_to_usable"] or {"timesteps": None, "train_seconds": None}
 
 
 def evaluate_seed(spec: str, seed: int, episodes: int, wear: tuple[float, ...], scenarios: str = "all") -> list[dict]:
@@ -760,8 +782,11 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
     for s in seed_list:
         rs = [r for r in records if r["seed"] == s]
         src = {"sha256": sources[s]["sha256"]} if sources is not None else {}
+        usable = time_to_usable(specs[s]) or {}  # (None: the seed was not validated while it trained)
         per_seed.append({"seed": s, "policy": specs[s], **src, "landings": len(rs),
-                         **{n: _metric(rs, n) for n in METRICS}})  # fmt: skip
+                         **{n: _metric(rs, n) for n in METRICS}, "validated": bool(usable),
+                         "usable_after_steps": usable.get("timesteps"),
+                         "usable_after_s": usable.get("train_seconds")})  # fmt: skip
     families = family_rows(records, seed_list)
     by_wear = {}
     for w in wear:  # the same aggregates on the new, the mid-life and the worn brake alone

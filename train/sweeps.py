@@ -137,11 +137,14 @@ def sample_trials(space: dict[str, tuple], samples: int, seed: int) -> list[dict
 # ---- training one trial ------------------------------------------------------------------------
 
 
-def train_trial(cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None) -> str:
-    """Train one seed of a configuration with ``overrides`` (hyperparameters, ``n_envs``, ``gamma``)."""
+def train_trial(
+    cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None, eval_every: int = 0
+) -> str:
+    """Train one seed of a configuration with ``overrides`` (hyperparameters, ``n_envs``, ``gamma``),
+    validated every ``eval_every`` steps (0: never; :mod:`train.validation`)."""
     from .training import train_config
 
-    return train_config(cfg_path, seed, out, timesteps, overrides)
+    return train_config(cfg_path, seed, out, timesteps, overrides, eval_every)
 
 
 def _copy_model_dir(src: Path, dest: Path) -> None:
@@ -175,7 +178,8 @@ def _seed_trainable(config: dict) -> None:
 
     work = Path(tempfile.mkdtemp(prefix=f"seed{config['seed']}-"))
     try:
-        train_trial(config["cfg_path"], config["seed"], str(work / "model"), config["timesteps"])
+        train_trial(config["cfg_path"], config["seed"], str(work / "model"), config["timesteps"], None,
+                    config.get("eval_every", 0))  # fmt: skip
         ckpt = tune.Checkpoint.from_directory(str(work / "model"))
         tune.report({"seed": config["seed"], "done": 1}, checkpoint=ckpt)
     finally:
@@ -190,12 +194,14 @@ def train_seeds(
     workers: int = 2,
     address: str | None = None,
     storage: str | None = None,
+    eval_every: int = 0,
 ) -> None:
     """Train ``seeds`` of the configuration as Tune trials; each model lands in ``out/seed<s>/``."""
     ray_init(address, workers if address is None else None)
     from ray import tune
 
-    space = {"cfg_path": cfg_path, "timesteps": timesteps, "seed": tune.grid_search(list(seeds))}
+    space = {"cfg_path": cfg_path, "timesteps": timesteps, "eval_every": eval_every}
+    space["seed"] = tune.grid_search(list(seeds))
     results = _tuner(_seed_trainable, space, "train-seeds", storage, workers, out).fit()
     errors = [str(r.error) for r in results if r.error is not None]
     if errors:

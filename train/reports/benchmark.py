@@ -28,6 +28,20 @@ def _mean(life: list[dict], key: str, fmt: str) -> str:
     return cli.format_number(float(np.mean(vals)), fmt) if vals else cli.UNDEFINED
 
 
+def _usable(per_seed: list[dict]) -> str:
+    """The time to a usable anti-skid over the validated seeds: the median training steps and
+    seconds of those that became usable, and how many did (``-``: no seed was validated)."""
+    val = [p for p in per_seed if p.get("validated")]
+    if not val:
+        return cli.UNDEFINED
+    ok = [p for p in val if p.get("usable_after_steps") is not None]
+    if not ok:
+        return f"never (0 of {len(val)})"
+    steps = float(np.median([p["usable_after_steps"] for p in ok]))
+    secs = float(np.median([p["usable_after_s"] for p in ok]))
+    return f"{steps:,.0f} steps, {cli.format_number(secs, '.0f')} s ({len(ok)} of {len(val)})"
+
+
 def row(doc: dict) -> dict:
     a = doc["aggregate"]
     life = doc.get("lifetimes") or []
@@ -48,6 +62,7 @@ def row(doc: dict) -> dict:
         "tires": _mean(life, "tire_replacements", ".1f"),
         "locks": _mean(life, "lock_events", ".0f"),
         "alarms": f"{sum(x['false_alarms'] for x in life)}" if life else "-",
+        "usable": _usable(doc.get("per_seed") or []),
         "clean": "-" if "seeds_all_stopped_no_lock" not in doc else
                  f"{len(doc['seeds_all_stopped_no_lock'])} of {len(doc['seeds'])}",
     }  # fmt: skip
@@ -59,6 +74,7 @@ COLUMNS = [
     ("stop", "stop rate", ""),
     ("lock", "lock rate", ""),
     ("clean", "seeds with 0 locks, all stopped", ""),
+    ("usable", "time to usable (validation)", ""),
     ("dist", "distance / PID (IQM)", ""),
     ("brake", "brake wear / PID", ""),
     ("tire", "tire wear / PID", ""),
