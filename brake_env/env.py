@@ -210,7 +210,8 @@ class AircraftBrakeEnv(gym.Env):
 
     * unreleased (both versions): every reset and step `info` holds `scenario`, `landing_number`,
       `brake_replaced`, `tire_replaced` and `end_reason` (v0's reset info gains `tire_replaced`,
-      steps the landing's keys); `fixed_info`. Trajectories unchanged.
+      steps the landing's keys); `fixed_info`; `render_mode="human"` (a live window).
+      Trajectories unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
       Trajectories unchanged (CHANGELOG.md).
