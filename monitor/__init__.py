@@ -1,6 +1,16 @@
 """Health and usage monitoring of the brake (paper section 3): RUL, torque observer, GMM, anomaly detection."""
 
-from .detector import AnomalyDetector, DetectorParams, WindowTest, window_size, z_critical, z_test_power
+from .detector import (
+    AnomalyDetector,
+    CusumTest,
+    DetectorParams,
+    SequentialDetector,
+    SequentialParams,
+    WindowTest,
+    window_size,
+    z_critical,
+    z_test_power,
+)
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueEstimate, TorqueObserver, VehicleConstants, design_gain
 from .pipeline import HUMSPipeline, LandingReport, MissingCurrentWarning, SensorTrace
@@ -8,6 +18,7 @@ from .rul import rul_from_gamma
 
 __all__ = [
     "AnomalyDetector",
+    "CusumTest",
     "DetectorParams",
     "HUMSPipeline",
     "LandingReport",
@@ -15,6 +26,8 @@ __all__ = [
     "NominalWearModel",
     "ObserverParams",
     "SensorTrace",
+    "SequentialDetector",
+    "SequentialParams",
     "TorqueEstimate",
     "TorqueObserver",
     "VehicleConstants",

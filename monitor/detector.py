@@ -214,3 +214,134 @@ class AnomalyDetector:
         """The Z-test decision at the configured level and alternative."""
         zc = self.z_critical
         return bool(abs(z) > zc) if self.params.alternative == "two-sided" else bool(z < -zc)
+
+
+# ---- the sequential detector: a one-sided CUSUM on the per-landing friction residual -------------
+SEQUENTIAL_FORMAT = "aircraft-brake-gym/sequential-detector"
+NULL_LIVES, NULL_LANDINGS, NULL_SEED = 4000, 5000, 0
+"""The Monte Carlo of the CUSUM under the null (white standard normal residuals) that sets its
+threshold: lives x landings (the first 100 of each dropped: the stationary regime), its seed."""
+
+
+def cusum_threshold(alpha: float = 1e-5, drift: float = 1.0) -> float:
+    """Threshold h of the one-sided CUSUM S_k = max(0, S_{k-1} - z_k - drift) whose stationary
+    fraction of flagged landings (S_k > h) under white standard normal residuals z_k is ``alpha``
+    (the Z-test's significance: the same false-alarm rate per landing); seeded Monte Carlo of
+    :data:`NULL_LIVES` x :data:`NULL_LANDINGS` landings (deterministic)."""
+    if not (0 < alpha < 1):
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    if not (np.isfinite(drift) and drift > 0):
+        raise ValueError(f"drift must be finite and > 0, got {drift!r}")
+    if alpha * NULL_LIVES * (NULL_LANDINGS - 100) < 20:
+        raise ValueError(f"alpha {alpha!r} is too small for the threshold's Monte Carlo (at least 1e-6)")
+    rng = np.random.default_rng(NULL_SEED)
+    s = np.zeros(NULL_LIVES)
+    kept = np.empty((NULL_LIVES, NULL_LANDINGS - 100))
+    for t in range(NULL_LANDINGS):
+        s = np.maximum(0.0, s - rng.standard_normal(NULL_LIVES) - drift)
+        if t >= 100:
+            kept[:, t - 100] = s
+    return float(np.quantile(kept, 1.0 - alpha))
+
+
+@dataclass(frozen=True)
+class SequentialParams:
+    """Settings of the sequential detector (:class:`SequentialDetector`), fitted by
+    ``brake fit sequential`` on healthy lives (``monitor/data/sequential.json``).
+
+    Attributes:
+        bias: mean of the healthy landings' residual mu_b_hat - E[mu_b | c_e] (the GMM's).
+        sigma: its std (the residual is white: one landing's observer noise).
+        drift: CUSUM reference value, in sigma (1: tuned to a friction loss of 2 sigma).
+        alpha: false-alarm rate per landing the threshold is set for (the Z-test's alpha).
+        threshold: CUSUM threshold h, in sigma (:func:`cusum_threshold` of alpha and drift).
+    """
+
+    bias: float
+    sigma: float
+    drift: float = 1.0
+    alpha: float = 1e-5
+    threshold: float = 5.15
+
+    def __post_init__(self) -> None:
+        check_number(self, "bias", -1.0, 1.0)
+        check_number(self, "sigma", 0.0, 1.0, lo_open=True)
+        check_number(self, "drift", 0.0, 10.0, lo_open=True)
+        check_number(self, "alpha", 0, 1, lo_open=True, hi_open=True)
+        check_number(self, "threshold", 0.0, 100.0, lo_open=True)
+
+    def to_dict(self) -> dict[str, float]:
+        return {"bias": self.bias, "sigma": self.sigma, "drift": self.drift, "alpha": self.alpha,
+                "threshold": self.threshold}  # fmt: skip
+
+    @classmethod
+    def load(cls, path: str | None = None) -> SequentialParams:
+        """The shipped calibration (or the file ``path``); ``ValueError`` naming a bad field."""
+        from importlib import resources
+
+        from brake_env.files import read_json_file
+
+        path = path or str(resources.files("monitor").joinpath("data/sequential.json"))
+        doc = read_json_file(path, "sequential detector calibration")
+        if not isinstance(doc, dict) or doc.get("format") != SEQUENTIAL_FORMAT:
+            raise ValueError(f"{path}: not a sequential detector calibration (format {SEQUENTIAL_FORMAT!r})")
+        p = doc.get("params")
+        keys = ("bias", "sigma", "drift", "alpha", "threshold")
+        if not isinstance(p, dict) or any(k not in p for k in keys):
+            raise ValueError(f"{path}: params must hold {', '.join(keys)}")
+        return cls(**{k: p[k] for k in keys})
+
+
+@dataclass(frozen=True)
+class CusumTest:
+    """Outcome of one :meth:`SequentialDetector.update`.
+
+    Attributes:
+        residual: the landing's standardized residual (mu_b_hat - E[mu_b | c_e] - bias) / sigma.
+        statistic: the CUSUM S_k, in sigma.
+        flag: S_k above the threshold.
+    """
+
+    residual: float
+    statistic: float
+    flag: bool
+
+
+class SequentialDetector:
+    """A second brake-anomaly detector beside the paper's window Z-test: a one-sided CUSUM on
+    the per-landing friction residual, standardized by the nominal model.
+
+    The Z-test judges the mean of the last N landings: a slow friction drift (``mu_ramp``) is
+    small on each of them. The CUSUM accumulates it: S_k = max(0, S_{k-1} - z_k - drift) with
+    z_k = (mu_b_hat_k - E[mu_b | c_e_k] - bias) / sigma (E from the nominal GMM, bias and sigma
+    from healthy lives); a flag while S_k > threshold, set for the Z-test's false-alarm rate per
+    landing alpha (:func:`cusum_threshold`). Only a friction *loss* accumulates (one-sided).
+    The pipeline's brake flag is either detector's.
+    """
+
+    def __init__(self, params: SequentialParams | None = None, model: NominalWearModel | None = None):
+        self.params = params or SequentialParams.load()
+        self.model = model if model is not None else NominalWearModel.load()
+        self.reset()
+
+    def with_alpha(self, alpha: float) -> SequentialDetector:
+        """This detector with its threshold set for another false-alarm rate per landing."""
+        from dataclasses import replace
+
+        if alpha == self.params.alpha:
+            return self
+        h = cusum_threshold(alpha, self.params.drift)
+        return SequentialDetector(replace(self.params, alpha=float(alpha), threshold=h), self.model)
+
+    def reset(self) -> None:
+        """A new brake: S = 0."""
+        self.statistic = 0.0
+
+    def update(self, c_e: float, mu_b: float) -> CusumTest:
+        """Add the latest landing's pair (c_e in J, its mean mu_b_hat) and test."""
+        c_e = check_number(self, "c_e", 0.0, math.inf, value=c_e)
+        mu_b = check_number(self, "mu_b", 0.0, 2.0, lo_open=True, value=mu_b)
+        p = self.params
+        z = (mu_b - self.model.expected_mu_b(c_e) - p.bias) / p.sigma
+        self.statistic = max(0.0, self.statistic - z - p.drift)
+        return CusumTest(float(z), float(self.statistic), bool(self.statistic > p.threshold))

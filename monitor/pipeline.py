@@ -29,7 +29,7 @@ from brake_env.params import (
 )
 from brake_env.wear import MAX_LANDINGS
 
-from .detector import AnomalyDetector, DetectorParams
+from .detector import AnomalyDetector, DetectorParams, SequentialDetector
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueObserver
 from .rul import archard_increment, default_gamma_f, rul_from_gamma
@@ -231,7 +231,7 @@ class LandingReport:
         c_e: estimated cumulative brake energy c_e_hat, J.
         z: Z statistic of the window (NaN until the window is full).
         component: voted GMM component, 0-based (-1 until the window is full).
-        flag: anomaly flag.
+        flag: brake-anomaly flag: the window Z-test's or the sequential detector's (``cusum``).
         window_n: window length N.
         expected_mu_b: nominal conditional mean of mu_b at the window's c_e.
         tested: whether the pair entered the window (False when the landing braked
@@ -258,6 +258,8 @@ class LandingReport:
             ``wear``, ``friction_step``, ``friction_ramp``, ``friction_intermittent``; ``nominal``
             before the first brake flag, ``""`` without a health-state estimator).
         hypothesis_prob: its model probability.
+        cusum: the sequential detector's CUSUM statistic after this landing, in sigma
+            (:class:`~monitor.detector.SequentialDetector`; NaN: not tested, or no such detector).
         mu_x: the landing's tire-runway friction estimate: the observer's mean F_x_hat over the
             braked samples over the braked wheel's weight m_eq g. A landing whose mu_x is far from
             the healthy landings' on its runway (``HealthEstimator.runway_anomaly``, the scenario
@@ -297,6 +299,7 @@ class LandingReport:
     hypothesis: str = ""
     hypothesis_prob: float = float("nan")
     mu_x: float = float("nan")
+    cusum: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """Every field by name (the tuples as lists); the values are plain numbers and strings,
@@ -355,6 +358,10 @@ class HUMSPipeline:
             commanded current (``SensorTrace.current``): a trace without it is processed with
             ``pressure_checked=False`` in its report and a :class:`MissingCurrentWarning` (once per
             pipeline), or refused with ``strict=True``.
+        sequential: the second brake-anomaly detector beside the window Z-test (default
+            ``"default"``: the shipped :class:`~monitor.detector.SequentialDetector`, a CUSUM on the
+            per-landing friction residual on the detector's GMM, its threshold for the detector's
+            alpha; ``None``: the Z-test alone, the paper's pipeline). A brake flag is either's.
         strict: refuse (as an invalid trace, see ``on_invalid``) a trace without the commanded current.
         sample_period: the BCU's sample period, s (default: the kit's control period, 0.01 s); a
             trace whose measured period (median time step) differs from it by more than
@@ -365,6 +372,7 @@ class HUMSPipeline:
 
     strict: bool = False
     sample_period: float | None = BCU_SAMPLE_PERIOD
+    sequential: SequentialDetector | None = None
     _warned_current: bool = False  # (class defaults: a pipeline pickled before these existed loads)
 
     def __init__(
@@ -380,6 +388,7 @@ class HUMSPipeline:
         prognostics: Any = "default",
         strict: bool = False,
         sample_period: float | None = BCU_SAMPLE_PERIOD,
+        sequential: Any = "default",
     ):
         self.min_braking_time = check_number(self, "min_braking_time", 0, 1e4, value=min_braking_time)
         if not isinstance(strict, (bool, np.bool_)):
@@ -395,6 +404,11 @@ class HUMSPipeline:
         self.model = model or ModelParams()
         self.observer = TorqueObserver(observer, self.model)
         self.detector = detector or AnomalyDetector.from_model(NominalWearModel.load(), detector_params)
+        if isinstance(sequential, str) and sequential == "default":
+            sequential = SequentialDetector(model=self.detector.model_).with_alpha(self.detector.params.alpha)
+        if sequential is not None and not isinstance(sequential, SequentialDetector):
+            raise ValueError(f"sequential must be a SequentialDetector, 'default' or None, got {sequential!r}")
+        self.sequential = sequential
         self.gamma_f = default_gamma_f() if gamma_f is None else float(gamma_f)
         rul_from_gamma(0.0, self.gamma_f)  # validates gamma_f
         if isinstance(sensor_validator, str) and sensor_validator == "default":
@@ -439,6 +453,8 @@ class HUMSPipeline:
         self.last_report: LandingReport | None = None
         self._seen: dict[str, int] = {}
         self.detector.reset()
+        if getattr(self, "sequential", None) is not None:
+            self.sequential.reset()
         if getattr(self, "prognostics", None) is not None:
             self.prognostics.reset(self.gamma / self.gamma_f)
 
@@ -543,9 +559,13 @@ class HUMSPipeline:
         )  # fmt: skip
         if off_runway:  # the tire met another runway: its friction estimate is not the brake's
             tested = False
+        cusum = float("nan")
         if tested:
             w = self.detector.update(self.c_e, mu)
             z, comp, flag, expected = w.z, w.component, w.flag, w.expected_mu_b
+            if self.sequential is not None:  # the second detector: a flag is either's
+                s = self.sequential.update(self.c_e, mu)
+                flag, cusum = flag or s.flag, s.statistic
         else:  # (almost) no braking above the pressure guard: nothing to test
             z, comp, flag, expected = float("nan"), -1, False, float("nan")
         rep = LandingReport(
@@ -563,6 +583,7 @@ class HUMSPipeline:
             tested,
             pressure_checked=checked,
             mu_x=mu_x,
+            cusum=cusum,
         )
         rep = self._with_health(rep, d_gamma, mu if tested else None)
         if off_runway:

@@ -335,3 +335,45 @@ def test_shipped_model_gives_the_papers_window_and_threshold():
     assert NominalWearModel.load().conditional_sigmas().max() == pytest.approx(0.01070, abs=2e-5)
     assert det.window_ == 3
     assert DetectorParams().alpha == 1e-5 and det.z_critical == pytest.approx(4.41717, abs=1e-5)
+
+
+def test_sequential_detector_flags_a_slow_ramp_and_not_nominal_noise(tmp_path):
+    """The CUSUM on the per-landing residual: white nominal noise is not flagged, a ramp the window
+    Z-test misses at the same alpha is; its calibration reads back and bad files are refused."""
+    import json
+
+    from monitor import SequentialDetector, SequentialParams
+    model = NominalWearModel.load()
+    shipped = SequentialParams.load()
+    assert shipped.alpha == 1e-5 and 4.0 < shipped.threshold < 7.0
+    p = SequentialParams(bias=0.0, sigma=0.01, drift=1.0, alpha=1e-5, threshold=shipped.threshold)
+    seq = SequentialDetector(p, model)
+    z = AnomalyDetector.from_model(model, DetectorParams(alpha=1e-5, window=3))
+    rng = np.random.default_rng(1)
+    c_e = np.linspace(1e6, 4e8, 300)
+    noise = 0.01 * rng.standard_normal(300)
+    flags = []
+    for c, e in zip(c_e, noise, strict=True):
+        flags.append(seq.update(c, model.expected_mu_b(c) + e).flag)
+    assert not any(flags) and seq.statistic < p.threshold
+    # a friction ramp of 0.3 sigma per landing from landing 101, noise-free: CUSUM flags, Z-test not yet
+    seq.reset()
+    z.reset()
+    first_seq = first_z = None
+    for k, c in enumerate(c_e[:120]):
+        mu = model.expected_mu_b(c) - (0.003 * (k - 99) if k >= 100 else 0.0)
+        if seq.update(c, mu).flag and first_seq is None:
+            first_seq = k
+        if z.update(c, mu).flag and first_z is None:
+            first_z = k
+    assert first_seq is not None and first_seq <= 108 and (first_z is None or first_z > first_seq)
+    # the pipeline's default: the shipped calibration; another alpha another threshold
+    assert HUMSPipeline(prognostics=None, sensor_validator=None).sequential.params == shipped
+    with pytest.raises(ValueError, match="sigma"):
+        SequentialParams(bias=0.0, sigma=0.0)
+    bad = tmp_path / "s.json"
+    bad.write_text(json.dumps({"format": "aircraft-brake-gym/sequential-detector", "params": {"bias": 0.0}}))
+    with pytest.raises(ValueError, match="params must hold"):
+        SequentialParams.load(str(bad))
+    with pytest.raises(ValueError, match="sequential must be"):
+        HUMSPipeline(prognostics=None, sensor_validator=None, sequential="cusum")

@@ -36,6 +36,7 @@ FIT: dict[str, Command] = {
     "characterize": Command("train.fit.characterize", "the nominal wear model (GMM) from bench lifetimes (--check)"),
     "sensors": Command("train.fit.sensors", "the sensor validation's thresholds (--check)"),
     "prognostics": Command("train.fit.prognostics", "the health-state estimator's calibration (--check)"),
+    "sequential": Command("train.fit.sequential", "the sequential (CUSUM) brake detector's calibration (--check)"),
     "adaptive": Command("train.fit.adaptive", "the peak-seeking anti-skid's settings on validation landings (--check)"),
     "models": Command("train.fit.models", "ship the benchmark's reference models into models/ (--check)"),
     "convergence": Command("baselines.convergence", "the kernels' time-step convergence study"),
