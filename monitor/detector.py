@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import stats
@@ -221,19 +222,28 @@ SEQUENTIAL_FORMAT = "aircraft-brake-gym/sequential-detector"
 NULL_LIVES, NULL_LANDINGS, NULL_SEED = 4000, 5000, 0
 """The Monte Carlo of the CUSUM under the null (white standard normal residuals) that sets its
 threshold: lives x landings (the first 100 of each dropped: the stationary regime), its seed."""
+MC_ALPHA_MIN = 1e-5
+"""The smallest alpha the Monte Carlo's quantile is taken at (about 200 landings above it)."""
 
 
 def cusum_threshold(alpha: float = 1e-5, drift: float = 1.0) -> float:
     """Threshold h of the one-sided CUSUM S_k = max(0, S_{k-1} - z_k - drift) whose stationary
     fraction of flagged landings (S_k > h) under white standard normal residuals z_k is ``alpha``
     (the Z-test's significance: the same false-alarm rate per landing); seeded Monte Carlo of
-    :data:`NULL_LIVES` x :data:`NULL_LANDINGS` landings (deterministic)."""
+    :data:`NULL_LIVES` x :data:`NULL_LANDINGS` landings (deterministic). Below
+    :data:`MC_ALPHA_MIN` the tail is extrapolated: P(S > h) falls as exp(-2 drift h) (the root of
+    E[exp(theta (-z - drift))] = 1 for Gaussian z), so h grows by ln(MC_ALPHA_MIN / alpha) / (2 drift)."""
     if not (0 < alpha < 1):
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     if not (np.isfinite(drift) and drift > 0):
         raise ValueError(f"drift must be finite and > 0, got {drift!r}")
-    if alpha * NULL_LIVES * (NULL_LANDINGS - 100) < 20:
-        raise ValueError(f"alpha {alpha!r} is too small for the threshold's Monte Carlo (at least 1e-6)")
+    if alpha < MC_ALPHA_MIN:
+        return _cusum_quantile(MC_ALPHA_MIN, float(drift)) + math.log(MC_ALPHA_MIN / alpha) / (2.0 * drift)
+    return _cusum_quantile(float(alpha), float(drift))
+
+
+@lru_cache(maxsize=16)
+def _cusum_quantile(alpha: float, drift: float) -> float:
     rng = np.random.default_rng(NULL_SEED)
     s = np.zeros(NULL_LIVES)
     kept = np.empty((NULL_LIVES, NULL_LANDINGS - 100))

@@ -345,7 +345,9 @@ def test_sequential_detector_flags_a_slow_ramp_and_not_nominal_noise(tmp_path):
     from monitor import SequentialDetector, SequentialParams
     model = NominalWearModel.load()
     shipped = SequentialParams.load()
-    assert shipped.alpha == 1e-5 and 4.0 < shipped.threshold < 7.0
+    from monitor.detector import cusum_threshold
+
+    assert shipped.alpha == 1e-5 and abs(shipped.threshold - cusum_threshold(1e-5, shipped.drift)) < 1e-9
     p = SequentialParams(bias=0.0, sigma=0.01, drift=1.0, alpha=1e-5, threshold=shipped.threshold)
     seq = SequentialDetector(p, model)
     z = AnomalyDetector.from_model(model, DetectorParams(alpha=1e-5, window=3))
@@ -369,6 +371,8 @@ def test_sequential_detector_flags_a_slow_ramp_and_not_nominal_noise(tmp_path):
     assert first_seq is not None and first_seq <= 108 and (first_z is None or first_z > first_seq)
     # the pipeline's default: the shipped calibration; another alpha another threshold
     assert HUMSPipeline(prognostics=None, sensor_validator=None).sequential.params == shipped
+    strict = HUMSPipeline(prognostics=None, sensor_validator=None, detector_params=DetectorParams(alpha=1e-7))
+    assert strict.sequential.params.threshold == pytest.approx(shipped.threshold + np.log(100.0) / 2.0)
     with pytest.raises(ValueError, match="sigma"):
         SequentialParams(bias=0.0, sigma=0.0)
     bad = tmp_path / "s.json"
