@@ -75,6 +75,9 @@ def test_cli_writes_json_csv_png(tmp_path):
     ):
         assert k in rec
     assert rec["alpha"] == 1e-5 and rec["z"][0] is None
+    # the sequential detector's statistic of every tested landing (>= 0), NaN (null) for the others
+    assert len(rec["cusum"]) == rec["life_landings"]
+    assert all((s is not None and s >= 0) == bool(t) for s, t in zip(rec["cusum"], rec["tested"], strict=True))
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(c.read_text().splitlines()) == rec["life_landings"] + 1
 

@@ -37,6 +37,7 @@ RECORD_KEYS = (
     "hypothesis",
     "hypothesis_prob",
     "mu_x",
+    "cusum",
 )
 """Per-landing lists of a lifetime record (index i = landing i + 1)."""
 
@@ -77,6 +78,7 @@ def append_landing(rec: dict[str, list], summary: dict[str, Any], hums: dict[str
     rec["hypothesis"].append(hums.get("hypothesis", ""))
     rec["hypothesis_prob"].append(hums.get("hypothesis_prob", float("nan")))
     rec["mu_x"].append(hums.get("mu_x", float("nan")))
+    rec["cusum"].append(hums.get("cusum", float("nan")))
 
 
 def fault_onset(profile: str, faults) -> int | None:
