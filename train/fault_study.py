@@ -26,9 +26,10 @@ Per fault (over its K lives; landings 1-based):
   ProgPy's ``alpha_lambda`` (alpha 0.2), ``prognostic_horizon`` and ``relative_accuracy``
   (:func:`monitor.prognostics.prognostics_metrics`), means over the lives.
 
-It also replays the anomaly detector on the recorded (c_e, mu_b) pairs of the nominal and brake-
-fault lives over a grid of significance levels alpha and windows N: the detection rate within 7
-landings of the onset against the false alarms per nominal life (``roc.png``).
+It also replays the window Z-test (the paper's detector, without the sequential one) on the
+recorded (c_e, mu_b) pairs of the nominal and brake-fault lives over a grid of significance
+levels alpha and windows N: the detection rate within 7 landings of the onset against the false
+alarms per nominal life (``roc.png``).
 
 A fault may be a combination ``A+B`` of faults of one class (or sensor with actuator faults):
 each of them acts in the standard scenario (the onsets are brake-faults', not the name's).
