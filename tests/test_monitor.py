@@ -343,6 +343,7 @@ def test_sequential_detector_flags_a_slow_ramp_and_not_nominal_noise(tmp_path):
     import json
 
     from monitor import SequentialDetector, SequentialParams
+
     model = NominalWearModel.load()
     shipped = SequentialParams.load()
     from monitor.detector import cusum_threshold

@@ -15,8 +15,7 @@ from pathlib import Path
 from brake_env.threads import configure_threads
 
 from ..common import fit_parser, write_or_check_fit
-
-FIT_SEEDS = range(1000, 1012)
+from . import FIT_SEEDS  # noqa: E402  (the fit seeds of every monitor fit)
 
 
 def fit_records(seeds=FIT_SEEDS) -> tuple[list[dict], list[dict]]:

@@ -1,6 +1,6 @@
 """Fit the sequential detector's calibration: ``brake fit sequential`` (``--check``).
 
-Healthy PID lives (nominal profile) of the seeds :data:`~train.fit.prognostics.FIT_SEEDS`
+Healthy PID lives (nominal profile) of the seeds :data:`~train.fit.FIT_SEEDS`
 (disjoint from every evaluation seed) are flown with the HUMS; the tested landings' residual
 mu_b_hat - E[mu_b | c_e] (the shipped nominal GMM) gives the bias and sigma of
 :class:`monitor.detector.SequentialParams`, and :func:`monitor.detector.cusum_threshold` the
@@ -20,7 +20,7 @@ import numpy as np
 from brake_env.threads import configure_threads
 
 from ..common import fit_parser, write_or_check_fit
-from .prognostics import FIT_SEEDS
+from . import FIT_SEEDS
 
 DRIFT = 1.0
 """CUSUM reference value, in sigma: of 0.25-1.25 the one that flags a ``mu_ramp`` soonest at
