@@ -161,19 +161,21 @@ def _wandb_records(run_dir: Path):
 
 
 @pytest.mark.sb3
-def test_brake_train_wandb_offline_run_holds_landing_metrics_config_and_summary(tmp_path, monkeypatch):
-    import wandb
+def test_brake_train_wandb_offline_run_holds_landing_metrics_config_and_summary(tmp_path):
+    """In a child process: W&B's service, signal handlers and atexit hooks stay out of the test
+    worker (an xdist worker that later starts a local Ray instance crashed once beside them)."""
+    import subprocess
 
-    from train.cli.train import main
+    from tests.subproc import child_env
 
-    monkeypatch.setenv("WANDB_MODE", "offline")
-    monkeypatch.setenv("WANDB_DIR", str(tmp_path))
-    monkeypatch.setenv("WANDB_SILENT", "true")
+    env = child_env(WANDB_MODE="offline", WANDB_DIR=str(tmp_path), WANDB_SILENT="true")
     out = tmp_path / "agent"
     argv = ["--action-mode", "direct", "--timesteps", "1024", "--n-envs", "4", "--scenarios", "light/dry_asphalt"]
     argv += ["--eval-every", "0", "--no-progress", "--out", str(out), "--wandb", "brake-test", "--wandb-tags", "ci,x"]
-    assert main(argv) == 0
-    assert not wandb.patched["tensorboard"]  # the TensorBoard patch undone
+    check = "import sys, wandb; from train.cli.train import main; rc = main(sys.argv[1:]); "
+    check += "assert not wandb.patched['tensorboard'], 'the TensorBoard patch undone'; sys.exit(rc)"
+    r = subprocess.run([sys.executable, "-c", check, *argv], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
     (run,) = (tmp_path / "wandb").glob("offline-run-*")
     history, config, summary, tags = set(), {}, {}, []
     for rec in _wandb_records(run):
