@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -299,38 +299,49 @@ def test_fixed_info_is_the_same_structure_everywhere():
     assert set(info) == keys
 
 
-def test_data_collector_records_infos(tmp_path, monkeypatch):
-    """Minari's DataCollector(record_infos=True) on the env (fixed_info=True), two landings."""
+def test_data_collector_records_infos(tmp_path):
+    """Minari's DataCollector(record_infos=True) on the env (fixed_info=True), two landings; in a
+    child process: the DataCollector imports jax, and a pytest worker that later starts a local Ray
+    instance beside jax crashes."""
+    import subprocess
+    import textwrap
+
+    from tests.subproc import child_env
+
     pytest.importorskip("jax")  # (Minari's DataCollector needs it: minari[create])
-    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
-    env = minari.DataCollector(
-        gym.make("brake_env/AircraftBrake-v1", fixed_info=True, scenario="light/dry_asphalt"),
-        record_infos=True,
-        data_format="arrow",
-    )
-    steps = []
-    env.reset(seed=0)
-    for _ in range(2):
-        n = 0
-        while True:
-            _, _, te, tr, _ = env.step(np.full(1, 0.3, np.float32))
-            n += 1
-            if te or tr:
-                break
-        steps.append(n)
-        env.reset()
-    ds = env.create_dataset(
-        "brake/collected-v0", algorithm_name="constant", author="kit", author_email="-", code_permalink="-",
-        description="two landings",
-    )  # fmt: skip
-    env.close()
-    ds = minari.load_dataset("brake/collected-v0")
-    assert ds.total_episodes == 2 and [len(e.rewards) for e in ds.iterate_episodes()] == steps
-    ep = next(iter(ds.iterate_episodes([0])))
-    assert set(ep.infos) == KEYS | {"true_state"}
-    assert len(ep.infos["end_reason"]) == steps[0] + 1 and ep.infos["end_reason"][0] == "running"
-    assert ep.infos["end_reason"][-1] in ("stopped", "locked")
-    assert json.loads(json.dumps(ds.spec.env_spec.kwargs))["fixed_info"] is True
+    code = textwrap.dedent(f"""
+        import gymnasium as gym, minari, numpy as np
+        import brake_env  # noqa: F401
+        KEYS = {sorted(KEYS)!r}
+        env = minari.DataCollector(
+            gym.make("brake_env/AircraftBrake-v1", fixed_info=True, scenario="light/dry_asphalt"),
+            record_infos=True, data_format="arrow")
+        steps = []
+        env.reset(seed=0)
+        for _ in range(2):
+            n = 0
+            while True:
+                _, _, te, tr, _ = env.step(np.full(1, 0.3, np.float32))
+                n += 1
+                if te or tr:
+                    break
+            steps.append(n)
+            env.reset()
+        env.create_dataset("brake/collected-v0", algorithm_name="constant", author="kit", author_email="-",
+                           code_permalink="-", description="two landings")
+        env.close()
+        ds = minari.load_dataset("brake/collected-v0")
+        assert ds.total_episodes == 2 and [len(e.rewards) for e in ds.iterate_episodes()] == steps
+        ep = next(iter(ds.iterate_episodes([0])))
+        assert set(ep.infos) == set(KEYS) | {{"true_state"}}, sorted(ep.infos)
+        assert len(ep.infos["end_reason"]) == steps[0] + 1 and ep.infos["end_reason"][0] == "running"
+        assert ep.infos["end_reason"][-1] in ("stopped", "locked")
+        import json
+        assert json.loads(json.dumps(ds.spec.env_spec.kwargs))["fixed_info"] is True
+    """)
+    env = child_env(MINARI_DATASETS_PATH=str(tmp_path))
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
 
 
 def test_an_action_mode_policy_records_its_wrapped_env(tmp_path, monkeypatch):
