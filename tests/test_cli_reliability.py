@@ -201,8 +201,10 @@ def _run_cli(args, **kw):
 @pytest.mark.slow
 def test_ctrl_c_in_monte_carlo_keeps_the_finished_lives_and_resumes(tmp_path):
     log = tmp_path / "mc.jsonl"
-    # 20 lives, so that Ctrl-C after the first two lands mid-run even when the lives are fast
-    args = ["train.cli", "life", "monte-carlo", "10", "--processes", "2", "--lives", str(log), "--no-progress"]
+    # 20 lives in lockstep chunks of 2 (10 rounds of results, not two bursts of 10 as with the
+    # default lanes), so that Ctrl-C after the first chunk lands mid-run even on a fast machine
+    args = ["train.cli", "life", "monte-carlo", "10", "--processes", "2", "--lanes", "2", "--lives", str(log),
+            "--no-progress"]  # fmt: skip
     p = _run_cli(args)
     t0 = time.time()
     while time.time() - t0 < 120:
