@@ -13,7 +13,8 @@ One file holds one env id's hyperparameters, as RL Zoo writes them::
       batch_size: 1024
 
 The algorithm is the file name's prefix in RL Zoo's spelling (``ppo_direct.yml`` -> PPO,
-``ppo_lstm_direct.yml`` -> sb3-contrib's RecurrentPPO, ``sac_...`` -> SAC), the env version from
+``ppo_lstm_direct.yml`` -> sb3-contrib's RecurrentPPO, ``sac_...`` -> SAC, ``sbx_sac_...`` -> SBX's
+SAC in JAX, ``sbx_tqc``, ``sbx_crossq``, ``sbx_ppo`` likewise), the env version from
 the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a name or
 ``{name: {kwargs}}``), in this order, each optional:
 
@@ -47,7 +48,7 @@ import numpy as np
 
 from brake_env import ENV_IDS
 
-from .common import SB3_ALGOS, policy_name
+from .common import SB3_ALGOS, SBX_ALGOS, policy_name
 
 WRAPPER_MODES = {
     "baselines.wrappers.SlipReferenceWrapper": "slip",
@@ -57,8 +58,13 @@ WRAPPER_MODES = {
 }
 AGE_WRAPPERS = ("brake_env.wrappers.RandomBrakeAge",)
 HUMS_WRAPPERS = ("monitor.wrappers.HUMSWrapper", "monitor.HUMSWrapper")
-ALGO_PREFIXES = {"ppo_lstm": "RECURRENTPPO", "recurrentppo": "RECURRENTPPO"}
-"""File-name prefixes that are not the algorithm's own name (RL Zoo calls RecurrentPPO ppo_lstm)."""
+ALGO_PREFIXES = {
+    "ppo_lstm": "RECURRENTPPO",
+    "recurrentppo": "RECURRENTPPO",
+    **{name.lower().replace("-", "_"): name for name in SBX_ALGOS},
+}
+"""File-name prefixes that are not the algorithm's own name (RL Zoo calls RecurrentPPO ppo_lstm;
+SBX's algorithms: ``sbx_sac_direct.yml`` -> SBX-SAC)."""
 KIT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs")
 """RL Zoo keys that the kit maps onto brake-train settings (the rest go to the algorithm)."""
 MAX_N_ENVS = 4096

@@ -64,19 +64,43 @@ def make_env(
     return env
 
 
-SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG", "RECURRENTPPO", "TQC")
-"""The Stable-Baselines3 (and ``sb3-contrib``: RecurrentPPO, TQC) algorithms the tools train and
-load, upper-cased as the tools spell them."""
+SBX_ALGOS = {"SBX-SAC": "SAC", "SBX-TQC": "TQC", "SBX-CROSSQ": "CrossQ", "SBX-PPO": "PPO"}
+"""SBX's algorithms (``sbx-rl``: SB3's algorithms in JAX, the same API; the ``[sbx]`` extra) by the
+kit's name: its class in the ``sbx`` package."""
+SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG", "RECURRENTPPO", "TQC", *SBX_ALGOS)
+"""The Stable-Baselines3 (``sb3-contrib``: RecurrentPPO, TQC; SBX: ``SBX-*``) algorithms the tools
+train and load, upper-cased as the tools spell them (:func:`canonical_algo`)."""
 CONTRIB_ALGOS = {"RECURRENTPPO": "RecurrentPPO", "TQC": "TQC"}
 RECURRENT_ALGOS = ("RECURRENTPPO",)
-OFF_POLICY_ALGOS = ("SAC", "TD3", "DDPG", "TQC")
+OFF_POLICY_ALGOS = ("SAC", "TD3", "DDPG", "TQC", "SBX-SAC", "SBX-TQC", "SBX-CROSSQ")
+ROLLOUT_ALGOS = ("PPO", "RECURRENTPPO", "SBX-PPO")
+"""The PPO family: ``brake train`` picks their rollout length and minibatch from ``n_envs``."""
+SBX_EXTRA = "pip install 'aircraft-brake-gym[sbx]'"
+
+
+def canonical_algo(algo: str) -> str:
+    """An algorithm name as the tools spell it: upper case, ``_`` read as ``-`` (``sbx_sac``,
+    ``sbx-sac`` and ``SBX-SAC`` are one algorithm); not checked (see :func:`algo_class`)."""
+    return str(algo).strip().upper().replace("_", "-")
+
+
+def is_sbx(algo: str) -> bool:
+    """Whether ``algo`` (any spelling) is one of SBX's JAX algorithms."""
+    return canonical_algo(algo) in SBX_ALGOS
 
 
 def algo_class(algo: str):
-    """The SB3 / sb3-contrib class of an algorithm name (any case); ``ValueError`` if unknown."""
-    name = str(algo).upper()
+    """The SB3 / sb3-contrib / SBX class of an algorithm name (any case, ``_`` or ``-``);
+    ``ValueError`` if unknown, or naming the extra to install if its package is missing."""
+    name = canonical_algo(algo)
     if name not in SB3_ALGOS:
         raise ValueError(f"unknown SB3 algorithm {algo!r}; expected one of {SB3_ALGOS}")
+    if name in SBX_ALGOS:
+        try:
+            import sbx
+        except ImportError:
+            raise ValueError(f"{name} needs SBX (sbx-rl, JAX): {SBX_EXTRA}") from None
+        return getattr(sbx, SBX_ALGOS[name])
     if name in CONTRIB_ALGOS:
         try:
             import sb3_contrib
@@ -90,7 +114,7 @@ def algo_class(algo: str):
 
 def policy_name(algo: str) -> str:
     """The SB3 policy class name the tools use for ``algo`` (an LSTM one for recurrent algorithms)."""
-    return "MlpLstmPolicy" if str(algo).upper() in RECURRENT_ALGOS else "MlpPolicy"
+    return "MlpLstmPolicy" if canonical_algo(algo) in RECURRENT_ALGOS else "MlpPolicy"
 
 
 def sb3_actor(model, normalize, recurrent: bool):
@@ -98,10 +122,12 @@ def sb3_actor(model, normalize, recurrent: bool):
 
     ``act(obs)`` acts in one env, ``act_batch(obs, episode_start)`` in K envs at once (a bool array
     of the lanes whose landing starts now); a recurrent model keeps its LSTM state between calls
-    and ``reset()`` (called at every landing start) clears that of ``act``.
+    and ``reset()`` (called at every landing start) clears that of ``act``. An SBX (JAX) model acts
+    through its own ``predict`` (deterministic), without the PyTorch shortcuts and thread toggle.
     """
     import torch as th
 
+    jax_model = type(model).__module__.split(".")[0] == "sbx"
     mem: dict[str, Any] = {"one": None, "batch": None}
     pol = getattr(model, "policy", None)
     if pol is not None and hasattr(pol, "set_training_mode"):
@@ -120,7 +146,7 @@ def sb3_actor(model, normalize, recurrent: bool):
         a, mem["one"] = model.predict(normalize(o), state=mem["one"], episode_start=start, deterministic=True)
         return a
 
-    mean = None if recurrent else _gaussian_mean(model)
+    mean = None if recurrent or jax_model else _gaussian_mean(model)
 
     def one_thread(fn):
         """``fn`` with PyTorch on one thread for the call. A policy network is far too small to
@@ -130,7 +156,9 @@ def sb3_actor(model, normalize, recurrent: bool):
         vector env with PyTorch should set) each operation would wake a sleeping thread, a 64-row
         prediction taking 400 us instead of 58 us. The actions are the same on any number of
         threads (checked for the shipped MLP and LSTM models, 1 to 1024 rows); the toggle costs
-        0.3 us."""
+        0.3 us. A JAX model's threads are XLA's: ``fn`` as it is."""
+        if jax_model:
+            return fn
 
         def call(*args):
             before = th.get_num_threads()
@@ -450,11 +478,11 @@ def _model_in_folder(
     if read_model_meta(path) is not None:
         return path, algo, action_mode, env
     env_id = zoo_id if pick[0].stem == zoo_id else None
-    if zoo_id and algo is None and folder.parent.name.upper() in SB3_ALGOS:
+    if zoo_id and algo is None and canonical_algo(folder.parent.name) in SB3_ALGOS:
         algo = folder.parent.name
     if env_id is None:  # huggingface_sb3: <algo>-<env-id>.zip
         head, _, tail = path.stem.partition("-")
-        if tail and head.upper() in SB3_ALGOS:
+        if tail and canonical_algo(head) in SB3_ALGOS:
             algo = algo or head
             env_id = tail
     versions = {v.split("/")[-1]: k for k, v in ENV_IDS.items()}
@@ -516,13 +544,13 @@ def _load_sb3(
         if health:
             env_kwargs["health_obs"] = True
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
-        if not isinstance(m_algo, str) or m_algo.upper() not in SB3_ALGOS:
+        if not isinstance(m_algo, str) or canonical_algo(m_algo) not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")
         if m_mode not in ACTION_MODES:
             raise ValueError(f"{path.with_suffix('.json')}: unknown action mode {m_mode!r}")
         if not isinstance(m_norm, bool):
             raise ValueError(f"{path.with_suffix('.json')}: 'normalize' must be true or false, got {m_norm!r}")
-        if algo is not None and algo.upper() != m_algo.upper():
+        if algo is not None and canonical_algo(algo) != canonical_algo(m_algo):
             raise ValueError(f"--algo {algo} contradicts the model's metadata (trained with {m_algo})")
         if action_mode is not None and action_mode != m_mode:
             raise ValueError(f"--action-mode {action_mode} contradicts the model's metadata (trained in {m_mode})")
@@ -538,7 +566,7 @@ def _load_sb3(
             )
         norm_file = _find_vecnormalize(path, vecnormalize, required=False)
         env = env or DEFAULT_ENV
-    algo = algo.upper()
+    algo = canonical_algo(algo)
     cls = algo_class(algo)
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{path} is not a zip file (truncated or not an SB3 model)")

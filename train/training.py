@@ -31,8 +31,10 @@ from .agent_config import MAX_N_ENVS
 from .common import (
     ACTION_MODES,
     OFF_POLICY_ALGOS,
+    ROLLOUT_ALGOS,
     SB3_ALGOS,
     algo_class,
+    canonical_algo,
     check_env_version,
     make_env,
     policy_name,
@@ -65,7 +67,7 @@ CHECKPOINT_DIR = "checkpoint"
 
 
 def _check_hyper(algo: str, timesteps: int, n_envs: int, gamma: float, torch_threads: int, vec: str, mode: str):
-    if algo.upper() not in SB3_ALGOS:
+    if canonical_algo(algo) not in SB3_ALGOS:
         raise ValueError(f"unsupported algorithm {algo!r}; expected one of {SB3_ALGOS}")
     for name, v in (("timesteps", timesteps), ("n_envs", n_envs), ("torch_threads", torch_threads)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -220,7 +222,7 @@ def _train(
         if vec == "auto":
             vec = "batched"  # (every configuration runs on the batched adapter; dummy: the wrapped single envs)
         settings = {
-            "algo": algo.upper(),
+            "algo": canonical_algo(algo),
             "timesteps": timesteps,
             "n_envs": n_envs,
             "seed": seed,
@@ -266,7 +268,7 @@ def _train(
     else:
         venv = _make_venv(s)
         kw = {}
-        if s["algo"] in ("PPO", "RECURRENTPPO"):
+        if s["algo"] in ROLLOUT_ALGOS:
             n_steps = max(64, 2048 // s["n_envs"])
             kw = {"n_steps": n_steps, "batch_size": max(64, n_steps * s["n_envs"] // 4)}
         from .agent_config import check_hyperparams, schedules
@@ -282,7 +284,7 @@ def _train(
                 tensorboard_log=s.get("tensorboard"),
                 **kw,
             )
-        except TypeError as exc:
+        except (TypeError, AssertionError) as exc:  # (SBX and SB3 assert some of their settings)
             raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
     obs_history = int(venv.get_attr("history")[0])  # what the observation holds, recorded for evaluation
     done_before = int(model.num_timesteps)

@@ -18,6 +18,7 @@ from ..common import (
     ACTION_MODES,
     ENV_VERSIONS,
     SB3_ALGOS,
+    canonical_algo,
     markdown_table,
     read_model_meta,
 )
@@ -35,7 +36,14 @@ def default_timesteps(args) -> int:
 def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
     """The command line of ``brake train``."""
     ap = cli.parser(prog, __doc__)
-    ap.add_argument("--algo", default=None, type=str.upper, choices=SB3_ALGOS, help="SB3 algorithm (default PPO)")
+    ap.add_argument(
+        "--algo",
+        default=None,
+        type=canonical_algo,
+        choices=SB3_ALGOS,
+        help="algorithm, any case, '_' or '-' (default PPO; SBX-SAC, SBX-TQC, SBX-CROSSQ, SBX-PPO: SBX's JAX "
+        "implementations, the [sbx] extra)",
+    )
     ap.add_argument(
         "--config",
         default=None,
@@ -274,7 +282,7 @@ def _check_resume(args) -> None:
             cfg = load_config(args.config)
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
-        want = {"algo": cfg.algo.upper(), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
+        want = {"algo": canonical_algo(cfg.algo), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
                 "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
                 "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
                 "health_obs": bool(cfg.health_obs), "brake_age": cfg.brake_age}  # fmt: skip
