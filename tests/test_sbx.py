@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from train.common import load_policy
 from train.evaluation import evaluate
+from train.export import export_policy
 from train.training import train_config
 
 out = {}
@@ -39,12 +40,17 @@ for cfg in sys.argv[1:]:
     pol = load_policy(model, algo=meta["algo"].lower().replace("-", "_"))  # another spelling: the same algorithm
     obs = np.zeros((3, *pol.make_env().observation_space.shape), np.float32)
     a1, a2 = pol.act_batch(obs, np.ones(3, bool)), pol.model.predict(pol.normalize(obs), deterministic=True)[0]
+    try:
+        export_policy(model, folder / "actor.onnx")
+        export = "exported"
+    except ValueError as exc:
+        export = str(exc)
     runs = [json.dumps(evaluate(model, "light/dry_asphalt", 0)[0]) for _ in range(2)]
     out[folder.name] = {"algo": meta["algo"], "status": meta["status"], "steps": meta["num_timesteps"],
                         "module": type(pol.model).__module__, "updates": int(pol.model._n_updates),
                         "normalized": pol.normalization_file is not None,
                         "batch_is_predict": bool(np.array_equal(a1, a2)), "landings": len(json.loads(runs[0])),
-                        "same": runs[0] == runs[1]}
+                        "same": runs[0] == runs[1], "export": export}
 print(json.dumps(out))
 """
 
@@ -53,7 +59,8 @@ print(json.dumps(out))
 def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
     """Each trains on the batched adapter from a config named ``sbx_<algo>_...``, is saved with
     model.json, loads through the kit's loader (VecNormalize statistics found) and flies one landing
-    the same twice; its batched actions are its own deterministic ``predict``'s. SAC makes gradient
+    the same twice; its batched actions are its own deterministic ``predict``'s; exporting it
+    (a PyTorch-only path) is a clear error. SAC makes gradient
     steps; TQC and CrossQ only collect (compiling their updates would take 9 s of the CI's budget:
     the kit's part, from the config to the loaded policy, is the same)."""
     from tests.subproc import child_env
@@ -74,6 +81,7 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
         assert (g["updates"] > 0) == (name == "sbx_sac_tiny"), (name, g)
         assert g["module"].startswith("sbx.") and g["normalized"] and g["batch_is_predict"], (name, g)
         assert g["landings"] == 1 and g["same"], (name, g)
+        assert "an SBX (JAX) model cannot be exported" in g["export"], g["export"]
 
 
 def test_algo_names_any_case_and_separator_in_cli_configs_and_registry():

@@ -39,6 +39,10 @@ def _parts(model_zip: str | Path, vecnormalize: str | Path | None):
     from .common import _gaussian_mean, _plain_layers, load_policy
 
     pol = load_policy(str(model_zip), vecnormalize=vecnormalize)
+    if type(pol.model).__module__.split(".")[0] == "sbx":
+        raise ValueError(
+            f"{model_zip}: an SBX (JAX) model cannot be exported; only SB3's PyTorch MLP actor-critic (PPO, A2C) can"
+        )
     sb3 = getattr(pol.model, "policy", None)
     layers = _plain_layers(sb3) if sb3 is not None and _gaussian_mean(pol.model) is not None else None
     if layers is None:

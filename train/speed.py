@@ -10,7 +10,8 @@ with one entry per figure: name, value, unit, reference, reference_value, ratio.
     brake speed [--json PATH] [--quick]
 
 ``--quick`` shrinks every measurement and skips the whole-lifetime runs, the cold-cache
-JIT probes and the spinning-threads row (a smoke test of the command, not a measurement).
+JIT probes, the spinning-threads row and the SBX rows (a smoke test of the command, not a
+measurement).
 """
 
 from __future__ import annotations
@@ -725,6 +726,79 @@ def bench_import(quick: bool) -> list[Figure]:
     return figs
 
 
+# ---- 8. SBX (JAX) against SB3 --------------------------------------------------------------------
+_SBX_CHILD = "import json; from train.speed import sbx_figures; print(json.dumps(sbx_figures()))"
+
+
+def bench_sbx(quick: bool) -> list[Figure]:
+    """SBX's SAC and PPO (JAX) against SB3's (PyTorch, 1 thread as ``brake train``), the same
+    settings on the batched adapter with VecNormalize, each pair measured in one child process
+    (jax must not share a process with the Ray row's local instance). Skipped by ``--quick``:
+    compiling the JAX updates is most of a short run."""
+    import importlib.util
+
+    if quick:
+        print("[sbx: skipped by --quick (the JAX updates compile for seconds)]", file=sys.stderr)
+        return []
+    if importlib.util.find_spec("sbx") is None:
+        print("[sbx: skipped, SBX not installed (pip install 'aircraft-brake-gym[sbx]')]", file=sys.stderr)
+        return []
+    r = subprocess.run([sys.executable, "-c", _SBX_CHILD], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"the SBX measurement failed:\n{r.stderr[-3000:]}")
+    return [Figure(**d) for d in json.loads(r.stdout.strip().splitlines()[-1])]
+
+
+def _learn_rates(models: list, warm: int, chunk: int, rounds: int) -> list[float]:
+    """Best steps/s of ``model.learn(chunk)`` for each model after a ``warm``-step warm-up (the
+    replay buffer past ``learning_starts``, the updates compiled), the models taking turns."""
+    for m in models:
+        m.learn(warm)
+    best = [0.0] * len(models)
+    for _ in range(rounds):
+        for j, m in enumerate(models):
+            t0, s0 = time.perf_counter(), m.num_timesteps
+            m.learn(chunk, reset_num_timesteps=False)
+            best[j] = max(best[j], (m.num_timesteps - s0) / (time.perf_counter() - t0))
+    return best
+
+
+def sbx_figures() -> list[dict]:
+    """The figures of :func:`bench_sbx` (run in its child process): SAC with SB3's defaults at 64
+    envs and with ``sac_direct.yml``'s settings, PPO with ``ppo_direct.yml``'s."""
+    import sbx
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from train.agent_config import load_config
+    from train.sb3_vec import BrakeSB3VecEnv
+
+    torch.set_num_threads(1)  # brake-train's default
+
+    def pair(name: str, cfg: str, n: int, hp: dict, warm: int, chunk: int, note: str) -> dict:
+        models = []
+        for cls in (getattr(sb3, name), getattr(sbx, name)):
+            venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(n, seed=0, version=1)), gamma=0.99)
+            models.append(cls("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **hp))
+        ref, v = _learn_rates(models, warm, chunk, 2)
+        label = f"SBX {name} vs SB3 {name}, {cfg}, adapter {n} envs"
+        return asdict(Figure(label, v, "steps/s", f"SB3 {name}, same settings", ref, v / ref, note))
+
+    sac = dict(load_config("sac_direct").hyperparams)
+    ppo = dict(load_config("ppo_direct").hyperparams)
+    starts = {"learning_starts": 1024}  # (the measurement's warm-up; sac_direct's is 10000)
+    xla = "XLA's default threads"
+    return [
+        pair("SAC", "SB3's defaults (1 gradient step per vec step)", 64, {**starts, "buffer_size": 100_000},
+             4096, 6400, f"batch 256, train_freq 1, gradient_steps 1, VecNormalize; torch 1 thread, {xla}"),
+        pair("SAC", "sac_direct.yml", 16, {**sac, **starts}, 2048, 1600,
+             f"train_freq 1, gradient_steps 4 per 16 transitions, batch 256; torch 1 thread, {xla}"),
+        pair("PPO", "ppo_direct.yml", 64, ppo, 4096, 3 * 4096,
+             f"n_steps 64, batch 1024, 10 epochs; torch 1 thread, {xla}"),
+    ]  # fmt: skip
+
+
 # ---- report ----------------------------------------------------------------------------------
 def _fmt(x: float | None) -> str:
     if x is None:
@@ -759,4 +833,5 @@ SECTIONS = {
     "lockstep": bench_lockstep,
     "import": bench_import,
     "ray": bench_ray,
+    "sbx": bench_sbx,
 }
