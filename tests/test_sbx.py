@@ -51,6 +51,17 @@ for cfg in sys.argv[1:]:
                         "normalized": pol.normalization_file is not None,
                         "batch_is_predict": bool(np.array_equal(a1, a2)), "landings": len(json.loads(runs[0])),
                         "same": runs[0] == runs[1], "export": export}
+import shutil
+bare = Path(sys.argv[1]).parent / "bare"  # models without model.json, loaded with the other family's --algo
+bare.mkdir()
+shutil.copy(Path(sys.argv[1]).with_suffix("") / "model.zip", bare / "sbx.zip")
+shutil.copy(Path(__ROOT__) / "models" / "ppo_direct.zip", bare / "sb3.zip")
+for name, algo in (("sbx.zip", "SAC"), ("sb3.zip", "sbx-sac")):
+    try:
+        load_policy(str(bare / name), algo=algo, action_mode="direct")
+        out[name] = "loaded"
+    except ValueError as exc:
+        out[name] = str(exc)
 print(json.dumps(out))
 """
 
@@ -60,7 +71,8 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
     """Each trains on the batched adapter from a config named ``sbx_<algo>_...``, is saved with
     model.json, loads through the kit's loader (VecNormalize statistics found) and flies one landing
     the same twice; its batched actions are its own deterministic ``predict``'s; exporting it
-    (a PyTorch-only path) is a clear error. SAC makes gradient
+    (a PyTorch-only path) is a clear error, and so is loading an SBX model as SB3's or the other way
+    round. SAC makes gradient
     steps; TQC and CrossQ only collect (compiling their updates would take 9 s of the CI's budget:
     the kit's part, from the config to the loaded policy, is the same)."""
     from tests.subproc import child_env
@@ -71,9 +83,12 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
         cfgs.append(str(tmp_path / f"{name}.yml"))
     # XLA's cheapest compilation (the trainings are tiny: compiling is most of their time)
     env = child_env(XLA_FLAGS="--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true")
-    r = subprocess.run([sys.executable, "-c", CHILD, *cfgs], env=env, capture_output=True, text=True, timeout=300)
+    child = CHILD.replace("__ROOT__", repr(str(Path(__file__).resolve().parents[1])))
+    r = subprocess.run([sys.executable, "-c", child, *cfgs], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     got = json.loads(r.stdout.strip().splitlines()[-1])
+    assert "an SBX model? give its --algo" in got.pop("sbx.zip")  # (SB3's own error says nothing of it)
+    assert "an SB3 model, not SBX-SAC" in got.pop("sb3.zip")
     want = {"sbx_sac_tiny": "SBX-SAC", "sbx_tqc_tiny": "SBX-TQC", "sbx_crossq_tiny": "SBX-CROSSQ"}
     assert {k: v["algo"] for k, v in got.items()} == want
     for name, g in got.items():

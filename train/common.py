@@ -570,15 +570,23 @@ def _load_sb3(
     cls = algo_class(algo)
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{path} is not a zip file (truncated or not an SB3 model)")
+    names: list[str] = []
     try:
         with zipfile.ZipFile(path) as z:
-            if "data" not in z.namelist():
+            names = z.namelist()
+            if "data" not in names:
                 raise ValueError(f"{path} is a zip but not an SB3 model (no 'data' entry)")
         model = cls.load(path, device="cpu")
     except ValueError:
         raise
     except Exception as exc:  # SB3 raises many kinds on a corrupt or foreign archive
-        raise ValueError(f"cannot load {path} as an SB3 {algo} model: {type(exc).__name__}: {exc}") from None
+        # SB3 saves the PyTorch weights as policy.pth; SBX pickles its JAX parameters into data
+        hint = ""
+        if algo in SBX_ALGOS and "policy.pth" in names:
+            hint = f" (it holds PyTorch weights, policy.pth: an SB3 model, not {algo})"
+        elif algo not in SBX_ALGOS and "data" in names and "policy.pth" not in names:
+            hint = " (no PyTorch weights, policy.pth: an SBX model? give its --algo, e.g. sbx-sac)"
+        raise ValueError(f"cannot load {path} as an SB3 {algo} model: {type(exc).__name__}: {exc}{hint}") from None
     e = make_env(action_mode, env, **env_kwargs)
     if model.observation_space.shape != e.observation_space.shape:
         raise ValueError(
