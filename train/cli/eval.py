@@ -24,7 +24,11 @@ def build_parser(prog: str = "brake eval") -> argparse.ArgumentParser:
         help="pid, pid-adaptive, zero, full, random, an SB3 model .zip or its folder (RL Zoo, huggingface_sb3), "
         "a TorchScript/ONNX file (.pt, .ts, .onnx), or module:callable / file.py:callable (docs/training.md)",
     )
-    ap.add_argument("--algo", default=None, help="SB3 algorithm of the .zip (default: from its model.json)")
+    ap.add_argument(
+        "--algo",
+        default=None,
+        help="SB3 algorithm of the .zip, any case, '_' or '-' (sbx-sac: SBX's; default: from its model.json)",
+    )
     ap.add_argument(
         "--action-mode", choices=ACTION_MODES, default=None, help="action mode (default: from model.json; else direct)"
     )

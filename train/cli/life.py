@@ -100,7 +100,11 @@ def _add_detector_and_policy(ap: argparse.ArgumentParser) -> None:
         default=None,
         help="with --policy: action mode (default: from the model's metadata; else direct)",
     )
-    ap.add_argument("--algo", default=None, help="SB3 algorithm of the --policy .zip (default: from its metadata)")
+    ap.add_argument(
+        "--algo",
+        default=None,
+        help="SB3 algorithm of the --policy .zip, any case, '_' or '-' (sbx-sac: SBX's; default: from its metadata)",
+    )
     ap.add_argument("--vecnormalize", type=Path, default=None, help="VecNormalize statistics of the --policy model")
     ap.add_argument(
         "--max-landings",
