@@ -19,7 +19,7 @@ TINY = """brake_env/AircraftBrake-v1:
   normalize: true
   buffer_size: 1000
   batch_size: 16
-  learning_starts: {learning_starts}
+  learning_starts: 1000
   policy_kwargs: "dict(net_arch=[8])"
 """
 
@@ -47,7 +47,7 @@ for cfg in sys.argv[1:]:
         export = str(exc)
     runs = [json.dumps(evaluate(model, "light/dry_asphalt", 0)[0]) for _ in range(2)]
     out[folder.name] = {"algo": meta["algo"], "status": meta["status"], "steps": meta["num_timesteps"],
-                        "module": type(pol.model).__module__, "updates": int(pol.model._n_updates),
+                        "module": type(pol.model).__module__,
                         "normalized": pol.normalization_file is not None,
                         "batch_is_predict": bool(np.array_equal(a1, a2)), "landings": len(json.loads(runs[0])),
                         "same": runs[0] == runs[1], "export": export}
@@ -72,14 +72,14 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
     model.json, loads through the kit's loader (VecNormalize statistics found) and flies one landing
     the same twice; its batched actions are its own deterministic ``predict``'s; exporting it
     (a PyTorch-only path) is a clear error, and so is loading an SBX model as SB3's or the other way
-    round. SAC makes gradient
-    steps; TQC and CrossQ only collect (compiling their updates would take 9 s of the CI's budget:
-    the kit's part, from the config to the loaded policy, is the same)."""
+    round. The trainings stop before ``learning_starts`` (compiling SBX's updates would cost 3 s
+    each of the CI's budget; the kit's part, from the config to the loaded policy, is the same;
+    ``brake speed --only sbx`` runs the updates)."""
     from tests.subproc import child_env
 
     cfgs = []
-    for name, starts in (("sbx_sac_tiny", 96), ("sbx_tqc_tiny", 1000), ("sbx_crossq_tiny", 1000)):
-        (tmp_path / f"{name}.yml").write_text(TINY.format(learning_starts=starts))
+    for name in ("sbx_sac_tiny", "sbx_tqc_tiny", "sbx_crossq_tiny"):
+        (tmp_path / f"{name}.yml").write_text(TINY)
         cfgs.append(str(tmp_path / f"{name}.yml"))
     # XLA's cheapest compilation (the trainings are tiny: compiling is most of their time)
     env = child_env(XLA_FLAGS="--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true")
@@ -93,7 +93,6 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
     assert {k: v["algo"] for k, v in got.items()} == want
     for name, g in got.items():
         assert g["status"] == "complete" and g["steps"] == 192, (name, g)
-        assert (g["updates"] > 0) == (name == "sbx_sac_tiny"), (name, g)
         assert g["module"].startswith("sbx.") and g["normalized"] and g["batch_is_predict"], (name, g)
         assert g["landings"] == 1 and g["same"], (name, g)
         assert "an SBX (JAX) model cannot be exported" in g["export"], g["export"]

@@ -84,9 +84,9 @@ def canonical_algo(algo: str) -> str:
     return str(algo).strip().upper().replace("_", "-")
 
 
-def is_sbx(algo: str) -> bool:
-    """Whether ``algo`` (any spelling) is one of SBX's JAX algorithms."""
-    return canonical_algo(algo) in SBX_ALGOS
+def is_sbx_model(model: Any) -> bool:
+    """Whether ``model`` is an SBX (JAX) algorithm, not a PyTorch one."""
+    return type(model).__module__.split(".")[0] == "sbx"
 
 
 def algo_class(algo: str):
@@ -127,7 +127,7 @@ def sb3_actor(model, normalize, recurrent: bool):
     """
     import torch as th
 
-    jax_model = type(model).__module__.split(".")[0] == "sbx"
+    jax_model = is_sbx_model(model)
     mem: dict[str, Any] = {"one": None, "batch": None}
     pol = getattr(model, "policy", None)
     if pol is not None and hasattr(pol, "set_training_mode"):

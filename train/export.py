@@ -36,10 +36,10 @@ def _parts(model_zip: str | Path, vecnormalize: str | Path | None):
     """(policy, layers, (mean, std, clip) or None, (low, high))."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .common import _gaussian_mean, _plain_layers, load_policy
+    from .common import _gaussian_mean, _plain_layers, is_sbx_model, load_policy
 
     pol = load_policy(str(model_zip), vecnormalize=vecnormalize)
-    if type(pol.model).__module__.split(".")[0] == "sbx":
+    if is_sbx_model(pol.model):
         raise ValueError(
             f"{model_zip}: an SBX (JAX) model cannot be exported; only SB3's PyTorch MLP actor-critic (PPO, A2C) can"
         )
