@@ -92,3 +92,29 @@ def test_time_to_usable_column_reads_the_seeds_validation():
     seeds.append({"validated": True, "usable_after_steps": None, "usable_after_s": None})
     assert _usable(seeds) == "500,000 steps, 25 s (2 of 3)"
     assert _usable(seeds[2:]) == "never (0 of 1)"
+
+
+def test_benchmark_judges_the_validation_selected_checkpoint(tmp_path):
+    """brake benchmark judges seed<k>/best/ (chosen on validation landings only) where the seed's
+    training was validated, its final model otherwise (--select final, or a seed trained before
+    the validation protocol); the time to usable is read from the training's own record."""
+    import json
+
+    from train.protocol import _planned, seed_model, time_to_usable
+
+    d = tmp_path / "seed0"
+    assert seed_model(tmp_path, 0) == str(d / "best" / "model.zip")  # planned: validated, not trained yet
+    assert seed_model(tmp_path, 0, validated=False) == str(d / "model.zip")  # a --quick training
+    assert seed_model(tmp_path, 0, "final") == str(d / "model.zip")
+    d.mkdir()
+    (d / "model.zip").write_bytes(b"x")
+    (d / "model.json").write_text(json.dumps({"time_to_usable": {"timesteps": 400000, "train_seconds": 30.0}}))
+    assert seed_model(tmp_path, 0) == str(d / "model.zip")  # trained without best/: the final model
+    (d / "best").mkdir()
+    (d / "best" / "model.zip").write_bytes(b"x")
+    (d / "best" / "model.json").write_text(json.dumps({"status": "best"}))
+    assert _planned("ppo_direct", 1, tmp_path) == {0: str(d / "best" / "model.zip")}
+    assert _planned("pid", 2, tmp_path) == {0: "pid", 1: "pid"}
+    assert time_to_usable(seed_model(tmp_path, 0)) == {"timesteps": 400000, "train_seconds": 30.0}
+    with pytest.raises(ValueError, match="selection"):
+        seed_model(tmp_path, 0, "last")

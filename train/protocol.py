@@ -165,11 +165,31 @@ def _policy_id(p: Any) -> str:
     return str(p)
 
 
-def _planned(agent: str, seeds: int, out: Path) -> dict[int, str]:
+SELECT = ("best", "final")
+"""Which model of a trained seed the benchmark judges: ``best``, the checkpoint its validation
+passes chose (``seed<k>/best/``, :mod:`train.validation`: never a test scenario), where the training
+was validated; ``final``, the model at the end of training."""
+
+
+def seed_model(out: Path, s: int, select: str = "best", validated: bool = True) -> str:
+    """The model of seed ``s`` that the benchmark judges under ``select`` (:data:`SELECT`):
+    ``seed<k>/best/model.zip`` where it exists, or before training where the training will be
+    validated (``validated``); ``seed<k>/model.zip`` otherwise (a seed trained without validation,
+    e.g. every run committed before the validation protocol)."""
+    if select not in SELECT:
+        raise ValueError(f"unknown model selection {select!r}; expected one of {SELECT}")
+    d = out / f"seed{s}"
+    final = d / "model.zip"
+    if select == "best" and ((d / "best" / "model.zip").is_file() or (validated and not final.is_file())):
+        return str(d / "best" / "model.zip")
+    return str(final)
+
+
+def _planned(agent: str, seeds: int, out: Path, select: str = "best", validated: bool = True) -> dict[int, str]:
     """The policy spec of every seed (before any training: :func:`policies` gives the same)."""
     if agent in CLASSICAL:
         return {s: agent for s in range(seeds)}
-    return {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
+    return {s: seed_model(out, s, select, validated) for s in range(seeds)}
 
 
 MODEL_SUFFIXES = (".zip", ".pt", ".ts", ".onnx", ".py")
@@ -334,13 +354,20 @@ def check_out(
     lifetime: bool,
     overwrite: bool = False,
     models: dict[int, dict] | None = None,
+    select: str = "best",
 ) -> None:
     """Before any work: ``ValueError`` if DIR holds another run (another agent, other evaluation or
     lifetime settings, models of another configuration, externally trained policies that changed),
     unless ``overwrite``, which removes that run's logs, results and models (see the module
     docstring; never the ``--models`` policies). Every log line is checked. ``models``: an external
     run's :func:`_model_ids`."""
-    specs = _planned(agent, seeds, out) if models is None else models
+    if models is None:
+        from .agent_config import load_config
+
+        validated = agent not in CLASSICAL and usable_eval_every(timesteps or load_config(agent).timesteps) > 0
+        specs = _planned(agent, seeds, out, select, validated)
+    else:
+        specs = models
     keys = {"records.jsonl": _eval_key(agent, specs, episodes, wear, scenarios)}
     if agent != "pid":
         keys["pid_records.jsonl"] = _eval_key("pid", dict.fromkeys(specs, "pid"), episodes, wear, scenarios)
@@ -459,16 +486,17 @@ def policies(
     backend: str = "local",
     address: str | None = None,
     storage: str | None = None,
+    select: str = "best",
 ) -> dict[int, str]:
-    """The policy spec of every seed, training the learned ones that are not complete yet
-    (``local``: in ``workers`` processes; ``ray``: as Ray Tune trials, :func:`train.tuning.train_seeds`)."""
+    """The policy spec of every seed (the model ``select`` picks, :func:`seed_model`), training the
+    learned ones that are not complete yet (``local``: in ``workers`` processes; ``ray``: as Ray Tune
+    trials, :func:`train.tuning.train_seeds`)."""
     if agent in CLASSICAL:
         return {s: agent for s in range(seeds)}
     from .agent_config import load_config
 
     cfg = load_config(agent)
     todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
-    specs = {s: str(out / f"seed{s}" / "model.zip") for s in range(seeds)}
     every = usable_eval_every(timesteps or cfg.timesteps)
     if todo and backend == "ray":
         from .sweeps import train_seeds
@@ -481,7 +509,7 @@ def policies(
             futs = [pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps, None, every) for s in todo]
             for f in futs:
                 f.result()
-    return specs
+    return {s: seed_model(out, s, select, every > 0) for s in range(seeds)}
 
 
 USABLE_EVALS = 20
@@ -499,7 +527,10 @@ def time_to_usable(spec: str) -> dict | None:
     """A trained seed's time to a usable anti-skid (``model.json``'s ``time_to_usable``: the
     training steps and seconds at its first validation pass with every landing stopped and no
     lock), ``{"timesteps": None}`` if it was validated and never usable, None if never validated."""
-    meta = read_model_meta(Path(spec)) if str(spec).endswith(".zip") and Path(spec).is_file() else None
+    path = Path(spec)
+    if path.parent.name == "best":  # the validation-selected checkpoint: its training's record
+        path = path.parent.parent / path.name
+    meta = read_model_meta(path) if str(spec).endswith(".zip") and path.is_file() else None
     if not meta or "time_to_usable" not in meta:
         return None
     return meta["time_to_usable"] or {"timesteps": None, "train_seconds": None}
@@ -685,8 +716,11 @@ def run_benchmark(
     storage: str | None = None,
     overwrite: bool = False,
     models: Path | None = None,
+    select: str = "best",
 ) -> dict[str, Any]:
     """The protocol of the module docstring; writes DIR's files and returns the JSON document.
+
+    ``select``: which model of each trained seed is judged (:data:`SELECT`, :func:`seed_model`).
 
     ``models``: a folder of externally trained policies, one per training seed (:func:`model_sources`):
     ``agent`` is then their label and ``seeds`` is ignored (the seeds are the folder's); nothing is
@@ -709,10 +743,12 @@ def run_benchmark(
     out.mkdir(parents=True, exist_ok=True)
     ids = _model_ids(sources) if sources is not None else None
     with JsonLinesLog(out / "records.jsonl").lock():  # (the run folder: one benchmark at a time)
-        check_out(out, agent, seeds, episodes, wear, scenarios, timesteps, lifetime_landings, lifetime, overwrite, ids)
+        check_out(out, agent, seeds, episodes, wear, scenarios, timesteps, lifetime_landings, lifetime, overwrite, ids,
+                  select)  # fmt: skip
         try:
             return _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime,
-                                  scenarios, log, reps, pi_reps, backend, address, storage, sources)  # fmt: skip
+                                  scenarios, log, reps, pi_reps, backend, address, storage, sources,
+                                  select)  # fmt: skip
         except KeyboardInterrupt:
             from brake_env.cli import Interrupted
 
@@ -737,11 +773,12 @@ def _kept(out: Path, agent: str, seeds: int, external: bool = False) -> str:
 
 
 def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifetime_landings, lifetime, scenarios,
-                   log, reps, pi_reps, backend, address, storage, sources=None) -> dict[str, Any]:  # fmt: skip
+                   log, reps, pi_reps, backend, address, storage, sources=None,
+                   select="best") -> dict[str, Any]:  # fmt: skip
     t0 = time.perf_counter()
     where = {"backend": backend, "workers": workers, "address": address}
     if sources is None:
-        specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage)
+        specs = policies(agent, seeds, out, workers, timesteps, log, backend, address, storage, select)
         ids = None
     else:
         specs = {s: src["spec"] for s, src in sources.items()}
@@ -818,6 +855,7 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
         "families": families,
         "by_wear": by_wear,
         "seeds_all_stopped_no_lock": clean,
+        "selected": None if sources is not None or agent in CLASSICAL else select,
         "lifetimes": life,
         **({"models": {"dir": _models_dir(sources), "sources": sources}} if sources else {}),
         "wall_s": wall,
@@ -890,6 +928,17 @@ def _open_log(jl: JsonLinesLog, key: dict, schema: dict) -> dict[int, dict]:
     return {int(r["seed"]): r for r in rows}
 
 
+def _selected_note(doc: dict) -> str:
+    """The summary's words on which model of each seed was judged."""
+    sel = doc.get("selected")
+    if sel is None:
+        return ""
+    best = sum("/best/" in str(p["policy"]).replace("\\", "/") for p in doc["per_seed"])
+    if sel == "best":
+        return f"; judged: each seed's validation-selected checkpoint (best/; {best} of {len(doc['per_seed'])} seeds)"
+    return "; judged: each seed's final model"
+
+
 def summary_markdown(doc: dict) -> str:
     """The aggregate, improvement, family and lifetime tables as markdown."""
     same = {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0, "mean": 1.0, "mean_ci_low": 1.0, "mean_ci_high": 1.0}
@@ -908,7 +957,7 @@ def summary_markdown(doc: dict) -> str:
     parts = [
         f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
         f"test scenarios x brake wear {doc['wear']}; IQM and mean over (seed, scenario) [95 % stratified "
-        "bootstrap CI]",
+        "bootstrap CI]" + _selected_note(doc),
         "",
         markdown_table(
             agg,

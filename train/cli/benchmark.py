@@ -12,7 +12,7 @@ from typing import Any
 
 from brake_env import cli
 
-from ..protocol import CLASSICAL, run_benchmark, summary_markdown
+from ..protocol import CLASSICAL, SELECT, run_benchmark, summary_markdown
 
 
 def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
@@ -39,6 +39,13 @@ def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
     ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
     ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
     ap.add_argument("--overwrite", action="store_true", help="replace another agent's or configuration's run in --out")
+    ap.add_argument(
+        "--select",
+        choices=SELECT,
+        default="best",
+        help="which model of each trained seed is judged: best, the checkpoint its validation landings chose "
+        "(seed<k>/best/; never a test scenario; a seed trained without validation: its final model), or final",
+    )
     cli.add_backend(ap)
     ap.add_argument(
         "--storage", default=None, help="with --backend ray: Tune storage every node reaches (NFS path, s3://...)"
@@ -84,6 +91,7 @@ def _main(args) -> int:
         "storage": args.storage,
         "overwrite": args.overwrite,
         "models": args.models,
+        "select": args.select,
     }
     seeds = 5 if args.seeds is None else args.seeds
     if args.quick:

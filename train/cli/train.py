@@ -25,12 +25,27 @@ from ..common import (
 from ..evaluation import evaluate
 from ..training import CHECKPOINT_DIR, RESUME_FLAGS, train
 
+DEFAULT_RECIPES = {"direct": "ppo_direct"}
+"""The shipped configuration whose steps and hyperparameters ``brake train`` uses, without a
+``--config``, for PPO in this action mode on v1 (also with ``--health-obs`` or ``--brake-age``):
+the tuned direct-current recipe (docs/benchmark.md), so that the defaults reproduce it."""
+
+
+def default_recipe(args):
+    """The :class:`~train.agent_config.AgentConfig` of :data:`DEFAULT_RECIPES` that applies to these
+    arguments (no ``--config``, PPO, v1), or None."""
+    from ..agent_config import load_config
+
+    name = DEFAULT_RECIPES.get(args.action_mode)
+    if args.config is not None or name is None or (args.algo or "PPO") != "PPO" or (args.env or "v1") != "v1":
+        return None
+    return load_config(name)
+
 
 def default_timesteps(args) -> int:
-    """6M env steps for the direct mode on v1 (about 4.5 min on the batched adapter, 2 cores:
-    PPO stopped 30/32 landings with 2 locks at 3M steps and 32/32 with none at 6M, seed 0),
-    1M otherwise (the PID modes run the Python wrappers, ~10x slower per step)."""
-    return 6_000_000 if args.action_mode == "direct" and args.env == "v1" else 1_000_000
+    """The steps of the default recipe (:func:`default_recipe`), 1M otherwise."""
+    recipe = default_recipe(args)
+    return recipe.timesteps if recipe is not None else 1_000_000
 
 
 def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
@@ -192,7 +207,8 @@ def _brake_age(text: str) -> dict:
 
 def _apply_config(args) -> dict:
     """Fill the settings a ``--config`` gives (an explicit flag that contradicts it is an error) and the
-    defaults of the rest; returns the algorithm hyperparameters of the config."""
+    defaults of the rest (the :func:`default_recipe` where one applies); returns the algorithm
+    hyperparameters of the config or recipe."""
     given = {
         "algo": "PPO",
         "action_mode": "slip",
@@ -203,6 +219,7 @@ def _apply_config(args) -> dict:
         "brake_age": None,
     }
     hyper: dict = {}
+    n_envs_flag = args.n_envs
     if args.config is not None:
         from ..agent_config import load_config
 
@@ -231,11 +248,17 @@ def _apply_config(args) -> dict:
             if args.gamma is not None and args.gamma != g:
                 raise cli.UsageError(f"--gamma {args.gamma} contradicts --config {cfg.name} ({g})")
             args.gamma = g
-    if args.gamma is None:
-        args.gamma = 0.99
     for k, v in given.items():
         if getattr(args, k) is None:
             setattr(args, k, v)
+    recipe = default_recipe(args)
+    if recipe is not None:  # the tuned recipe's settings, each one an explicit flag may override
+        hyper = dict(recipe.hyperparams)
+        g = float(hyper.pop("gamma", 0.99))
+        args.gamma = g if args.gamma is None else args.gamma
+        args.n_envs = recipe.n_envs if n_envs_flag is None else n_envs_flag
+    if args.gamma is None:
+        args.gamma = 0.99
     return hyper
 
 

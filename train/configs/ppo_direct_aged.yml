@@ -1,7 +1,7 @@
 # PPO direct current on AircraftBrake-v1, trained on brakes of every age (RL Zoo format): a brake
-# at life fraction ~U[0, 0.9] is installed every 5 landings. The control arm of ppo_direct_health.
-# 1M steps per seed (the 6M of ppo_direct did not fit the reference run's budget with the HUMS in
-# the loop): compare it with ppo_direct_health, trained identically, not with ppo_direct.
+# at life fraction ~U[0, 0.9] is installed every 5 landings. The control arm of ppo_direct_health:
+# the tuned direct-current recipe of ppo_direct.yml (same steps and hyperparameters), on brakes of
+# every age. Compare it with ppo_direct_health, trained identically.
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 1e6
@@ -11,4 +11,6 @@ brake_env/AircraftBrake-v1:
     - brake_env.wrappers.RandomBrakeAge: {low: 0.0, high: 0.9, every: 5}
   n_steps: 64
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
+  learning_rate: lin_1e-4
+  policy_kwargs: "dict(log_std_init=-1.0)"

@@ -1,8 +1,7 @@
 # Health-aware PPO direct current on AircraftBrake-v1 (RL Zoo format): ppo_direct_aged with the
 # HUMS monitor's [RUL, mu_b estimate] of the last landing appended to the observation (the paper's
-# future work: the monitor feeding the anti-skid). Same brakes, steps and hyperparameters.
-# 1M steps per seed, as its control arm ppo_direct_aged (DummyVecEnv: the HUMS runs after every
-# landing of every sub-env).
+# future work: the monitor feeding the anti-skid). Same brakes, steps and hyperparameters: the
+# tuned direct-current recipe of ppo_direct.yml, on the batched adapter with the HUMS in the loop.
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 1e6
@@ -13,4 +12,6 @@ brake_env/AircraftBrake-v1:
     - monitor.wrappers.HUMSWrapper: {health_obs: true}
   n_steps: 64
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
+  learning_rate: lin_1e-4
+  policy_kwargs: "dict(log_std_init=-1.0)"
