@@ -136,9 +136,16 @@ class ScenarioDistribution:
         edges = [masses[0]] + [0.5 * (a + b) for a, b in zip(masses[:-1], masses[1:], strict=True)] + [masses[-1]]
         return [(edges[i], edges[i + 1], c) for i, c in enumerate(CONFIGS) if c.name in self.configs]
 
-    def draw(self, rng: np.random.Generator) -> Scenario:
-        """One training scenario (four draws from ``rng``: family, u, mass band position, ...)."""
-        fam = self.families[int(rng.choice(len(self.families), p=self._probabilities()))]
+    def draw(self, rng: np.random.Generator, family: str | None = None) -> Scenario:
+        """One training scenario (four draws from ``rng``: family, u, mass band position, ...);
+        with ``family``, one of that family (the family is not drawn: stratified sets such as the
+        validation landings of :mod:`train.validation`)."""
+        if family is None:
+            fam = self.families[int(rng.choice(len(self.families), p=self._probabilities()))]
+        elif family in self.families:
+            fam = family
+        else:
+            raise ValueError(f"family {family!r} is not in this distribution's {self.families}")
         u = INTERPOLATION_MAX * float(rng.random())
         mass_u = float(rng.random())
         base = _runway(fam)

@@ -150,11 +150,19 @@ def test_shipped_configs_load():
         "direct",
         "v1",
         64,
-        6_000_000,
+        1_000_000,
         True,
     )
     assert cfgs["ppo_slip"].action_mode == "slip" and cfgs["ppo_residual"].action_mode == "residual"
-    assert d.hyperparams == {"n_steps": 64, "batch_size": 1024, "gamma": 0.99}
+    assert d.hyperparams == {
+        "n_steps": 64,
+        "batch_size": 1024,
+        "gamma": 0.995,
+        "learning_rate": "lin_1e-4",
+        "policy_kwargs": {"log_std_init": -1.0},
+    }
+    for arm in ("ppo_direct_aged", "ppo_direct_health"):  # the health question's arms: the same recipe
+        assert cfgs[arm].hyperparams == d.hyperparams and cfgs[arm].timesteps == d.timesteps
 
 
 def test_bad_configs_are_clear_errors(tmp_path):

@@ -54,6 +54,36 @@ def test_brake_train_smoke(tmp_path, capsys, mode):
     assert ev["pid"]["summary"]["n_stopped"] == 1
     assert len(ev["agent"]["records"]) == 1
     assert f"PPO ({mode})" in capsys.readouterr().out
+    meta = json.loads((out / "model.json").read_text())
+    if mode == "direct":  # without --config, the direct mode trains the shipped, tuned recipe
+        from train.agent_config import load_config
+
+        recipe = dict(load_config("ppo_direct").hyperparams)
+        assert meta["gamma"] == recipe.pop("gamma") and meta["settings"]["hyperparams"] == recipe
+    else:
+        assert meta["gamma"] == 0.99 and meta["settings"]["hyperparams"] == {}
+
+
+def test_brake_train_direct_defaults_are_the_recipe_and_flags_override_it():
+    """brake train --action-mode direct (PPO, v1, no --config) takes ppo_direct.yml's steps and
+    hyperparameters; an explicit flag wins; another algorithm, env or a --config gets none of it."""
+    from train.agent_config import load_config
+    from train.cli.train import _apply_config, build_parser, default_timesteps
+
+    recipe = load_config("ppo_direct")
+
+    def settle(*argv):
+        args = build_parser().parse_args(["--out", "unused", *argv])
+        return args, _apply_config(args)
+
+    args, hyper = settle("--action-mode", "direct")
+    assert default_timesteps(args) == recipe.timesteps and args.gamma == recipe.hyperparams["gamma"]
+    assert hyper == {k: v for k, v in recipe.hyperparams.items() if k != "gamma"} and args.n_envs == recipe.n_envs
+    args, hyper = settle("--action-mode", "direct", "--gamma", "0.98", "--n-envs", "8")
+    assert args.gamma == 0.98 and args.n_envs == 8 and hyper["learning_rate"] == "lin_1e-4"
+    for argv in (("--action-mode", "direct", "--algo", "SAC"), ("--action-mode", "direct", "--env", "v0"), ()):
+        args, hyper = settle(*argv)
+        assert hyper == {} and args.gamma == 0.99 and default_timesteps(args) == 1_000_000
 
 
 def test_brake_train_rejects_an_unknown_vec(tmp_path, capsys):

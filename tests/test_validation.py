@@ -118,3 +118,20 @@ def test_benchmark_judges_the_validation_selected_checkpoint(tmp_path):
     assert time_to_usable(seed_model(tmp_path, 0)) == {"timesteps": 400000, "train_seconds": 30.0}
     with pytest.raises(ValueError, match="selection"):
         seed_model(tmp_path, 0, "last")
+
+
+def test_validation_landings_are_stratified_by_runway_family():
+    """Validation landing j is of family j mod 8 (friction order), drawn from the training
+    distribution: every family weighs the same, as in the test set, and none is a test scenario."""
+    from brake_env.splits import FRICTION_ORDER, family_of, get_split
+    from train.validation import validation_scenarios
+
+    sc = validation_scenarios("v1", 16)
+    assert [family_of(s.runway.name) for s in sc] == list(FRICTION_ORDER) * 2
+    assert not {s.name for s in sc} & set(SCENARIO_NAMES)
+    assert [s.name for s in validation_scenarios("v1", 16)] == [s.name for s in sc]  # deterministic
+    held = validation_scenarios("v1-unseen-runways", 6)
+    assert "snow" not in {family_of(s.runway.name) for s in held} and len(held) == 6
+    assert validation_scenarios("paper32", 4) is None  # fixed pool: the reset seed draws
+    with pytest.raises(ValueError, match="family"):
+        get_split("v1-unseen-runways").train_distribution().draw(np.random.default_rng(0), family="snow")

@@ -7,8 +7,14 @@ landings** instead:
 
 * landing ``j`` (``j = 0 .. landings - 1``) is reset with seed ``200000 + j``
   (:data:`VALIDATION_SEED_BASE`; training seeds are small, the benchmark's test seeds are
-  100000 + 100 s + e), so the env draws its scenario from the **training** distribution of its
-  split (on ``v1``: randomized mass and runway friction, never one of the 32 test scenarios);
+  100000 + 100 s + e) on a scenario of the split's **training** distribution (on ``v1``:
+  randomized mass and runway friction, never one of the 32 test scenarios), **stratified by
+  runway family** as the test set is (:func:`validation_scenarios`: landing j is of family
+  j mod F in friction order, drawn within it from the generator of seed 200000 + j), so that
+  every family weighs the same in the score: the training distribution gives each family the
+  same share of *steps*, which makes long ice landings rare *per landing* (32 seed draws held
+  no ice landing at all); a split without a randomized distribution (v0's ``paper32``) draws
+  the scenario from the reset seed;
 * each landing is flown on a new, a mid-life and a worn brake (:data:`VALIDATION_WEAR`,
   the benchmark's three wear states, installed with the ``wear_fraction`` reset option), so
   the set has ``3 x landings`` landings (96 by default), the same scenario at each wear.
@@ -52,6 +58,36 @@ def validation_set(
     return tuple((VALIDATION_SEED_BASE + j, float(w)) for w in wear for j in range(int(landings)))
 
 
+def validation_scenarios(split, landings: int = VALIDATION_LANDINGS) -> tuple | None:
+    """The scenario of every validation landing of ``split`` (a name or a
+    :class:`~brake_env.splits.ScenarioSplit`): landing j is of the randomized training
+    distribution's family j mod F (families in friction order), drawn within that family from
+    ``numpy.random.default_rng(200000 + j)``; None for a split that trains on fixed scenarios
+    (``paper32``: the reset seed draws them)."""
+    from brake_env.splits import FRICTION_ORDER, get_split
+
+    validation_set(landings)  # (checks landings)
+    dist = get_split(split).train_distribution()
+    if dist is None:
+        return None
+    fams = [f for f in FRICTION_ORDER if f in dist.families]
+    rngs = (np.random.default_rng(VALIDATION_SEED_BASE + j) for j in range(int(landings)))
+    return tuple(dist.draw(r, family=fams[j % len(fams)]) for j, r in enumerate(rngs))
+
+
+def _options(split, landings: int, wear: Sequence[float]) -> list[dict[str, Any]]:
+    """The reset options of every validation landing (wear-major, as :func:`validation_set`)."""
+    vset = validation_set(landings, wear)
+    scen = None if split is None else validation_scenarios(split, landings)
+    out = []
+    for k, (_, w) in enumerate(vset):
+        opt: dict[str, Any] = {"wear_fraction": w}
+        if scen is not None:
+            opt["scenario"] = scen[k % int(landings)]
+        out.append(opt)
+    return out
+
+
 def env_kwargs(settings: dict) -> dict[str, Any]:
     """The env arguments of a training run's settings (reward weight, history, split)."""
     kw: dict[str, Any] = {} if settings.get("wear_weight") is None else {"wear_weight": settings["wear_weight"]}
@@ -93,7 +129,7 @@ def reset_validation(venv, landings: int = VALIDATION_LANDINGS, wear: Sequence[f
     while isinstance(base, VecEnvWrapper):  # VecNormalize / VecMonitor: the seeds live on the innermost VecEnv
         base = base.venv
     base._seeds = [s for s, _ in vset]  # SB3's per-sub-env reset seeds (VecEnv.seed sets s + i)
-    base.set_options([{"wear_fraction": w} for _, w in vset])
+    base.set_options(_options(base.venv.envs[0].split, landings, wear))
     return venv.reset()
 
 
@@ -169,8 +205,8 @@ def validate_policy(
     env = pol.make_env()
     lands = []
     try:
-        for seed, w in vset:
-            obs, _ = env.reset(seed=seed, options={"wear_fraction": w})
+        for (seed, _), opt in zip(vset, _options(env.unwrapped.split, landings, wear), strict=True):
+            obs, _ = env.reset(seed=seed, options=opt)
             pol.reset()
             while True:
                 obs, _, te, tr, info = env.step(pol(obs))

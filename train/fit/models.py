@@ -2,7 +2,8 @@
 
 For every learned agent benchmarked under ``benchmarks/AGENT/`` it copies training seed 0's model
 (the seed fixed before training, not the best one on the test split: every seed's results are in
-``benchmarks/AGENT/seeds.csv``) to ``models/AGENT.zip`` with its metadata ``models/AGENT.json``
+``benchmarks/AGENT/seeds.csv``; the checkpoint the benchmark judged: ``best/``, chosen on the
+validation landings, where the run selected those) to ``models/AGENT.zip`` with its metadata ``models/AGENT.json``
 (plus the benchmark folder and seed it came from) and normalization ``models/AGENT.vecnormalize.pkl``,
 so that ``brake eval --policy models/AGENT.zip`` runs it in the mode and normalization it was
 trained with. Every file is written atomically; ``--check`` only compares.
@@ -21,15 +22,30 @@ from brake_env.threads import configure_threads
 SEED = 0
 
 
+def _judged(folder: Path) -> Path:
+    """The folder of the seed-0 model the benchmark in ``folder`` judged: ``best/`` where it selected
+    the validation-selected checkpoints (``"selected": "best"`` in benchmark.json), else the seed's."""
+    seed_dir = folder / f"seed{SEED}"
+    doc = folder / "benchmark.json"
+    selected = json.loads(doc.read_text()).get("selected") if doc.is_file() else None
+    best = seed_dir / "best"
+    return best if selected == "best" and (best / "model.zip").is_file() else seed_dir
+
+
 def exports(benchmarks: Path, models: Path) -> dict[Path, bytes]:
     """The files to write: {destination: content}."""
     out: dict[Path, bytes] = {}
     for folder in sorted(p for p in benchmarks.iterdir() if (p / f"seed{SEED}" / "model.zip").is_file()):
-        src = folder / f"seed{SEED}"
-        meta = json.loads((src / "model.json").read_text())
+        seed_dir = folder / f"seed{SEED}"
+        meta = json.loads((seed_dir / "model.json").read_text())
         if meta.get("status") != "complete":
             continue
         meta = {**meta, "benchmark": f"benchmarks/{folder.name}", "benchmark_seed": SEED}
+        src = _judged(folder)
+        if src != seed_dir:  # the validation-selected checkpoint the benchmark judged
+            best = json.loads((src / "model.json").read_text())
+            meta["checkpoint"] = {"folder": "best", "num_timesteps": best.get("num_timesteps"),
+                                  "validation": best.get("validation")}  # fmt: skip
         out[models / f"{folder.name}.zip"] = (src / "model.zip").read_bytes()
         out[models / f"{folder.name}.json"] = (json.dumps(meta, indent=2, sort_keys=True) + "\n").encode()
         if (src / "vecnormalize.pkl").is_file():
