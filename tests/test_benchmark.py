@@ -132,7 +132,8 @@ def test_rl_zoo_trains_and_replays_the_shipped_config(tmp_path):
     assert (folder / "brake_env-AircraftBrake-v1.zip").is_file()
     enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", *common, "-f", "logs", "--exp-id", "1", "-n", "200", "--no-render"]
     p = subprocess.run(enjoy, cwd=tmp_path, capture_output=True, text=True, env=child_env())
-    assert p.returncode == 0 and "Mean reward" in p.stdout, (p.stdout[-1000:], p.stderr[-2000:])
+    # (it replays 200 steps with the saved normalization; "Mean reward" comes only if a landing ended)
+    assert p.returncode == 0 and "Loading running average" in p.stdout, (p.stdout[-1000:], p.stderr[-2000:])
     records, summary = evaluate(
         str(Path(folder) / "brake_env-AircraftBrake-v1.zip"), "light/dry_asphalt", 0, algo="PPO", action_mode="direct"
     )
@@ -150,7 +151,7 @@ def test_shipped_configs_load():
         "direct",
         "v1",
         64,
-        1_000_000,
+        2_000_000,
         True,
     )
     assert cfgs["ppo_slip"].action_mode == "slip" and cfgs["ppo_residual"].action_mode == "residual"

@@ -3,14 +3,15 @@
 # brake-train --config train/configs/ppo_direct.yml, brake-benchmark --agent ppo_direct and
 # python -m rl_zoo3.train --algo ppo --env brake_env/AircraftBrake-v1 --gym-packages brake_env \
 #   --conf-file train/configs/ppo_direct.yml all read it.
-# Chosen on the validation landings only (train.validation; docs/benchmark.md, "Direct-current
-# recipe"): against the v1 defaults (3e-4, gamma 0.99, log_std_init 0), a lower, decaying learning
-# rate, an initial policy std of e^-1 and gamma 0.995 made every one of 5 seeds usable on validation
-# within 1M steps (400k-800k), where the defaults collapsed after 200k. The benchmark judges each
-# seed's validation-selected checkpoint (best/).
+# Chosen on validation landings only: the study benchmarks/tuning/ppo_direct (trial e7, 20 runs
+# of 1M steps, docs/benchmark.md "Direct-current recipe"). Against the v1 defaults (3e-4, gamma
+# 0.99, log_std_init 0), which collapsed after 200k steps, a lower, decaying learning rate, an
+# initial policy std of e^-1 and gamma 0.995 made all 5 seeds usable on validation. 2M steps:
+# a policy can still drift between passes, and a longer run gives the validation (every 100k
+# steps in the benchmark) more checkpoints to choose from; the benchmark judges best/.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: true
   n_steps: 64

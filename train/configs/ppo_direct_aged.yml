@@ -4,7 +4,7 @@
 # every age. Compare it with ppo_direct_health, trained identically.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: true
   env_wrapper:

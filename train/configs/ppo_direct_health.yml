@@ -4,7 +4,7 @@
 # tuned direct-current recipe of ppo_direct.yml, on the batched adapter with the HUMS in the loop.
 brake_env/AircraftBrake-v1:
   n_envs: 64
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
   normalize: true
   env_wrapper:
