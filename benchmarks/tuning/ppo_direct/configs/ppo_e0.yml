@@ -1,0 +1,8 @@
+brake_env/AircraftBrake-v1:
+  n_envs: 64
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 64
+  batch_size: 1024
+  gamma: 0.99
