@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import kernels as K
+from .cost import COST
 from .faults import NO_FAULTS, FaultSet
 from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
@@ -292,6 +293,7 @@ class BrakeCampaign:
         """Landing summary (valid once the landing ended)."""
         s = self.state
         n = max(s[K.S_SLIP_N], 1.0)
+        costs = self.cost_terms()
         return {
             "scenario": self.scenario.name,
             "config": self.scenario.config.name,
@@ -326,7 +328,16 @@ class BrakeCampaign:
             "interrupted": self.status == INTERRUPTED,
             "return": float(self.reward_sum),
             "reward_terms": self.reward_terms(),
+            "cost": sum(costs.values()),
+            "cost_terms": costs,
         }
+
+    def cost_terms(self) -> dict[str, float]:
+        """The landing's safety cost split into its parts (:data:`brake_env.cost.COST`: lock, overrun,
+        high_slip = seconds above slip 0.3); they sum to the summary's ``cost``, the sum of the
+        landing's step costs ``info["cost"]`` up to rounding."""
+        s = self.state
+        return COST.landing_terms(self.status == K.LOCKED, bool(s[K.S_OVERRUN] > 0.0), float(s[K.S_HIGH_SLIP_T]))
 
     def reward_terms(self) -> dict[str, float]:
         """The landing's return split into the reward's terms (they sum to ``return`` up to rounding):

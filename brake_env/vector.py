@@ -50,6 +50,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import kernels as K
+from .cost import COST
 from .env import AircraftBrakeEnv, _seed_value, numeric_action_array
 from .landing import NOISE_BLOCK
 from .lanes import LANE_BLOCK, advance_block_own, scratch
@@ -321,6 +322,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.rsum = np.zeros(n)
         self.reward = np.zeros(n)
         self.status = np.zeros(n, dtype=np.int64)
+        self.cost = np.zeros(n)
+        """Every sub-env's safety cost of the last step (``info["cost"]``, :mod:`brake_env.cost`)."""
         self.active = np.ones(n, dtype=np.bool_)
         self._events = np.zeros(n, dtype=np.int64)
         self.measurements = np.zeros((n, 3))
@@ -357,6 +360,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.measurements = np.zeros((self.num_envs, 3))
         if "ended_landings" not in state:
             self.ended_landings = {}
+        if "cost" not in state:  # (pickled before the cost channel)
+            self.cost = np.zeros(self.num_envs)
         if "_ages" not in state:  # (pickled before brake_age)
             self.brake_age, self._ages = None, None
         self._bind_rows()
@@ -413,6 +418,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.rsum[i] = 0.0
         self._ended.discard(i)
         info.pop("end_reason", None)  # (the vector env's infos carry events only: no "running")
+        info.pop("cost", None)  # (an array of every sub-env: reset and step)
         if self.true_state_info:
             info.pop("true_state", None)
         return info
@@ -497,6 +503,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         """
         idx, reset_infos = self.reset_core(seed, options)
         infos = self._add_infos({}, idx, reset_infos)
+        self.cost[:] = 0.0
+        infos["cost"], infos["_cost"] = self.cost.copy(), np.ones(self.num_envs, np.bool_)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
         return self.observations(), infos
@@ -554,6 +562,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 reset_infos.append(self._reset_sub(i, None, None))
             self.active[pending] = False
             self._pending = []
+        S = self.S
+        overrun_before, high_slip_before = S[:, K.S_OVERRUN].copy(), S[:, K.S_HIGH_SLIP_T].copy()
         m = batch_step(
             self.parallel,
             self.S,
@@ -569,6 +579,13 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self._events,
             self.measurements,
             *self._scratch,
+        )
+        # the single env's step cost (brake_env.cost), element by element; sub-envs not stepped: 0
+        P = self.P
+        self.cost = COST.step_costs(
+            self.status == K.LOCKED,
+            S[:, K.S_OVERRUN] - overrun_before,
+            np.where(S[:, K.S_HIGH_SLIP_T] > high_slip_before, P[:, K.P_NSUB] * P[:, K.P_DT], 0.0),
         )
         if self.render_mode is not None and self.active[0]:
             self.envs[0]._record()  # (before an autoreset of this step clears its drawing)
@@ -629,6 +646,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 infos = self._add_infos(infos, ended, end_infos)
         if resets:
             infos = self._add_infos(infos, resets, reset_infos)
+        infos["cost"], infos["_cost"] = self.cost.copy(), np.ones(self.num_envs, np.bool_)
         if self.true_state_info:
             infos["true_state"], infos["_true_state"] = self._true_state_arrays(), np.ones(self.num_envs, np.bool_)
         return self.observations(), self.reward.copy(), terminated, truncated, infos

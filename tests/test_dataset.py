@@ -260,7 +260,7 @@ def test_a_policy_of_one_landing_at_a_time_runs_in_lockstep(tmp_path, monkeypatc
 
 
 # ---- the env's info structure ----------------------------------------------------------------
-KEYS = {"scenario", "landing_number", "brake_replaced", "tire_replaced", "end_reason"}
+KEYS = {"scenario", "landing_number", "brake_replaced", "tire_replaced", "end_reason", "cost"}
 
 
 @pytest.mark.parametrize("version", [0, 1])

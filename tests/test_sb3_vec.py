@@ -21,7 +21,7 @@ def test_same_step_autoreset_matches_single_env():
     envs = [AircraftBrakeEnv(sim=SIM) for _ in range(n)]
     for i, e in enumerate(envs):
         np.testing.assert_array_equal(obs[i], e.reset(seed=seed + i)[0])
-    assert venv.reset_infos[0]["landing_number"] == 1
+    assert venv.reset_infos[0]["landing_number"] == 1 and venv.reset_infos[0]["cost"] == 0.0
     rng = np.random.default_rng(0)
     n_trunc = n_term = 0
     for _ in range(160):
@@ -31,12 +31,13 @@ def test_same_step_autoreset_matches_single_env():
         assert rew.dtype == np.float32 and done.dtype == np.bool_ and len(infos) == n
         for i, e in enumerate(envs):
             so, sr, te, tr, sinfo = e.step(a[i])
-            assert np.float32(sr) == rew[i] and done[i] == (te or tr)
+            assert np.float32(sr) == rew[i] and done[i] == (te or tr) and infos[i]["cost"] == sinfo["cost"]
             if te or tr:
                 np.testing.assert_array_equal(infos[i]["terminal_observation"], so)
                 assert infos[i]["TimeLimit.truncated"] == (tr and not te)
                 assert infos[i]["landing"] == sinfo["landing"]
                 so, _ = e.reset()
+                assert venv.reset_infos[i]["cost"] == 0.0
                 n_trunc += tr
                 n_term += te
             else:

@@ -32,34 +32,37 @@ def actions_for(T, K_, seed=0):
 
 
 def run_vector(venv, acts, seed, options=None):
-    obs, _ = venv.reset(seed=seed, options=options)
-    O, R, TE, TR = [obs], [], [], []
+    obs, info = venv.reset(seed=seed, options=options)
+    assert info["_cost"].all() and not info["cost"].any()
+    O, R, TE, TR, C = [obs], [], [], [], []
     for a in acts:
-        o, r, te, tr, _ = venv.step(a)
+        o, r, te, tr, info = venv.step(a)
         O.append(o)
         R.append(r)
         TE.append(te)
         TR.append(tr)
-    return np.array(O), np.array(R), np.array(TE), np.array(TR)
+        C.append(info["cost"])
+    return np.array(O), np.array(R), np.array(TE), np.array(TR), np.array(C)
 
 
 def run_single(env, acts_i, seed, options=None):
     """The single env under Gymnasium's NEXT_STEP autoreset convention."""
     obs, _ = env.reset(seed=seed, options=options)
-    O, R, TE, TR = [obs], [], [], []
+    O, R, TE, TR, C = [obs], [], [], [], []
     done = False
     for a in acts_i:
         if done:
-            obs, _ = env.reset()
+            obs, info = env.reset()
             r, te, tr = 0.0, False, False
         else:
-            obs, r, te, tr, _ = env.step(a)
+            obs, r, te, tr, info = env.step(a)
         done = te or tr
         O.append(obs)
         R.append(r)
         TE.append(te)
         TR.append(tr)
-    return np.array(O), np.array(R), np.array(TE), np.array(TR)
+        C.append(info["cost"])
+    return np.array(O), np.array(R), np.array(TE), np.array(TR), np.array(C)
 
 
 def test_make_vec_returns_batched_env():
@@ -83,14 +86,15 @@ def test_bit_equal_to_single_env_across_landings(parallel):
     n, T, seed = 6, 1300, 123
     acts = actions_for(T, n)
     venv = make_vec(n, sim=SHORT, parallel=parallel)
-    O, R, TE, TR = run_vector(venv, acts, seed)
+    O, R, TE, TR, C = run_vector(venv, acts, seed)
     assert (TE | TR).sum(axis=0).min() >= 3, "each sub-env should fly several landings"
-    assert TE.any() and TR.any()
+    assert TE.any() and TR.any() and (C >= 1.0).any() and ((C > 0) & (C < 1)).any()  # (locks, high slip)
     for i in range(n):
         env = AircraftBrakeEnv(sim=SHORT)
-        o, r, te, tr = run_single(env, acts[:, i], seed + i)
+        o, r, te, tr, c = run_single(env, acts[:, i], seed + i)
         np.testing.assert_array_equal(O[:, i], o)
         np.testing.assert_array_equal(R[:, i], r)
+        np.testing.assert_array_equal(C[:, i], c)  # the safety cost too, bit for bit
         np.testing.assert_array_equal(TE[:, i], te)
         np.testing.assert_array_equal(TR[:, i], tr)
         # wear carried across autoresets, identically; the full kernel state too
@@ -107,10 +111,11 @@ def test_bit_equal_per_env_scenario_profile_and_end_of_life():
     worn = BrakeState(gamma=gf * (1 - 2e-4), profile="nominal")
     acts = np.full((T, n, 1), 0.2, np.float32)
     venv = make_vec(n, sim=SHORT, scenario=scen, profile=prof)
-    O, R, TE, TR = run_vector(venv, acts, seed, options={"brake_state": worn})
+    O, R, TE, TR, C = run_vector(venv, acts, seed, options={"brake_state": worn})
     for i in range(n):
         env = AircraftBrakeEnv(sim=SHORT, scenario=scen[i], profile=prof[i])
-        o, r, te, tr = run_single(env, acts[:, i], seed + i, options={"brake_state": worn})
+        o, r, te, tr, c = run_single(env, acts[:, i], seed + i, options={"brake_state": worn})
+        np.testing.assert_array_equal(C[:, i], c)
         np.testing.assert_array_equal(O[:, i], o)
         np.testing.assert_array_equal(R[:, i], r)
         assert venv.unwrapped.envs[i].brake_state == env.brake_state
@@ -176,7 +181,7 @@ def test_same_step_autoreset():
         d = te | tr
         for i, e in enumerate(envs):
             so, sr, ste, strn, sinfo = e.step(acts[t, i])
-            assert (sr, ste, strn) == (r[i], te[i], tr[i])
+            assert (sr, ste, strn, sinfo["cost"]) == (r[i], te[i], tr[i], info["cost"][i])
             if ste or strn:
                 np.testing.assert_array_equal(info["final_obs"][i], so)
                 assert info["final_info"]["landing"]["return"][i] == sinfo["landing"]["return"]

@@ -10,7 +10,7 @@ records the means since the last record under ``landing/...`` and ``hums/...``:
 * ``landing/stop_rate``, ``lock_rate``, ``time_limit_rate``, ``low_speed_lock_rate``;
 * ``landing/stopping_distance_m``, ``stopping_time_s`` (stopped landings only), ``slip_rmse``,
   ``peak_slip``, ``time_above_high_slip_s``, ``brake_life_used_pct``, ``tire_life_used_pct``,
-  ``rul_true``, ``return``;
+  ``rul_true``, ``return``, ``cost`` (the safety cost, :mod:`brake_env.cost`);
 * ``hums/alarm_rate``, ``hums/rul_est``, ``hums/rul_error`` (estimate minus truth).
 """
 
@@ -23,7 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from brake_env.wear import calibration
 
-MEAN_KEYS = ("slip_rmse", "peak_slip", "time_above_high_slip_s", "rul_true", "return")
+MEAN_KEYS = ("slip_rmse", "peak_slip", "time_above_high_slip_s", "rul_true", "return", "cost")
 
 
 class LandingMetricsCallback(BaseCallback):

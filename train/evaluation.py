@@ -4,9 +4,10 @@ brake installed at a given point of its life (``--wear``, default a new brake).
 Prints a markdown table and writes one record per scenario and wear (JSON, optionally CSV)
 plus a summary: stopping distance and time (stopped landings only), slip RMSE and peak, time
 above slip 0.3, wheel locks and low-speed locks, brake and tire energy and wear, and their
-share of the brake's and the tire's life. ``--env`` picks the env version (``v1`` by default;
-an SB3 model runs on the version, action mode, history and normalization its ``model.json``
-records); ``--split`` marks the scenarios its training held out.
+share of the brake's and the tire's life, the return and the safety cost (:mod:`brake_env.cost`:
+``cost`` and its parts ``cost_lock``, ``cost_overrun``, ``cost_high_slip``). ``--env`` picks the
+env version (``v1`` by default; an SB3 model runs on the version, action mode, history and
+normalization its ``model.json`` records); ``--split`` marks the scenarios its training held out.
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ def _record(sc, s: dict[str, Any], gamma_f: float, wear: float = 0.0, held_out: 
         "overrun": bool(s["overrun"]),
         "return": float(s["return"]),
         **{f"reward_{k}": float(v) for k, v in s["reward_terms"].items()},
+        "cost": float(s["cost"]),  # the safety cost (brake_env.cost): locks + overruns + s above slip 0.3
+        **{f"cost_{k}": float(v) for k, v in s["cost_terms"].items()},
     }
 
 
@@ -274,6 +277,7 @@ def summarize(records: list[dict]) -> dict[str, Any]:
                 "life_used_pct",
                 "tire_life_used_pct",
                 "return",
+                "cost",
             )
             if all(k in r for r in records)
         },

@@ -15,7 +15,9 @@ a terminal step is the reset observation of the next landing,
 ``infos[i]["TimeLimit.truncated"]`` is True when the landing hit the time limit
 (not terminated). The terminal step's info also carries the single env's
 ``"end_reason"``, ``"landing"`` (summary), ``"brake_state"`` and ``"true_state"``;
-``reset_infos[i]`` holds the reset info of the landing that starts.
+``reset_infos[i]`` holds the reset info of the landing that starts. Every step's
+``infos[i]["cost"]`` is the single env's safety cost of the step (:mod:`brake_env.cost`; 0.0 in
+the reset infos), what :class:`train.lagrangian.LagrangianReward` reads.
 
 Action modes: ``action_mode="slip"`` and ``"residual"`` put the reference PID under the agent
 inside the adapter, bit for bit :class:`baselines.SlipReferenceWrapper` /
@@ -219,7 +221,7 @@ class BrakeSB3VecEnv(VecEnv):
             cut_short = [(m.pending(), e.campaign.scenario.config) for m, e in zip(mons, self.venv.envs, strict=True)]
         idx, infos = self.venv.reset_core(seed, per_env or None)
         for i, info in zip(idx, infos, strict=True):
-            self.reset_infos[i] = info
+            self.reset_infos[i] = {**info, "cost": 0.0}
         self._reset_seeds()
         self._reset_options()
         if self.action_mode != "direct":
@@ -275,7 +277,9 @@ class BrakeSB3VecEnv(VecEnv):
                 info["TimeLimit.truncated"] = info["end_reason"] == "time_limit"
                 infos[i] = info
             for i, rinfo in zip(resets, reset_infos, strict=True):
-                self.reset_infos[i] = rinfo
+                self.reset_infos[i] = {**rinfo, "cost": 0.0}
+        for info, c in zip(infos, venv.cost.tolist(), strict=True):
+            info["cost"] = c  # (every step: the single env's info["cost"], brake_env.cost)
         return obs, rewards, dones, infos
 
     def close(self) -> None:

@@ -102,6 +102,10 @@ def _make_venv(settings: dict):
         venv = VecMonitor(venv)
     else:
         venv = make_vec_env(lambda: make_env(mode, env, **wrap, **env_kwargs), n_envs=n, seed=seed)  # Monitor-wrapped
+    if settings.get("cost_limit") is not None:  # inside VecNormalize: it normalizes the penalized reward
+        from .lagrangian import LagrangianReward
+
+        venv = LagrangianReward(venv, float(settings.get("lagrangian_init") or 0.0))
     if settings["normalize"]:
         venv = VecNormalize(venv, gamma=settings["gamma"])
     return venv
@@ -190,6 +194,9 @@ def _train(
     val_landings: int = 32,
     on_validation: Callable[[dict], bool] | None = None,
     tracker=None,
+    cost_limit: float | None = None,
+    lagrangian_lr: float | None = None,
+    lagrangian_init: float | None = None,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -204,6 +211,12 @@ def _train(
 
     ``tracker``: a :class:`train.tracking.WandbRun` (``brake train --wandb``), started when training
     starts, syncing the TensorBoard log (``out/tensorboard`` unless the settings name one).
+
+    ``cost_limit``: constrained training, the PPO-Lagrangian of :mod:`train.lagrangian` with this
+    budget of safety cost per landing (``lagrangian_lr``: the dual learning rate, default
+    :data:`train.lagrangian.DEFAULT_LR`; ``lagrangian_init``: the initial lambda, default 0); on-policy
+    algorithms only. Lambda is checkpointed with the training env and recorded in ``model.json``
+    (``lagrangian``).
     """
     import pickle
 
@@ -241,6 +254,7 @@ def _train(
             "val_landings": int(val_landings),
             "health_obs": bool(health_obs),
             "brake_age": None if brake_age is None else dict(brake_age),
+            **_lagrangian_settings(cost_limit, lagrangian_lr, lagrangian_init),
         }
     s = settings
     if tracker is not None and s.get("tensorboard") is None:
@@ -254,6 +268,12 @@ def _train(
         s["vec_env"],
         s["action_mode"],
     )
+    if s.get("cost_limit") is not None:
+        from .lagrangian import LAGRANGIAN_ALGOS
+
+        if s["algo"] not in LAGRANGIAN_ALGOS:
+            raise ValueError(f"cost_limit (PPO-Lagrangian) needs an on-policy algorithm {LAGRANGIAN_ALGOS}, "
+                             f"got {s['algo']}")  # fmt: skip
     torch.set_num_threads(torch_threads)
     cls = algo_class(s["algo"])
     off_policy = s["algo"] in OFF_POLICY_ALGOS
@@ -286,6 +306,13 @@ def _train(
             )
         except (TypeError, AssertionError) as exc:  # (SBX and SB3 assert some of their settings)
             raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
+    lagrangian = None
+    if s.get("cost_limit") is not None:  # (lambda itself lives in the env's LagrangianReward: env.pkl on resume)
+        from .lagrangian import LagrangianCallback
+
+        lagrangian = LagrangianCallback(venv, s["cost_limit"], s["lagrangian_lr"])
+        if resume and isinstance(meta_ck.get("lagrangian"), dict):
+            lagrangian.last_episode_cost = meta_ck["lagrangian"].get("last_episode_cost")
     obs_history = int(venv.get_attr("history")[0])  # what the observation holds, recorded for evaluation
     done_before = int(model.num_timesteps)
     remaining = s["timesteps"] - done_before
@@ -306,6 +333,8 @@ def _train(
             "steps_per_second": (model.num_timesteps - done_before) / wall if wall > 0 else None,
             "settings": s,
         }
+        if lagrangian is not None:
+            m["lagrangian"] = lagrangian.state()
         return m
 
     t0 = time.perf_counter()
@@ -341,6 +370,8 @@ def _train(
     from .validation import validation_vec_env
 
     callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
+    if lagrangian is not None:
+        callbacks.append(lagrangian)
     if s.get("eval_every"):
 
         def save_best() -> None:
@@ -417,6 +448,22 @@ def _train(
     return final
 
 
+def _lagrangian_settings(cost_limit: float | None, lr: float | None, init: float | None) -> dict:
+    """The settings of a constrained training (all None without ``cost_limit``); ``ValueError`` for
+    bad values or a learning rate / initial lambda without a cost limit."""
+    if cost_limit is None:
+        for name, v in (("lagrangian_lr", lr), ("lagrangian_init", init)):
+            if v is not None:
+                raise ValueError(f"{name} needs cost_limit (a constrained training)")
+        return {"cost_limit": None, "lagrangian_lr": None, "lagrangian_init": None}
+    from .lagrangian import DEFAULT_LR, check_lagrangian
+
+    lr = DEFAULT_LR if lr is None else lr
+    init = 0.0 if init is None else init
+    check_lagrangian(cost_limit, lr, init)
+    return {"cost_limit": float(cost_limit), "lagrangian_lr": float(lr), "lagrangian_init": float(init)}
+
+
 train.__doc__ = _train.__doc__
 train.__signature__ = inspect.signature(_train)  # type: ignore[attr-defined]
 
@@ -482,5 +529,8 @@ RESUME_FLAGS = {
     "eval_every": "eval_every",
     "val_landings": "val_landings",
     "tensorboard": "tensorboard",
+    "cost_limit": "cost_limit",
+    "lagrangian_lr": "lagrangian_lr",
+    "lagrangian_init": "lagrangian_init",
 }
 """The training flags a ``--resume`` takes from the checkpoint (flag dest: settings key)."""

@@ -131,6 +131,7 @@ def score(lands: list[dict], wear: Sequence[float] = VALIDATION_WEAR) -> dict[st
         ok = [bool(x["stopped"]) and not bool(x["locked"]) for x in ls]
         return {
             "mean_return": float(np.mean([float(x["return"]) for x in ls])),
+            "mean_cost": float(np.mean([float(x.get("cost", np.nan)) for x in ls])),
             "stop_rate": len(stopped) / len(ls),
             "lock_rate": sum(bool(x["locked"]) for x in ls) / len(ls),
             "usable_rate": float(np.mean(ok)),

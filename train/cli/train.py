@@ -138,6 +138,26 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         help="LOW,HIGH,EVERY: train on brakes of random age, a brake at life fraction ~U[LOW, HIGH] installed "
         "every EVERY landings (brake_env.wrappers.RandomBrakeAge; on the batched adapter), e.g. 0,0.9,5",
     )
+    ap.add_argument(
+        "--cost-limit",
+        type=_nonneg_float("--cost-limit"),
+        default=None,
+        metavar="C",
+        help="constrained training (PPO-Lagrangian, train.lagrangian): keep the mean safety cost per landing "
+        "(locks + overruns + seconds above slip 0.3, info['cost']) at most C; on-policy algorithms",
+    )
+    ap.add_argument(
+        "--lagrangian-lr",
+        type=_nonneg_float("--lagrangian-lr", positive=True),
+        default=None,
+        help="dual learning rate of lambda per rollout (default 0.05; needs --cost-limit)",
+    )
+    ap.add_argument(
+        "--lagrangian-init",
+        type=_nonneg_float("--lagrangian-init"),
+        default=None,
+        help="initial Lagrange multiplier lambda (default 0; needs --cost-limit)",
+    )
     ap.add_argument("--resume", action="store_true", help="continue the unfinished training in --out")
     ap.add_argument("--overwrite", action="store_true", help="replace a model already in --out")
     ap.add_argument("--torch-threads", type=cli.positive_int, default=1, help="torch CPU threads")
@@ -159,6 +179,22 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
+
+
+def _nonneg_float(flag: str, positive: bool = False):
+    """An argparse type: a finite float >= 0 (> 0 with ``positive``)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = float("nan")
+        if not (v == v and abs(v) != float("inf") and (v > 0 if positive else v >= 0)):
+            raise argparse.ArgumentTypeError(f"expected a finite number {'> 0' if positive else '>= 0'}, got {text!r}")
+        return v
+
+    parse.__name__ = flag.lstrip("-").replace("-", "_")  # (argparse names the type in some messages)
+    return parse
 
 
 def _tags(text: str) -> tuple[str, ...]:
@@ -332,6 +368,10 @@ def _run(args, tracker) -> int:
     if args.resume and (args.out / CHECKPOINT_DIR / "model.json").exists():
         _check_resume(args)
     hyper = _apply_config(args)
+    if args.cost_limit is None and not args.resume:
+        for flag, v in (("--lagrangian-lr", args.lagrangian_lr), ("--lagrangian-init", args.lagrangian_init)):
+            if v is not None:
+                raise cli.UsageError(f"{flag} needs --cost-limit C (a constrained training)")
     if args.checkpoint_every < 0:
         raise cli.UsageError("--checkpoint-every must be >= 0")
     if args.eval_every < 0:
@@ -369,6 +409,9 @@ def _run(args, tracker) -> int:
             health_obs=args.health_obs,
             brake_age=args.brake_age,
             tracker=tracker,
+            cost_limit=args.cost_limit,
+            lagrangian_lr=args.lagrangian_lr,
+            lagrangian_init=args.lagrangian_init,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
@@ -397,6 +440,8 @@ def _run(args, tracker) -> int:
         ("mean_life_used_pct", "life used/landing [%]", ".3f"),
         ("mean_return", "mean return", ".3f"),
     ]
+    if meta["settings"].get("cost_limit") is not None:  # (a constrained training: the cost it was held to)
+        cols.append(("mean_cost", "mean cost", ".3f"))
     print(markdown_table(rows, cols))
     if tracker is not None:
         tracker.summary({"final": {"agent": agent_sum, "pid": pid_sum}})
