@@ -233,7 +233,8 @@ def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_pat
     monkeypatch.setattr(lg.LagrangianCallback, "_on_training_start", lambda self: starts.append(self.lam))
     out = tmp_path / "agent"
     argv = ["--timesteps", "512", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out),
-            "--action-mode", "direct", "--eval-every", "0", "--checkpoint-every", "0"]  # fmt: skip
+            "--action-mode", "direct", "--eval-every", "256", "--val-landings", "1",
+            "--checkpoint-every", "0"]  # fmt: skip
     lagr = ["--cost-limit", "0", "--lagrangian-lr", "0.2", "--lagrangian-init", "0.3"]
     assert train_main([*argv, *lagr]) == 130
     capsys.readouterr()
@@ -247,7 +248,9 @@ def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_pat
     assert train_main(["--resume", "--out", str(out), "--no-progress"]) == 0
     assert starts == [0.3, ck["lagrangian"]["lambda"]]  # the resumed run went on from the checkpoint's lambda
     meta = json.loads((out / "model.json").read_text())
-    assert meta["status"] == "complete" and meta["settings"]["cost_limit"] == 0.0
+    assert meta["status"] == "complete" and meta["settings"]["cost_limit"] == 0.0 and meta["settings"]["normalize"]
+    assert [h["timesteps"] for h in meta["eval_history"]] == [256, 512]  # (validation beside the wrapper)
+    assert all(h["mean_cost"] >= 0.0 for h in meta["eval_history"])
     assert meta["lagrangian"]["lambda"] >= ck["lagrangian"]["lambda"]  # (limit 0: lambda never falls)
     assert "mean cost" in capsys.readouterr().out
     ev = json.loads((out / "evaluation.json").read_text())

@@ -80,6 +80,27 @@ class LandingMetricsCallback(BaseCallback):
         self._landings, self._hums = [], []
 
 
+def sync_normalization(train_env, eval_env) -> None:
+    """Copy the training env's ``VecNormalize`` statistics into the evaluation env's (if both have
+    one), wherever each stack holds it: SB3's ``sync_envs_normalization`` needs the two stacks to
+    match layer for layer, which a training-only wrapper (:class:`train.lagrangian.LagrangianReward`)
+    breaks."""
+    from copy import deepcopy
+
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+    def find(venv):
+        while isinstance(venv, VecEnvWrapper):
+            if isinstance(venv, VecNormalize):
+                return venv
+            venv = venv.venv
+        return None
+
+    src, dst = find(train_env), find(eval_env)
+    if src is not None and dst is not None:
+        dst.obs_rms, dst.ret_rms = deepcopy(src.obs_rms), deepcopy(src.ret_rms)
+
+
 class ValidationEvalCallback(BaseCallback):
     """Every ``every`` steps: the deterministic policy on the validation set
     (:mod:`train.validation`: landings drawn from the training distribution at seeds 200000 + j,
@@ -139,13 +160,10 @@ class ValidationEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         import time
 
-        from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
-
         from .validation import fly, rank, score
 
         t = time.perf_counter()
-        if isinstance(self.eval_env, VecNormalize):
-            sync_envs_normalization(self.training_env, self.eval_env)
+        sync_normalization(self.training_env, self.eval_env)
 
         def predict(obs, state, start):
             return self.model.predict(obs, state=state, episode_start=start, deterministic=True)
