@@ -100,6 +100,13 @@ class AircraftBrakeEnv(gym.Env):
     `info["landing"]["reward_terms"]` splits every landing's return into these terms;
     `brake report rewards` prints their means per runway family.
 
+    Safety cost (constrained RL, the Safety-Gymnasium convention): besides the reward, every
+    step's `info["cost"]` (float >= 0, :mod:`brake_env.cost`, weights `COST`) is 1 on the step
+    the wheel locks, 1 on the step the aircraft passes the runway end, plus dt_ctrl / 1 s on each
+    control step with the true slip above 0.3: a landing costs its locks + overruns + seconds
+    above slip 0.3 (`info["landing"]["cost"]`, parts in `"cost_terms"`). It is derived from the
+    state the env keeps; the reward is unchanged (`train.lagrangian` trains on it).
+
     ## Starting State
 
     Touchdown of a scenario (configuration x runway): speed the configuration's touchdown
@@ -150,11 +157,14 @@ class AircraftBrakeEnv(gym.Env):
       next reset. v1 landings end only stopped, locked or at the time limit;
     * truncated, `"time_limit"`: 300 s (`max_time`) of simulated time.
 
-    `info`: every `info`, at a reset and at every step, holds the same five keys:
+    A lock ends the landing with its cost 1 on that step; an overrun does not end it (cost 1 once).
+
+    `info`: every `info`, at a reset and at every step, holds the same six keys:
     `"scenario"` (name of the landing's scenario), `"landing_number"` (1-based index of the
     landing on this brake), `"brake_replaced"` and `"tire_replaced"` (a new brake, a new tire
-    was installed at this reset because the old one was worn out; always False on a step) and
-    `"end_reason"` (`"running"` at a reset and until the landing ends). Events add keys:
+    was installed at this reset because the old one was worn out; always False on a step),
+    `"end_reason"` (`"running"` at a reset and until the landing ends) and `"cost"` (the step's
+    safety cost, see Rewards; 0.0 at a reset). Events add keys:
     a reset's `"faults"` (the faults acting on this landing, when any are installed) and
     `"interrupted_landing"`; the last step's `"landing"` (stopping distance and time,
     slip RMSE about `reference_slip`, peak slip, lock flag, brake energy, tire slip
@@ -165,11 +175,12 @@ class AircraftBrakeEnv(gym.Env):
     with the slip above 0.3 (`time_above_high_slip_s`), time with the wheel standing still while
     the aircraft rolls (`wheel_stopped_s`; `low_speed_lock` when that happened below the lock
     speed, where no lock ends the landing), wear
-    increment, cumulative gamma, true RUL, `reward_terms`, scenario, runway `family`, ...),
+    increment, cumulative gamma, true RUL, `reward_terms`, safety `cost` and `cost_terms`,
+    scenario, runway `family`, ...),
     `"true_state"` and `"brake_state"` (dict); with `true_state_info=True` every reset and
     step carries `"true_state"`.
 
-    With `fixed_info=True` every `info` has exactly the same structure (the five keys and
+    With `fixed_info=True` every `info` has exactly the same structure (the six keys and
     `"true_state"`, nothing else), which is what `minari.DataCollector(env,
     record_infos=True)` needs to record the infos; the event keys are left out (the landing's
     summary is `env.unwrapped.campaign.summary()` once it ended, the brake state
@@ -210,9 +221,9 @@ class AircraftBrakeEnv(gym.Env):
     ## Version History
 
     * unreleased (both versions): every reset and step `info` holds `scenario`, `landing_number`,
-      `brake_replaced`, `tire_replaced` and `end_reason` (v0's reset info gains `tire_replaced`,
-      steps the landing's keys); `fixed_info`; `render_mode="human"` (a live window).
-      Trajectories unchanged.
+      `brake_replaced`, `tire_replaced`, `end_reason` (v0's reset info gains `tire_replaced`,
+      steps the landing's keys) and the safety `cost` (the landing summary `cost`, `cost_terms`);
+      `fixed_info`; `render_mode="human"` (a live window). Trajectories and rewards unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
       Trajectories unchanged (CHANGELOG.md).

@@ -33,7 +33,11 @@ an event carry keys: on the step that ends a landing ``"end_reason"``,
 and ``"true_state"``; at a reset ``"scenario"``, ``"landing_number"`` and
 ``"brake_replaced"``. With ``true_state_info=True`` every step carries
 ``"true_state"`` for all sub-envs (vectorized). The single env's
-per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs.
+per-step ``"end_reason"`` of ``"running"`` is not repeated for running sub-envs. The safety cost
+(:mod:`brake_env.cost`) is the exception: every reset and step carries ``infos["cost"]``, a float
+array of every sub-env's cost of the step (the single env's ``info["cost"]`` bit for bit; 0 for a
+sub-env reset by a ``NEXT_STEP`` autoreset or parked; under ``SAME_STEP`` the terminal step's,
+as the reward) with ``infos["_cost"]`` all True.
 """
 
 from __future__ import annotations

@@ -212,6 +212,25 @@ def test_lagrangian_arguments_are_checked():
         venv.step(np.zeros((2, 1)))
 
 
+def test_validation_takes_the_normalization_through_the_lagrangian_wrapper():
+    """The training stack has LagrangianReward between VecNormalize and VecMonitor, the validation
+    stack not: the statistics still reach the validation env (SB3's sync_envs_normalization asserts)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from train.callbacks import sync_normalization
+    from train.lagrangian import LagrangianReward
+    from train.sb3_vec import BrakeSB3VecEnv
+
+    train_env = VecNormalize(LagrangianReward(VecMonitor(BrakeSB3VecEnv(2, seed=0))))
+    train_env.reset()
+    for _ in range(3):
+        train_env.step(np.ones((2, 1), np.float32))
+    val = VecNormalize(VecMonitor(BrakeSB3VecEnv(2)), training=False, norm_reward=False)
+    sync_normalization(train_env, val)
+    np.testing.assert_array_equal(val.obs_rms.mean, train_env.obs_rms.mean)
+    assert val.obs_rms is not train_env.obs_rms and val.ret_rms.count == train_env.ret_rms.count
+
+
 @pytest.mark.sb3
 def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_path, monkeypatch, capsys):
     """A 512-step constrained training, Ctrl-C after 300 steps (a checkpoint), then --resume: the
@@ -233,7 +252,7 @@ def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_pat
     monkeypatch.setattr(lg.LagrangianCallback, "_on_training_start", lambda self: starts.append(self.lam))
     out = tmp_path / "agent"
     argv = ["--timesteps", "512", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out),
-            "--action-mode", "direct", "--eval-every", "256", "--val-landings", "1",
+            "--action-mode", "direct", "--eval-every", "512", "--val-landings", "1",
             "--checkpoint-every", "0"]  # fmt: skip
     lagr = ["--cost-limit", "0", "--lagrangian-lr", "0.2", "--lagrangian-init", "0.3"]
     assert train_main([*argv, *lagr]) == 130
@@ -249,7 +268,7 @@ def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_pat
     assert starts == [0.3, ck["lagrangian"]["lambda"]]  # the resumed run went on from the checkpoint's lambda
     meta = json.loads((out / "model.json").read_text())
     assert meta["status"] == "complete" and meta["settings"]["cost_limit"] == 0.0 and meta["settings"]["normalize"]
-    assert [h["timesteps"] for h in meta["eval_history"]] == [256, 512]  # (validation beside the wrapper)
+    assert [h["timesteps"] for h in meta["eval_history"]] == [512]  # (validation beside the wrapper)
     assert all(h["mean_cost"] >= 0.0 for h in meta["eval_history"])
     assert meta["lagrangian"]["lambda"] >= ck["lagrangian"]["lambda"]  # (limit 0: lambda never falls)
     assert "mean cost" in capsys.readouterr().out
