@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 from pathlib import Path
 
@@ -188,8 +189,8 @@ def _nonneg_float(flag: str, positive: bool = False):
         try:
             v = float(text)
         except ValueError:
-            v = float("nan")
-        if not (v == v and abs(v) != float("inf") and (v > 0 if positive else v >= 0)):
+            v = math.nan
+        if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
             raise argparse.ArgumentTypeError(f"expected a finite number {'> 0' if positive else '>= 0'}, got {text!r}")
         return v
 
