@@ -10,7 +10,7 @@ records the means since the last record under ``landing/...`` and ``hums/...``:
 * ``landing/stop_rate``, ``lock_rate``, ``time_limit_rate``, ``low_speed_lock_rate``;
 * ``landing/stopping_distance_m``, ``stopping_time_s`` (stopped landings only), ``slip_rmse``,
   ``peak_slip``, ``time_above_high_slip_s``, ``brake_life_used_pct``, ``tire_life_used_pct``,
-  ``rul_true``, ``return``;
+  ``rul_true``, ``return``, ``cost`` (the safety cost, :mod:`brake_env.cost`);
 * ``hums/alarm_rate``, ``hums/rul_est``, ``hums/rul_error`` (estimate minus truth).
 """
 
@@ -23,7 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from brake_env.wear import calibration
 
-MEAN_KEYS = ("slip_rmse", "peak_slip", "time_above_high_slip_s", "rul_true", "return")
+MEAN_KEYS = ("slip_rmse", "peak_slip", "time_above_high_slip_s", "rul_true", "return", "cost")
 
 
 class LandingMetricsCallback(BaseCallback):
@@ -78,6 +78,27 @@ class LandingMetricsCallback(BaseCallback):
             log("hums/rul_est", float(np.mean([h["rul"] for h in hs])))
             log("hums/rul_error", float(np.mean([h["rul"] - h["rul_true"] for h in hs])))
         self._landings, self._hums = [], []
+
+
+def sync_normalization(train_env, eval_env) -> None:
+    """Copy the training env's ``VecNormalize`` statistics into the evaluation env's (if both have
+    one), wherever each stack holds it: SB3's ``sync_envs_normalization`` needs the two stacks to
+    match layer for layer, which a training-only wrapper (:class:`train.lagrangian.LagrangianReward`)
+    breaks."""
+    from copy import deepcopy
+
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+    def find(venv):
+        while isinstance(venv, VecEnvWrapper):
+            if isinstance(venv, VecNormalize):
+                return venv
+            venv = venv.venv
+        return None
+
+    src, dst = find(train_env), find(eval_env)
+    if src is not None and dst is not None:
+        dst.obs_rms, dst.ret_rms = deepcopy(src.obs_rms), deepcopy(src.ret_rms)
 
 
 class ValidationEvalCallback(BaseCallback):
@@ -139,13 +160,10 @@ class ValidationEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         import time
 
-        from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
-
         from .validation import fly, rank, score
 
         t = time.perf_counter()
-        if isinstance(self.eval_env, VecNormalize):
-            sync_envs_normalization(self.training_env, self.eval_env)
+        sync_normalization(self.training_env, self.eval_env)
 
         def predict(obs, state, start):
             return self.model.predict(obs, state=state, episode_start=start, deterministic=True)
