@@ -225,7 +225,8 @@ def test_brake_train_config_sets_everything_and_refuses_contradictions(tmp_path,
         64,
         True,
     )
-    assert meta["settings"]["hyperparams"] == {"n_steps": 64, "batch_size": 1024} and meta["gamma"] == 0.99
+    hp = {"n_steps": 64, "batch_size": 1024, "learning_rate": "lin_1e-4", "policy_kwargs": {"log_std_init": -1.0}}
+    assert meta["settings"]["hyperparams"] == hp and meta["gamma"] == 0.995
     for bad in (["--action-mode", "slip"], ["--env", "v0"], ["--n-envs", "8"], ["--gamma", "0.9"], ["--no-normalize"]):
         with pytest.raises(SystemExit) as e:
             train_main(["--config", "ppo_direct", "--out", str(tmp_path / "x"), *bad])
