@@ -59,7 +59,8 @@ def test_brake_train_smoke(tmp_path, capsys, mode):
         from train.agent_config import load_config
 
         recipe = dict(load_config("ppo_direct").hyperparams)
-        assert meta["gamma"] == recipe.pop("gamma") and meta["settings"]["hyperparams"] == recipe
+        assert meta["gamma"] == recipe.pop("gamma")
+        assert meta["settings"]["hyperparams"] == {k: v for k, v in recipe.items() if k not in ("n_steps", "batch_size")}
     else:
         assert meta["gamma"] == 0.99 and meta["settings"]["hyperparams"] == {}
 
@@ -81,6 +82,7 @@ def test_brake_train_direct_defaults_are_the_recipe_and_flags_override_it():
     assert hyper == {k: v for k, v in recipe.hyperparams.items() if k != "gamma"} and args.n_envs == recipe.n_envs
     args, hyper = settle("--action-mode", "direct", "--gamma", "0.98", "--n-envs", "8")
     assert args.gamma == 0.98 and args.n_envs == 8 and hyper["learning_rate"] == "lin_1e-4"
+    assert "n_steps" not in hyper and "batch_size" not in hyper  # (sized for 64 envs: train's rule for 8)
     for argv in (("--action-mode", "direct", "--algo", "SAC"), ("--action-mode", "direct", "--env", "v0"), ()):
         args, hyper = settle(*argv)
         assert hyper == {} and args.gamma == 0.99 and default_timesteps(args) == 1_000_000

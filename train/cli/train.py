@@ -294,6 +294,9 @@ def _apply_config(args) -> dict:
         g = float(hyper.pop("gamma", 0.99))
         args.gamma = g if args.gamma is None else args.gamma
         args.n_envs = recipe.n_envs if n_envs_flag is None else n_envs_flag
+        if args.n_envs != recipe.n_envs:  # its rollout is sized for its envs: the kit's rule sizes another
+            hyper.pop("n_steps", None)
+            hyper.pop("batch_size", None)
     if args.gamma is None:
         args.gamma = 0.99
     return hyper
