@@ -60,7 +60,8 @@ def test_brake_train_smoke(tmp_path, capsys, mode):
 
         recipe = dict(load_config("ppo_direct").hyperparams)
         assert meta["gamma"] == recipe.pop("gamma")
-        assert meta["settings"]["hyperparams"] == {k: v for k, v in recipe.items() if k not in ("n_steps", "batch_size")}
+        sized = ("n_steps", "batch_size")  # (for the recipe's 64 envs: 2 envs get the kit's rule)
+        assert meta["settings"]["hyperparams"] == {k: v for k, v in recipe.items() if k not in sized}
     else:
         assert meta["gamma"] == 0.99 and meta["settings"]["hyperparams"] == {}
 
