@@ -251,9 +251,11 @@ def test_brake_train_cost_limit_records_settings_and_resume_keeps_lambda(tmp_pat
     monkeypatch.setattr(ta, "_progress_callback", lambda total: CtrlC())
     monkeypatch.setattr(lg.LagrangianCallback, "_on_training_start", lambda self: starts.append(self.lam))
     out = tmp_path / "agent"
-    argv = ["--timesteps", "512", "--n-envs", "2", "--scenarios", "light/dry_asphalt", "--out", str(out),
-            "--action-mode", "direct", "--eval-every", "512", "--val-landings", "1",
-            "--checkpoint-every", "0"]  # fmt: skip
+    cfg = tmp_path / "ppo_tiny.yml"  # rollouts of 2 x 64 steps: lambda is updated before the Ctrl-C
+    cfg.write_text("brake_env/AircraftBrake-v1:\n  n_envs: 2\n  n_timesteps: 512\n  normalize: true\n"
+                   "  n_steps: 64\n  batch_size: 64\n")  # fmt: skip
+    argv = ["--config", str(cfg), "--scenarios", "light/dry_asphalt", "--out", str(out),
+            "--eval-every", "512", "--val-landings", "1", "--checkpoint-every", "0"]  # fmt: skip
     lagr = ["--cost-limit", "0", "--lagrangian-lr", "0.2", "--lagrangian-init", "0.3"]
     assert train_main([*argv, *lagr]) == 130
     capsys.readouterr()
