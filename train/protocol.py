@@ -361,13 +361,13 @@ def check_out(
     unless ``overwrite``, which removes that run's logs, results and models (see the module
     docstring; never the ``--models`` policies). Every log line is checked. ``models``: an external
     run's :func:`_model_ids`."""
-    if models is None:
+    cfg = None
+    if agent not in CLASSICAL and models is None:
         from .agent_config import load_config
 
-        validated = agent not in CLASSICAL and usable_eval_every(timesteps or load_config(agent).timesteps) > 0
-        specs = _planned(agent, seeds, out, select, validated)
-    else:
-        specs = models
+        cfg = load_config(agent)
+    validated = cfg is not None and usable_eval_every(timesteps or cfg.timesteps) > 0
+    specs = _planned(agent, seeds, out, select, validated) if models is None else models
     keys = {"records.jsonl": _eval_key(agent, specs, episodes, wear, scenarios)}
     if agent != "pid":
         keys["pid_records.jsonl"] = _eval_key("pid", dict.fromkeys(specs, "pid"), episodes, wear, scenarios)
@@ -397,11 +397,6 @@ def check_out(
         now = {"agent": agent, "episodes": episodes, "wear": list(wear), "external": models is not None}
         if was != now:
             other.append(f"benchmark.json of another run: {_differences(was, {**now, 'policies': {}})}")
-    cfg = None
-    if agent not in CLASSICAL and models is None:
-        from .agent_config import load_config
-
-        cfg = load_config(agent)
     seed_dirs = sorted(d for d in out.glob("seed*") if d.is_dir() and re.fullmatch(r"seed\d+", d.name))
     if models is not None:  # (OUT's seed folders are not this run's: the policies are in --models)
         seed_dirs = []

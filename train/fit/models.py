@@ -23,13 +23,14 @@ SEED = 0
 
 
 def _judged(folder: Path) -> Path:
-    """The folder of the seed-0 model the benchmark in ``folder`` judged: ``best/`` where it selected
-    the validation-selected checkpoints (``"selected": "best"`` in benchmark.json), else the seed's."""
+    """The folder of the seed-0 model the benchmark in ``folder`` judged (the policy its
+    benchmark.json records for the seed: ``best/`` for a validation-selected checkpoint), else the
+    seed's own."""
     seed_dir = folder / f"seed{SEED}"
     doc = folder / "benchmark.json"
-    selected = json.loads(doc.read_text()).get("selected") if doc.is_file() else None
-    best = seed_dir / "best"
-    return best if selected == "best" and (best / "model.zip").is_file() else seed_dir
+    per_seed = json.loads(doc.read_text()).get("per_seed", []) if doc.is_file() else []
+    judged = [Path(str(p["policy"])) for p in per_seed if p.get("seed") == SEED]
+    return seed_dir / "best" if judged and judged[0].parent.name == "best" else seed_dir
 
 
 def exports(benchmarks: Path, models: Path) -> dict[Path, bytes]:
