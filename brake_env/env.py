@@ -100,6 +100,14 @@ class AircraftBrakeEnv(gym.Env):
     `info["landing"]["reward_terms"]` splits every landing's return into these terms;
     `brake report rewards` prints their means per runway family.
 
+    The brake-wear weight is the same at every age (`wear_pricing="fixed"`): the wear of a
+    landing costs as much on a new brake as on a worn one, so the reward gives an agent no reason
+    to brake differently as its brake ages. `wear_pricing="remaining"` prices the wear by the
+    remaining life: w_b is multiplied, for the whole landing, by gamma_f / (gamma_f - gamma_0)
+    at its touchdown (1 on a new brake, 2 at half life, 10 at 90 %, at most 20), the landing's
+    wear as a share of what is left of the brake rather than of a new one. The env's dynamics,
+    observation and the other terms are unchanged.
+
     Safety cost (constrained RL, the Safety-Gymnasium convention): besides the reward, every
     step's `info["cost"]` (float >= 0, :mod:`brake_env.cost`, weights `COST`) is 1 on the step
     the wheel locks, 1 on the step the aircraft passes the runway end, plus dt_ctrl / 1 s on each
@@ -198,7 +206,10 @@ class AircraftBrakeEnv(gym.Env):
     * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.
     * `sim`: `SimulationParams` (control period 0.01 s, `substeps` 10, reward
       weights, time limit, ...; default `SIM_V1` in v1); `control_period` and `substeps`
-      are also accepted as keywords, as are `wear_weight`.
+      are also accepted as keywords, as are `wear_weight` and `wear_pricing`.
+    * `wear_pricing`: `"fixed"` (default, v0 and v1: the wear cost per nominal landing of wear
+      is the same at every age) or `"remaining"` (priced by the remaining life: the landing's
+      wear cost times gamma_f / (gamma_f - gamma_0) at touchdown, at most 20; see Rewards).
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
     * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure: `render()` returns
       it as an (H, W, 3) uint8 array) or `"human"` (the same figure in a live matplotlib window,
@@ -223,7 +234,8 @@ class AircraftBrakeEnv(gym.Env):
     * unreleased (both versions): every reset and step `info` holds `scenario`, `landing_number`,
       `brake_replaced`, `tire_replaced`, `end_reason` (v0's reset info gains `tire_replaced`,
       steps the landing's keys) and the safety `cost` (the landing summary `cost`, `cost_terms`);
-      `fixed_info`; `render_mode="human"` (a live window). Trajectories and rewards unchanged.
+      `fixed_info`; `render_mode="human"` (a live window); the `wear_pricing` option (default
+      `"fixed"`). Trajectories and rewards unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
       Trajectories unchanged (CHANGELOG.md).
@@ -259,6 +271,7 @@ class AircraftBrakeEnv(gym.Env):
         split: str | ScenarioSplit | None = None,
         faults: Any = None,
         fixed_info: bool = False,
+        wear_pricing: str | None = None,
     ):
         if isinstance(version, bool) or version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")
@@ -272,7 +285,9 @@ class AircraftBrakeEnv(gym.Env):
         sim = sim or (SIM_V1 if self.version >= 1 else SimulationParams())
         overrides = {
             k: v
-            for k, v in dict(control_period=control_period, substeps=substeps, wear_weight=wear_weight).items()
+            for k, v in dict(
+                control_period=control_period, substeps=substeps, wear_weight=wear_weight, wear_pricing=wear_pricing
+            ).items()
             if v is not None
         }
         if overrides:

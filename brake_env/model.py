@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels as K
-from .params import GRAVITY, ModelParams, Scenario, SimulationParams
+from .params import GRAVITY, ModelParams, Scenario, SimulationParams, remaining_life_price
 
 SPEED_SCALE = 60.0
 """Observation speed scale, m/s (about the heaviest touchdown speed)."""
@@ -85,6 +85,8 @@ def pack_params(
     p[K.P_DT] = dt
     for index, name in _SIM_SLOTS:
         p[index] = getattr(sim, name)
+    if sim.wear_pricing == "remaining":
+        p[K.P_WWEAR] = sim.wear_weight * remaining_life_price(gamma0, gamma_f)
     p[K.P_SIG_V] = sen.speed_noise
     p[K.P_SIG_W] = sen.wheel_speed_noise
     p[K.P_SIG_P] = sen.pressure_noise

@@ -460,6 +460,11 @@ class SimulationParams:
         end_of_life_ends_landing: True (v0): the landing ends, ``end_of_life``, the instant the
             brake reaches gamma_f; False (v1): the landing completes and the brake is flagged
             worn out at its end.
+        wear_pricing: how the wear cost is priced (:data:`WEAR_PRICINGS`): ``"fixed"`` (v0 and
+            v1): ``wear_weight`` per nominal landing of wear at every age; ``"remaining"``: by
+            the remaining life, ``wear_weight`` times :func:`remaining_life_price` of the wear
+            at touchdown (gamma_f / (gamma_f - gamma_0), at most :data:`WEAR_PRICE_CAP`): the
+            same wear costs twice as much at half life and ten times as much at 90 %.
     """
 
     control_period: float = 0.01
@@ -476,8 +481,11 @@ class SimulationParams:
     overrun_penalty: float = 1.0
     tire_wear_weight: float = 0.0
     end_of_life_ends_landing: bool = True
+    wear_pricing: str = "fixed"
 
     def __post_init__(self) -> None:
+        if self.wear_pricing not in WEAR_PRICINGS:
+            raise ValueError(f"SimulationParams.wear_pricing must be one of {WEAR_PRICINGS}, got {self.wear_pricing!r}")
         if not isinstance(self.end_of_life_ends_landing, bool):
             raise ValueError(
                 f"SimulationParams.end_of_life_ends_landing must be a bool, got {self.end_of_life_ends_landing!r}"
@@ -505,6 +513,24 @@ class SimulationParams:
                 f"SimulationParams: physics step control_period/substeps = {self.control_period / self.substeps:g} s"
                 " must be <= 5 ms for stability"
             )
+
+
+WEAR_PRICINGS = ("fixed", "remaining")
+"""The wear-cost pricings of :class:`SimulationParams` (``wear_pricing``)."""
+
+WEAR_PRICE_CAP = 20.0
+"""The largest remaining-life price: reached with 5 % of the life left."""
+
+
+def remaining_life_price(gamma0: float, gamma_f: float) -> float:
+    """The ``"remaining"`` pricing's multiplier of the wear cost of a landing that starts at
+    Archard wear ``gamma0`` (Pa m) on a brake worn out at ``gamma_f``: gamma_f / (gamma_f -
+    gamma0), the wear's share of the remaining life over its share of a new brake's life, capped
+    at :data:`WEAR_PRICE_CAP` (1 for a new brake)."""
+    left = gamma_f - gamma0
+    if not left > gamma_f / WEAR_PRICE_CAP:
+        return WEAR_PRICE_CAP
+    return gamma_f / left
 
 
 SIM_V1 = SimulationParams(

@@ -221,8 +221,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         scenario, profile: as for :class:`~brake_env.env.AircraftBrakeEnv`, shared by all
             sub-envs, or a ``list`` of ``num_envs`` values (one per sub-env; a tuple is a
             single ``(config, runway)`` scenario).
-        sim, model, true_state_info, control_period, substeps, wear_weight, version, history,
-            split: as for the single env (shared by all sub-envs).
+        sim, model, true_state_info, control_period, substeps, wear_weight, wear_pricing, version,
+            history, split: as for the single env (shared by all sub-envs).
         faults: as for the single env (:mod:`brake_env.faults`), shared, or a ``list`` of
             ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``,
             its ``spec`` string or a tuple). :meth:`reset`'s options follow the same convention.
@@ -263,6 +263,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         faults=None,
         brake_age: dict | None = None,
         render_every: int = 5,
+        wear_pricing: str | None = None,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -296,6 +297,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 control_period=control_period,
                 substeps=substeps,
                 wear_weight=wear_weight,
+                wear_pricing=wear_pricing,
                 version=version,
                 history=history,
                 split=split,

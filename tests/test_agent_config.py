@@ -132,3 +132,13 @@ def test_numpy_numbers_from_a_sweep_are_checked_alike():
                      ("learning_rate", np.float64("nan")), ("n_envs", np.int64(MAX_N_ENVS + 1))):  # fmt: skip
         with pytest.raises(ValueError, match=key):
             check_hyperparams("", {key: bad})
+
+
+def test_env_kwargs_wear_pricing_reaches_the_training_and_validation_envs(tmp_path):
+    from train.validation import env_kwargs
+
+    cfg = load_config(_cfg(tmp_path, "  n_timesteps: 1000\n  env_kwargs:\n    wear_pricing: remaining\n"))
+    assert cfg.wear_pricing == "remaining"
+    assert env_kwargs({"wear_pricing": cfg.wear_pricing, "history": 4}) == {"wear_pricing": "remaining", "history": 4}
+    with pytest.raises(ValueError, match="wear_pricing"):
+        load_config(_cfg(tmp_path, "  n_timesteps: 1000\n  env_kwargs:\n    wear_pricing: linear\n"))

@@ -470,3 +470,24 @@ def test_sb3_adapter_on_v1_stacks_history_and_final_observations():
         assert np.array_equal(obs[0], so) and rew[0] == np.float32(r)
     else:
         raise AssertionError("the landing did not end")
+
+
+def test_remaining_life_wear_pricing_scales_only_the_wear_term_by_the_life_left():
+    """wear_pricing="remaining": the same landing's brake-wear term times gamma_f / (gamma_f - gamma_0),
+    every other term, the trajectory and the wear unchanged; the vector env prices as the single env."""
+    from brake_env.params import WEAR_PRICE_CAP, remaining_life_price
+
+    out = {}
+    for pricing in ("fixed", "remaining"):
+        env = AircraftBrakeEnv(scenario="light/wet_asphalt", version=1, wear_pricing=pricing)
+        out[pricing] = fly(env, PIDPolicy(), seed=5, options={"wear_fraction": 0.75})[3]["landing"]
+    f, r = out["fixed"]["reward_terms"], out["remaining"]["reward_terms"]
+    assert r["brake_wear"] == pytest.approx(4.0 * f["brake_wear"], rel=1e-6)  # 1 / (1 - 0.75)
+    assert {k: v for k, v in r.items() if k != "brake_wear"} == {k: v for k, v in f.items() if k != "brake_wear"}
+    assert out["remaining"]["wear_gamma"] == out["fixed"]["wear_gamma"]
+    assert remaining_life_price(0.0, 1.0) == 1.0 and remaining_life_price(0.999, 1.0) == WEAR_PRICE_CAP
+    venv = AircraftBrakeVectorEnv(1, version=1, scenario="light/wet_asphalt", wear_pricing="remaining")
+    venv.reset(seed=5, options={"wear_fraction": 0.75})
+    assert venv.envs[0].campaign.params[K.P_WWEAR] == pytest.approx(0.2 * 4.0)
+    with pytest.raises(ValueError, match="wear_pricing"):
+        AircraftBrakeEnv(version=1, wear_pricing="linear")

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import ENV_IDS
+from brake_env.params import WEAR_PRICINGS
 
 from .common import SB3_ALGOS, SBX_ALGOS, policy_name
 
@@ -126,6 +127,7 @@ class AgentConfig:
     timesteps: int
     normalize: bool
     history: int | None = None
+    wear_pricing: str | None = None
     health_obs: bool = False
     brake_age: dict[str, Any] | None = None
     hyperparams: dict[str, Any] = field(default_factory=dict)
@@ -166,8 +168,11 @@ def load_config(spec: str | Path) -> AgentConfig:
     if "policy_kwargs" in hp:
         hp = {**hp, "policy_kwargs": parse_policy_kwargs(path, hp["policy_kwargs"])}
     env_kwargs = hp.get("env_kwargs") or {}
-    if not isinstance(env_kwargs, dict) or set(env_kwargs) - {"history"}:
-        raise ValueError(f"{path}: env_kwargs may only set 'history', got {env_kwargs!r}")
+    if not isinstance(env_kwargs, dict) or set(env_kwargs) - {"history", "wear_pricing"}:
+        raise ValueError(f"{path}: env_kwargs may only set 'history' and 'wear_pricing', got {env_kwargs!r}")
+    pricing = env_kwargs.get("wear_pricing")
+    if pricing is not None and pricing not in WEAR_PRICINGS:
+        raise ValueError(f"{path}: env_kwargs wear_pricing must be one of {WEAR_PRICINGS}, got {pricing!r}")
     if "n_timesteps" not in hp:
         raise ValueError(f"{path}: n_timesteps (a number) is required")
     hp = check_hyperparams(path, hp)
@@ -185,6 +190,7 @@ def load_config(spec: str | Path) -> AgentConfig:
         timesteps=timesteps,
         normalize=normalize,
         history=env_kwargs.get("history"),
+        wear_pricing=pricing,
         health_obs=health_obs,
         brake_age=brake_age,
         hyperparams={k: v for k, v in hp.items() if k not in KIT_KEYS},

@@ -91,7 +91,7 @@ def _options(split, landings: int, wear: Sequence[float]) -> list[dict[str, Any]
 def env_kwargs(settings: dict) -> dict[str, Any]:
     """The env arguments of a training run's settings (reward weight, history, split)."""
     kw: dict[str, Any] = {} if settings.get("wear_weight") is None else {"wear_weight": settings["wear_weight"]}
-    for key in ("history", "split"):
+    for key in ("history", "split", "wear_pricing"):
         if settings.get(key) is not None:
             kw[key] = settings[key]
     return kw

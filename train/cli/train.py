@@ -13,6 +13,7 @@ from pathlib import Path
 from brake_env import cli
 from brake_env.cli import Interrupted
 from brake_env.files import check_lock_free, write_json
+from brake_env.params import WEAR_PRICINGS
 from brake_env.splits import SPLITS
 
 from ..common import (
@@ -82,7 +83,16 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         help="(default slip) what the agent's action sets: the PID's slip reference (slip, the best out of the box: "
         "see the README's results table), a residual on the PID's current, or the current itself (direct)",
     )
-    ap.add_argument("--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default 0.1)")
+    ap.add_argument(
+        "--wear-weight", type=float, default=None, help="reward weight of the wear cost (env default: v1 0.2, v0 0.1)"
+    )
+    ap.add_argument(
+        "--wear-pricing",
+        choices=WEAR_PRICINGS,
+        default=None,
+        help="how the reward prices brake wear: fixed (the env's default: the same at every age) or remaining "
+        "(by the remaining life: x gamma_f / (gamma_f - gamma) at touchdown, at most 20)",
+    )
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
     ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
     ap.add_argument(
@@ -252,6 +262,7 @@ def _apply_config(args) -> dict:
         "env": "v1",
         "n_envs": 64,
         "history": None,
+        "wear_pricing": None,
         "health_obs": False,
         "brake_age": None,
     }
@@ -265,7 +276,7 @@ def _apply_config(args) -> dict:
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
         from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
-        from_cfg["history"] = cfg.history
+        from_cfg["history"], from_cfg["wear_pricing"] = cfg.history, cfg.wear_pricing
         from_cfg["health_obs"], from_cfg["brake_age"] = cfg.health_obs, cfg.brake_age
         for k, v in from_cfg.items():
             mine = getattr(args, k)
@@ -348,7 +359,8 @@ def _check_resume(args) -> None:
         want = {"algo": canonical_algo(cfg.algo), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
                 "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
                 "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
-                "health_obs": bool(cfg.health_obs), "brake_age": cfg.brake_age}  # fmt: skip
+                "wear_pricing": cfg.wear_pricing, "health_obs": bool(cfg.health_obs),
+                "brake_age": cfg.brake_age}  # fmt: skip
         want = json.loads(json.dumps(want))
         diff = [f"{k} {show(s.get(k))} there, {show(v)} in it" for k, v in want.items() if s.get(k) != v]
         if diff:
@@ -406,6 +418,7 @@ def _run(args, tracker) -> int:
             tensorboard=args.tensorboard,
             env=args.env,
             history=args.history,
+            wear_pricing=args.wear_pricing,
             split=args.split,
             hyperparams=hyper,
             eval_every=args.eval_every,
