@@ -3,12 +3,14 @@
 # brake-train --config train/configs/ppo_direct.yml, brake-benchmark --agent ppo_direct and
 # python -m rl_zoo3.train --algo ppo --env brake_env/AircraftBrake-v1 --gym-packages brake_env \
 #   --conf-file train/configs/ppo_direct.yml all read it.
-# Chosen on validation landings only: the study benchmarks/tuning/ppo_direct (trial e7, 20 runs
-# of 1M steps, docs/benchmark.md "Direct-current recipe"). Against the v1 defaults (3e-4, gamma
-# 0.99, log_std_init 0), which collapsed after 200k steps, a lower, decaying learning rate, an
-# initial policy std of e^-1 and gamma 0.995 made all 5 seeds usable on validation. 2M steps:
-# a policy can still drift between passes, and a longer run gives the validation (every 100k
-# steps in the benchmark) more checkpoints to choose from; the benchmark judges best/.
+# Chosen on validation landings only: the study benchmarks/tuning/ppo_direct (trial e13, after
+# e7; docs/benchmark.md "Direct-current recipe"). Against the v1 defaults (3e-4, gamma 0.99,
+# log_std_init 0), which collapsed after 200k steps, a lower, decaying learning rate, a small
+# initial policy std and gamma 0.995 made every seed usable on validation; an initial std of
+# e^-1.5 (e7: e^-1) then took the locks on the ice set under validation-drawn aircraft (the
+# study's ice check, never a test landing) from 23 of 480 landings to 4 over five seeds' best/.
+# 2M steps: a policy can still drift between passes, and a longer run gives the validation
+# (every 100k steps in the benchmark) more checkpoints to choose from; the benchmark judges best/.
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 2e6
@@ -18,4 +20,4 @@ brake_env/AircraftBrake-v1:
   batch_size: 1024
   gamma: 0.995
   learning_rate: lin_1e-4
-  policy_kwargs: "dict(log_std_init=-1.0)"
+  policy_kwargs: "dict(log_std_init=-1.5)"
