@@ -160,10 +160,16 @@ def test_shipped_configs_load():
         "batch_size": 1024,
         "gamma": 0.995,
         "learning_rate": "lin_1e-4",
-        "policy_kwargs": {"log_std_init": -1.0},
+        "policy_kwargs": {"log_std_init": -1.5},
     }
-    for arm in ("ppo_direct_aged", "ppo_direct_health"):  # the health question's arms: the same recipe
-        assert cfgs[arm].hyperparams == d.hyperparams and cfgs[arm].timesteps == d.timesteps
+    # the health question's arms: one recipe (trial e7's, with which they were benchmarked), ppo_direct's
+    # but for its initial policy std
+    arms = ("ppo_direct_aged", "ppo_direct_health", "ppo_direct_aged_remaining", "ppo_direct_health_remaining")
+    for arm in arms:
+        assert cfgs[arm].hyperparams == {**d.hyperparams, "policy_kwargs": {"log_std_init": -1.0}}
+        assert cfgs[arm].timesteps == d.timesteps
+    assert cfgs["ppo_direct_health_remaining"].wear_pricing == "remaining"
+    assert cfgs["ppo_direct_health"].wear_pricing is None
 
 
 def test_bad_configs_are_clear_errors(tmp_path):
@@ -225,7 +231,7 @@ def test_brake_train_config_sets_everything_and_refuses_contradictions(tmp_path,
         64,
         True,
     )
-    hp = {"n_steps": 64, "batch_size": 1024, "learning_rate": "lin_1e-4", "policy_kwargs": {"log_std_init": -1.0}}
+    hp = {"n_steps": 64, "batch_size": 1024, "learning_rate": "lin_1e-4", "policy_kwargs": {"log_std_init": -1.5}}
     assert meta["settings"]["hyperparams"] == hp and meta["gamma"] == 0.995
     for bad in (["--action-mode", "slip"], ["--env", "v0"], ["--n-envs", "8"], ["--gamma", "0.9"], ["--no-normalize"]):
         with pytest.raises(SystemExit) as e:
