@@ -8,7 +8,7 @@
 # log_std_init 0), which collapsed after 200k steps, a lower, decaying learning rate, a small
 # initial policy std and gamma 0.995 made every seed usable on validation; an initial std of
 # e^-1.5 (e7: e^-1) then took the locks on the ice set under validation-drawn aircraft (the
-# study's ice check, never a test landing) from 23 of 480 landings to 4 over five seeds' best/.
+# study's ice check, never a test landing) from 25 of 480 landings to 4 over five seeds' best/.
 # 2M steps: a policy can still drift between passes, and a longer run gives the validation
 # (every 100k steps in the benchmark) more checkpoints to choose from; the benchmark judges best/.
 brake_env/AircraftBrake-v1:
