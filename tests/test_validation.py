@@ -135,3 +135,50 @@ def test_validation_landings_are_stratified_by_runway_family():
     assert validation_scenarios("paper32", 4) is None  # fixed pool: the reset seed draws
     with pytest.raises(ValueError, match="family"):
         get_split("v1-unseen-runways").train_distribution().draw(np.random.default_rng(0), family="snow")
+
+
+def test_edge_scenarios_are_the_lowest_family_drawn_and_on_its_own_set():
+    from brake_env.params import RUNWAYS
+    from train.validation import edge_scenarios
+
+    sc = edge_scenarios("v1", 5)
+    drawn, edge = sc[:5], sc[5:]
+    assert all(s.runway.name.startswith("ice~") for s in drawn)
+    ice = next(r for r in RUNWAYS if r.name == "ice")
+    assert all(e.runway == ice and e.config == d.config for d, e in zip(drawn, edge, strict=True))
+    assert not {s.name for s in sc} & set(SCENARIO_NAMES)  # drawn aircraft: never a test scenario
+    assert edge_scenarios("paper32") is None
+
+
+def _fake_run(root, final_usable=True):
+    """A training folder with best/ and a final model (placeholder files)."""
+    (root / "best").mkdir(parents=True)
+    for d, steps in ((root, 2000), (root / "best", 1000)):
+        (d / "model.zip").write_bytes(b"zip%d" % steps)
+        (d / "vecnormalize.pkl").write_bytes(b"pkl%d" % steps)
+        hist = [{"timesteps": 2000, "usable": final_usable}]
+        (d / "model.json").write_text(json.dumps({"num_timesteps": steps, "status": "x", "eval_history": hist}))
+
+
+@pytest.mark.parametrize("final_rate, final_usable, chosen", [(1.0, True, "final"), (0.9, True, "best"),
+                                                               (1.0, False, "best")])  # fmt: skip
+def test_confirm_best_keeps_best_unless_the_final_model_is_strictly_safer_on_the_edge(
+    tmp_path, monkeypatch, final_rate, final_usable, chosen
+):
+    import train.validation as V
+
+    _fake_run(tmp_path, final_usable)
+    rates = {"best": 0.9, "model.zip": final_rate}
+
+    def fake(spec, landings=16):
+        r = rates["best" if "/best/" in str(spec).replace("\\", "/") else "model.zip"]
+        return {"usable_rate": r, "lock_rate": 1 - r, "stop_rate": 1.0, "mean_return": 0.1}
+
+    monkeypatch.setattr(V, "edge_check", fake)
+    rec = V.confirm_best(tmp_path)
+    assert rec["chosen"] == chosen and rec["final_usable_on_validation"] == final_usable
+    want = b"zip2000" if chosen == "final" else b"zip1000"
+    assert (tmp_path / "best" / "model.zip").read_bytes() == want
+    assert json.loads((tmp_path / "best" / "model.json").read_text())["edge_check"] == rec
+    assert json.loads((tmp_path / "model.json").read_text())["edge_check"] == rec
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best", "model.json", "model.zip", "vecnormalize.pkl"]

@@ -503,7 +503,10 @@ def policies(
     elif todo:
         log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
         with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo)))) as pool:
-            futs = [pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps, None, every) for s in todo]
+            futs = [
+                pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps, None, every, edge_check=True)
+                for s in todo
+            ]
             for f in futs:
                 f.result()
     return {s: seed_model(out, s, select, every > 0) for s in range(seeds)}

@@ -138,13 +138,20 @@ def sample_trials(space: dict[str, tuple], samples: int, seed: int) -> list[dict
 
 
 def train_trial(
-    cfg_path: str, seed: int, out: str, timesteps: int | None, overrides: dict | None = None, eval_every: int = 0
+    cfg_path: str,
+    seed: int,
+    out: str,
+    timesteps: int | None,
+    overrides: dict | None = None,
+    eval_every: int = 0,
+    edge_check: bool = False,
 ) -> str:
     """Train one seed of a configuration with ``overrides`` (hyperparameters, ``n_envs``, ``gamma``),
-    validated every ``eval_every`` steps (0: never; :mod:`train.validation`)."""
+    validated every ``eval_every`` steps (0: never; :mod:`train.validation`); ``edge_check``: as
+    :func:`train.training.train_config`."""
     from .training import train_config
 
-    return train_config(cfg_path, seed, out, timesteps, overrides, eval_every)
+    return train_config(cfg_path, seed, out, timesteps, overrides, eval_every, edge_check=edge_check)
 
 
 def _copy_model_dir(src: Path, dest: Path) -> None:
@@ -179,7 +186,7 @@ def _seed_trainable(config: dict) -> None:
     work = Path(tempfile.mkdtemp(prefix=f"seed{config['seed']}-"))
     try:
         train_trial(config["cfg_path"], config["seed"], str(work / "model"), config["timesteps"], None,
-                    config.get("eval_every", 0))  # fmt: skip
+                    config.get("eval_every", 0), config.get("edge_check", False))  # fmt: skip
         ckpt = tune.Checkpoint.from_directory(str(work / "model"))
         tune.report({"seed": config["seed"], "done": 1}, checkpoint=ckpt)
     finally:
@@ -200,7 +207,7 @@ def train_seeds(
     ray_init(address, workers if address is None else None)
     from ray import tune
 
-    space = {"cfg_path": cfg_path, "timesteps": timesteps, "eval_every": eval_every}
+    space = {"cfg_path": cfg_path, "timesteps": timesteps, "eval_every": eval_every, "edge_check": True}
     space["seed"] = tune.grid_search(list(seeds))
     results = _tuner(_seed_trainable, space, "train-seeds", storage, workers, out).fit()
     errors = [str(r.error) for r in results if r.error is not None]

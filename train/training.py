@@ -479,9 +479,12 @@ def train_config(
     eval_every: int = 0,
     val_landings: int = 32,
     on_validation: Callable[[dict], bool] | None = None,
+    edge_check: bool = False,
 ) -> str:
     """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
     ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
+    ``edge_check``: confirm ``best/`` against the final model on the edge check at the end
+    (:func:`train.validation.confirm_best`; a benchmark's trainings).
     ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial).
     ``eval_every``/``val_landings``/``on_validation``: the periodic validation of :func:`train`
     (``on_validation(score)`` returning False stops training there: a pruned trial)."""
@@ -511,6 +514,10 @@ def train_config(
         health_obs=cfg.health_obs,
         brake_age=cfg.brake_age,
     )
+    if edge_check and eval_every:
+        from .validation import confirm_best
+
+        confirm_best(Path(out))
     return str(Path(out) / "model.zip")
 
 

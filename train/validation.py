@@ -143,7 +143,11 @@ def fly(
     state)`` (SB3's ``model.predict`` signature, deterministic); returns each landing's summary
     (its ``return`` is the env's own, never a normalized reward). Later (autoreset) landings of a
     sub-env are ignored."""
-    obs = reset_validation(venv, landings, wear)
+    return _fly_reset(predict, venv, reset_validation(venv, landings, wear))
+
+
+def _fly_reset(predict, venv, obs) -> list[dict]:
+    """Fly every sub-env of ``venv`` (reset: first observations ``obs``) to the end of its first landing."""
     n = venv.num_envs
     done = np.zeros(n, bool)
     lands: list[dict | None] = [None] * n
@@ -217,3 +221,131 @@ def validate_policy(
     finally:
         env.close()
     return score(lands, wear)
+
+
+EDGE_SEED_BASE = 300_000
+"""Reset seed of edge-check landing j: 300000 + j (neither a validation nor a test seed)."""
+
+EDGE_LANDINGS = 16
+"""Edge-check aircraft (reset seeds) by default: 2 x 16 landings per wear state, 96 in all."""
+
+
+def edge_scenarios(split, landings: int = EDGE_LANDINGS) -> tuple | None:
+    """The edge check's scenarios: the split's lowest-friction training family (ice on ``v1``),
+    landing j (j < ``landings``) drawn within it from ``numpy.random.default_rng(300000 + j)``,
+    landing ``landings + j`` the same aircraft on that family's own Burckhardt set, the training
+    distribution's low-friction edge (the lowest family is interpolated towards a higher-friction
+    neighbour); None for a split that trains on fixed scenarios. Never a test scenario: the
+    aircraft (mass, touchdown speed) are drawn."""
+    import dataclasses
+
+    from brake_env.params import RUNWAYS
+    from brake_env.splits import FRICTION_ORDER, get_split
+
+    validation_set(landings)  # (checks landings)
+    dist = get_split(split).train_distribution()
+    if dist is None:
+        return None
+    family = [f for f in FRICTION_ORDER if f in dist.families][-1]
+    own = next(r for r in RUNWAYS if r.name == family)
+    drawn = [dist.draw(np.random.default_rng(EDGE_SEED_BASE + j), family=family) for j in range(int(landings))]
+    return (*drawn, *(dataclasses.replace(sc, runway=own) for sc in drawn))
+
+
+def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR) -> dict[str, Any] | None:
+    """The validation score (:func:`score`) of a batched policy (an SB3 model path, or a loaded
+    :class:`train.common.Policy`) on the edge check's 2 x ``landings`` landings
+    (:func:`edge_scenarios`) at each wear; None for a split without a training distribution.
+
+    The validation set holds 4 landings of each family per wear, at random positions of its
+    friction range: too few near the edge to see a lock rate of a few per cent there, which is
+    where the direct-current policies of the kit's study locked (docs/benchmark.md)."""
+    from pathlib import Path
+
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    from .common import Policy, load_policy, read_model_meta
+
+    pol = spec if isinstance(spec, Policy) else load_policy(str(spec))
+    if pol.act_batch is None:
+        raise ValueError(f"the edge check needs a batched policy (an SB3 model), got {pol.name!r}")
+    meta = None if isinstance(spec, Policy) else read_model_meta(Path(str(spec)))
+    split = (meta or {}).get("split") or ("v1" if pol.env == "v1" else "paper32")
+    scen = edge_scenarios(split, landings)
+    if scen is None:
+        return None
+    n = len(scen)
+    settings = {"action_mode": pol.action_mode, "env": pol.env, **pol.env_kwargs, "normalize": False}
+    venv = validation_vec_env(settings, n, wear)
+    try:
+        base = venv
+        while isinstance(base, VecEnvWrapper):
+            base = base.venv
+        base._seeds = [EDGE_SEED_BASE + j % int(landings) for _ in wear for j in range(n)]
+        base.set_options([{"wear_fraction": float(w), "scenario": scen[j]} for w in wear for j in range(n)])
+        lands = _fly_reset(lambda o, st, start: (pol.act_batch(o, start), None), venv, venv.reset())
+    finally:
+        venv.close()
+    return score(lands, wear)
+
+
+def _edge_summary(res: dict[str, Any] | None) -> dict[str, Any] | None:
+    return None if res is None else {k: res[k] for k in ("usable_rate", "lock_rate", "stop_rate", "mean_return")}
+
+
+def confirm_best(out, landings: int = EDGE_LANDINGS) -> dict[str, Any] | None:
+    """Confirm a validated training's ``best/`` against its final model on the edge check
+    (:func:`edge_check`): where the final model was usable on its training's last validation pass
+    and more of its edge-check landings are usable (stopped, no lock) than of ``best/``'s, it
+    becomes ``best/`` (files replaced atomically). The result (both scores and the choice) is
+    recorded as ``edge_check`` in ``out/model.json`` and ``out/best/model.json``; returns it, or
+    None where there is nothing to compare (no ``best/``, no edge set). A benchmark's trainings do
+    this (:func:`train.training.train_config` with ``edge_check``)."""
+    import json
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from brake_env.files import write_json
+
+    out = Path(out)
+    best, final = out / "best" / "model.zip", out / "model.zip"
+    if not (best.is_file() and final.is_file()):
+        return None
+    meta_f = json.loads((out / "model.json").read_text())
+    meta_b = json.loads((out / "best" / "model.json").read_text())
+    hist = meta_f.get("eval_history") or []
+    final_usable = bool(hist) and bool(hist[-1]["usable"])
+    score_b = edge_check(str(best), landings)
+    if score_b is None:
+        return None
+    score_f = edge_check(str(final), landings) if final_usable else None
+    chosen = "final" if score_f is not None and score_f["usable_rate"] > score_b["usable_rate"] else "best"
+    rec = {
+        "landings": 2 * int(landings) * len(VALIDATION_WEAR),
+        "seed_base": EDGE_SEED_BASE,
+        "best": {"timesteps": meta_b.get("num_timesteps"), **_edge_summary(score_b)},
+        "final": None if score_f is None else {"timesteps": meta_f.get("num_timesteps"), **_edge_summary(score_f)},
+        "final_usable_on_validation": final_usable,
+        "chosen": chosen,
+    }
+    if chosen == "final":
+        tmp = Path(tempfile.mkdtemp(prefix=".best-", dir=out))
+        try:
+            for name in ("model.zip", "vecnormalize.pkl"):
+                if (out / name).is_file():
+                    shutil.copy2(out / name, tmp / name)
+            write_json(tmp / "model.json", {**meta_f, "status": "best", "validation": hist[-1], "edge_check": rec})
+            old = out / ".best-replaced"
+            if old.exists():
+                shutil.rmtree(old)
+            (out / "best").rename(old)  # (two renames: a best/ is always there, or its replacement beside it)
+            tmp.rename(out / "best")
+            shutil.rmtree(old, ignore_errors=True)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+    else:
+        write_json(out / "best" / "model.json", {**meta_b, "edge_check": rec})
+    write_json(out / "model.json", {**meta_f, "edge_check": rec})
+    return rec

@@ -8,6 +8,7 @@ import argparse
 import json
 import math
 import shlex
+import sys
 from pathlib import Path
 
 from brake_env import cli
@@ -128,6 +129,13 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         default=500_000,
         help="evaluate on the validation landings every N steps (never the test scenarios: train.validation; "
         "logged under val/, the best model saved to OUT/best/, the time to a usable anti-skid in model.json; 0: never)",
+    )
+    ap.add_argument(
+        "--edge-check",
+        action="store_true",
+        help="after a validated training, confirm best/ against the final model on the edge check (96 landings on "
+        "the training distribution's lowest-friction runways, never a test scenario; train.validation.confirm_best; "
+        "brake benchmark's trainings always do)",
     )
     ap.add_argument(
         "--val-landings",
@@ -436,6 +444,17 @@ def _run(args, tracker) -> int:
         again = cli.command(args, add=("--resume",), drop=("--overwrite",))
         msg = str(exc).rsplit("; continue with: ", 1)
         raise Interrupted(f"{msg[0]}; continue with: {again}" if len(msg) == 2 else msg[0]) from None
+    if args.edge_check and meta.get("eval_history"):
+        from ..validation import confirm_best
+
+        rec = confirm_best(args.out)
+        if rec is not None:
+            print(
+                f"edge check: best/ usable on {rec['best']['usable_rate']:.3f} of {rec['landings']} edge landings, "
+                f"the final model on {'-' if rec['final'] is None else format(rec['final']['usable_rate'], '.3f')}; "
+                f"best/ is now the {'final model' if rec['chosen'] == 'final' else 'validation choice'}",
+                file=sys.stderr,
+            )
     try:
         agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
         pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
