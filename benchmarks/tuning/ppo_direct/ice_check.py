@@ -16,7 +16,6 @@ prints one line per model: the locked and stopped landings of each set.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -25,16 +24,12 @@ SEED_BASE = 300_000
 
 
 def ice_landings(n: int, edge: bool) -> list:
-    """The ``n`` ice scenarios of the check (the ice set itself under each aircraft if ``edge``)."""
-    from brake_env.params import RUNWAYS
-    from brake_env.splits import get_split
+    """The ``n`` ice scenarios of the check (the ice set itself under each aircraft if ``edge``):
+    the halves of :func:`train.validation.edge_scenarios`, which the benchmark's edge check flies."""
+    from train.validation import edge_scenarios
 
-    dist = get_split("v1").train_distribution()
-    scen = [dist.draw(np.random.default_rng(SEED_BASE + j), family="ice") for j in range(n)]
-    if edge:
-        ice = next(r for r in RUNWAYS if r.name == "ice")
-        scen = [dataclasses.replace(sc, runway=ice) for sc in scen]
-    return scen
+    scen = edge_scenarios("v1", n)
+    return list(scen[n:] if edge else scen[:n])
 
 
 def fly(model: str, n: int, edge: bool) -> tuple[int, int, int]:
