@@ -73,8 +73,12 @@ def test_headline_table_is_pinned_and_the_moved_tables_still_are():
     assert _tables(README) == [HEADLINE]
     results = _tables(ROOT / "docs" / "results.md")
     assert HEADLINE.split(" --columns")[0] + " benchmarks/ppo_direct_aged benchmarks/ppo_direct_health" in results
-    by_wear = "brake report benchmark benchmarks/ppo_direct_aged benchmarks/ppo_direct_health --by-wear"
-    assert by_wear in results
+    arms = "benchmarks/ppo_direct_aged benchmarks/ppo_direct_health " + (
+        "benchmarks/ppo_direct_aged_remaining benchmarks/ppo_direct_health_remaining"
+    )
+    assert f"brake report benchmark {arms} --by-wear" in results
+    cols = "agent,stop,lock,clean,dist,brake,tire,life,alarms"
+    assert f"brake report benchmark benchmarks/pid {arms} --columns {cols}" in results
     faults = {"brake faults --show benchmarks/faults", "brake faults --show benchmarks/faults-pressure-bias"}
     assert faults <= set(results)
 
