@@ -338,12 +338,55 @@ def bench_ppo(quick: bool) -> list[Figure]:
         v = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1, **kw))
         out.append(Figure(f"PPO v1 {name}, adapter 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
                           direct, v / direct, "same PPO settings; target ratio >= 0.8"))  # fmt: skip
+    out += _ppo_direct_recipe(quick)
     if not quick:  # what the slip configuration trained on before: a DummyVecEnv of wrapped single envs
         v = steps_per_s(make_vec_env(lambda: make_env("slip", "v1"), n_envs=64, seed=0))
         out.append(Figure("PPO v1 slip, DummyVecEnv 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
                           direct, v / direct, "the wrappers over single envs (before the batched modes)"))  # fmt: skip
     torch.set_num_threads(threads)
     return out
+
+
+def _ppo_direct_recipe(quick: bool) -> list[Figure]:
+    """``brake train --action-mode direct``'s recipe (``ppo_direct.yml``: 64 envs, VecNormalize,
+    n_steps 64, batch 1024, 10 epochs) with the multi-tensor optimizer steps ``brake train`` uses
+    (:mod:`train.optim`) against SB3's default loop, the two models taking turns (best of two
+    rounds); their parameters are compared afterwards (the same updates, bit for bit)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from train.agent_config import load_config, schedules
+    from train.optim import use_foreach
+    from train.sb3_vec import BrakeSB3VecEnv
+
+    hp = schedules(dict(load_config("ppo_direct").hyperparams))
+
+    def model(fast: bool):  # (constructing one seeds torch's global generator: build it just before it learns)
+        venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(64, seed=0, version=1)), gamma=hp.get("gamma", 0.99))
+        m = PPO("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **hp)
+        if fast:
+            use_foreach(m)
+        return m
+
+    params = []
+    for fast in (False, True):  # the same updates: two rollouts of each, one model after the other
+        m = model(fast)
+        m.learn(2 * 4096)
+        params.append(torch.cat([p.detach().flatten() for p in m.policy.parameters()]))
+        m.get_env().close()
+    same = torch.equal(*params)
+    models = [model(False), model(True)]  # the timing: the two taking turns
+    loop, fast = _learn_rates(models, 4096, 4096 * (1 if quick else 4), 1 if quick else 2)
+    for m in models:
+        m.get_env().close()
+    return [
+        Figure("PPO v1 direct recipe (ppo_direct.yml), adapter 64 envs, SB3's loop optimizer", loop, "steps/s",
+               note="n_steps 64, batch 1024, 10 epochs, VecNormalize, 1 torch thread: brake train before train.optim"),
+        Figure("PPO v1 direct recipe (ppo_direct.yml), adapter 64 envs, foreach optimizer", fast, "steps/s",
+               "SB3's loop optimizer, same recipe", loop, fast / loop,
+               f"brake train's optimizers (train.optim); parameters bit for bit the loop's: {same}"),
+    ]  # fmt: skip
 
 
 # ---- 4. fast paths -------------------------------------------------------------------------

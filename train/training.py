@@ -308,6 +308,9 @@ def _train(
             )
         except (TypeError, AssertionError) as exc:  # (SBX and SB3 assert some of their settings)
             raise ValueError(f"{s['algo']} does not take these hyperparameters: {exc}") from None
+    from .optim import use_foreach
+
+    use_foreach(model)  # the same updates, bit for bit, faster (train/optim.py); after a load too
     lagrangian = None
     if s.get("cost_limit") is not None:  # (lambda itself lives in the env's LagrangianReward: env.pkl on resume)
         from .lagrangian import LagrangianCallback
