@@ -137,48 +137,73 @@ def test_validation_landings_are_stratified_by_runway_family():
         get_split("v1-unseen-runways").train_distribution().draw(np.random.default_rng(0), family="snow")
 
 
-def test_edge_scenarios_are_the_lowest_family_drawn_and_on_its_own_set():
+def test_edge_set_is_every_family_on_its_own_set_under_drawn_aircraft():
     from brake_env.params import RUNWAYS
-    from train.validation import edge_scenarios
+    from brake_env.splits import FRICTION_ORDER, family_of
+    from train.protocol import EVAL_SEED_BASE
+    from train.validation import VALIDATION_SEED_BASE, edge_scenarios, edge_seeds
 
-    sc = edge_scenarios("v1", 5)
-    drawn, edge = sc[:5], sc[5:]
-    assert all(s.runway.name.startswith("ice~") for s in drawn)
-    ice = next(r for r in RUNWAYS if r.name == "ice")
-    assert all(e.runway == ice and e.config == d.config for d, e in zip(drawn, edge, strict=True))
-    assert not {s.name for s in sc} & set(SCENARIO_NAMES)  # drawn aircraft: never a test scenario
+    sc = edge_scenarios("v1", 3)
+    assert [family_of(s.runway.name) for s in sc] == [f for f in FRICTION_ORDER for _ in range(3)]
+    own = {r.name: r for r in RUNWAYS}
+    assert all(s.runway == own[s.runway.name] for s in sc)  # the family's own Burckhardt set (u = 0)
+    assert len({s.config.mass for s in sc}) == len(sc)  # drawn aircraft
+    assert not {s.name for s in sc} & set(SCENARIO_NAMES)  # never a test scenario
+    assert [s.name for s in edge_scenarios("v1", 3)] == [s.name for s in sc]  # deterministic
+    seeds = edge_seeds("v1", 3)
+    assert len(set(seeds)) == len(sc) and min(seeds) > VALIDATION_SEED_BASE + 99_999 > EVAL_SEED_BASE
+    held = edge_scenarios("v1-unseen-runways", 2)
+    assert len(held) == 12 and "snow" not in {family_of(s.runway.name) for s in held}
     assert edge_scenarios("paper32") is None
+    with pytest.raises(ValueError, match="at most 100"):
+        edge_scenarios("v1", 101)
 
 
-def _fake_run(root, final_usable=True):
-    """A training folder with best/ and a final model (placeholder files)."""
-    (root / "best").mkdir(parents=True)
-    for d, steps in ((root, 2000), (root / "best", 1000)):
-        (d / "model.zip").write_bytes(b"zip%d" % steps)
-        (d / "vecnormalize.pkl").write_bytes(b"pkl%d" % steps)
-        hist = [{"timesteps": 2000, "usable": final_usable}]
-        (d / "model.json").write_text(json.dumps({"num_timesteps": steps, "status": "x", "eval_history": hist}))
+def test_selection_ranks_usable_passes_by_the_edge_set():
+    from train.validation import rank, selection_key
+
+    def p(usable_rate, ret, edge=None, flown=True):
+        r = {"usable_rate": usable_rate, "mean_return": ret}
+        if flown:
+            r["edge"] = None if edge is None else {"usable_rate": edge}
+        return r
+
+    passes = [p(0.9, 5.0), p(1.0, 3.0, 0.97), p(1.0, 1.0, 0.99), p(1.0, 2.0, 0.99)]
+    assert max(passes, key=selection_key) is passes[3]  # the edge first, then the return
+    assert selection_key(p(0.95, 9.0)) < selection_key(p(1.0, 0.0, 0.0))
+    assert selection_key(p(1.0, 2.0, flown=False)) == rank(p(1.0, 2.0, flown=False))  # no edge set: as before
 
 
-@pytest.mark.parametrize("final_rate, final_usable, chosen", [(1.0, True, "final"), (0.9, True, "best"),
-                                                               (1.0, False, "best")])  # fmt: skip
-def test_confirm_best_keeps_best_unless_the_final_model_is_strictly_safer_on_the_edge(
-    tmp_path, monkeypatch, final_rate, final_usable, chosen
-):
+@pytest.mark.sb3
+def test_edge_check_training_flies_the_edge_set_and_selects_by_it(tmp_path, flown, monkeypatch):
+    """brake train --edge-check: a pass with every validation landing usable also flies the edge set
+    (here 1 aircraft per family), never a test scenario, and best/ is the pass safest on it."""
     import train.validation as V
+    from train.training import train
 
-    _fake_run(tmp_path, final_usable)
-    rates = {"best": 0.9, "model.zip": final_rate}
+    passes = iter([(1.0, 0.5, 2.0), (1.0, 0.9, 1.0), (0.5, None, 5.0)])  # (usable rate, edge usable rate, return)
+    real_score, edge = V.score, {}
 
-    def fake(spec, landings=16):
-        r = rates["best" if "/best/" in str(spec).replace("\\", "/") else "model.zip"]
-        return {"usable_rate": r, "lock_rate": 1 - r, "stop_rate": 1.0, "mean_return": 0.1}
+    def score(lands, wear=V.VALIDATION_WEAR):
+        res = real_score(lands, wear)
+        if len(lands) == 6:  # a validation pass (2 landings x 3 wears): scripted usable rates
+            ur, edge["rate"], ret = next(passes)
+            res.update(usable_rate=ur, usable=ur == 1.0, mean_return=ret)
+        else:  # the edge set's landings, flown for real
+            assert len(lands) == 8 * 3
+            res["usable_rate"] = edge["rate"]
+        return res
 
-    monkeypatch.setattr(V, "edge_check", fake)
-    rec = V.confirm_best(tmp_path)
-    assert rec["chosen"] == chosen and rec["final_usable_on_validation"] == final_usable
-    want = b"zip2000" if chosen == "final" else b"zip1000"
-    assert (tmp_path / "best" / "model.zip").read_bytes() == want
-    assert json.loads((tmp_path / "best" / "model.json").read_text())["edge_check"] == rec
-    assert json.loads((tmp_path / "model.json").read_text())["edge_check"] == rec
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["best", "model.json", "model.zip", "vecnormalize.pkl"]
+    monkeypatch.setattr(V, "score", score)
+    monkeypatch.setattr(V, "EDGE_LANDINGS", 1)
+    out = tmp_path / "m"
+    hp = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
+    meta = train("PPO", 768, 4, 0, out, "direct", None, False, eval_every=256, val_landings=2, hyperparams=hp,
+                 env="v1", edge_check=True)  # fmt: skip
+    assert not set(flown) & set(SCENARIO_NAMES)
+    assert [(h["edge"] or {}).get("usable_rate") for h in meta["eval_history"]] == [0.5, 0.9, None]
+    assert meta["validation"]["edge"] == {"seed_base": 300_000, "per_family": 1, "landings": 24}
+    best = json.loads((out / "best" / "model.json").read_text())
+    assert best["validation"]["timesteps"] == 512  # the safer pass on the edge, not the higher return
+    with pytest.raises(ValueError, match="eval_every"):
+        train("PPO", 256, 4, 0, tmp_path / "n", "direct", None, False, env="v1", edge_check=True)

@@ -106,16 +106,33 @@ class ValidationEvalCallback(BaseCallback):
     (:mod:`train.validation`: landings drawn from the training distribution at seeds 200000 + j,
     each on a new, a mid-life and a worn brake; never the test split), with the training
     normalization; logged under ``val/``; ``on_result(score)`` returning False stops training
-    (:attr:`stopped`; a pruned tuning trial). A new best by :func:`train.validation.rank` calls
-    ``on_best()`` (``brake train`` saves ``best/``). The first evaluation at which every
+    (:attr:`stopped`; a pruned tuning trial). A new best by :func:`train.validation.selection_key`
+    calls ``on_best()`` (``brake train`` saves ``best/``). With ``edge_env`` (the edge set,
+    :func:`train.validation.edge_vec_env` of split ``edge_split``, ``edge_landings`` aircraft
+    per family) every pass with all validation
+    landings usable also flies the edge set, recorded as the pass's ``edge``, and selection ranks
+    those passes by it. The first evaluation at which every
     validation landing stopped with no lock is kept as :attr:`first_usable` (training steps and
     training wall seconds, evaluation time excluded): the time to a usable anti-skid."""
 
-    def __init__(self, eval_env, every: int, on_best, landings: int | None = None, on_result=None, verbose: int = 0):
+    def __init__(
+        self,
+        eval_env,
+        every: int,
+        on_best,
+        landings: int | None = None,
+        on_result=None,
+        verbose: int = 0,
+        edge_env=None,
+        edge_split: str | None = None,
+        edge_landings: int | None = None,
+    ):
         from .validation import VALIDATION_LANDINGS, VALIDATION_WEAR
 
         super().__init__(verbose)
         self.eval_env, self.every, self.on_best, self.on_result = eval_env, every, on_best, on_result
+        self.edge_env, self.edge_split = edge_env, edge_split  # the edge set (train.validation.edge_check)
+        self.edge_landings = edge_landings
         self.stopped = False  # on_result asked to stop (a pruned tuning trial)
         self.landings = VALIDATION_LANDINGS if landings is None else landings
         self.wear = VALIDATION_WEAR
@@ -160,7 +177,7 @@ class ValidationEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         import time
 
-        from .validation import fly, rank, score
+        from .validation import edge_summary, fly, fly_edge, score, selection_key
 
         t = time.perf_counter()
         sync_normalization(self.training_env, self.eval_env)
@@ -170,15 +187,22 @@ class ValidationEvalCallback(BaseCallback):
 
         train_s = None if self._t0 is None else self.seconds_before + (t - self._t0 - self._eval_s)
         res = score(fly(predict, self.eval_env, self.landings, self.wear), self.wear)
+        if self.edge_env is not None:  # flown where every validation landing is usable: it orders those
+            res["edge"] = None
+            if res["usable"]:
+                sync_normalization(self.training_env, self.edge_env)
+                lands = fly_edge(predict, self.edge_env, self.edge_split, self.edge_landings, self.wear)
+                res["edge"] = edge_summary(lands, self.wear)
+                self.logger.record("val/edge_usable_rate", res["edge"]["usable_rate"])
         self._eval_s += time.perf_counter() - t
         for k, v in res.items():
-            if k != "by_wear":
+            if k not in ("by_wear", "edge"):
                 self.logger.record(f"val/{k}", float(v))
         row = {"timesteps": int(self.num_timesteps), "train_seconds": train_s, **res}
         self.history.append(row)
         if res["usable"] and self.first_usable is None:
             self.first_usable = {"timesteps": int(self.num_timesteps), "train_seconds": train_s}
-        if self.best is None or rank(res) > self.best:
-            self.best = rank(res)
+        if self.best is None or selection_key(res) > self.best:
+            self.best = selection_key(res)
             self.on_best()
         return res

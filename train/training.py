@@ -198,6 +198,7 @@ def _train(
     cost_limit: float | None = None,
     lagrangian_lr: float | None = None,
     lagrangian_init: float | None = None,
+    edge_check: bool = False,
 ) -> dict:
     """Train (or, with ``resume``, continue from ``out/checkpoint``) and save ``out/model.zip`` + ``model.json``.
 
@@ -209,6 +210,10 @@ def _train(
     may raise the target; :func:`main` refuses flags that contradict the checkpoint). One training
     at a time writes into ``out`` (:func:`brake_env.files.log_lock` of its checkpoint: another
     one raises ``ValueError``).
+
+    ``edge_check``: every validation pass with all validation landings usable also flies the edge
+    set (:func:`train.validation.edge_check`), and ``best/`` is chosen by
+    :func:`train.validation.selection_key`; needs ``eval_every``.
 
     ``tracker``: a :class:`train.tracking.WandbRun` (``brake train --wandb``), started when training
     starts, syncing the TensorBoard log (``out/tensorboard`` unless the settings name one).
@@ -256,6 +261,8 @@ def _train(
             "val_landings": int(val_landings),
             "health_obs": bool(health_obs),
             "brake_age": None if brake_age is None else dict(brake_age),
+            "edge_check": bool(edge_check),
+            "edge_landings": _edge_landings() if edge_check else None,
             **_lagrangian_settings(cost_limit, lagrangian_lr, lagrangian_init),
         }
     s = settings
@@ -270,6 +277,8 @@ def _train(
         s["vec_env"],
         s["action_mode"],
     )
+    if s.get("edge_check") and not s.get("eval_every"):
+        raise ValueError("edge_check orders the validation passes: it needs eval_every > 0")
     if s.get("cost_limit") is not None:
         from .lagrangian import LAGRANGIAN_ALGOS
 
@@ -372,7 +381,7 @@ def _train(
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
     from .callbacks import LandingMetricsCallback, ValidationEvalCallback
-    from .validation import validation_vec_env
+    from .validation import edge_vec_env, validation_vec_env
 
     callbacks = [Checkpoints(s["checkpoint_every"]), LandingMetricsCallback()]
     if lagrangian is not None:
@@ -385,9 +394,12 @@ def _train(
             _save_model_files(out / "best", model, venv, m, off_policy, False)
 
         n_val = int(s.get("val_landings", 32))
+        edge_env = edge_vec_env(s, s["edge_landings"]) if s.get("edge_check") else None
         evaluator = ValidationEvalCallback(
-            validation_vec_env(s, n_val), s["eval_every"], save_best, n_val, on_result=on_validation
-        )
+            validation_vec_env(s, n_val), s["eval_every"], save_best, n_val, on_result=on_validation,
+            edge_env=edge_env, edge_split=s.get("split") or ("v1" if s.get("env") == "v1" else "paper32"),
+            edge_landings=s.get("edge_landings"),
+        )  # fmt: skip
         if resume:
             evaluator.restore(meta_ck.get("validation_state"))
         callbacks.append(evaluator)
@@ -446,11 +458,22 @@ def _train(
             "landings": s.get("val_landings", VALIDATION_LANDINGS),
             "wear": list(VALIDATION_WEAR),
         }
+        if s.get("edge_check"):
+            from .validation import EDGE_SEED_BASE
+
+            final["validation"]["edge"] = {"seed_base": EDGE_SEED_BASE, "per_family": s["edge_landings"],
+                                           "landings": None if edge_env is None else edge_env.num_envs}  # fmt: skip
         final["time_to_usable"] = evaluator.first_usable  # None: no validation pass had every landing usable
     _save_model_files(out, model, venv, final, off_policy, False)
     if ck.exists():
         shutil.rmtree(ck)
     return final
+
+
+def _edge_landings() -> int:
+    from . import validation
+
+    return int(validation.EDGE_LANDINGS)
 
 
 def _lagrangian_settings(cost_limit: float | None, lr: float | None, init: float | None) -> dict:
@@ -486,8 +509,8 @@ def train_config(
 ) -> str:
     """Train seed ``seed`` of an agent configuration (:func:`train.agent_config.load_config`) into
     ``out`` without a progress bar (a benchmark worker, a Tune trial); returns the model path.
-    ``edge_check``: confirm ``best/`` against the final model on the edge check at the end
-    (:func:`train.validation.confirm_best`; a benchmark's trainings).
+    ``edge_check``: model selection also ranks by the edge set (:func:`train.validation.edge_check`;
+    a benchmark's trainings).
     ``overrides``: hyperparameters (and ``n_envs``) replacing the configuration's (a sweep's trial).
     ``eval_every``/``val_landings``/``on_validation``: the periodic validation of :func:`train`
     (``on_validation(score)`` returning False stops training there: a pruned trial)."""
@@ -516,11 +539,8 @@ def train_config(
         on_validation=on_validation,
         health_obs=cfg.health_obs,
         brake_age=cfg.brake_age,
+        edge_check=edge_check and bool(eval_every),
     )
-    if edge_check and eval_every:
-        from .validation import confirm_best
-
-        confirm_best(Path(out))
     return str(Path(out) / "model.zip")
 
 
@@ -542,6 +562,7 @@ RESUME_FLAGS = {
     "checkpoint_every": "checkpoint_every",
     "eval_every": "eval_every",
     "val_landings": "val_landings",
+    "edge_check": "edge_check",
     "tensorboard": "tensorboard",
     "cost_limit": "cost_limit",
     "lagrangian_lr": "lagrangian_lr",

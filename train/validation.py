@@ -224,45 +224,105 @@ def validate_policy(
 
 
 EDGE_SEED_BASE = 300_000
-"""Reset seed of edge-check landing j: 300000 + j (neither a validation nor a test seed)."""
+"""Reset seed of edge landing j of family k (k in friction order): 300000 + 100 k + j (neither a
+validation nor a test seed)."""
 
-EDGE_LANDINGS = 16
-"""Edge-check aircraft (reset seeds) by default: 2 x 16 landings per wear state, 96 in all."""
+EDGE_LANDINGS = 12
+"""Edge aircraft per runway family by default: 8 x 12 landings per wear state, 288 in all."""
 
 
 def edge_scenarios(split, landings: int = EDGE_LANDINGS) -> tuple | None:
-    """The edge check's scenarios: the split's lowest-friction training family (ice on ``v1``),
-    landing j (j < ``landings``) drawn within it from ``numpy.random.default_rng(300000 + j)``,
-    landing ``landings + j`` the same aircraft on that family's own Burckhardt set, the training
-    distribution's low-friction edge (the lowest family is interpolated towards a higher-friction
-    neighbour); None for a split that trains on fixed scenarios. Never a test scenario: the
-    aircraft (mass, touchdown speed) are drawn."""
+    """The edge set's scenarios: for every runway family of the split's training distribution (in
+    friction order, k = 0, 1, ...), ``landings`` aircraft drawn within the family from
+    ``numpy.random.default_rng(300000 + 100 k + j)``, each on the family's **own** Burckhardt set:
+    the end of the family's friction interval (u = 0) that the draws reach only at random (the
+    training runways are interpolated from the own set towards a neighbour's; for ice, the lowest
+    family, the own set is the low-friction end). None for a split that trains on fixed scenarios.
+    Never a test scenario: the aircraft (mass, touchdown speed) are drawn."""
     import dataclasses
 
     from brake_env.params import RUNWAYS
     from brake_env.splits import FRICTION_ORDER, get_split
 
     validation_set(landings)  # (checks landings)
+    if landings > 100:
+        raise ValueError(f"edge landings per family must be at most 100, got {landings}")
     dist = get_split(split).train_distribution()
     if dist is None:
         return None
-    family = [f for f in FRICTION_ORDER if f in dist.families][-1]
-    own = next(r for r in RUNWAYS if r.name == family)
-    drawn = [dist.draw(np.random.default_rng(EDGE_SEED_BASE + j), family=family) for j in range(int(landings))]
-    return (*drawn, *(dataclasses.replace(sc, runway=own) for sc in drawn))
+    out = []
+    for k, family in enumerate(FRICTION_ORDER):
+        if family not in dist.families:
+            continue
+        own = next(r for r in RUNWAYS if r.name == family)
+        for j in range(int(landings)):
+            sc = dist.draw(np.random.default_rng(EDGE_SEED_BASE + 100 * k + j), family=family)
+            out.append(dataclasses.replace(sc, runway=own))
+    return tuple(out)
+
+
+def edge_seeds(split, landings: int = EDGE_LANDINGS) -> list[int]:
+    """The reset seeds of :func:`edge_scenarios`' landings (the seeds they were drawn from)."""
+    from brake_env.splits import FRICTION_ORDER, get_split
+
+    dist = get_split(split).train_distribution()
+    fams = [k for k, f in enumerate(FRICTION_ORDER) if dist is not None and f in dist.families]
+    return [EDGE_SEED_BASE + 100 * k + j for k in fams for j in range(int(landings))]
+
+
+def edge_vec_env(settings: dict, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR):
+    """The edge set as one SB3 ``VecEnv`` (as :func:`validation_vec_env`: the training settings'
+    env, normalized with frozen statistics when training normalizes), or None for a split
+    without a training distribution. Reset it with :func:`reset_edge` before each pass."""
+    split = settings.get("split") or ("v1" if settings.get("env") == "v1" else "paper32")
+    scen = edge_scenarios(split, landings)
+    return None if scen is None else validation_vec_env(settings, len(scen), wear)
+
+
+def reset_edge(venv, split, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR):
+    """Seed and install the edge set (each scenario at each wear, wear-major) on ``venv``, then
+    reset it; returns the first observations."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    scen, seeds = edge_scenarios(split, landings), edge_seeds(split, landings)
+    n = len(scen)
+    if venv.num_envs != n * len(wear):
+        raise ValueError(f"the edge env has {venv.num_envs} sub-envs for {n * len(wear)} edge landings")
+    base = venv
+    while isinstance(base, VecEnvWrapper):
+        base = base.venv
+    base._seeds = [seeds[j] for _ in wear for j in range(n)]
+    base.set_options([{"wear_fraction": float(w), "scenario": scen[j]} for w in wear for j in range(n)])
+    return venv.reset()
+
+
+def fly_edge(predict, venv, split, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR):
+    """Fly the edge set on ``venv`` (:func:`edge_vec_env`) with ``predict`` (as :func:`fly`);
+    returns each landing's summary, wear-major."""
+    return _fly_reset(predict, venv, reset_edge(venv, split, landings, wear))
+
+
+def edge_summary(lands: list[dict], wear: Sequence[float] = VALIDATION_WEAR) -> dict[str, Any]:
+    """What a validation pass records of its edge landings: the usable, lock and stop rates, the
+    mean return and the scenario names (at their wear) of the locked or unstopped landings."""
+    res = score(lands, wear)
+    bad = [f"{x['scenario']}@{wear[i * len(wear) // len(lands)]}"
+           for i, x in enumerate(lands) if x["locked"] or not x["stopped"]]  # fmt: skip
+    return {**{k: res[k] for k in ("usable_rate", "lock_rate", "stop_rate", "mean_return")}, "landings": len(lands),
+            "failed": bad}  # fmt: skip
 
 
 def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR) -> dict[str, Any] | None:
-    """The validation score (:func:`score`) of a batched policy (an SB3 model path, or a loaded
-    :class:`train.common.Policy`) on the edge check's 2 x ``landings`` landings
-    (:func:`edge_scenarios`) at each wear; None for a split without a training distribution.
+    """The edge set's :func:`edge_summary` for a batched policy (an SB3 model path, or a loaded
+    :class:`train.common.Policy`); None for a split without a training distribution.
 
     The validation set holds 4 landings of each family per wear, at random positions of its
-    friction range: too few near the edge to see a lock rate of a few per cent there, which is
-    where the direct-current policies of the kit's study locked (docs/benchmark.md)."""
+    friction range: too few near the ends to see a lock rate of a few per cent there, which is
+    where the direct-current policies of the kit's study locked (docs/benchmark.md). With
+    ``brake train --edge-check`` (and in every ``brake benchmark`` training) each validation pass
+    on which every validation landing is usable also flies this set, and model selection ranks
+    by it (:func:`selection_key`)."""
     from pathlib import Path
-
-    from stable_baselines3.common.vec_env import VecEnvWrapper
 
     from .common import Policy, load_policy, read_model_meta
 
@@ -271,81 +331,23 @@ def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALI
         raise ValueError(f"the edge check needs a batched policy (an SB3 model), got {pol.name!r}")
     meta = None if isinstance(spec, Policy) else read_model_meta(Path(str(spec)))
     split = (meta or {}).get("split") or ("v1" if pol.env == "v1" else "paper32")
-    scen = edge_scenarios(split, landings)
-    if scen is None:
+    settings = {"action_mode": pol.action_mode, "env": pol.env, "split": split, **pol.env_kwargs, "normalize": False}
+    venv = edge_vec_env(settings, landings, wear)
+    if venv is None:
         return None
-    n = len(scen)
-    settings = {"action_mode": pol.action_mode, "env": pol.env, **pol.env_kwargs, "normalize": False}
-    venv = validation_vec_env(settings, n, wear)
     try:
-        base = venv
-        while isinstance(base, VecEnvWrapper):
-            base = base.venv
-        base._seeds = [EDGE_SEED_BASE + j % int(landings) for _ in wear for j in range(n)]
-        base.set_options([{"wear_fraction": float(w), "scenario": scen[j]} for w in wear for j in range(n)])
-        lands = _fly_reset(lambda o, st, start: (pol.act_batch(o, start), None), venv, venv.reset())
+        lands = fly_edge(lambda o, st, start: (pol.act_batch(o, start), None), venv, split, landings, wear)
     finally:
         venv.close()
-    return score(lands, wear)
+    return edge_summary(lands, wear)
 
 
-def _edge_summary(res: dict[str, Any] | None) -> dict[str, Any] | None:
-    return None if res is None else {k: res[k] for k in ("usable_rate", "lock_rate", "stop_rate", "mean_return")}
-
-
-def confirm_best(out, landings: int = EDGE_LANDINGS) -> dict[str, Any] | None:
-    """Confirm a validated training's ``best/`` against its final model on the edge check
-    (:func:`edge_check`): where the final model was usable on its training's last validation pass
-    and more of its edge-check landings are usable (stopped, no lock) than of ``best/``'s, it
-    becomes ``best/`` (files replaced atomically). The result (both scores and the choice) is
-    recorded as ``edge_check`` in ``out/model.json`` and ``out/best/model.json``; returns it, or
-    None where there is nothing to compare (no ``best/``, no edge set). A benchmark's trainings do
-    this (:func:`train.training.train_config` with ``edge_check``)."""
-    import json
-    import shutil
-    import tempfile
-    from pathlib import Path
-
-    from brake_env.files import write_json
-
-    out = Path(out)
-    best, final = out / "best" / "model.zip", out / "model.zip"
-    if not (best.is_file() and final.is_file()):
-        return None
-    meta_f = json.loads((out / "model.json").read_text())
-    meta_b = json.loads((out / "best" / "model.json").read_text())
-    hist = meta_f.get("eval_history") or []
-    final_usable = bool(hist) and bool(hist[-1]["usable"])
-    score_b = edge_check(str(best), landings)
-    if score_b is None:
-        return None
-    score_f = edge_check(str(final), landings) if final_usable else None
-    chosen = "final" if score_f is not None and score_f["usable_rate"] > score_b["usable_rate"] else "best"
-    rec = {
-        "landings": 2 * int(landings) * len(VALIDATION_WEAR),
-        "seed_base": EDGE_SEED_BASE,
-        "best": {"timesteps": meta_b.get("num_timesteps"), **_edge_summary(score_b)},
-        "final": None if score_f is None else {"timesteps": meta_f.get("num_timesteps"), **_edge_summary(score_f)},
-        "final_usable_on_validation": final_usable,
-        "chosen": chosen,
-    }
-    if chosen == "final":
-        tmp = Path(tempfile.mkdtemp(prefix=".best-", dir=out))
-        try:
-            for name in ("model.zip", "vecnormalize.pkl"):
-                if (out / name).is_file():
-                    shutil.copy2(out / name, tmp / name)
-            write_json(tmp / "model.json", {**meta_f, "status": "best", "validation": hist[-1], "edge_check": rec})
-            old = out / ".best-replaced"
-            if old.exists():
-                shutil.rmtree(old)
-            (out / "best").rename(old)  # (two renames: a best/ is always there, or its replacement beside it)
-            tmp.rename(out / "best")
-            shutil.rmtree(old, ignore_errors=True)
-        finally:
-            if tmp.exists():
-                shutil.rmtree(tmp, ignore_errors=True)
-    else:
-        write_json(out / "best" / "model.json", {**meta_b, "edge_check": rec})
-    write_json(out / "model.json", {**meta_f, "edge_check": rec})
-    return rec
+def selection_key(res: dict[str, Any]) -> tuple[float, ...]:
+    """The model-selection key of a validation pass that may carry an ``edge`` summary:
+    ``(usable_rate, edge usable_rate, mean_return)``; the edge set is flown only on passes with
+    every validation landing usable, so it orders those and the others keep :func:`rank`'s order
+    (edge rate 0). Without the edge set, :func:`rank`."""
+    if "edge" not in res:
+        return rank(res)
+    edge = res["edge"]
+    return (float(res["usable_rate"]), 0.0 if edge is None else float(edge["usable_rate"]), float(res["mean_return"]))

@@ -133,9 +133,10 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
     ap.add_argument(
         "--edge-check",
         action="store_true",
-        help="after a validated training, confirm best/ against the final model on the edge check (96 landings on "
-        "the training distribution's lowest-friction runways, never a test scenario; train.validation.confirm_best; "
-        "brake benchmark's trainings always do)",
+        help="model selection also flies the edge set (every runway family's own Burckhardt set under 12 drawn "
+        "aircraft, at the 3 wears: 288 landings, never a test scenario; train.validation.edge_check) on each "
+        "validation pass with every validation landing usable, and ranks those passes by it; needs --eval-every "
+        "(brake benchmark's trainings always do)",
     )
     ap.add_argument(
         "--val-landings",
@@ -437,6 +438,7 @@ def _run(args, tracker) -> int:
             cost_limit=args.cost_limit,
             lagrangian_lr=args.lagrangian_lr,
             lagrangian_init=args.lagrangian_init,
+            edge_check=args.edge_check,
         )
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
@@ -444,17 +446,11 @@ def _run(args, tracker) -> int:
         again = cli.command(args, add=("--resume",), drop=("--overwrite",))
         msg = str(exc).rsplit("; continue with: ", 1)
         raise Interrupted(f"{msg[0]}; continue with: {again}" if len(msg) == 2 else msg[0]) from None
-    if args.edge_check and meta.get("eval_history"):
-        from ..validation import confirm_best
-
-        rec = confirm_best(args.out)
-        if rec is not None:
-            print(
-                f"edge check: best/ usable on {rec['best']['usable_rate']:.3f} of {rec['landings']} edge landings, "
-                f"the final model on {'-' if rec['final'] is None else format(rec['final']['usable_rate'], '.3f')}; "
-                f"best/ is now the {'final model' if rec['chosen'] == 'final' else 'validation choice'}",
-                file=sys.stderr,
-            )
+    best_meta = read_model_meta(args.out / "best" / "model.zip") if meta.get("eval_history") else None
+    edge = ((best_meta or {}).get("validation") or {}).get("edge")
+    if edge:
+        print(f"edge check: best/ ({best_meta.get('num_timesteps')} steps) usable on {edge['usable_rate']:.3f} of "
+              f"{edge['landings']} edge landings", file=sys.stderr)  # fmt: skip
     try:
         agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
         pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])

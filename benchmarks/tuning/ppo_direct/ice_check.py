@@ -24,12 +24,20 @@ SEED_BASE = 300_000
 
 
 def ice_landings(n: int, edge: bool) -> list:
-    """The ``n`` ice scenarios of the check (the ice set itself under each aircraft if ``edge``):
-    the halves of :func:`train.validation.edge_scenarios`, which the benchmark's edge check flies."""
-    from train.validation import edge_scenarios
+    """The ``n`` ice scenarios of the check (the ice set itself under each aircraft if ``edge``).
+    (The first edge check of ``brake benchmark``'s trainings flew these; it now flies every
+    family's own set: :func:`train.validation.edge_scenarios`.)"""
+    import dataclasses
 
-    scen = edge_scenarios("v1", n)
-    return list(scen[n:] if edge else scen[:n])
+    from brake_env.params import RUNWAYS
+    from brake_env.splits import get_split
+
+    dist = get_split("v1").train_distribution()
+    drawn = [dist.draw(np.random.default_rng(SEED_BASE + j), family="ice") for j in range(n)]
+    if not edge:
+        return drawn
+    ice = next(r for r in RUNWAYS if r.name == "ice")
+    return [dataclasses.replace(sc, runway=ice) for sc in drawn]
 
 
 def fly(model: str, n: int, edge: bool) -> tuple[int, int, int]:
