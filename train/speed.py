@@ -378,6 +378,16 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
     same = torch.equal(*params)
     models = [model(False), model(True)]  # the timing: the two taking turns
     loop, fast = _learn_rates(models, 4096, 4096 * (1 if quick else 4), 1 if quick else 2)
+    opt = models[0].policy.optimizer  # one Adam step of the recipe's policy, alone, both ways
+
+    def step(n: int, foreach: bool = False) -> None:
+        for g in opt.param_groups:
+            g["foreach"] = foreach
+        for _ in range(n):
+            opt.step()
+
+    n = 200 if quick else 2000
+    step_loop, step_fast = (1e6 * t for t in _best_times([(step, n), (lambda k: step(k, True), n)], 5))
     for m in models:
         m.get_env().close()
     return [
@@ -386,6 +396,8 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
         Figure("PPO v1 direct recipe (ppo_direct.yml), adapter 64 envs, foreach optimizer", fast, "steps/s",
                "SB3's loop optimizer, same recipe", loop, fast / loop,
                f"brake train's optimizers (train.optim); parameters bit for bit the loop's: {same}"),
+        Figure("Adam step of the direct recipe's policy, foreach", step_fast, "us", "the same step, SB3's loop",
+               step_loop, step_fast / step_loop, "one optimizer step alone (40 per rollout of 4096 steps)"),
     ]  # fmt: skip
 
 
