@@ -339,6 +339,8 @@ def bench_ppo(quick: bool) -> list[Figure]:
         out.append(Figure(f"PPO v1 {name}, adapter 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
                           direct, v / direct, "same PPO settings; target ratio >= 0.8"))  # fmt: skip
     out += _ppo_direct_recipe(quick)
+    if not quick:
+        out += _recurrent_vs_ppo()
     if not quick:  # what the slip configuration trained on before: a DummyVecEnv of wrapped single envs
         v = steps_per_s(make_vec_env(lambda: make_env("slip", "v1"), n_envs=64, seed=0))
         out.append(Figure("PPO v1 slip, DummyVecEnv 64 envs", v, "steps/s", "PPO v1 direct, adapter 64 envs",
@@ -398,6 +400,39 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
                f"brake train's optimizers (train.optim); parameters bit for bit the loop's: {same}"),
         Figure("Adam step of the direct recipe's policy, foreach", step_fast, "us", "the same step, SB3's loop",
                step_loop, step_fast / step_loop, "one optimizer step alone (40 per rollout of 4096 steps)"),
+    ]  # fmt: skip
+
+
+def _recurrent_vs_ppo() -> list[Figure]:
+    """sb3-contrib's RecurrentPPO (``ppo_lstm_direct.yml``: 32 envs, 128 steps, batch 1024, 5
+    epochs, a 64-unit LSTM) against PPO with the same rollout and update settings and network
+    (no LSTM), on the batched adapter with VecNormalize, the two taking turns."""
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from train.agent_config import load_config, schedules
+    from train.optim import use_foreach
+    from train.sb3_vec import BrakeSB3VecEnv
+
+    cfg = load_config("ppo_lstm_direct")
+    hp = schedules(dict(cfg.hyperparams))
+    ff = {**hp, "policy_kwargs": {"net_arch": hp.get("policy_kwargs", {}).get("net_arch", [64, 64])}}
+    models = []
+    for cls, kw, policy in ((PPO, ff, "MlpPolicy"), (RecurrentPPO, hp, "MlpLstmPolicy")):
+        venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(cfg.n_envs, seed=0, version=1, history=1)), gamma=0.99)
+        m = cls(policy, venv, seed=0, device="cpu", verbose=0, **kw)
+        use_foreach(m)
+        models.append(m)
+    chunk = cfg.n_envs * int(hp.get("n_steps", 128))
+    ppo, rec = _learn_rates(models, chunk, chunk, 2)
+    for m in models:
+        m.get_env().close()
+    return [
+        Figure("PPO, ppo_lstm_direct.yml's settings without the LSTM, adapter 32 envs", ppo, "steps/s",
+               note="n_steps 128, batch 1024, 5 epochs, 64 x 64 MLP, VecNormalize, 1 torch thread"),
+        Figure("RecurrentPPO, ppo_lstm_direct.yml, adapter 32 envs", rec, "steps/s", "PPO, same settings", ppo,
+               rec / ppo, "64-unit LSTM: at this rate the direct recipe's 2M steps take 2M / value seconds per seed"),
     ]  # fmt: skip
 
 
