@@ -207,3 +207,14 @@ def test_edge_check_training_flies_the_edge_set_and_selects_by_it(tmp_path, flow
     assert best["validation"]["timesteps"] == 512  # the safer pass on the edge, not the higher return
     with pytest.raises(ValueError, match="eval_every"):
         train("PPO", 256, 4, 0, tmp_path / "n", "direct", None, False, env="v1", edge_check=True)
+
+
+def test_brake_train_edge_check_needs_validation_passes(tmp_path, capsys):
+    from train.cli.train import main as train_main
+
+    with pytest.raises(SystemExit) as e:
+        train_main(["--out", str(tmp_path / "a"), "--timesteps", "64", "--no-progress", "--edge-check",
+                    "--eval-every", "0"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(err) == 1 and "--edge-check" in err[-1] and "--eval-every" in err[-1], err
+    assert not (tmp_path / "a").exists() or not (tmp_path / "a" / "model.zip").exists()

@@ -401,6 +401,8 @@ def _run(args, tracker) -> int:
         raise cli.UsageError("--checkpoint-every must be >= 0")
     if args.eval_every < 0:
         raise cli.UsageError("--eval-every must be >= 0")
+    if args.edge_check and args.eval_every == 0 and not args.resume:
+        raise cli.UsageError("--edge-check ranks the validation passes: it needs --eval-every N > 0")
     if args.resume and not (args.out / CHECKPOINT_DIR / "model.json").exists():
         raise cli.UsageError(f"--resume: no unfinished training in {args.out} (no {CHECKPOINT_DIR}/model.json)")
     if not args.resume and not args.overwrite:
