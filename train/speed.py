@@ -371,16 +371,23 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
             use_foreach(m)
         return m
 
-    params = []
-    for fast in (False, True):  # the same updates: two rollouts of each, one model after the other
+    params, rates, trained = [], [], []
+    for fast in (False, True):  # the same updates: rollouts of each, one model after the other
         m = model(fast)
-        m.learn(2 * 4096)
+        t0 = time.perf_counter()
+        m.learn(4096 if quick else 2 * 4096)
+        rates.append(m.num_timesteps / (time.perf_counter() - t0))
         params.append(torch.cat([p.detach().flatten() for p in m.policy.parameters()]))
-        m.get_env().close()
+        trained.append(m)
     same = torch.equal(*params)
-    models = [model(False), model(True)]  # the timing: the two taking turns
-    loop, fast = _learn_rates(models, 4096, 4096 * (1 if quick else 4), 1 if quick else 2)
-    opt = models[0].policy.optimizer  # one Adam step of the recipe's policy, alone, both ways
+    if quick:  # (the rates of the one rollout each above)
+        loop, fast, models = *rates, trained
+    else:  # the timing: two fresh models taking turns
+        for m in trained:
+            m.get_env().close()
+        models = [model(False), model(True)]
+        loop, fast = _learn_rates(models, 4096, 4 * 4096, 2)
+    opt = models[0].policy.optimizer  # one Adam step of the recipe's policy (its last gradients), alone, both ways
 
     def step(n: int, foreach: bool = False) -> None:
         for g in opt.param_groups:
@@ -396,8 +403,9 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
         Figure("PPO v1 direct recipe (ppo_direct.yml), adapter 64 envs, SB3's loop optimizer", loop, "steps/s",
                note="n_steps 64, batch 1024, 10 epochs, VecNormalize, 1 torch thread: brake train before train.optim"),
         Figure("PPO v1 direct recipe (ppo_direct.yml), adapter 64 envs, foreach optimizer", fast, "steps/s",
-               "SB3's loop optimizer, same recipe", loop, fast / loop,
-               f"brake train's optimizers (train.optim); parameters bit for bit the loop's: {same}"),
+               "SB3's loop optimizer, same recipe", loop, None if quick else fast / loop,
+               f"brake train's optimizers (train.optim); parameters bit for bit the loop's: {same}"
+               + ("; --quick: one rollout each, first-call costs included, no ratio" if quick else "")),
         Figure("Adam step of the direct recipe's policy, foreach", step_fast, "us", "the same step, SB3's loop",
                step_loop, step_fast / step_loop, "one optimizer step alone (40 per rollout of 4096 steps)"),
     ]  # fmt: skip
