@@ -44,7 +44,8 @@ from brake_env.files import atomic_write_text, read_json_file
 from brake_env.reproduce import FIT_RTOL, check, rtol_text
 from brake_env.wear import DegradationProfile
 
-from .lifetime import iter_lifetime, lifetime_length
+from .lifetime import iter_lifetime
+from .lockstep import Life, life_lengths
 
 TARGET_NOMINAL = 303
 TARGET_FAULTY = 154
@@ -61,7 +62,7 @@ def _cal_path() -> Path:
 def calibrate_gamma_f(seeds: list[int], iters: int = 4, gamma_f: float = 1.6e11, verbose: bool = True) -> float:
     """Iterate gamma_f <- gamma_f * 303 / mean nominal life (see the module docstring)."""
     for it in range(iters):
-        lives = [lifetime_length("nominal", s, gamma_f=gamma_f) for s in seeds]
+        lives = life_lengths([Life("nominal", s, gamma_f=gamma_f) for s in seeds])
         mean = float(np.mean(lives))
         new = gamma_f * TARGET_NOMINAL / mean
         if verbose:
@@ -76,7 +77,7 @@ def calibrate_fault(
     """Iterate the faulty wear multiplier towards a mean life of 154 landings."""
     for it in range(iters):
         prof = DegradationProfile("faulty", ONSET, mult, fault["mu_drop_per_landing"], fault["mu_drop_max"])
-        lives = [lifetime_length("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds]
+        lives = life_lengths([Life("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds])
         mean = float(np.mean(lives))
         new = mult * (mean - ONSET) / (TARGET_FAULTY - ONSET)
         if verbose:
@@ -90,8 +91,8 @@ def compute(seeds: list[int], fault: dict | None = None) -> dict:
     gamma_f = calibrate_gamma_f(seeds)
     mult = calibrate_fault(seeds, gamma_f, fault)
     prof = DegradationProfile("faulty", ONSET, mult, fault["mu_drop_per_landing"], fault["mu_drop_max"])
-    nominal = [lifetime_length("nominal", s, gamma_f=gamma_f) for s in seeds]
-    faulty = [lifetime_length("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds]
+    nominal = life_lengths([Life("nominal", s, gamma_f=gamma_f) for s in seeds])
+    faulty = life_lengths([Life("faulty", s, gamma_f=gamma_f, degradation=prof) for s in seeds])
     return {
         "format": "aircraft-brake-gym/calibration",
         "version": 1,

@@ -49,6 +49,8 @@ class Life:
     sim: Any = None
     max_landings: int | None = None
     """Stop this life after that many landings (None: at the end of the brake's life)."""
+    degradation: Any = None
+    """A :class:`~brake_env.wear.DegradationProfile` instead of ``profile``'s (``iter_lifetime``'s)."""
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -137,7 +139,8 @@ def iter_lives(
         if not isinstance(life, Life):
             raise TypeError(f"lives[{j}] must be a baselines.lockstep.Life, got {type(life).__name__}")
         # (its profile, faults and their fit to its physics: what its first landing would refuse)
-        new_life(life.profile, life.seed, model=life.model, sim=life.sim, gamma_f=life.gamma_f, faults=life.faults)
+        new_life(life.profile, life.seed, model=life.model, sim=life.sim, gamma_f=life.gamma_f, faults=life.faults,
+                 degradation=life.degradation)  # fmt: skip
         check_count(f"lives[{j}].max_landings", life.max_landings, allow_none=True)
     n = min(lanes, len(queue))
     if n == 0:
@@ -179,7 +182,7 @@ def iter_lives(
             return False
         j, life = queue.pop()
         campaign, rng = new_life(life.profile, life.seed, model=life.model, sim=life.sim, gamma_f=life.gamma_f,
-                                 faults=life.faults)  # fmt: skip
+                                 faults=life.faults, degradation=life.degradation)  # fmt: skip
         campaign.state, campaign.params, campaign.noise, campaign.obs = S[i], P[i], noise[i], obs[i]
         slots[i] = _Lane(j, life, campaign, rng)
         G[i] = (pid or PIDParams(dt=campaign.sim.control_period)).as_array()  # (as simulate_landing)
@@ -224,3 +227,16 @@ def iter_lives(
                 ended.append((i, lane.index))
             else:
                 start_landing(i)
+
+
+def life_lengths(lives: Sequence[Life], lanes: int = DEFAULT_LANES) -> list[int]:
+    """The landings of each life until its brake wore out, flown in lockstep (those of
+    :func:`baselines.lifetime.lifetime_length`); ``RuntimeError`` for a brake not worn out after
+    :data:`~baselines.lifetime.MAX_LANDINGS` or its life's ``max_landings``."""
+    counts = [0] * len(lives)
+    for j, summ, brake in iter_lives(lives, lanes, record=False):
+        if summ is not None:
+            counts[j] += 1
+        elif not brake.worn_out:
+            raise RuntimeError(f"lives[{j}]: brake not worn out after {counts[j]} landings")
+    return counts

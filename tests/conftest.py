@@ -7,6 +7,8 @@ from mutations import apply_mutation
 
 import brake_env  # noqa: F401  (registers the env)
 
+pytest_plugins = ["schedule"]  # longest tests first across the xdist workers (tests/schedule.py)
+
 # tools/mutation_check.py runs the suite once per entry of mutations.MUTATIONS with this set
 if os.environ.get("BRAKE_MUTATION"):
     apply_mutation(os.environ["BRAKE_MUTATION"])

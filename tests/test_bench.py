@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-from exclusive import exclusive
 from subproc import child_env
 
 from train.speed import Figure, markdown_table
@@ -17,15 +16,15 @@ from train.speed import Figure, markdown_table
 @pytest.mark.sb3
 def test_bench_quick_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
-    with exclusive("ray"):  # (its Ray row starts a local Ray instance: one at a time across the xdist workers)
-        r = subprocess.run(
-            [sys.executable, "-m", "train.cli", "speed", "--quick", "--json", str(out)],
-            env=child_env(),
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+    r = subprocess.run(  # (--quick has no Ray row: test_ray.py runs it on its instance)
+        [sys.executable, "-m", "train.cli", "speed", "--quick", "--json", str(out)],
+        env=child_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
+    assert "[ray: skipped by --quick" in r.stderr
     assert "| figure | value | unit | reference | reference value | ratio | notes |" in r.stdout
     doc = json.loads(out.read_text())
     assert doc["machine"]["cores"] >= 1

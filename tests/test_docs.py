@@ -66,8 +66,12 @@ def _items():
 BLOCKS, TABLES = _items()
 
 
-def _param(doc, line, slow, *rest):
-    marks = [pytest.mark.slow] if slow else []
+RAY = re.compile(r"--backend ray|\bray\.|rllib")
+"""A block that starts a local Ray instance (one at a time across the xdist workers)."""
+
+
+def _param(doc, line, slow, *rest, ray=False):
+    marks = ([pytest.mark.slow] if slow else []) + ([pytest.mark.ray] if ray else [])
     return pytest.param(*rest, id=f"{doc.relative_to(ROOT)}:{line}", marks=marks)
 
 
@@ -83,7 +87,7 @@ def _block_params():
                 code = code.replace(a, b)
         if lang == "bash" and "```" in code:
             raise AssertionError(f"{doc}:{line}: unterminated block")
-        out.append(_param(doc, line, slow, lang, code))
+        out.append(_param(doc, line, slow, lang, code, ray=RAY.search(code) is not None))
     return out
 
 
@@ -95,8 +99,7 @@ def test_code_block_runs_as_written(lang, code, tmp_path):
         cmd = [sys.executable, "-c", code]
     else:
         cmd = ["bash", "-euo", "pipefail", "-c", code]
-    uses_ray = re.search(r"--backend ray|\bray\.|rllib", code) is not None
-    with exclusive("ray") if uses_ray else contextlib.nullcontext():  # (one local Ray instance at a time)
+    with exclusive("ray") if RAY.search(code) else contextlib.nullcontext():  # (one local Ray instance at a time)
         p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1200, env=child_env())
     assert p.returncode == 0, f"exit {p.returncode}\n--- stdout\n{p.stdout[-3000:]}\n--- stderr\n{p.stderr[-3000:]}"
 

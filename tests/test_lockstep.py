@@ -116,3 +116,16 @@ def test_fault_table_lives_in_lockstep_equal_one_by_one():
     one = [_life(x) for x in (chunk[0], chunk[1], chunk[3])]
     assert lock == one
     assert [r["landings"] for r in lock][:2] == [55, 55]  # the short lives stop at window_end
+
+
+def test_life_lengths_are_lifetime_lengths_with_a_degradation_profile():
+    from baselines.lifetime import lifetime_length
+    from baselines.lockstep import life_lengths
+    from brake_env.wear import DegradationProfile
+
+    prof = DegradationProfile("faulty", 3, 40.0, 0.0, 0.0)  # (a brake wearing out in a few landings)
+    lives = [Life("faulty", s, degradation=prof) for s in (5, 6, 7)]
+    want = [lifetime_length("faulty", s, degradation=prof) for s in (5, 6, 7)]
+    assert life_lengths(lives, lanes=2) == want and max(want) < 30
+    with pytest.raises(RuntimeError, match=r"lives\[0\]: brake not worn out after 2 landings"):
+        life_lengths([Life("nominal", 0, max_landings=2)])

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 ray = pytest.importorskip("ray")
+pytestmark = pytest.mark.ray
 
 from exclusive import exclusive  # noqa: E402
 
@@ -27,6 +28,7 @@ def local_ray():
 
 
 def test_imap_unordered_gives_the_same_results_on_both_backends(local_ray):
+    assert backends.pool_context() == "forkserver"  # no fork with Ray's gRPC threads running
     items = list(range(-5, 20))  # (abs: a function the Ray workers can import, unlike this module's)
     want = sorted(abs(x) for x in items)
     assert sorted(backends.imap_unordered(abs, items, "local", processes=2)) == want
@@ -38,6 +40,14 @@ def test_imap_unordered_gives_the_same_results_on_both_backends(local_ray):
     with pytest.raises(ValueError, match="backend must be one of"):
         list(backends.imap_unordered(abs, items, "dask"))
     assert backends.default_chunk(1000, 2) == 16 and backends.default_chunk(10, 4) == 1
+
+
+def test_speed_ray_row_flies_the_same_lives_on_both_backends(local_ray):
+    from train.speed import bench_ray
+
+    (fig,) = bench_ray(quick=True)  # (on the running instance, which it leaves up)
+    assert fig.unit == "lives/s" and fig.value > 0 and fig.reference_value > 0
+    assert "identical lives" in fig.note and local_ray.is_initialized()
 
 
 def _strip(life: dict) -> dict:

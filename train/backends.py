@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from multiprocessing import get_context
 from typing import Any
@@ -118,9 +119,18 @@ def imap_unordered(
         yield from _ray(fn, todo, processes, address, chunk)
 
 
+def pool_context() -> str:
+    """The start method of the kit's local process pools: ``"fork"`` (the workers inherit the
+    imported modules and compiled kernels), or ``"forkserver"`` once Ray runs in this process:
+    forking after ``ray.init`` copies gRPC's threads' locks into the child, which can abort the
+    parent (ray-project/ray#22909; a crash the suite saw once in about four runs)."""
+    ray = sys.modules.get("ray")
+    return "forkserver" if ray is not None and getattr(ray, "is_initialized", lambda: False)() else "fork"
+
+
 def _local(fn, todo: list, processes: int | None) -> Iterator[Any]:
     processes = processes or os.cpu_count() or 1
-    pool = get_context("fork").Pool(processes, initializer=_ignore_sigint)
+    pool = get_context(pool_context()).Pool(processes, initializer=_ignore_sigint)
     try:
         yield from pool.imap_unordered(fn, todo, chunksize=1)
         pool.close()

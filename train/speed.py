@@ -634,7 +634,7 @@ def bench_ray(quick: bool) -> list[Figure]:
     """N nominal brake lives with the HUMS (the Monte Carlo's task) on the local backend (fork
     processes) and on Ray tasks (a local Ray instance of as many CPUs, started before the clock)."""
     try:
-        import ray  # noqa: F401
+        import ray
     except ImportError:
         print("[ray: skipped, Ray not installed (pip install 'aircraft-brake-gym[ray]')]", file=sys.stderr)
         return []
@@ -647,17 +647,21 @@ def bench_ray(quick: bool) -> list[Figure]:
     n = 4 if quick else 200
     cpus = os.cpu_count() or 1
     tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
+    # the local backend first: once Ray runs in this process, its pools start by forkserver
+    # (train.backends.pool_context), which would add their start to the local wall time
+    t0 = time.perf_counter()
+    local = list(imap_unordered(_mc_task, tasks, "local", processes=cpus))
+    t_local = time.perf_counter() - t0
+    started = not ray.is_initialized()  # (an instance already running, e.g. a test's, stays up)
     t0 = time.perf_counter()
     ray_init(None, cpus)
     t_start = time.perf_counter() - t0
     list(imap_unordered(_mc_task, tasks[:cpus], "ray"))  # warm the workers (imports, JIT caches)
     t0 = time.perf_counter()
-    local = list(imap_unordered(_mc_task, tasks, "local", processes=cpus))
-    t_local = time.perf_counter() - t0
-    t0 = time.perf_counter()
     remote = list(imap_unordered(_mc_task, tasks, "ray"))
     t_ray = time.perf_counter() - t0
-    ray.shutdown()
+    if started:
+        ray.shutdown()
 
     def strip(lives):
         return sorted(({k: v for k, v in x.items() if k != "elapsed_s"} for x in lives), key=lambda x: x["seed"])

@@ -19,7 +19,9 @@ def build_parser(prog: str = "brake speed") -> argparse.ArgumentParser:
     """The command line of ``brake speed``."""
     ap = cli.parser(prog, __doc__)
     ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
-    ap.add_argument("--quick", action="store_true", help="tiny measurements, no lifetimes: a smoke test")
+    ap.add_argument(
+        "--quick", action="store_true", help="tiny measurements, no lifetimes, no SBX or Ray row: a smoke test"
+    )
     ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
     return ap
 
@@ -33,6 +35,10 @@ def _run(args, argv: list[str] | None) -> int:
     figs: list[Figure] = []
     for name, fn in SECTIONS.items():
         if args.only and name not in args.only:
+            continue
+        if args.quick and name == "ray" and not args.only:
+            # (starting a local Ray instance is most of its quick row: --quick --only ray runs it)
+            print("[ray: skipped by --quick (brake speed --quick --only ray runs it)]", file=sys.stderr)
             continue
         t0 = time.perf_counter()
         new = fn(args.quick)

@@ -46,7 +46,9 @@ def bench_pairs(seed: int, params: ObserverParams | None = None) -> np.ndarray:
 def collect(seeds: list[int], processes: int = 1) -> np.ndarray:
     """Bench pairs of all lifetimes, concatenated in seed order."""
     if processes > 1:
-        with get_context("fork").Pool(processes) as pool:
+        from ..backends import pool_context
+
+        with get_context(pool_context()).Pool(processes) as pool:
             parts = pool.map(bench_pairs, seeds)
     else:
         parts = [bench_pairs(s) for s in seeds]

@@ -12,6 +12,10 @@ scenario.
     python benchmarks/tuning/ppo_direct/heavy_check.py benchmarks/ppo_direct/seed0/best/model.zip [...]
 
 prints one line per model: the usable rate and the scenarios of the failed landings.
+``--mass LOW HIGH`` flies another mass band (the payload class is that of the band's Table 1
+configuration, as the training distribution makes it), ``--runway drawn`` the drawn friction
+curve instead of the family's own set, ``--seed-base`` other reset seeds (the corner study's
+judge sets: 500000 and 600000, see ``corner_study.md``).
 """
 
 from __future__ import annotations
@@ -25,30 +29,43 @@ SEED_BASE = 400_000
 LOW, HIGH = 4300.0, 4450.0
 
 
-def heavy_landings(per_family: int = 12) -> tuple[list, list[int]]:
-    """(scenarios, reset seeds) of the check."""
+def heavy_landings(
+    per_family: int = 12,
+    low: float = LOW,
+    high: float = HIGH,
+    runway: str = "own",
+    seed_base: int = SEED_BASE,
+) -> tuple[list, list[int]]:
+    """(scenarios, reset seeds) of the check: masses in [low, high) kg, each family's own set
+    (``runway="own"``) or the drawn curve (``"drawn"``)."""
     from brake_env.params import CONFIGS, RUNWAYS, SCENARIO_NAMES, AircraftConfig
     from brake_env.splits import FRICTION_ORDER, get_split
 
+    if runway not in ("own", "drawn"):
+        raise ValueError(f"runway must be 'own' or 'drawn', not {runway!r}")
+    masses = [c.mass for c in CONFIGS]
+    if not masses[0] <= low < high <= masses[-1]:
+        raise ValueError(f"the mass band [{low}, {high}) must lie in [{masses[0]}, {masses[-1]}] kg")
     dist = get_split("v1").train_distribution()
-    heavy = max(CONFIGS, key=lambda c: c.mass)
+    mids = [0.5 * (a + b) for a, b in zip(masses[:-1], masses[1:], strict=True)]
     scen, seeds = [], []
     for k, fam in enumerate(FRICTION_ORDER):
         own = next(r for r in RUNWAYS if r.name == fam)
         for j in range(per_family):
-            seed = SEED_BASE + 100 * k + j
+            seed = seed_base + 100 * k + j
             rng = np.random.default_rng(seed)
             sc = dist.draw(rng, family=fam)
-            m = LOW + (HIGH - LOW) * float(rng.random())
-            v = float(np.interp(m, [c.mass for c in CONFIGS], [c.touchdown_speed for c in CONFIGS]))
-            config = AircraftConfig(f"m{m:.0f}", m, v, heavy.payload_class)
-            scen.append(dataclasses.replace(sc, config=config, runway=own))
+            m = low + (high - low) * float(rng.random())
+            v = float(np.interp(m, masses, [c.touchdown_speed for c in CONFIGS]))
+            band = CONFIGS[int(np.searchsorted(mids, m))]
+            config = AircraftConfig(f"m{m:.0f}", m, v, band.payload_class)
+            scen.append(dataclasses.replace(sc, config=config, runway=own if runway == "own" else sc.runway))
             seeds.append(seed)
     assert not {s.name for s in scen} & set(SCENARIO_NAMES)
     return scen, seeds
 
 
-def fly(model: str, per_family: int = 12) -> tuple[float, list[str]]:
+def fly(model: str, per_family: int = 12, **band) -> tuple[float, list[str]]:
     """(usable rate, failed scenarios) of ``model`` on the check's landings."""
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
@@ -56,7 +73,7 @@ def fly(model: str, per_family: int = 12) -> tuple[float, list[str]]:
     from train.validation import VALIDATION_WEAR, _fly_reset, score, validation_vec_env
 
     pol = load_policy(model)
-    scen, seeds = heavy_landings(per_family)
+    scen, seeds = heavy_landings(per_family, **band)
     n = len(scen)
     settings = {"action_mode": pol.action_mode, "env": pol.env, **pol.env_kwargs, "normalize": False}
     venv = validation_vec_env(settings, n)  # the policy normalizes itself
@@ -76,9 +93,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("models", nargs="+")
     ap.add_argument("--per-family", type=int, default=12)
+    ap.add_argument("--mass", type=float, nargs=2, default=(LOW, HIGH), metavar=("LOW", "HIGH"))
+    ap.add_argument("--runway", choices=("own", "drawn"), default="own")
+    ap.add_argument("--seed-base", type=int, default=SEED_BASE)
     args = ap.parse_args()
+    band = {"low": args.mass[0], "high": args.mass[1], "runway": args.runway, "seed_base": args.seed_base}
     for m in args.models:
-        rate, bad = fly(m, args.per_family)
+        rate, bad = fly(m, args.per_family, **band)
         print(f"{m}: usable {rate:.3f} of {8 * 3 * args.per_family}; failed: {', '.join(bad) or '-'}", flush=True)
 
 
