@@ -21,11 +21,13 @@ from . import FIT_SEEDS  # noqa: E402  (the fit seeds of every monitor fit)
 def fit_records(seeds=FIT_SEEDS) -> tuple[list[dict], list[dict]]:
     from monitor import HUMSPipeline
 
-    from ..lives import run_lifetime_with_hums
+    from ..lives import run_lives_with_hums
 
-    healthy = [run_lifetime_with_hums("nominal", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
-    faulty = [run_lifetime_with_hums("faulty", s, pipeline=HUMSPipeline(prognostics=None)) for s in seeds]
-    return healthy, faulty
+    # (in lockstep: the records of run_lifetime_with_hums, one by one, but for their elapsed_s)
+    lives = [(prof, s, None) for prof in ("nominal", "faulty") for s in seeds]
+    recs = dict(run_lives_with_hums(lives, pipeline=HUMSPipeline(prognostics=None)))
+    n = len(lives) // 2
+    return [recs[j] for j in range(n)], [recs[n + j] for j in range(n)]
 
 
 def main(argv: list[str] | None = None) -> int:
