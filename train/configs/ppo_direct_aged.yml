@@ -1,7 +1,9 @@
 # PPO direct current on AircraftBrake-v1, trained on brakes of every age (RL Zoo format): a brake
 # at life fraction ~U[0, 0.9] is installed every 5 landings. The control arm of ppo_direct_health:
-# the tuned direct-current recipe of ppo_direct.yml (same steps and hyperparameters), on brakes of
-# every age. Compare it with ppo_direct_health, trained identically.
+# the direct-current recipe of the study's trial e7 (benchmarks/tuning/ppo_direct: ppo_direct.yml's
+# steps and hyperparameters but log_std_init -1.0, where e13 took ppo_direct.yml to -1.5), on
+# brakes of every age; the committed runs of the pair were trained with it, before the edge set.
+# Compare it with ppo_direct_health, trained identically. (e13 on every age: trial e14.)
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 2e6

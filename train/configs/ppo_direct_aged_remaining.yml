@@ -2,7 +2,7 @@
 # remaining, docs/environment.md): the control arm of ppo_direct_health_remaining. The fixed
 # price of ppo_direct_aged gives a health-aware agent no reason to brake differently on a worn
 # brake; this pricing does, so that the pair asks the health-aware question. Same brakes, steps
-# and hyperparameters as ppo_direct_aged (the tuned recipe of ppo_direct.yml); not tuned itself.
+# and hyperparameters as ppo_direct_aged (trial e7's recipe); not tuned itself.
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 2e6

@@ -1,7 +1,8 @@
 # Health-aware PPO direct current on AircraftBrake-v1 (RL Zoo format): ppo_direct_aged with the
 # HUMS monitor's [RUL, mu_b estimate] of the last landing appended to the observation (the paper's
 # future work: the monitor feeding the anti-skid). Same brakes, steps and hyperparameters: the
-# tuned direct-current recipe of ppo_direct.yml, on the batched adapter with the HUMS in the loop.
+# direct-current recipe of trial e7 (ppo_direct.yml with log_std_init -1.0, before e13's -1.5),
+# on the batched adapter with the HUMS in the loop.
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 2e6
