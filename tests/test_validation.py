@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from brake_env.params import SCENARIO_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_validation_set_is_seeds_200000_on_three_wears():
@@ -218,3 +221,29 @@ def test_brake_train_edge_check_needs_validation_passes(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert e.value.code == 2 and len(err) == 1 and "--edge-check" in err[-1] and "--eval-every" in err[-1], err
     assert not (tmp_path / "a").exists() or not (tmp_path / "a" / "model.zip").exists()
+
+
+@pytest.mark.sb3
+@pytest.mark.parametrize("name", ["ppo_direct", "ppo_direct_health"])
+def test_parked_pass_with_the_mean_action_is_the_pass_before(name):
+    """A validation pass parks each sub-env after its landing and predicts through
+    ``model_predictor`` (a PPO's mean action without ``predict``'s machinery): the same landings,
+    bit for bit, as ``model.predict`` with every sub-env stepped to the end (the loop before)."""
+    from stable_baselines3 import PPO
+
+    from train.common import load_policy
+    from train.validation import _fly_reset, model_predictor, reset_validation, validation_vec_env
+
+    path = f"{ROOT}/models/{name}.zip"
+    pol, model = load_policy(path), PPO.load(path, device="cpu")
+    venv = validation_vec_env({"action_mode": "direct", "env": pol.env, **pol.env_kwargs, "normalize": False}, 4)
+    base = venv.venv.venv  # (VecMonitor over the adapter over the vector env)
+    runs = []
+    for predict, park in ((lambda o, st, s: model.predict(o, state=st, episode_start=s, deterministic=True), False),
+                          (model_predictor(model), True)):  # fmt: skip
+        obs = reset_validation(venv, 4)
+        lands = _fly_reset(lambda o, st, s, p=predict: p(pol.normalize(o), st, s), venv, obs, park)
+        runs.append((json.dumps(lands, sort_keys=True, default=str), base.active.copy()))
+    venv.close()
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1].all() and not runs[1][1].any()  # (parked: no sub-env stepped after its landing)

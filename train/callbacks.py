@@ -177,13 +177,12 @@ class ValidationEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         import time
 
-        from .validation import edge_summary, fly, fly_edge, score, selection_key
+        from .validation import edge_summary, fly, fly_edge, model_predictor, score, selection_key
 
         t = time.perf_counter()
         sync_normalization(self.training_env, self.eval_env)
 
-        def predict(obs, state, start):
-            return self.model.predict(obs, state=state, episode_start=start, deterministic=True)
+        predict = model_predictor(self.model)
 
         train_s = None if self._t0 is None else self.seconds_before + (t - self._t0 - self._eval_s)
         res = score(fly(predict, self.eval_env, self.landings, self.wear), self.wear)

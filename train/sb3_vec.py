@@ -255,8 +255,9 @@ class BrakeSB3VecEnv(VecEnv):
         mons = self._monitors
         if mons is not None:
             samples, done_now = self._samples(), venv.ended_landings
+            active = venv.active
             for i, m in enumerate(mons):
-                if i not in done_now:
+                if i not in done_now and active[i]:  # (a parked sub-env records nothing)
                     m.rows.append(tuple(samples[i]))
             for k, i in enumerate(ended):
                 last, scenario, brake = done_now[i]

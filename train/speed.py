@@ -681,6 +681,56 @@ def bench_ray(quick: bool) -> list[Figure]:
     ]
 
 
+# ---- 6b. validation passes ---------------------------------------------------------------------
+def bench_validation(quick: bool) -> list[Figure]:
+    """One validation pass (``train.validation.fly``, the 288 landings every ``--eval-every``
+    training pass flies) of the shipped ``models/ppo_direct`` and ``models/ppo_direct_health``,
+    against the loop before in the same run: ``model.predict`` on every step and every sub-env
+    stepped until the last landing ends (the same landings, checked)."""
+    from pathlib import Path
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from train.common import load_policy
+    from train.validation import _fly_reset, model_predictor, reset_validation, score, validation_vec_env
+
+    out: list[Figure] = []
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # (brake train's default, as in its validation passes)
+    try:
+        for name in ("ppo_direct",) if quick else ("ppo_direct", "ppo_direct_health"):
+            path = Path("models") / f"{name}.zip"
+            if not path.exists():
+                print(f"[validation: {path} not found, row skipped]", file=sys.stderr)
+                continue
+            pol = load_policy(str(path))
+            model = PPO.load(str(path), device="cpu")  # (unpatched: predict walks the modules per call)
+            settings = {"action_mode": pol.action_mode, "env": pol.env, **pol.env_kwargs, "normalize": False}
+            venv = validation_vec_env(settings)
+
+            def run(predict, park, venv=venv, norm=pol.normalize):
+                t0 = time.perf_counter()
+                lands = _fly_reset(lambda o, st, start: predict(norm(o), st, start), venv, reset_validation(venv), park)
+                return time.perf_counter() - t0, json.dumps(score(lands), sort_keys=True)
+
+            def before(o, st, start, model=model):
+                return model.predict(o, state=st, episode_start=start, deterministic=True)
+
+            t_ref, ref = run(before, False)
+            t_new, new = run(model_predictor(model), True)
+            venv.close()
+            out.append(Figure(
+                f"validation pass (288 landings), {name}", 288 / t_new, "landings/s",
+                "the loop before (model.predict, no parking)", 288 / t_ref, t_ref / t_new,
+                f"ratio = speed-up; {t_new:.2f} s vs {t_ref:.2f} s; "
+                + ("identical landings" if new == ref else "LANDINGS DIFFER"),
+            ))  # fmt: skip
+    finally:
+        torch.set_num_threads(threads)
+    return out
+
+
 # ---- 7. import and JIT -----------------------------------------------------------------------
 _IMPORT_PROBE = r"""
 import json, sys, time
@@ -935,5 +985,6 @@ SECTIONS = {
     "lockstep": bench_lockstep,
     "import": bench_import,
     "ray": bench_ray,
+    "validation": bench_validation,
     "sbx": bench_sbx,
 }

@@ -146,9 +146,57 @@ def fly(
     return _fly_reset(predict, venv, reset_validation(venv, landings, wear))
 
 
-def _fly_reset(predict, venv, obs) -> list[dict]:
-    """Fly every sub-env of ``venv`` (reset: first observations ``obs``) to the end of its first landing."""
+def model_predictor(model) -> Callable:
+    """An SB3 model's deterministic ``predict(obs, state, start)`` for a validation pass (the
+    observations already normalized): ``model.predict``, or for a Gaussian MLP actor-critic
+    (PPO, A2C) its mean action by the same ATen operations without ``predict``'s module walk and
+    distribution objects (``train.common._gaussian_mean``), used once it gave ``predict``'s
+    actions, bit for bit, on the pass's first batch (else ``predict`` for the whole pass)."""
+    from .common import _gaussian_mean
+
+    mean, ok = _gaussian_mean(model), [None]
+
+    def predict(obs, state, start):
+        if mean is not None and ok[0] is not False:
+            a = mean(obs)
+            if ok[0] is None:
+                ok[0] = bool(np.array_equal(a, model.predict(obs, deterministic=True)[0]))
+            if ok[0]:
+                return a, None
+        return model.predict(obs, state=state, episode_start=start, deterministic=True)
+
+    return predict
+
+
+def batch_predict(pol) -> Callable:
+    """The validation flights' ``predict(obs, state, start)`` of a loaded batched
+    :class:`train.common.Policy`."""
+
+    def predict(o, st, start):
+        return pol.act_batch(o, start), None
+
+    return predict
+
+
+def _fly_reset(predict, venv, obs, park: bool = True) -> list[dict]:
+    """Fly every sub-env of ``venv`` (reset: first observations ``obs``) to the end of its first landing.
+
+    A sub-env whose landing ended is parked (``AircraftBrakeVectorEnv.park``: not stepped again
+    until the next reset) where ``venv`` is the kit's batched adapter: the long ice landings no
+    longer drag the finished ones' physics and monitors along (the landings are the same, bit for
+    bit). ``predict`` still sees every row: a network's action for one row can differ in the last
+    bit with the number of rows in the batch (1.5e-7 between 1 and 288 rows, measured), and the
+    flights must not depend on which landings are still flying. ``park=False``: the loop before
+    (every sub-env stepped to the end; ``brake speed --only validation``'s reference)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    from .sb3_vec import BrakeSB3VecEnv
+
     n = venv.num_envs
+    base = venv
+    while isinstance(base, VecEnvWrapper):
+        base = base.venv
+    park = base.venv.park if park and isinstance(base, BrakeSB3VecEnv) else None
     done = np.zeros(n, bool)
     lands: list[dict | None] = [None] * n
     state, start = None, np.ones(n, bool)
@@ -158,6 +206,8 @@ def _fly_reset(predict, venv, obs) -> list[dict]:
         start = d
         for i in np.flatnonzero(d & ~done):
             lands[i] = infos[i]["landing"]
+            if park:
+                park(int(i))
         done |= d
     return lands  # type: ignore[return-value]
 
@@ -203,7 +253,7 @@ def validate_policy(
         settings = {"action_mode": pol.action_mode, "env": pol.env, **pol.env_kwargs, "normalize": False}
         venv = validation_vec_env(settings, landings, wear)
         try:
-            lands = fly(lambda o, s, start: (pol.act_batch(o, start), None), venv, landings, wear)
+            lands = fly(batch_predict(pol), venv, landings, wear)
         finally:
             venv.close()
         return score(lands, wear)
@@ -336,7 +386,7 @@ def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALI
     if venv is None:
         return None
     try:
-        lands = fly_edge(lambda o, st, start: (pol.act_batch(o, start), None), venv, split, landings, wear)
+        lands = fly_edge(batch_predict(pol), venv, split, landings, wear)
     finally:
         venv.close()
     return edge_summary(lands, wear)
