@@ -683,7 +683,7 @@ def bench_ray(quick: bool) -> list[Figure]:
 
 # ---- 6b. validation passes ---------------------------------------------------------------------
 def bench_validation(quick: bool) -> list[Figure]:
-    """One validation pass (``train.validation.fly``, the 288 landings every ``--eval-every``
+    """One validation pass (``train.validation.fly``, the 96 landings every ``--eval-every``
     training pass flies) of the shipped ``models/ppo_direct`` and ``models/ppo_direct_health``,
     against the loop before in the same run: ``model.predict`` on every step and every sub-env
     stepped until the last landing ends (the same landings, checked)."""
@@ -719,13 +719,14 @@ def bench_validation(quick: bool) -> list[Figure]:
 
             t_ref, ref = run(before, False)
             t_new, new = run(model_predictor(model), True)
-            venv.close()
+            n = venv.num_envs
             out.append(Figure(
-                f"validation pass (288 landings), {name}", 288 / t_new, "landings/s",
-                "the loop before (model.predict, no parking)", 288 / t_ref, t_ref / t_new,
+                f"validation pass ({n} landings), {name}", n / t_new, "landings/s",
+                "the loop before (model.predict, no parking)", n / t_ref, t_ref / t_new,
                 f"ratio = speed-up; {t_new:.2f} s vs {t_ref:.2f} s; "
                 + ("identical landings" if new == ref else "LANDINGS DIFFER"),
             ))  # fmt: skip
+            venv.close()
     finally:
         torch.set_num_threads(threads)
     return out

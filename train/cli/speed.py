@@ -14,14 +14,17 @@ from brake_env.files import write_json
 
 from ..speed import SECTIONS, Figure, machine_info, markdown_table
 
+NOT_QUICK = ("ray", "validation")
+"""Sections ``--quick`` leaves out unless named in ``--only``: starting a local Ray instance, and
+two full validation passes, are most of their quick rows (tests check both elsewhere)."""
+
 
 def build_parser(prog: str = "brake speed") -> argparse.ArgumentParser:
     """The command line of ``brake speed``."""
     ap = cli.parser(prog, __doc__)
     ap.add_argument("--json", metavar="PATH", type=cli.output_file, help="also write the figures as JSON")
-    ap.add_argument(
-        "--quick", action="store_true", help="tiny measurements, no lifetimes, no SBX or Ray row: a smoke test"
-    )
+    quick = "tiny measurements, no lifetimes, no SBX, Ray or validation rows: a smoke test"
+    ap.add_argument("--quick", action="store_true", help=quick)
     ap.add_argument("--only", nargs="+", choices=sorted(SECTIONS), help="run only these sections (default: all)")
     return ap
 
@@ -36,9 +39,8 @@ def _run(args, argv: list[str] | None) -> int:
     for name, fn in SECTIONS.items():
         if args.only and name not in args.only:
             continue
-        if args.quick and name == "ray" and not args.only:
-            # (starting a local Ray instance is most of its quick row: --quick --only ray runs it)
-            print("[ray: skipped by --quick (brake speed --quick --only ray runs it)]", file=sys.stderr)
+        if args.quick and name in NOT_QUICK and not args.only:
+            print(f"[{name}: skipped by --quick (brake speed --quick --only {name} runs it)]", file=sys.stderr)
             continue
         t0 = time.perf_counter()
         new = fn(args.quick)
