@@ -644,7 +644,7 @@ def bench_ray(quick: bool) -> list[Figure]:
     from train.backends import imap_unordered, ray_init
     from train.montecarlo import _mc_task
 
-    n = 4 if quick else 200
+    n = 2 if quick else 200
     cpus = os.cpu_count() or 1
     tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
     # the local backend first: once Ray runs in this process, its pools start by forkserver
