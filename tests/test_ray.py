@@ -36,7 +36,7 @@ def test_imap_unordered_gives_the_same_results_on_both_backends(local_ray):
     assert list(backends.imap_unordered(abs, [], "ray")) == []
     it = backends.imap_unordered(abs, items, "ray", chunk=1)
     next(it)
-    it.close()  # stopping early cancels the rest without error
+    it.close()  # stopping early submits no more tasks, without error
     with pytest.raises(ValueError, match="backend must be one of"):
         list(backends.imap_unordered(abs, items, "dask"))
     assert backends.default_chunk(1000, 2) == 16 and backends.default_chunk(10, 4) == 1

@@ -106,8 +106,10 @@ def imap_unordered(
 
     ``fn`` must be a picklable module-level function. ``processes``: local workers (default: this
     machine's CPUs; with Ray and no ``address``, the CPUs of the local Ray instance). ``chunk``:
-    items per Ray task (default :func:`default_chunk`). Stopping the iteration early (Ctrl-C, an
-    exception in the caller, ``close()``) terminates the local workers or cancels the Ray tasks.
+    items per Ray task (default :func:`default_chunk`); at most :data:`IN_FLIGHT_PER_CPU` tasks
+    per cluster CPU are submitted at a time. Stopping the iteration early (Ctrl-C, an exception in
+    the caller, ``close()``) terminates the local workers, or submits no more Ray tasks (those in
+    flight finish, their results dropped).
     """
     check_backend(backend)
     todo = list(items)
@@ -143,12 +145,24 @@ def _ray(fn, todo: list, processes: int | None, address: str | None, chunk: int 
     ray = ray_init(address, processes)
     remote = ray.remote(num_cpus=1)(_run_chunk)
     fn_ref = ray.put(fn)
-    size = chunk or default_chunk(len(todo), cluster_cpus())
-    pending = [remote.remote(fn_ref, todo[i : i + size]) for i in range(0, len(todo), size)]
-    try:
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            yield from ray.get(ready[0])
-    finally:
-        for ref in pending:  # stopped early: the tasks still queued or running are not needed
-            ray.cancel(ref, force=True)
+    cpus = cluster_cpus()
+    size = chunk or default_chunk(len(todo), cpus)
+    chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    window = IN_FLIGHT_PER_CPU * cpus
+    pending: list = []
+    submitted = 0
+    while submitted < len(chunks) or pending:
+        while submitted < len(chunks) and len(pending) < window:
+            pending.append(remote.remote(fn_ref, chunks[submitted]))
+            submitted += 1
+        ready, pending = ray.wait(pending, num_returns=1)
+        yield from ray.get(ready[0])
+
+
+IN_FLIGHT_PER_CPU = 2
+"""Ray tasks in flight per cluster CPU (one running, one queued behind it): the rest are submitted
+as results come back. Stopping the iteration early therefore submits nothing more and leaves at
+most this many tasks per CPU to finish, their results dropped; nothing is cancelled, because
+Ray 2.x can abort the *driver* when a task cancellation races the task's completion ("Check
+failed: it != submissible_tasks_.end()", ray-project/ray#54846; the suite's early-stop test hit it
+about once in four runs, with ``force=True`` and with ``force=False``)."""

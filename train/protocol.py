@@ -502,7 +502,12 @@ def policies(
         train_seeds(cfg.path, todo, out, timesteps, workers, address, storage, every)
     elif todo:
         log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
-        with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo)))) as pool:
+        from multiprocessing import get_context
+
+        from .backends import pool_context
+
+        ctx = get_context(pool_context())  # (fork, but not once Ray runs in this process)
+        with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo))), mp_context=ctx) as pool:
             futs = [
                 pool.submit(train_config, cfg.path, s, str(out / f"seed{s}"), timesteps, None, every, edge_check=True)
                 for s in todo
