@@ -319,13 +319,8 @@ def test_pipeline_rejects_bad_traces():
         HUMSPipeline(gamma_f=-1.0)
 
 
-@pytest.mark.pin
-@pytest.mark.slow
-def test_shipped_model_is_what_brake_characterize_produces():
-    from train.fit.characterize import characterize, compare
-
-    m = characterize(processes=2)
-    assert compare(m, NominalWearModel.load()) <= 1e-6  # reproducible to 1e-6 (measured 0)
+# (the shipped GMM is what `brake fit characterize` produces: docs/monitor.md's reproduction block
+# runs `brake fit characterize --check`, which exits non-zero otherwise; tests/test_docs.py runs it)
 
 
 @pytest.mark.pin
