@@ -125,7 +125,7 @@ def pool_context() -> str:
     """The start method of the kit's local process pools: ``"fork"`` (the workers inherit the
     imported modules and compiled kernels), or ``"forkserver"`` once Ray runs in this process:
     forking after ``ray.init`` copies gRPC's threads' locks into the child, which can abort the
-    parent (ray-project/ray#22909; a crash the suite saw once in about four runs)."""
+    parent (ray-project/ray#22909)."""
     ray = sys.modules.get("ray")
     return "forkserver" if ray is not None and getattr(ray, "is_initialized", lambda: False)() else "fork"
 

@@ -196,7 +196,7 @@ def _fly_reset(predict, venv, obs, park: bool = True) -> list[dict]:
     base = venv
     while isinstance(base, VecEnvWrapper):
         base = base.venv
-    park = base.venv.park if park and isinstance(base, BrakeSB3VecEnv) else None
+    park_sub = base.venv.park if park and isinstance(base, BrakeSB3VecEnv) else None
     done = np.zeros(n, bool)
     lands: list[dict | None] = [None] * n
     state, start = None, np.ones(n, bool)
@@ -206,8 +206,8 @@ def _fly_reset(predict, venv, obs, park: bool = True) -> list[dict]:
         start = d
         for i in np.flatnonzero(d & ~done):
             lands[i] = infos[i]["landing"]
-            if park:
-                park(int(i))
+            if park_sub is not None:
+                park_sub(int(i))
         done |= d
     return lands  # type: ignore[return-value]
 
