@@ -85,6 +85,7 @@ class AircraftBrakeEnv(gym.Env):
     | brake wear | - w_b d_gamma / gamma_ref            | w_b = 0.2    | 0.1       | -0.21                 |
     | tire wear  | - w_t dE_tire / E_ref                | w_t = 0.05   | 0         | -0.05                 |
     | lock       | - c_lock on the step the wheel locks | 4            | 5         | 0 (the PID never locks) |
+    | lock speed | - c_v v_a on that step (`lock_penalty_per_speed`) | 0 | 0      | 0                     |
     | overrun    | - c_over once, passing 3000 m        | 1            | 1         | -0.03 (heavy/ice)     |
 
     dv is the speed lost in the step: progress is a **plain per-step term**, not
@@ -206,10 +207,17 @@ class AircraftBrakeEnv(gym.Env):
     * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.
     * `sim`: `SimulationParams` (control period 0.01 s, `substeps` 10, reward
       weights, time limit, ...; default `SIM_V1` in v1); `control_period` and `substeps`
-      are also accepted as keywords, as are `wear_weight` and `wear_pricing`.
+      are also accepted as keywords, as are `wear_weight`, `wear_pricing`, `current_rise_rate`
+      and `lock_penalty_per_speed`.
     * `wear_pricing`: `"fixed"` (default, v0 and v1: the wear cost per nominal landing of wear
       is the same at every age) or `"remaining"` (priced by the remaining life: the landing's
       wear cost times gamma_f / (gamma_f - gamma_0) at touchdown, at most 20; see Rewards).
+    * `current_rise_rate`: an apply-rate limit of the servo current, A/s (default `None`: none).
+      Each control period's current is at most `current_rise_rate * control_period` above the
+      last one; releasing is never limited. Observation entry 4 is then the current applied, and
+      the clipped action the agent asked for is in no observation. The PID rises at most 0.038 A/s.
+    * `lock_penalty_per_speed`: a lock costs `lock_penalty + lock_penalty_per_speed * v_a` at the
+      aircraft speed v_a (m/s) of the lock (default 0: the same at every speed).
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
     * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure: `render()` returns
       it as an (H, W, 3) uint8 array) or `"human"` (the same figure in a live matplotlib window,
@@ -235,7 +243,8 @@ class AircraftBrakeEnv(gym.Env):
       `brake_replaced`, `tire_replaced`, `end_reason` (v0's reset info gains `tire_replaced`,
       steps the landing's keys) and the safety `cost` (the landing summary `cost`, `cost_terms`);
       `fixed_info`; `render_mode="human"` (a live window); the `wear_pricing` option (default
-      `"fixed"`). Trajectories and rewards unchanged.
+      `"fixed"`); the `current_rise_rate` and `lock_penalty_per_speed` options (default: off).
+      Trajectories and rewards unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
       Trajectories unchanged (CHANGELOG.md).
@@ -272,6 +281,8 @@ class AircraftBrakeEnv(gym.Env):
         faults: Any = None,
         fixed_info: bool = False,
         wear_pricing: str | None = None,
+        current_rise_rate: float | None = None,
+        lock_penalty_per_speed: float | None = None,
     ):
         if isinstance(version, bool) or version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")
@@ -286,7 +297,12 @@ class AircraftBrakeEnv(gym.Env):
         overrides = {
             k: v
             for k, v in dict(
-                control_period=control_period, substeps=substeps, wear_weight=wear_weight, wear_pricing=wear_pricing
+                control_period=control_period,
+                substeps=substeps,
+                wear_weight=wear_weight,
+                wear_pricing=wear_pricing,
+                current_rise_rate=current_rise_rate,
+                lock_penalty_per_speed=lock_penalty_per_speed,
             ).items()
             if v is not None
         }

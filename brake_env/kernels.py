@@ -151,6 +151,8 @@ P_AF_WN = _p("P_AF_WN", "valve bandwidth from the onset, rad/s (0: unchanged)")
 P_RW_N = _p("P_RW_N", "runway friction patches in this landing (0: one friction over the whole runway)")
 RW_MAX = 3
 P_RW_BASE = _p("P_RW_BASE", "patch i at P_RW_BASE + 4 i: (x_start m, th1, th2, th3); sorted by x_start", 4 * RW_MAX)
+P_IRISE = _p("P_IRISE", "largest rise of the servo current per control period, A (inf: no limit)")
+P_CLOCK_V = _p("P_CLOCK_V", "reward lock penalty per m/s of aircraft speed at the lock (0: none)")
 N_PARAMS = PARAM_LAYOUT.size
 
 # ---- state vector layout -------------------------------------------------------
@@ -565,9 +567,13 @@ def observe(s, p, noise, obs):
 
 @nb.njit(**_JIT, inline="always")
 def control_begin(s, p, a):
-    """First part of a control step: clip ``a``, set the current; returns (p_cmd, v, gamma, substeps)."""
+    """First part of a control step: clip ``a``, set the current (at most ``P_IRISE`` above the last
+    one); returns (p_cmd, v, gamma, substeps)."""
     a = min(max(a, -1.0), 1.0)
     i_b = action_to_current(p, a)
+    i_up = s[S_CURRENT] + p[P_IRISE]  # the rise-rate limit (inf: none; a release is never limited)
+    if i_b > i_up:
+        i_b = i_up
     p_cmd = commanded_pressure(p, i_b)
     if p[P_AF_FLAG] != 0.0:
         p_cmd = actuator_fault(s, p, p_cmd)
@@ -612,6 +618,8 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
     if lam >= p[P_LAMLOCK] and v > p[P_VLOCK]:
         status = LOCKED
         reward -= p[P_CLOCK]
+        if p[P_CLOCK_V] != 0.0:
+            reward -= p[P_CLOCK_V] * v
     elif p[P_EOL_ENDS] != 0.0 and p[P_GAMMA0] + s[S_GAMMA] >= p[P_GAMMAF]:
         status = END_OF_LIFE
     elif v <= p[P_VSTOP]:

@@ -342,7 +342,7 @@ class BrakeCampaign:
     def reward_terms(self) -> dict[str, float]:
         """The landing's return split into the reward's terms (they sum to ``return`` up to rounding):
         progress (v0 - v_end)/v0, time -t/t_ref, brake wear -w_b gamma/gamma_ref, tire wear
-        -w_t E_tire/E_ref, lock, overrun."""
+        -w_t E_tire/E_ref, lock (its speed part included), overrun."""
         s, p = self.state, self.params
         locked = self.status == K.LOCKED
         return {
@@ -350,6 +350,6 @@ class BrakeCampaign:
             "time": -float(s[K.S_STEPS] * p[K.P_NSUB] * p[K.P_DT] / p[K.P_TREF]),
             "brake_wear": -float(p[K.P_WWEAR] * s[K.S_GAMMA] / p[K.P_GREF]),
             "tire_wear": -float(p[K.P_WTIRE] * s[K.S_TIRE_E] / p[K.P_TIRE_EREF]),
-            "lock": -float(p[K.P_CLOCK]) if locked else 0.0,
+            "lock": -float(p[K.P_CLOCK] + p[K.P_CLOCK_V] * s[K.S_V]) if locked else 0.0,
             "overrun": -float(p[K.P_COVERRUN]) if s[K.S_OVERRUN] > 0.0 else 0.0,
         }

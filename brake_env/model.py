@@ -25,6 +25,7 @@ _SIM_SLOTS = (
     (K.P_COVERRUN, "overrun_penalty"),
     (K.P_WTIRE, "tire_wear_weight"),
     (K.P_EOL_ENDS, "end_of_life_ends_landing"),
+    (K.P_CLOCK_V, "lock_penalty_per_speed"),
 )
 """Parameter-vector slots filled straight from :class:`SimulationParams` fields."""
 
@@ -85,6 +86,8 @@ def pack_params(
     p[K.P_DT] = dt
     for index, name in _SIM_SLOTS:
         p[index] = getattr(sim, name)
+    rise = sim.current_rise_rate
+    p[K.P_IRISE] = np.inf if rise is None else rise * sim.control_period
     if sim.wear_pricing == "remaining":
         p[K.P_WWEAR] = sim.wear_weight * remaining_life_price(gamma0, gamma_f)
     p[K.P_SIG_V] = sen.speed_noise

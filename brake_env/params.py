@@ -465,6 +465,14 @@ class SimulationParams:
             the remaining life, ``wear_weight`` times :func:`remaining_life_price` of the wear
             at touchdown (gamma_f / (gamma_f - gamma_0), at most :data:`WEAR_PRICE_CAP`): the
             same wear costs twice as much at half life and ten times as much at 90 %.
+        current_rise_rate: largest rise of the servo current, A/s (``None``: no limit, the
+            default). A BCU's apply-rate limit: each control period's current is at most
+            ``current_rise_rate * control_period`` above the last one (a landing starts from 0 A);
+            a release is never limited. Part of the plant the controller drives, so a model
+            trained with it is evaluated with it (``model.json``). The reference PID rises at most
+            0.038 A/s (full current in about a second).
+        lock_penalty_per_speed: extra lock penalty per m/s of aircraft speed at the lock (0, the
+            default: none): a lock costs ``lock_penalty + lock_penalty_per_speed * v``.
     """
 
     control_period: float = 0.01
@@ -482,8 +490,12 @@ class SimulationParams:
     tire_wear_weight: float = 0.0
     end_of_life_ends_landing: bool = True
     wear_pricing: str = "fixed"
+    current_rise_rate: float | None = None
+    lock_penalty_per_speed: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.current_rise_rate is not None:
+            check_number(self, "current_rise_rate", 0, 1e6, lo_open=True)
         if self.wear_pricing not in WEAR_PRICINGS:
             raise ValueError(f"SimulationParams.wear_pricing must be one of {WEAR_PRICINGS}, got {self.wear_pricing!r}")
         if not isinstance(self.end_of_life_ends_landing, bool):
@@ -506,6 +518,7 @@ class SimulationParams:
                 "lock_penalty": (0, 1e9),
                 "overrun_penalty": (0, 1e9),
                 "tire_wear_weight": (0, 1e9),
+                "lock_penalty_per_speed": (0, 1e9),
             },
         )
         if self.control_period / self.substeps > 0.005:
@@ -513,6 +526,16 @@ class SimulationParams:
                 f"SimulationParams: physics step control_period/substeps = {self.control_period / self.substeps:g} s"
                 " must be <= 5 ms for stability"
             )
+
+
+def check_sim_option(name: str, value: Any) -> Any:
+    """One :class:`SimulationParams` field given on its own (an env keyword, a training flag):
+    ``None`` stays unset; anything else is checked as the field is; returns the clean value."""
+    if value is None:
+        return None
+    if name not in SimulationParams.__dataclass_fields__:
+        raise ValueError(f"unknown simulation option {name!r}")
+    return getattr(SimulationParams(**{name: value}), name)
 
 
 WEAR_PRICINGS = ("fixed", "remaining")

@@ -25,6 +25,10 @@ the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a 
 - ``monitor.wrappers.HUMSWrapper: {health_obs: true}``: the health-aware observation
   (``brake train --health-obs``).
 
+``env_kwargs`` may set the env arguments of :data:`CONFIG_ENV_KWARGS`: ``history``, ``wear_pricing``,
+``current_rise_rate`` (A/s, the servo current's apply-rate limit, which the evaluation applies too)
+and ``lock_penalty_per_speed`` (a training reward option, as ``wear_pricing``).
+
 Values are checked when the file is read (a one-line ``ValueError`` naming the key): counts
 (``n_envs``, ``n_timesteps``, ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``, ...) are
 integers (an integral float such as ``!!float 6e6`` is accepted; a bool, a fraction, NaN or inf is
@@ -47,9 +51,12 @@ from typing import Any
 import numpy as np
 
 from brake_env import ENV_IDS
-from brake_env.params import WEAR_PRICINGS
+from brake_env.params import WEAR_PRICINGS, check_sim_option
 
 from .common import SB3_ALGOS, SBX_ALGOS, policy_name
+
+CONFIG_ENV_KWARGS = ("history", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed")
+"""The env arguments a configuration's ``env_kwargs`` may set."""
 
 WRAPPER_MODES = {
     "baselines.wrappers.SlipReferenceWrapper": "slip",
@@ -128,6 +135,8 @@ class AgentConfig:
     normalize: bool
     history: int | None = None
     wear_pricing: str | None = None
+    current_rise_rate: float | None = None
+    lock_penalty_per_speed: float | None = None
     health_obs: bool = False
     brake_age: dict[str, Any] | None = None
     hyperparams: dict[str, Any] = field(default_factory=dict)
@@ -168,11 +177,16 @@ def load_config(spec: str | Path) -> AgentConfig:
     if "policy_kwargs" in hp:
         hp = {**hp, "policy_kwargs": parse_policy_kwargs(path, hp["policy_kwargs"])}
     env_kwargs = hp.get("env_kwargs") or {}
-    if not isinstance(env_kwargs, dict) or set(env_kwargs) - {"history", "wear_pricing"}:
-        raise ValueError(f"{path}: env_kwargs may only set 'history' and 'wear_pricing', got {env_kwargs!r}")
+    if not isinstance(env_kwargs, dict) or set(env_kwargs) - set(CONFIG_ENV_KWARGS):
+        raise ValueError(f"{path}: env_kwargs may only set {', '.join(CONFIG_ENV_KWARGS)}, got {env_kwargs!r}")
     pricing = env_kwargs.get("wear_pricing")
     if pricing is not None and pricing not in WEAR_PRICINGS:
         raise ValueError(f"{path}: env_kwargs wear_pricing must be one of {WEAR_PRICINGS}, got {pricing!r}")
+    for key in ("current_rise_rate", "lock_penalty_per_speed"):
+        try:
+            check_sim_option(key, env_kwargs.get(key))
+        except ValueError as exc:
+            raise ValueError(f"{path}: env_kwargs {exc}") from None
     if "n_timesteps" not in hp:
         raise ValueError(f"{path}: n_timesteps (a number) is required")
     hp = check_hyperparams(path, hp)
@@ -191,6 +205,8 @@ def load_config(spec: str | Path) -> AgentConfig:
         normalize=normalize,
         history=env_kwargs.get("history"),
         wear_pricing=pricing,
+        current_rise_rate=env_kwargs.get("current_rise_rate"),
+        lock_penalty_per_speed=env_kwargs.get("lock_penalty_per_speed"),
         health_obs=health_obs,
         brake_age=brake_age,
         hyperparams={k: v for k, v in hp.items() if k not in KIT_KEYS},

@@ -438,6 +438,26 @@ def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Pol
     return _batch_policy(spec, fn, mode, e, reset, masked)
 
 
+PLANT_OPTIONS = ("current_rise_rate",)
+"""Env arguments that change the plant a model controls (not only its reward): recorded in
+``model.json`` by ``brake train`` and applied wherever the model is evaluated."""
+
+
+def _plant_options(meta: dict, where: Path) -> dict[str, Any]:
+    """The :data:`PLANT_OPTIONS` a model's metadata sets, checked."""
+    from brake_env.params import check_sim_option
+
+    out = {}
+    for key in PLANT_OPTIONS:
+        try:
+            value = check_sim_option(key, meta.get(key))
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        if value is not None:
+            out[key] = value
+    return out
+
+
 def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy:
     """A TorchScript or ONNX policy file, its settings from ``<file>.json`` beside it if there is one."""
     from brake_env.files import read_json_file
@@ -450,6 +470,7 @@ def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy
     if not isinstance(meta, dict):
         raise ValueError(f"policy metadata {side} is not a JSON object")
     env_kwargs = {k: meta[k] for k in ("history", "health_obs") if meta.get(k)}
+    env_kwargs.update(_plant_options(meta, side))
     declared = SimpleNamespace(**{k: meta[k] for k in ("action_mode", "env") if k in meta})
     mode = external.option(str(path), declared, None, "action_mode", action_mode, ACTION_MODES, "direct")
     e = external.option(str(path), declared, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
@@ -543,6 +564,7 @@ def _load_sb3(
             raise ValueError(f"{path.with_suffix('.json')}: 'health_obs' must be true or false, got {health!r}")
         if health:
             env_kwargs["health_obs"] = True
+        env_kwargs.update(_plant_options(meta, path.with_suffix(".json")))
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
         if not isinstance(m_algo, str) or canonical_algo(m_algo) not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")

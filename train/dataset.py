@@ -300,10 +300,13 @@ def _flags(scenario: str, split_name: str) -> tuple[bool, bool]:
 
 
 def _env_kwargs(pol: Policy, split_name: str) -> dict[str, Any]:
-    """The env's keyword arguments: the policy's observation settings and the split."""
+    """The env's keyword arguments: the policy's observation settings, its plant options and the split."""
+    from .common import PLANT_OPTIONS
+
     kw: dict[str, Any] = {"split": split_name}
     if pol.env_kwargs.get("history") is not None:
         kw["history"] = int(pol.env_kwargs["history"])
+    kw.update({k: pol.env_kwargs[k] for k in PLANT_OPTIONS if pol.env_kwargs.get(k) is not None})
     return kw
 
 

@@ -171,9 +171,11 @@ def run_policy_lives(
 
 
 def _vector_ready(pol) -> bool:
-    """Whether ``pol``'s env is the plain env in the direct mode (a history at most): then its lanes
-    can be the sub-envs of the compiled vector env, bit for bit the single envs."""
-    return pol.action_mode == "direct" and set(pol.env_kwargs) <= {"history"}
+    """Whether ``pol``'s env is the plain env in the direct mode (a history and plant options at most):
+    then its lanes can be the sub-envs of the compiled vector env, bit for bit the single envs."""
+    from .common import PLANT_OPTIONS
+
+    return pol.action_mode == "direct" and set(pol.env_kwargs) <= {"history", *PLANT_OPTIONS}
 
 
 def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, name: str, bar):

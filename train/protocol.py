@@ -445,8 +445,9 @@ def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
     have = {k: meta.get(k) for k in want if k != "hyperparams"}
     have["health_obs"] = bool(meta.get("health_obs", False))  # models from before these settings: off
     have["hyperparams"] = (meta.get("settings") or {}).get("hyperparams", {})
-    want["wear_pricing"] = cfg.wear_pricing  # (the training reward; None: the env's fixed price)
-    have["wear_pricing"] = (meta.get("settings") or {}).get("wear_pricing")
+    for key in ("wear_pricing", "current_rise_rate", "lock_penalty_per_speed"):  # (None: the env's default)
+        want[key] = getattr(cfg, key)
+        have[key] = (meta.get("settings") or {}).get(key)
     if have != want:
         diff = {k: (have[k], want[k]) for k in want if have[k] != want[k]}
         raise ValueError(

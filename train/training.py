@@ -26,6 +26,7 @@ from pathlib import Path
 
 from brake_env.cli import Interrupted
 from brake_env.files import atomic_open, log_lock, write_json
+from brake_env.params import check_sim_option
 
 from .agent_config import MAX_N_ENVS
 from .common import (
@@ -190,6 +191,8 @@ def _train(
     hyperparams: dict | None = None,
     eval_every: int = 0,
     wear_pricing: str | None = None,
+    current_rise_rate: float | None = None,
+    lock_penalty_per_speed: float | None = None,
     health_obs: bool = False,
     brake_age: dict | None = None,
     val_landings: int = 32,
@@ -248,6 +251,8 @@ def _train(
             "action_mode": action_mode,
             "wear_weight": wear_weight,
             "wear_pricing": wear_pricing,
+            "current_rise_rate": check_sim_option("current_rise_rate", current_rise_rate),
+            "lock_penalty_per_speed": check_sim_option("lock_penalty_per_speed", lock_penalty_per_speed),
             "vec_env": vec,
             "gamma": gamma,
             "normalize": normalize,
@@ -341,6 +346,7 @@ def _train(
             "normalize": s["normalize"],
             "health_obs": bool(s.get("health_obs")),
             "brake_age": s.get("brake_age"),
+            "current_rise_rate": s.get("current_rise_rate"),  # (part of the plant: evaluation applies it)
             "status": status,
             "num_timesteps": int(model.num_timesteps),
             "train_seconds": wall,
@@ -533,6 +539,8 @@ def train_config(
         env=cfg.env,
         history=cfg.history,
         wear_pricing=cfg.wear_pricing,
+        current_rise_rate=cfg.current_rise_rate,
+        lock_penalty_per_speed=cfg.lock_penalty_per_speed,
         hyperparams={k: v for k, v in hp.items() if k != "gamma"},
         eval_every=eval_every,
         val_landings=val_landings,
@@ -553,6 +561,8 @@ RESUME_FLAGS = {
     "gamma": "gamma",
     "wear_weight": "wear_weight",
     "wear_pricing": "wear_pricing",
+    "current_rise_rate": "current_rise_rate",
+    "lock_penalty_per_speed": "lock_penalty_per_speed",
     "normalize": "normalize",
     "history": "history",
     "split": "split",

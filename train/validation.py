@@ -89,9 +89,10 @@ def _options(split, landings: int, wear: Sequence[float]) -> list[dict[str, Any]
 
 
 def env_kwargs(settings: dict) -> dict[str, Any]:
-    """The env arguments of a training run's settings (reward weight, history, split)."""
+    """The env arguments of a training run's settings (reward options, history, split, the current's
+    rise-rate limit)."""
     kw: dict[str, Any] = {} if settings.get("wear_weight") is None else {"wear_weight": settings["wear_weight"]}
-    for key in ("history", "split", "wear_pricing"):
+    for key in ("history", "split", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed"):
         if settings.get(key) is not None:
             kw[key] = settings[key]
     return kw

@@ -94,6 +94,22 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         help="how the reward prices brake wear: fixed (the env's default: the same at every age) or remaining "
         "(by the remaining life: x gamma_f / (gamma_f - gamma) at touchdown, at most 20)",
     )
+    ap.add_argument(
+        "--current-rise-rate",
+        type=float,
+        default=None,
+        metavar="A_PER_S",
+        help="apply-rate limit of the servo current, A/s: each control period's current at most this x 0.01 s "
+        "above the last (releases unlimited; the PID rises at most 0.038 A/s); recorded in model.json and "
+        "applied when the model is evaluated (default: none)",
+    )
+    ap.add_argument(
+        "--lock-penalty-per-speed",
+        type=float,
+        default=None,
+        metavar="C",
+        help="reward: a lock costs the env's lock penalty + C x the aircraft speed at the lock, m/s (default 0)",
+    )
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
     ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
     ap.add_argument(
@@ -272,6 +288,8 @@ def _apply_config(args) -> dict:
         "n_envs": 64,
         "history": None,
         "wear_pricing": None,
+        "current_rise_rate": None,
+        "lock_penalty_per_speed": None,
         "health_obs": False,
         "brake_age": None,
     }
@@ -286,6 +304,8 @@ def _apply_config(args) -> dict:
             raise cli.UsageError(str(exc)) from None
         from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
         from_cfg["history"], from_cfg["wear_pricing"] = cfg.history, cfg.wear_pricing
+        from_cfg["current_rise_rate"] = cfg.current_rise_rate
+        from_cfg["lock_penalty_per_speed"] = cfg.lock_penalty_per_speed
         from_cfg["health_obs"], from_cfg["brake_age"] = cfg.health_obs, cfg.brake_age
         for k, v in from_cfg.items():
             mine = getattr(args, k)
@@ -368,7 +388,8 @@ def _check_resume(args) -> None:
         want = {"algo": canonical_algo(cfg.algo), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
                 "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
                 "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
-                "wear_pricing": cfg.wear_pricing, "health_obs": bool(cfg.health_obs),
+                "wear_pricing": cfg.wear_pricing, "current_rise_rate": cfg.current_rise_rate,
+                "lock_penalty_per_speed": cfg.lock_penalty_per_speed, "health_obs": bool(cfg.health_obs),
                 "brake_age": cfg.brake_age}  # fmt: skip
         want = json.loads(json.dumps(want))
         diff = [f"{k} {show(s.get(k))} there, {show(v)} in it" for k, v in want.items() if s.get(k) != v]
@@ -393,6 +414,13 @@ def _run(args, tracker) -> int:
     if args.resume and (args.out / CHECKPOINT_DIR / "model.json").exists():
         _check_resume(args)
     hyper = _apply_config(args)
+    from brake_env.params import check_sim_option
+
+    for key in ("current_rise_rate", "lock_penalty_per_speed"):
+        try:
+            check_sim_option(key, getattr(args, key))
+        except ValueError as exc:
+            raise cli.UsageError(f"--{key.replace('_', '-')}: {exc}") from None
     if args.cost_limit is None and not args.resume:
         for flag, v in (("--lagrangian-lr", args.lagrangian_lr), ("--lagrangian-init", args.lagrangian_init)):
             if v is not None:
@@ -430,6 +458,8 @@ def _run(args, tracker) -> int:
             env=args.env,
             history=args.history,
             wear_pricing=args.wear_pricing,
+            current_rise_rate=args.current_rise_rate,
+            lock_penalty_per_speed=args.lock_penalty_per_speed,
             split=args.split,
             hyperparams=hyper,
             eval_every=args.eval_every,

@@ -1,0 +1,184 @@
+"""The env options of the learned-agent studies: the servo current's apply-rate limit
+(``current_rise_rate``, part of the plant) and the lock penalty that grows with speed
+(``lock_penalty_per_speed``, a reward option). Off by default, with every trajectory unchanged."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.env_util import make_vec_env
+
+import brake_env  # noqa: F401  (registers the envs)
+from brake_env import kernels as K
+from brake_env.env import AircraftBrakeEnv
+from brake_env.params import SIM_V1, SimulationParams, check_sim_option
+from brake_env.vector import AircraftBrakeVectorEnv
+from train.common import make_env
+from train.sb3_vec import BrakeSB3VecEnv
+
+RATE = 0.05  # A/s: 0.5 mA per 10 ms control period
+
+
+def _fly(env, actions, seed=3):
+    env.reset(seed=seed)
+    out = []
+    for a in actions:
+        obs, r, te, tr, info = env.step(np.array([a], np.float32))
+        out.append((obs.copy(), r, float(env.unwrapped.campaign.state[K.S_CURRENT])))
+        if te or tr:
+            return out, info
+    return out, info
+
+
+def test_rise_limit_bounds_every_increase_and_never_a_release():
+    env = gym.make("brake_env/AircraftBrake-v1", scenario="heavy/dry_asphalt", current_rise_rate=RATE)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1.3, 1.3, 3000)
+    out, _ = _fly(env, actions)
+    i = np.array([c for _, _, c in out])
+    di = np.diff(np.concatenate([[0.0], i]))
+    assert di.max() <= RATE * 0.01 * (1 + 1e-12)  # at most 0.5 mA more per control period
+    asked = (np.clip(actions[: len(i)].astype(np.float32).astype(float), -1, 1) + 1) * 0.5 * 0.040
+    assert np.all(i <= asked + 1e-15)  # never more than asked: a release passes at once
+    released = np.flatnonzero(asked < np.concatenate([[0.0], i[:-1]]))
+    assert released.size > 100 and np.array_equal(i[released], asked[released])
+    # the observation's last action is the current applied
+    assert np.allclose([o[-1] for o, _, _ in out], 2 * i / 0.040 - 1, atol=1e-6)
+
+
+def test_default_is_off_and_unchanged_bit_for_bit():
+    assert SimulationParams().current_rise_rate is None and SIM_V1.lock_penalty_per_speed == 0.0
+    actions = np.random.default_rng(1).uniform(-1, 1, 1500)
+    a, _ = _fly(gym.make("brake_env/AircraftBrake-v1", scenario="light/wet_asphalt"), actions)
+    b, _ = _fly(gym.make("brake_env/AircraftBrake-v1", scenario="light/wet_asphalt", current_rise_rate=1e6), actions)
+    assert len(a) == len(b) and all(np.array_equal(x[0], y[0]) and x[1] == y[1] for x, y in zip(a, b, strict=True))
+
+
+def test_lock_penalty_grows_with_the_speed_at_the_lock_and_in_the_reward_terms():
+    full = np.ones(400)
+    base, info0 = _fly(gym.make("brake_env/AircraftBrake-v1", scenario="medium_a/wet_asphalt"), full)
+    env = gym.make("brake_env/AircraftBrake-v1", scenario="medium_a/wet_asphalt", lock_penalty_per_speed=0.25)
+    scaled, info1 = _fly(env, full)
+    assert info0["end_reason"] == info1["end_reason"] == "locked" and len(base) == len(scaled)
+    v = float(env.unwrapped.campaign.state[K.S_V])
+    assert v > 3.0
+    assert scaled[-1][1] == pytest.approx(base[-1][1] - 0.25 * v, rel=1e-12)
+    assert all(x[1] == y[1] for x, y in zip(base[:-1], scaled[:-1], strict=True))  # only the lock step
+    terms = info1["landing"]["reward_terms"]
+    assert terms["lock"] == pytest.approx(-(SIM_V1.lock_penalty + 0.25 * v), rel=1e-12)
+    assert sum(terms.values()) == pytest.approx(sum(r for _, r, _ in scaled), abs=1e-9)
+
+
+@pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_vector_env_equals_single_envs_with_the_options(autoreset):
+    n, steps = 3, 1200
+    kw = {"current_rise_rate": RATE, "lock_penalty_per_speed": 0.1}
+    venv = AircraftBrakeVectorEnv(n, version=1, autoreset_mode=autoreset, **kw)
+    singles = [AircraftBrakeEnv(version=1, **kw) for _ in range(n)]
+    obs, _ = venv.reset(seed=11)
+    so = np.stack([e.reset(seed=11 + i)[0] for i, e in enumerate(singles)])
+    assert np.array_equal(obs, so)
+    rng = np.random.default_rng(2)
+    pending = np.zeros(n, bool)
+    ends = 0
+    for t in range(steps):
+        if t == steps // 2:
+            venv = pickle.loads(pickle.dumps(venv))
+        a = rng.uniform(0.2, 1, (n, 1)).astype(np.float32)  # (hard braking: the wheels lock, landings end)
+        o, r, te, tr, _ = venv.step(a)
+        for i, e in enumerate(singles):
+            if pending[i]:  # NEXT_STEP: this step reset the sub-env
+                oi, _ = e.reset()
+                ri = 0.0
+                pending[i] = False
+            else:
+                oi, ri, tei, tri, _ = e.step(a[i])
+                if tei or tri:
+                    ends += 1
+                    if autoreset == AutoresetMode.SAME_STEP:
+                        oi, _ = e.reset()
+                    else:
+                        pending[i] = True
+            assert np.array_equal(o[i], oi) and r[i] == ri, (t, i)
+    assert ends >= 2
+
+
+def test_batched_adapter_slip_mode_equals_the_wrapper_with_the_rise_limit():
+    n = 2
+    batched = BrakeSB3VecEnv(n, seed=5, version=1, action_mode="slip", current_rise_rate=RATE)
+    dummy = make_vec_env(lambda: make_env("slip", "v1", current_rise_rate=RATE), n_envs=n, seed=5)
+    assert np.array_equal(batched.reset(), dummy.reset())
+    rng = np.random.default_rng(3)
+    for t in range(1500):
+        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        o1, r1, d1, _ = batched.step(a)
+        o2, r2, d2, _ = dummy.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2), t
+
+
+@pytest.mark.parametrize(
+    ("key", "bad"),
+    [
+        ("current_rise_rate", 0.0),
+        ("current_rise_rate", -1.0),
+        ("current_rise_rate", float("nan")),
+        ("current_rise_rate", float("inf")),
+        ("current_rise_rate", True),
+        ("current_rise_rate", "fast"),
+        ("lock_penalty_per_speed", -0.1),
+        ("lock_penalty_per_speed", float("nan")),
+    ],
+)
+def test_bad_option_values_are_refused_with_the_field_named(key, bad):
+    with pytest.raises(ValueError, match=key):
+        gym.make("brake_env/AircraftBrake-v1", **{key: bad})
+    with pytest.raises(ValueError, match=key):
+        check_sim_option(key, bad)
+
+
+def test_a_configuration_sets_the_options_and_a_bad_one_is_refused(tmp_path):
+    from train.agent_config import load_config
+
+    good = tmp_path / "ppo_rise.yml"
+    good.write_text(
+        "brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
+        "  env_kwargs:\n    current_rise_rate: 0.05\n    lock_penalty_per_speed: 0.1\n"
+    )
+    cfg = load_config(good)
+    assert cfg.current_rise_rate == 0.05 and cfg.lock_penalty_per_speed == 0.1
+    bad = tmp_path / "ppo_bad.yml"
+    bad.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    current_rise_rate: -2\n")
+    with pytest.raises(ValueError, match="current_rise_rate"):
+        load_config(bad)
+    unknown = tmp_path / "ppo_unknown.yml"
+    unknown.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    rise: 1\n")
+    with pytest.raises(ValueError, match="env_kwargs may only set"):
+        load_config(unknown)
+
+
+def test_a_trained_model_is_evaluated_with_its_rise_limit(tmp_path):
+    """brake train records the limit in model.json; loading the model applies it, the training-only
+    reward option is not; a corrupt value in model.json is refused."""
+    import json
+
+    from train.cli.train import main
+    from train.common import load_policy
+
+    out = tmp_path / "m"
+    rc = main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "4", "--current-rise-rate", "0.05",
+               "--lock-penalty-per-speed", "0.1", "--eval-every", "0", "--checkpoint-every", "0",
+               "--scenarios", "light/dry_asphalt", "--no-progress", "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    meta = json.loads((out / "model.json").read_text())
+    assert meta["current_rise_rate"] == 0.05 and meta["settings"]["lock_penalty_per_speed"] == 0.1
+    pol = load_policy(out / "model.zip")
+    assert pol.env_kwargs["current_rise_rate"] == 0.05 and "lock_penalty_per_speed" not in pol.env_kwargs
+    assert pol.make_env().unwrapped.sim.current_rise_rate == 0.05
+    meta["current_rise_rate"] = "fast"
+    (out / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="current_rise_rate"):
+        load_policy(out / "model.zip")
