@@ -6,11 +6,22 @@ control period). It shares no code with ``brake_env.kernels``: only the paramete
 values (``ModelParams``, the scenario, the landing's mu_b level) are read from the kit.
 
 States y = [x, v, omega, z, zdot, P, Pdot, E_brake, E_slip, E_drag, W_thrust, gamma].
+
+The reference of the long landings (ice: about 13,000 control periods, 50 s of Radau each) is
+stored in ``tests/data/radau_references.json``, with the PID currents that drove it summarized,
+so that the suite compares the kernels with it without integrating it again; the dry landings
+are integrated in the tests and compared with the file too. Rerun it from the repository root::
+
+    python tests/reference_model.py --check   # recompute every case and compare (about 2 min)
+    python tests/reference_model.py --write   # after a change of the PID's currents
 """
 
 from __future__ import annotations
 
+import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -159,3 +170,87 @@ def _atol(y):
     a[P], a[PD] = 1e-3, 1e-1  # Pa, Pa/s
     a[EB:] = 1e-6
     return a
+
+
+# ---- the stored references ----------------------------------------------------------------------
+REFERENCE_FILE = Path(__file__).parent / "data" / "radau_references.json"
+CASES = ("light/dry_asphalt", "heavy/dry_asphalt", "light/ice", "heavy/ice")
+"""The landings of ``test_references.py`` (the PID from seed 0 on each), all stored."""
+CHECK_RTOL = 1e-7
+"""``--check``: a recomputed distance or energy within this relative tolerance of the file. Radau at
+rtol 1e-9 reproduces to about 1e-12 on one machine; other CPUs and scipy builds round differently."""
+CURRENTS_RTOL = 1e-9
+"""The stored reference holds for the landing's currents when their count is the same and their sum
+and sum of squares are within this relative tolerance (last-bit differences between machines pass;
+a change of the PID's currents does not, and asks for ``--write``)."""
+
+
+def currents_summary(currents) -> dict:
+    """What identifies the drive of a reference: the number of control periods, the sum and the sum
+    of squares of the currents (A, A^2)."""
+    c = np.asarray(currents, dtype=float)
+    return {"periods": int(c.size), "sum_A": float(c.sum()), "sum_sq_A2": float(np.square(c).sum())}
+
+
+def matches(summary: dict, stored: dict) -> bool:
+    """Whether ``summary`` (:func:`currents_summary`) is the drive of the ``stored`` reference."""
+    return summary["periods"] == stored["periods"] and all(
+        abs(summary[k] - stored[k]) <= CURRENTS_RTOL * abs(stored[k]) for k in ("sum_A", "sum_sq_A2")
+    )
+
+
+def compute(name: str) -> dict:
+    """The reference of case ``name``: the PID's currents from the kernel (seed 0), then Radau."""
+    from test_references import pid_currents
+
+    from brake_env.params import ModelParams, get_scenario
+
+    currents, _, mu = pid_currents(name)
+    ref = Reference(get_scenario(name), ModelParams(), mu)
+    _, y = fly(ref, currents, 0.01, 0.010)
+    return {**currents_summary(currents), "mu_level": mu, "distance_m": float(y[X]), "brake_energy_J": float(y[EB])}
+
+
+def stored(name: str) -> dict:
+    """The stored reference of case ``name``."""
+    return json.loads(REFERENCE_FILE.read_text())["cases"][name]
+
+
+def main(argv: list[str]) -> int:
+    import scipy
+
+    if argv not in (["--write"], ["--check"]):
+        print("usage: python tests/reference_model.py --write | --check", file=sys.stderr)
+        return 2
+    cases = {}
+    for name in CASES:
+        cases[name] = compute(name)
+        print(f"{name}: {cases[name]['distance_m']:.6f} m, {cases[name]['periods']} periods", flush=True)
+    if argv == ["--write"]:
+        doc = {
+            "about": "scipy Radau (rtol 1e-9) of the spec's ODE under the PID's currents (seed 0); "
+            "written by python tests/reference_model.py --write",
+            "scipy": scipy.__version__,
+            "cases": cases,
+        }
+        from brake_env.files import write_json
+
+        REFERENCE_FILE.parent.mkdir(exist_ok=True)
+        write_json(REFERENCE_FILE, doc)  # (atomic: temp file, fsync, rename)
+        print(f"wrote {REFERENCE_FILE}")
+        return 0
+    bad = []
+    for name, new in cases.items():
+        old = stored(name)
+        if not matches(new, old):
+            bad.append(f"{name}: the PID's currents changed (rerun --write)")
+        for key in ("distance_m", "brake_energy_J"):
+            if abs(new[key] / old[key] - 1) > CHECK_RTOL:
+                bad.append(f"{name}: {key} {new[key]!r} against {old[key]!r} stored")
+    print("\n".join(bad) if bad else f"all {len(cases)} references reproduced within {CHECK_RTOL:g}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).parent))
+    raise SystemExit(main(sys.argv[1:]))

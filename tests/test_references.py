@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from reference_model import EB, Reference, X, fly
+from reference_model import CASES, CHECK_RTOL, EB, Reference, X, currents_summary, fly, matches, stored
 
 from baselines import PIDPolicy
 from brake_env import kernels as K
@@ -57,19 +57,35 @@ def replay(name: str, currents, mu_level: float, substeps: int) -> float:
 
 
 REF_CASES = [
-    pytest.param("light/dry_asphalt", id="light-dry_asphalt"),
-    pytest.param("heavy/dry_asphalt", id="heavy-dry_asphalt", marks=pytest.mark.slow),
-    pytest.param("light/ice", id="light-ice", marks=pytest.mark.slow),
-    pytest.param("heavy/ice", id="heavy-ice", marks=pytest.mark.slow),
+    pytest.param("light/dry_asphalt", True, id="light-dry_asphalt"),
+    pytest.param("heavy/dry_asphalt", True, id="heavy-dry_asphalt"),
+    pytest.param("light/ice", False, id="light-ice"),
+    pytest.param("heavy/ice", False, id="heavy-ice"),
 ]
 
 
-@pytest.mark.parametrize("name", REF_CASES)
-def test_stopping_distance_agrees_with_the_radau_reference(name):
+@pytest.mark.parametrize("name, integrate", REF_CASES)
+def test_stopping_distance_agrees_with_the_radau_reference(name, integrate):
+    """The dry landings integrate the reference here (a few seconds) and also hold the stored one to
+    it; the ice landings (50 s of Radau each) use the stored reference of
+    ``tests/data/radau_references.json`` (``python tests/reference_model.py --check`` recomputes it),
+    once the PID's currents are shown to be the ones that drove it."""
     currents, summary, mu = pid_currents(name)
-    ref = Reference(get_scenario(name), ModelParams(), mu)
-    _, y = fly(ref, currents, 0.01, 0.010)
-    d_ref = y[X]
+    ref_file = stored(name)
+    assert matches(currents_summary(currents), ref_file), (
+        f"{name}: the PID's currents are not those of the stored reference: "
+        "rerun python tests/reference_model.py --write (and --check)"
+    )
+    assert ref_file["mu_level"] == pytest.approx(mu, rel=1e-12)
+    if integrate:
+        ref = Reference(get_scenario(name), ModelParams(), mu)
+        _, y = fly(ref, currents, 0.01, 0.010)
+        d_ref, e_ref = y[X], y[EB]
+        # the file is this reference's output (other machines round differently: CHECK_RTOL)
+        assert ref_file["distance_m"] == pytest.approx(d_ref, rel=CHECK_RTOL)
+        assert ref_file["brake_energy_J"] == pytest.approx(e_ref, rel=CHECK_RTOL)
+    else:
+        d_ref, e_ref = ref_file["distance_m"], ref_file["brake_energy_J"]
     d10 = summary["stopping_distance_m"]  # the env's default physics step, 1 ms
     d20 = replay(name, currents, mu, 20)
     assert replay(name, currents, mu, 10) == d10  # the replay is the landing
@@ -81,7 +97,18 @@ def test_stopping_distance_agrees_with_the_radau_reference(name):
     # to within 0.01 % (measured < 0.001 %)
     assert abs((2 * d20 - d10) / d_ref - 1) < 1e-4
     # brake energy (measured 0.06-0.3 % at 1 ms)
-    assert abs(summary["brake_energy_J"] / y[EB] - 1) < 0.01
+    assert abs(summary["brake_energy_J"] / e_ref - 1) < 0.01
+
+
+def test_stored_references_cover_every_case_and_a_changed_drive_is_caught():
+    assert set(CASES) == {p.values[0] for p in REF_CASES}
+    currents, _, _ = pid_currents("light/dry_asphalt")
+    summary = currents_summary(currents)
+    assert matches(summary, stored("light/dry_asphalt"))
+    nudged = currents.copy()
+    nudged[100] *= 1.001  # one period's current 0.1 % higher: not the stored drive
+    assert not matches(currents_summary(nudged), stored("light/dry_asphalt"))
+    assert not matches(currents_summary(currents[:-1]), stored("light/dry_asphalt"))
 
 
 @pytest.mark.parametrize("name", ["heavy/dry_asphalt", "light/dry_asphalt"])
