@@ -57,11 +57,14 @@ def test_sb3_lives_are_the_same_whatever_the_lanes():
     from train.policy_lifetime import run_policy_lives
 
     model = "models/ppo_direct.zip"
-    lives = [("nominal", s) for s in (11, 12, 13)]
-    three = dict(run_policy_lives(model, lives, lanes=3, max_landings=1))
+    lives = [("nominal", s) for s in (11, 12, 13, 14, 15, 16)]
+    six = dict(run_policy_lives(model, lives, lanes=6, max_landings=1))
     one = dict(run_policy_lives(model, lives, lanes=1, max_landings=1))
-    assert all(_same(three[j], one[j]) for j in range(3))
-    assert three[0]["policy"] == model and three[0]["landings_flown"] == 1
+    assert all(_same(six[j], one[j]) for j in range(6))  # (6 rows and 4 rows differed in the last bits)
+    assert six[0]["policy"] == model and six[0]["landings_flown"] == 1
+    # a run of fewer lives flies them as a longer run does
+    (_, first), = run_policy_lives(model, lives[:1], lanes=6, max_landings=1)  # fmt: skip
+    assert _same(first, six[0])
     # one lane, one-row predictions: run_policy_lifetime itself
     (_, alone), = run_policy_lives(model, lives[:1], lanes=1, max_landings=1, pad=False)  # fmt: skip
     assert _same(alone, run_policy_lifetime(model, "nominal", 11, max_landings=1))

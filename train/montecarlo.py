@@ -299,7 +299,9 @@ def monte_carlo(
     ``policy``: fly another controller than the compiled PID (:func:`policy_args`: a built-in
     policy or an SB3 model, whose predictions are batched across the lanes,
     :func:`train.policy_lifetime.run_policy_lives`); a life stops at end of life or after its
-    ``max_landings``. Its lives too are the same whatever the lanes, processes and backend.
+    ``max_landings``. Its lives too are the same whatever the lanes, processes and backend; a policy
+    flies at most :data:`train.policy_lifetime.MIN_ROWS` (64) lanes per worker, so that every
+    prediction has the same number of rows.
     """
     if log is not None:
         with JsonLinesLog(log).lock():  # (the log and its spool: one writer)
@@ -355,6 +357,12 @@ def _monte_carlo(k, processes, progress, detector_params, log, resume, faults, b
     from baselines.lockstep import DEFAULT_LANES
 
     chunk = _mc_chunk if spool is None else functools.partial(_mc_chunk, spool=str(spool))
+    if policy is not None and lanes is not None:
+        from baselines.lockstep import check_count
+
+        from .policy_lifetime import MIN_ROWS
+
+        lanes = min(check_count("lanes", lanes), MIN_ROWS)  # (one prediction row count: the same lives)
     lives_iter = imap_lives(_mc_task, chunk, todo, lanes, backend, processes, address)
     try:
         for batch in lives_iter:

@@ -20,10 +20,14 @@ import numpy as np
 
 DEFAULT_POLICY_LANES = 64
 """Lives a batched policy flies at once by default (:func:`run_policy_lives`)."""
-MIN_ROWS = 4
-"""Rows of every batched prediction at least (idle lanes repeat an observation): from 4 rows on,
-PyTorch's CPU matrix products give each row the same result whatever the other rows and their
-number (:func:`rows_independent` checks it); with 1 to 3 rows they take other kernels."""
+MIN_ROWS = DEFAULT_POLICY_LANES
+"""Rows of every batched prediction of :func:`run_policy_lives` at least (idle lanes repeat an
+observation): ``max(lanes, MIN_ROWS)`` rows at every step of a run. PyTorch's CPU matrix products
+give a row the same result whatever the **contents** of the other rows (:func:`rows_independent`
+checks it), but not whatever their **number**: a network's action for one observation differs in
+the last bit between 1 and 96 rows at 52 of those 96 batch sizes (``models/ppo_direct.zip``,
+measured). One row count for every run up to 64 lanes keeps the lives independent of the lanes
+and of the number of lives a run or a Monte Carlo chunk holds."""
 RUNNING, NEW_LANDING, ENDED = 0, 1, 2
 
 
@@ -76,10 +80,11 @@ def run_policy_lives(
     (:func:`_vector_lives`): the same lives, without Python per lane and step.
 
     A built-in policy's lives are bit for bit :func:`run_policy_lifetime`'s whatever ``lanes``.
-    An SB3 model predicts in batches of at least :data:`MIN_ROWS` rows (``pad``), where each row's
-    action depends on that row alone: every life is then the same whatever ``lanes``, the other
-    lives and the workers that fly them (checked on the model first, :func:`rows_independent`; a
-    ``RuntimeWarning`` says so if not). It is not :func:`run_policy_lifetime`'s life of the same
+    An SB3 model predicts in batches of ``max(lanes, MIN_ROWS)`` rows at every step (``pad``),
+    where each row's action depends on that row alone: every life is then the same whatever the
+    other lives, their number, the workers that fly them and ``lanes`` up to :data:`MIN_ROWS`
+    (checked on the model first, :func:`rows_independent`; a ``RuntimeWarning`` says so if not);
+    with more lanes, the same for the same ``lanes``. It is not :func:`run_policy_lifetime`'s life of the same
     seed: PyTorch rounds a one-row prediction differently (by about 1e-7 of the action), and once
     that changes a landing's length by a noise block the life draws other landings: the same
     distribution of lives, not the same lives. ``pad=False``: batches of ``lanes`` rows (with one
@@ -135,11 +140,11 @@ def run_policy_lives(
         return
     try:
         if batched and pad and _vector_ready(shared):  # the compiled vector env: no Python per lane and step
-            yield from _vector_lives(shared, queue, n, max_landings, detector_params, policy, bar)
+            yield from _vector_lives(shared, queue, n, max_landings, detector_params, policy, bar, max(lanes, MIN_ROWS))
             return
         for i in range(n):
             start(i)
-        rows = max(n, MIN_ROWS) if pad else n
+        rows = max(lanes, MIN_ROWS) if pad else n  # (the requested lanes, not the lives: one row count)
         obs = np.stack([s.obs for s in slots] + [slots[0].obs] * (rows - n))
         if batched and pad:
             _check_rows(shared, obs, policy)
@@ -178,7 +183,7 @@ def _vector_ready(pol) -> bool:
     return pol.action_mode == "direct" and set(pol.env_kwargs) <= {"history", *PLANT_OPTIONS}
 
 
-def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, name: str, bar):
+def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, name: str, bar, rows: int):
     """:func:`run_policy_lives`'s lanes as the ``n`` sub-envs of one
     :class:`~brake_env.vector.AircraftBrakeVectorEnv` (``DISABLED`` autoreset: each landing end
     handled here). Each lane records its landing's BCU trace from the batch arrays and runs its
@@ -197,7 +202,6 @@ def _vector_lives(pol, queue: list, n: int, max_landings: int, detector_params, 
         version=int(pol.env[1:]), autoreset_mode=AutoresetMode.DISABLED, **pol.env_kwargs,
     )  # fmt: skip
     venv.reset(seed=[sp[1] for _, sp in first_lives])
-    rows = max(n, MIN_ROWS)
     n_max = int(np.ceil(venv.sim.max_time / venv.sim.control_period)) + 2
     buf = np.empty((n, n_max, 6))  # per lane: t, v_meas, omega_meas, P_meas, current, true torque
     k = np.zeros(n, dtype=np.int64)
@@ -328,15 +332,16 @@ def _check_rows(pol, obs: np.ndarray, name: str) -> None:
 
 def rows_independent(pol, obs: np.ndarray) -> bool:
     """Whether ``pol``'s batched prediction (``act_batch``) gives a row the same action whatever the
-    other rows and their number from :data:`MIN_ROWS` rows on: checked on ``obs`` (its first row
-    with the others, reversed, and among copies of another row), at the start of a landing."""
+    contents of the other rows, at ``obs``'s number of rows (at least 4): checked on ``obs`` (its
+    first row with the others, reversed, and among copies of another row), at the start of a
+    landing. (The number of rows may change the last bit: :data:`MIN_ROWS`.)"""
     obs = np.asarray(obs, np.float32)
-    if obs.shape[0] < MIN_ROWS:
-        obs = np.concatenate([obs] + [obs[:1]] * (MIN_ROWS - obs.shape[0]))
+    if obs.shape[0] < 4:
+        obs = np.concatenate([obs] + [obs[:1]] * (4 - obs.shape[0]))
     tries = (
         obs,
         np.concatenate([obs[:1], obs[:0:-1]]),
-        np.concatenate([obs[:1], np.repeat(obs[-1:], 2 * obs.shape[0], 0)]),
+        np.concatenate([obs[:1], np.repeat(obs[-1:], obs.shape[0] - 1, 0)]),
     )
     acts = [np.asarray(pol.act_batch(o, np.ones(o.shape[0], bool)))[0] for o in tries]
     return all(np.array_equal(a, acts[0]) for a in acts[1:])
