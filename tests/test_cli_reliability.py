@@ -317,3 +317,17 @@ def test_monte_carlo_resume_takes_the_lives_a_killed_run_spooled(tmp_path):
     assert len(log.read_text().splitlines()) == 5 and not spool.exists()
     strip = [{k: v for k, v in x.items() if k != "elapsed_s"} for x in (*mc["lives"], *again["lives"])]
     assert strip[:4] == strip[4:]
+
+
+def test_brake_train_without_tensorboard_makes_no_sb3_log_folder(tmp_path, monkeypatch):
+    """SB3's default logger makes a folder (``/tmp/SB3-<date>``, or ``$SB3_LOGDIR``) at every learn();
+    brake train gives its model a logger without outputs unless a TensorBoard log is asked for."""
+    from train.cli.train import main
+
+    logs = tmp_path / "sb3"
+    monkeypatch.setenv("SB3_LOGDIR", str(logs))
+    rc = main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "4", "--eval-every", "0",
+               "--checkpoint-every", "0", "--scenarios", "light/dry_asphalt", "--no-progress",
+               "--out", str(tmp_path / "m")])  # fmt: skip
+    assert rc == 0 and (tmp_path / "m" / "model.zip").is_file()
+    assert not logs.exists()

@@ -427,6 +427,16 @@ def as_policy(obj: Any, action_mode: str | None = None, env: str | None = None, 
     return _batch_policy(label, fn, mode, e, reset, masked)
 
 
+def no_log_folder(model) -> None:
+    """Give an SB3 model without a TensorBoard log a logger with no outputs: SB3's own default
+    (``logger.configure(None)`` at every ``learn``) makes an empty ``/tmp/SB3-<date>`` folder each
+    time. The values it records are the same; with a TensorBoard log SB3's logger is kept."""
+    if getattr(model, "tensorboard_log", None) is None:
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
+
+
 def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Policy:
     """A ``module:attr`` policy (see :mod:`train.external` for the rule)."""
     from . import external

@@ -30,6 +30,8 @@ import numpy as np
 
 from brake_env import cli
 
+from .common import no_log_folder
+
 VECTOR_SIZES = (16, 256, 1024, 4096)
 STEP_ACTION = -1.0
 """Constant action of the step-rate figures: brake released, so no landing ends during the
@@ -291,6 +293,7 @@ def bench_ppo(quick: bool) -> list[Figure]:
             device="cpu",
             verbose=0,
         )
+        no_log_folder(model)
         model.learn(n * n_steps)  # warm-up rollout and update
         best = 0.0
         for _ in range(1 if quick else 2):
@@ -367,6 +370,7 @@ def _ppo_direct_recipe(quick: bool) -> list[Figure]:
     def model(fast: bool):  # (constructing one seeds torch's global generator: build it just before it learns)
         venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(64, seed=0, version=1)), gamma=hp.get("gamma", 0.99))
         m = PPO("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **hp)
+        no_log_folder(m)
         if fast:
             use_foreach(m)
         return m
@@ -430,6 +434,7 @@ def _recurrent_vs_ppo() -> list[Figure]:
     for cls, kw, policy in ((PPO, ff, "MlpPolicy"), (RecurrentPPO, hp, "MlpLstmPolicy")):
         venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(cfg.n_envs, seed=0, version=1, history=1)), gamma=0.99)
         m = cls(policy, venv, seed=0, device="cpu", verbose=0, **kw)
+        no_log_folder(m)
         use_foreach(m)
         models.append(m)
     chunk = cfg.n_envs * int(hp.get("n_steps", 128))
@@ -934,6 +939,7 @@ def sbx_figures() -> list[dict]:
         for cls in (getattr(sb3, name), getattr(sbx, name)):
             venv = VecNormalize(VecMonitor(BrakeSB3VecEnv(n, seed=0, version=1)), gamma=0.99)
             models.append(cls("MlpPolicy", venv, seed=0, device="cpu", verbose=0, **hp))
+            no_log_folder(models[-1])
         ref, v = _learn_rates(models, warm, chunk, 2)
         label = f"SBX {name} vs SB3 {name}, {cfg}, adapter {n} envs"
         return asdict(Figure(label, v, "steps/s", f"SB3 {name}, same settings", ref, v / ref, note))

@@ -38,6 +38,7 @@ from .common import (
     canonical_algo,
     check_env_version,
     make_env,
+    no_log_folder,
     policy_name,
     read_model_meta,
 )
@@ -422,6 +423,7 @@ def _train(
         s["wandb_run"] = tracker.start(
             config, tensorboard_run_dir(s["tensorboard"], tb_log_name), out, s.get("wandb_run")
         )
+    no_log_folder(model)
     if remaining > 0:
         # Ctrl-C saves a checkpoint; only the main thread may handle signals (a Ray Tune trial
         # trains in a worker thread, where Tune itself handles the stop)
