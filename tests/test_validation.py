@@ -247,3 +247,26 @@ def test_parked_pass_with_the_mean_action_is_the_pass_before(name):
     venv.close()
     assert runs[0][0] == runs[1][0]
     assert runs[0][1].all() and not runs[1][1].any()  # (parked: no sub-env stepped after its landing)
+
+
+def test_checked_mean_is_trusted_only_after_it_gave_predicts_actions(monkeypatch):
+    """The shared shortcut check of sb3_actor and model_predictor: a mean that gives predict's
+    actions on the first batch is used from then on; one that differs is never used."""
+    from stable_baselines3 import PPO
+
+    import train.common as common
+    from train.sb3_vec import BrakeSB3VecEnv
+
+    model = PPO("MlpPolicy", BrakeSB3VecEnv(4, seed=0, version=1), n_steps=8, batch_size=32, seed=0, device="cpu")
+    obs = np.random.default_rng(0).uniform(0, 1, (6, model.observation_space.shape[0])).astype(np.float32)
+    good = common.checked_mean(model)
+    assert np.array_equal(good(obs), model.predict(obs, deterministic=True)[0])
+    assert good(obs[:2]) is not None
+    exact = common._gaussian_mean
+    monkeypatch.setattr(common, "_gaussian_mean", lambda m: lambda x: exact(m)(x) + np.float32(1e-3))
+    bad = common.checked_mean(model)
+    assert bad(obs) is None and bad(obs) is None  # (and stays off)
+    from train.validation import model_predictor
+
+    a, _ = model_predictor(model)(obs, None, np.ones(6, bool))  # falls back on predict
+    assert np.array_equal(a, model.predict(obs, deterministic=True)[0])

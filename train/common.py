@@ -146,7 +146,7 @@ def sb3_actor(model, normalize, recurrent: bool):
         a, mem["one"] = model.predict(normalize(o), state=mem["one"], episode_start=start, deterministic=True)
         return a
 
-    mean = None if recurrent or jax_model else _gaussian_mean(model)
+    mean = None if recurrent or jax_model else checked_mean(model)
 
     def one_thread(fn):
         """``fn`` with PyTorch on one thread for the call. A policy network is far too small to
@@ -175,13 +175,8 @@ def sb3_actor(model, normalize, recurrent: bool):
     def act_batch(o, episode_start):
         if not recurrent:
             x = normalize(o)
-            if mean is not None and mem.get("mean_ok") is not False:
-                a = mean(x)
-                if mem.get("mean_ok") is None:  # the first batch: the shortcut must be predict's action
-                    mem["mean_ok"] = bool(np.array_equal(a, model.predict(x, deterministic=True)[0]))
-                if mem["mean_ok"]:
-                    return a
-            return model.predict(x, deterministic=True)[0]
+            a = None if mean is None else mean(x)
+            return a if a is not None else model.predict(x, deterministic=True)[0]
         state = mem["batch"]
         if state is not None and state[0].shape[1] != len(o):  # another number of lanes: fresh states
             state = None
@@ -193,11 +188,32 @@ def sb3_actor(model, normalize, recurrent: bool):
     return one_thread(act), one_thread(act_batch), reset
 
 
+def checked_mean(model) -> Callable[[np.ndarray], np.ndarray | None] | None:
+    """The shortcut of :func:`_gaussian_mean`, trusted once it gave ``predict``'s deterministic
+    actions bit for bit on its first batch: a function of normalized observations that returns the
+    actions, or None (for that batch and every later one) where the first batch differed; None
+    for a model without the shortcut. Used by :func:`sb3_actor` and the validation passes."""
+    mean = _gaussian_mean(model)
+    if mean is None:
+        return None
+    ok: list[bool | None] = [None]
+
+    def act(x: np.ndarray) -> np.ndarray | None:
+        if ok[0] is False:
+            return None
+        a = mean(x)
+        if ok[0] is None:
+            ok[0] = bool(np.array_equal(a, model.predict(x, deterministic=True)[0]))
+        return a if ok[0] else None
+
+    return act
+
+
 def _gaussian_mean(model):
     """For an actor-critic policy with a Gaussian action distribution (PPO, A2C on a Box): its
     deterministic action as ``predict`` computes it (the same layers on the same tensors, the mean
     clipped to the action space) without building the distribution objects, half of a small
-    network's prediction time; None for other policies. ``sb3_actor`` checks it against
+    network's prediction time; None for other policies. :func:`checked_mean` checks it against
     ``predict`` on its first batch."""
     import torch as th
     from gymnasium import spaces

@@ -151,19 +151,16 @@ def model_predictor(model) -> Callable:
     """An SB3 model's deterministic ``predict(obs, state, start)`` for a validation pass (the
     observations already normalized): ``model.predict``, or for a Gaussian MLP actor-critic
     (PPO, A2C) its mean action by the same ATen operations without ``predict``'s module walk and
-    distribution objects (``train.common._gaussian_mean``), used once it gave ``predict``'s
+    distribution objects (:func:`train.common.checked_mean`), used once it gave ``predict``'s
     actions, bit for bit, on the pass's first batch (else ``predict`` for the whole pass)."""
-    from .common import _gaussian_mean
+    from .common import checked_mean
 
-    mean, ok = _gaussian_mean(model), [None]
+    mean = checked_mean(model)
 
     def predict(obs, state, start):
-        if mean is not None and ok[0] is not False:
-            a = mean(obs)
-            if ok[0] is None:
-                ok[0] = bool(np.array_equal(a, model.predict(obs, deterministic=True)[0]))
-            if ok[0]:
-                return a, None
+        a = None if mean is None else mean(obs)
+        if a is not None:
+            return a, None
         return model.predict(obs, state=state, episode_start=start, deterministic=True)
 
     return predict
