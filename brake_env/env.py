@@ -25,6 +25,10 @@ HISTORY_V1 = 4
 """BCU samples in a v1 observation: frame stacking was what made direct-mode PPO brake at all on
 v0 (29/32 landings stopped with 4 stacked frames against 0/32 without, same settings)."""
 MAX_HISTORY = 64
+SIM_KEYWORDS = (
+    "control_period", "substeps", "wear_weight", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed"
+)  # fmt: skip
+"""The constructor keywords that override a field of ``sim`` (:class:`SimulationParams`; None: keep it)."""
 
 
 class AircraftBrakeEnv(gym.Env):
@@ -294,18 +298,8 @@ class AircraftBrakeEnv(gym.Env):
             split = "v1"
         self.split = None if split is None else get_split(split)
         sim = sim or (SIM_V1 if self.version >= 1 else SimulationParams())
-        overrides = {
-            k: v
-            for k, v in dict(
-                control_period=control_period,
-                substeps=substeps,
-                wear_weight=wear_weight,
-                wear_pricing=wear_pricing,
-                current_rise_rate=current_rise_rate,
-                lock_penalty_per_speed=lock_penalty_per_speed,
-            ).items()
-            if v is not None
-        }
+        given = locals()
+        overrides = {k: given[k] for k in SIM_KEYWORDS if given[k] is not None}
         if overrides:
             from dataclasses import replace
 

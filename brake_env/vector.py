@@ -55,7 +55,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import kernels as K
 from .cost import COST
-from .env import AircraftBrakeEnv, _seed_value, numeric_action_array
+from .env import SIM_KEYWORDS, AircraftBrakeEnv, _seed_value, numeric_action_array
 from .landing import NOISE_BLOCK
 from .lanes import LANE_BLOCK, advance_block_own, scratch
 from .numba_cache import drop_stale_cache, kernel_sources
@@ -287,6 +287,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             parallel = n >= parallel_min_envs() and nb.config.NUMBA_NUM_THREADS > 1
         self.parallel = bool(parallel)
 
+        sim_keywords = {k: v for k, v in locals().items() if k in SIM_KEYWORDS}
         scenarios = _per_env(scenario, n, "scenario")
         profiles = _per_env(profile, n, "profile")
         fault_sets = _per_env(faults, n, "faults")
@@ -297,12 +298,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 profile=profiles[i],
                 sim=sim,
                 model=model,
-                control_period=control_period,
-                substeps=substeps,
-                wear_weight=wear_weight,
-                wear_pricing=wear_pricing,
-                current_rise_rate=current_rise_rate,
-                lock_penalty_per_speed=lock_penalty_per_speed,
+                **sim_keywords,
                 version=version,
                 history=history,
                 split=split,
