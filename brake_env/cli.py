@@ -55,6 +55,17 @@ positive_int = _int_at_least(1, "positive_int")
 """argparse type: an integer >= 1 (counts, processes, timesteps)."""
 
 
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (times, rates)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
 def output_file(text: str) -> Path:
     """argparse type: a file path that can be written (checked now, written at the end)."""
     try:
@@ -255,6 +266,21 @@ def _kept() -> str:
     return f"interrupted; written before the interrupt: {shown} (nothing else)"
 
 
+def distinct_outputs(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """:class:`UsageError` if two output-file options (``type=output_file``) name the same file:
+    the second written would replace the first (``--json X --csv X``)."""
+    seen: dict[Path, str] = {}
+    for action in ap._actions:  # (argparse keeps no public list of them)
+        path = getattr(args, action.dest, None) if action.type is output_file else None
+        if not isinstance(path, Path):
+            continue
+        flag = action.option_strings[-1] if action.option_strings else action.dest
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(f"{seen[key]} and {flag} name the same file {path}: give each its own")
+        seen[key] = flag
+
+
 def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], argv: list[str] | None) -> int:
     """Parse ``argv`` and run ``body``; user errors exit 2 with one line, Ctrl-C exits 130 with one
     line: an :class:`Interrupted`'s (what the tool kept and how to resume), else the files written
@@ -267,6 +293,7 @@ def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], 
     args._given = given_options(ap, args._argv)
     forget_written()
     try:
+        distinct_outputs(ap, args)
         return body(args)
     except UsageError as exc:
         ap.error(str(exc))

@@ -311,8 +311,8 @@ class AircraftBrakeEnv(gym.Env):
         self.profile_name = profile
         self.render_mode = render_mode
         self.render_every = int(check_number(self, "render_every", 1, 10_000, integer=True, value=render_every))
-        self.true_state_info = bool(true_state_info)
-        self.fixed_info = bool(fixed_info)
+        self.true_state_info = _flag("true_state_info", true_state_info)
+        self.fixed_info = _flag("fixed_info", fixed_info)
         self._landing_info: dict[str, Any] = {}
         fault_set = parse_faults(faults)
         fault_set.degradation(_profile(profile))  # a profile with its own fault cannot take accelerated_wear
@@ -587,6 +587,14 @@ def _seed_value(seed: Any) -> int | None:
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
     return int(seed)
+
+
+def _flag(name: str, value: Any) -> bool:
+    """A constructor's on/off argument: ``True``/``False`` (a NumPy bool too); anything else, such as
+    the string ``"no"`` that ``bool()`` would read as on, raises ``ValueError``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def numeric_action_array(action: Any) -> np.ndarray:

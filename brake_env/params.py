@@ -203,7 +203,9 @@ def get_scenario(key: int | str | Scenario | tuple[str, str]) -> Scenario:
                 f"unknown scenario {key!r}; expected 'config/runway' with config in "
                 f"{[c.name for c in CONFIGS]} and runway in {[r.name for r in RUNWAYS]}"
             ) from None
-    if isinstance(key, (int,)) and not isinstance(key, bool) or hasattr(key, "__index__"):
+    if isinstance(key, (bool, np.bool_)):
+        raise ValueError(f"cannot interpret {key!r} as a scenario (a name 'config/runway' or an index)")
+    if isinstance(key, int) or hasattr(key, "__index__"):
         idx = int(key)
         if 0 <= idx < len(SCENARIOS):
             return SCENARIOS[idx]
@@ -468,9 +470,10 @@ class SimulationParams:
         current_rise_rate: largest rise of the servo current, A/s (``None``: no limit, the
             default). A BCU's apply-rate limit: each control period's current is at most
             ``current_rise_rate * control_period`` above the last one (a landing starts from 0 A);
-            a release is never limited. Part of the plant the controller drives, so a model
-            trained with it is evaluated with it (``model.json``). The reference PID rises at most
-            0.038 A/s (full current in about a second).
+            a release is never limited. It belongs to the controller's output path (the agent's
+            side, as the slip mode's PID does): a model trained with it is evaluated with it
+            (``model.json``), while the reference PID of the comparisons flies its own law without
+            it. The PID rises at most 0.038 A/s (full current in about a second).
         lock_penalty_per_speed: extra lock penalty per m/s of aircraft speed at the lock (0, the
             default: none): a lock costs ``lock_penalty + lock_penalty_per_speed * v``.
     """

@@ -55,7 +55,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import kernels as K
 from .cost import COST
-from .env import SIM_KEYWORDS, AircraftBrakeEnv, _seed_value, numeric_action_array
+from .env import SIM_KEYWORDS, AircraftBrakeEnv, _flag, _seed_value, numeric_action_array
 from .landing import NOISE_BLOCK
 from .lanes import LANE_BLOCK, advance_block_own, scratch
 from .numba_cache import drop_stale_cache, kernel_sources
@@ -282,10 +282,10 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.render_mode = render_mode
-        self.true_state_info = bool(true_state_info)
+        self.true_state_info = _flag("true_state_info", true_state_info)
         if parallel is None:
             parallel = n >= parallel_min_envs() and nb.config.NUMBA_NUM_THREADS > 1
-        self.parallel = bool(parallel)
+        self.parallel = _flag("parallel", parallel)
 
         sim_keywords = {k: v for k, v in locals().items() if k in SIM_KEYWORDS}
         scenarios = _per_env(scenario, n, "scenario")

@@ -178,7 +178,80 @@ def test_a_trained_model_is_evaluated_with_its_rise_limit(tmp_path):
     pol = load_policy(out / "model.zip")
     assert pol.env_kwargs["current_rise_rate"] == 0.05 and "lock_penalty_per_speed" not in pol.env_kwargs
     assert pol.make_env().unwrapped.sim.current_rise_rate == 0.05
+    from train.evaluation import evaluate
+
+    _, summary = evaluate(pol, "light/dry_asphalt", 0)
+    assert summary["plant_options"] == {"current_rise_rate": 0.05}  # (the eval JSON names it)
+    # brake benchmark --models: seeds flown with different limits are not one agent
+    import shutil
+
+    from train.protocol import model_sources
+
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    for k, rise in ((0, 0.05), (1, None)):
+        for suffix in (".zip", ".vecnormalize.pkl"):
+            src = out / ("model.zip" if suffix == ".zip" else "vecnormalize.pkl")
+            shutil.copy(src, mods / f"seed{k}{suffix}")
+        (mods / f"seed{k}.json").write_text(json.dumps({**meta, "current_rise_rate": rise}))
+    with pytest.raises(ValueError, match="same env options"):
+        model_sources(mods)
     meta["current_rise_rate"] = "fast"
     (out / "model.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="current_rise_rate"):
         load_policy(out / "model.zip")
+
+
+@pytest.mark.parametrize("bad", ["0", "true", "1.5", "100", "'4'"])
+def test_a_configuration_with_a_bad_history_is_refused_when_read(tmp_path, bad):
+    from train.agent_config import load_config
+
+    f = tmp_path / "ppo_h.yml"
+    f.write_text(f"brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    history: {bad}\n")
+    with pytest.raises(ValueError, match="ppo_h.yml: env_kwargs history"):
+        load_config(f)
+
+
+def test_a_configuration_reads_a_yaml_exponent_without_a_dot_as_the_number(tmp_path):
+    from train.agent_config import load_config
+
+    f = tmp_path / "ppo_e.yml"
+    f.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    current_rise_rate: 5e-2\n")
+    assert load_config(f).current_rise_rate == 0.05
+
+
+@pytest.mark.parametrize("bad", [True, False, np.True_])
+def test_a_bool_is_not_a_scenario(bad):
+    from brake_env.params import get_config, get_scenario
+
+    for fn in (get_scenario, get_config):
+        with pytest.raises(ValueError, match="as a scenario"):
+            fn(bad)
+    with pytest.raises(ValueError, match="as a scenario"):
+        gym.make("brake_env/AircraftBrake-v1", scenario=bad)
+    env = AircraftBrakeEnv(version=1)
+    env.reset(seed=0)
+    before = env.campaign.state.copy()
+    with pytest.raises(ValueError, match="as a scenario"):
+        env.reset(options={"scenario": bad})
+    assert np.array_equal(env.campaign.state, before)
+
+
+@pytest.mark.parametrize("key", ["true_state_info", "fixed_info"])
+def test_on_off_arguments_take_only_bools(key):
+    with pytest.raises(ValueError, match=f"{key} must be True or False"):
+        AircraftBrakeEnv(**{key: "no"})
+    assert getattr(AircraftBrakeEnv(**{key: np.True_}), key) is True
+    if key == "true_state_info":
+        with pytest.raises(ValueError, match="true_state_info must be True or False"):
+            AircraftBrakeVectorEnv(2, true_state_info=1)
+
+
+def test_two_outputs_of_one_command_may_not_name_the_same_file(tmp_path, capsys):
+    from train.cli.eval import main
+
+    x = tmp_path / "x"
+    with pytest.raises(SystemExit) as e:
+        main(["--scenarios", "0", "--json", str(x), "--csv", str(tmp_path / "." / "x"), "--no-progress"])
+    assert e.value.code == 2 and "--json and --csv name the same file" in capsys.readouterr().err
+    assert not x.exists()

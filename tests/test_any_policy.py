@@ -251,6 +251,31 @@ def test_rl_zoo_run_folder(tmp_path):
     assert load_policy(str(run)).action_mode == "slip"  # the config's env_wrapper
 
 
+@pytest.mark.sb3
+def test_rl_zoo_config_env_kwargs_shape_the_env_the_model_is_judged_in(tmp_path):
+    """A run's config.yml (RL Zoo's OrderedDict dump) sets the rise-rate limit and the history the
+    model was trained with: the loaded policy flies with them; a bad value is refused."""
+    run = tmp_path / "ppo" / "brake_env-AircraftBrake-v1_1"
+    _copy_model(run, "brake_env-AircraftBrake-v1", meta=False)
+    (run / "brake_env-AircraftBrake-v1").mkdir()
+    shutil.copy(NORM, run / "brake_env-AircraftBrake-v1" / "vecnormalize.pkl")
+    cfg = run / "brake_env-AircraftBrake-v1" / "config.yml"
+    cfg.write_text(
+        "!!python/object/apply:collections.OrderedDict\n- - - env_kwargs\n    - current_rise_rate: 0.05\n"
+        "      history: 4\n      wear_pricing: remaining\n  - - policy\n    - MlpPolicy\n"
+        "  - - policy_kwargs\n    - activation_fn: !!python/name:torch.nn.modules.activation.Tanh ''\n"
+    )
+    pol = load_policy(str(run))
+    assert pol.env_kwargs == {"history": 4, "current_rise_rate": 0.05}  # (the reward option: training only)
+    assert pol.make_env().unwrapped.sim.current_rise_rate == 0.05
+    cfg.write_text("- - env_kwargs\n  - current_rise_rate: -1\n")
+    with pytest.raises(ValueError, match="config.yml: env_kwargs .*current_rise_rate"):
+        load_policy(str(run))
+    cfg.write_text("- - env_kwargs\n  - history: 0\n")
+    with pytest.raises(ValueError, match="history must be an integer"):
+        load_policy(str(run))
+
+
 def test_folder_without_a_clear_model(tmp_path):
     (tmp_path / "a.zip").write_bytes(b"")
     (tmp_path / "b.zip").write_bytes(b"")

@@ -247,6 +247,13 @@ def test_ctrl_c_in_brake_train_checkpoints_and_resume_finishes(tmp_path, monkeyp
     assert not (out / "model.zip").exists()
     code, err = _exit_code(train_main, argv, capsys)  # neither resumed nor overwritten: refused
     assert code == 2 and "--resume" in err[-1]
+    pkl = out / "checkpoint" / "env.pkl"
+    good = pkl.read_bytes()
+    for bad in (good[:1000], b"", None):  # truncated, empty, missing: one line, nothing changed
+        pkl.unlink() if bad is None else pkl.write_bytes(bad)
+        code, err = _exit_code(train_main, ["--resume", "--out", str(out), "--no-progress"], capsys)
+        assert code == 2 and "env.pkl" in err[-1] and "--overwrite" in err[-1], err
+    pkl.write_bytes(good)
     assert train_main(["--resume", "--out", str(out), "--no-progress"]) == 0
     meta = json.loads((out / "model.json").read_text())
     assert meta["status"] == "complete" and meta["num_timesteps"] >= 1024

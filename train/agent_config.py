@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import ENV_IDS
+from brake_env.env import MAX_HISTORY
 from brake_env.params import WEAR_PRICINGS, check_sim_option
 
 from .common import SB3_ALGOS, SBX_ALGOS, policy_name
@@ -182,9 +183,19 @@ def load_config(spec: str | Path) -> AgentConfig:
     pricing = env_kwargs.get("wear_pricing")
     if pricing is not None and pricing not in WEAR_PRICINGS:
         raise ValueError(f"{path}: env_kwargs wear_pricing must be one of {WEAR_PRICINGS}, got {pricing!r}")
+    env_kwargs = dict(env_kwargs)
+    hist = env_kwargs.get("history")
+    if hist is not None and (isinstance(hist, bool) or not isinstance(hist, int) or not 1 <= hist <= MAX_HISTORY):
+        raise ValueError(f"{path}: env_kwargs history must be an integer in [1, {MAX_HISTORY}], got {hist!r}")
     for key in ("current_rise_rate", "lock_penalty_per_speed"):
+        value = env_kwargs.get(key)
+        if isinstance(value, str):  # (YAML 1.1 reads 1e-2, without a dot, as a string)
+            try:
+                value = float(value)
+            except ValueError:
+                pass
         try:
-            check_sim_option(key, env_kwargs.get(key))
+            env_kwargs[key] = check_sim_option(key, value)
         except ValueError as exc:
             raise ValueError(f"{path}: env_kwargs {exc}") from None
     if "n_timesteps" not in hp:

@@ -384,7 +384,9 @@ def load_policy(
             )
         return _file_policy(path, action_mode, env)
     if path.is_dir():
-        path, algo, action_mode, env = _model_in_folder(path, algo, action_mode, env)
+        path, algo, action_mode, env, zoo_kwargs = _model_in_folder(path, algo, action_mode, env)
+        if path.suffix == ".zip" and path.is_file():
+            return _load_sb3(path, algo, action_mode, vecnormalize, env, zoo_kwargs)
     if path.suffix != ".zip" or not path.is_file():
         raise ValueError(
             f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)}, an SB3 model .zip or its folder, "
@@ -465,7 +467,7 @@ def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Pol
 
 
 PLANT_OPTIONS = ("current_rise_rate",)
-"""Env arguments that change the plant a model controls (not only its reward): recorded in
+"""Env arguments that change what a model's actions do (its output path, not only its reward): recorded in
 ``model.json`` by ``brake train`` and applied wherever the model is evaluated."""
 
 
@@ -505,12 +507,13 @@ def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy
 
 def _model_in_folder(
     folder: Path, algo: str | None, action_mode: str | None, env: str | None
-) -> tuple[Path, str | None, str | None, str | None]:
+) -> tuple[Path, str | None, str | None, str | None, dict[str, Any]]:
     """The SB3 model in a folder: the kit's (one ``.zip``), an RL Zoo run folder
     (``<algo>/<env-id>_<n>/<env-id>.zip``, ``<env-id>/config.yml``) or a huggingface_sb3 repository
     (``<algo>-<env-id>.zip``, ``vec_normalize.pkl``, ``config.yml``); the action mode is the RL Zoo
-    config's ``env_wrapper`` (none: direct; no config: give it); returns (model, algo, action mode, env) with
-    what the layout tells filled in where not given."""
+    config's ``env_wrapper`` (none: direct; no config: give it), the env arguments that shape the
+    observation or the plant (``history``, :data:`PLANT_OPTIONS`) its ``env_kwargs``; returns (model,
+    algo, action mode, env, env arguments) with what the layout tells filled in where not given."""
     zips = sorted(folder.glob("*.zip"))
     m = re.fullmatch(r"(.+)_\d+", folder.name)
     zoo_id = m.group(1) if m else None
@@ -523,7 +526,7 @@ def _model_in_folder(
         raise ValueError(f"policy folder {folder}: cannot tell which model to load (.zip files: {found})")
     path = pick[0]
     if read_model_meta(path) is not None:
-        return path, algo, action_mode, env
+        return path, algo, action_mode, env, {}
     env_id = zoo_id if pick[0].stem == zoo_id else None
     if zoo_id and algo is None and canonical_algo(folder.parent.name) in SB3_ALGOS:
         algo = folder.parent.name
@@ -535,10 +538,58 @@ def _model_in_folder(
     versions = {v.split("/")[-1]: k for k, v in ENV_IDS.items()}
     if env is None and env_id is not None:
         env = versions.get(env_id.split("/")[-1].replace("brake_env-", ""))
-    if action_mode is None and env_id is not None:  # RL Zoo: <env-id>/config.yml; its Hub upload: config.yml
+    kwargs: dict[str, Any] = {}
+    if env_id is not None:  # RL Zoo: <env-id>/config.yml; its Hub upload: config.yml
         config = folder / env_id / "config.yml" if env_id == zoo_id else folder / "config.yml"
-        action_mode = _zoo_action_mode(config)
-    return path, algo, action_mode, env
+        if action_mode is None:
+            action_mode = _zoo_action_mode(config)
+        kwargs = _zoo_env_kwargs(config)
+    return path, algo, action_mode, env, kwargs
+
+
+def _zoo_env_kwargs(config: Path) -> dict[str, Any]:
+    """The ``env_kwargs`` of an RL Zoo ``config.yml`` that shape the observation or the plant
+    (``history``, :data:`PLANT_OPTIONS`), checked; {} without a config. RL Zoo writes its
+    hyperparameters as an ``OrderedDict``: a list of ``[key, value]`` pairs, tagged or not; other
+    Python tags in it (an activation function, ...) are read as None."""
+    import yaml
+
+    from brake_env.params import check_sim_option
+
+    if not config.is_file():
+        return {}
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_constructor(
+        "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+        lambda loader, node: dict(loader.construct_sequence(node, deep=True)[0]),
+    )
+    Loader.add_multi_constructor("tag:yaml.org,2002:python/", lambda loader, suffix, node: None)
+    try:
+        doc = yaml.load(config.read_text(errors="replace"), Loader=Loader)  # noqa: S506 (a SafeLoader)
+    except (yaml.YAMLError, TypeError, ValueError, IndexError) as exc:
+        raise ValueError(f"{config}: not a readable RL Zoo config.yml ({type(exc).__name__}: {exc})") from None
+    if isinstance(doc, list) and all(isinstance(p, list) and len(p) == 2 for p in doc):
+        doc = {str(k): v for k, v in doc}
+    given = doc.get("env_kwargs") if isinstance(doc, dict) else None
+    if not isinstance(given, dict):
+        return {}
+    out: dict[str, Any] = {}
+    hist = given.get("history")
+    if hist is not None:
+        if isinstance(hist, bool) or not isinstance(hist, int) or hist < 1:
+            raise ValueError(f"{config}: env_kwargs history must be an integer >= 1, got {hist!r}")
+        out["history"] = hist
+    for key in PLANT_OPTIONS:
+        try:
+            value = check_sim_option(key, given.get(key))
+        except ValueError as exc:
+            raise ValueError(f"{config}: env_kwargs {exc}") from None
+        if value is not None:
+            out[key] = value
+    return out
 
 
 def _zoo_action_mode(config: Path) -> str | None:
@@ -567,12 +618,17 @@ def read_model_meta(path: Path) -> dict[str, Any] | None:
 
 
 def _load_sb3(
-    path: Path, algo: str | None, action_mode: str | None, vecnormalize: str | Path | None, env: str | None
+    path: Path,
+    algo: str | None,
+    action_mode: str | None,
+    vecnormalize: str | Path | None,
+    env: str | None,
+    zoo_kwargs: dict[str, Any] | None = None,
 ) -> Policy:
     import zipfile
 
     meta = read_model_meta(path)
-    env_kwargs: dict[str, Any] = {}
+    env_kwargs: dict[str, Any] = {} if meta is not None else dict(zoo_kwargs or {})
     if meta is not None:
         m_env = meta.get("env", "v0")  # models from before v1 have no "env": they are v0 models
         if m_env not in ENV_IDS:

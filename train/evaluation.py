@@ -209,11 +209,11 @@ def evaluate(
     if pol.act_batch is not None and pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs"):
         for w in wear:
             records += _evaluate_batched(pol, scs, seed, profile, w, sp)
-        return records, _summary(records, wear)
+        return records, _summary(records, wear, pol)
     if pol.act_batch is not None:  # single envs (wrappers, the monitor) in lockstep: one predict for all
         for w in wear:
             records += _evaluate_lockstep(pol, scs, seed, profile, w, sp)
-        return records, _summary(records, wear)
+        return records, _summary(records, wear, pol)
     e = pol.make_env()
     gamma_f = float(calibration()["gamma_f"])
     it = [(w, sc) for w in wear for sc in scs]
@@ -230,13 +230,20 @@ def evaluate(
                 break
         records.append(_record(sc, info["landing"], gamma_f, w, _held(sp, sc)))
     e.close()
-    return records, _summary(records, wear)
+    return records, _summary(records, wear, pol)
 
 
-def _summary(records: list[dict], wear: tuple[float, ...]) -> dict[str, Any]:
+def _summary(records: list[dict], wear: tuple[float, ...], pol: Policy) -> dict[str, Any]:
+    """:func:`summarize`, per wear too, and the env options of the policy's plant it was flown with
+    (``plant_options``, where the model sets any: ``current_rise_rate``)."""
+    from .common import PLANT_OPTIONS
+
     out = summarize(records)
     if len(wear) > 1:
         out["by_wear"] = {str(w): summarize([r for r in records if r["wear_fraction"] == w]) for w in wear}
+    plant = {k: pol.env_kwargs[k] for k in PLANT_OPTIONS if pol.env_kwargs.get(k) is not None}
+    if plant:
+        out["plant_options"] = plant
     return out
 
 

@@ -290,11 +290,20 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
             )
         space = {"env": pol.env, "action_mode": pol.action_mode, "observation": list(env.observation_space.shape),
                  **pol.env_kwargs}  # fmt: skip
-        key = (pol.env, pol.action_mode, env.observation_space, env.action_space)  # (Box ==: shape, bounds, dtype)
+        from .common import PLANT_OPTIONS
+
+        plant = tuple(pol.env_kwargs.get(k) for k in PLANT_OPTIONS)
+        key = (
+            pol.env,
+            pol.action_mode,
+            env.observation_space,
+            env.action_space,
+            plant,
+        )  # (Box ==: shape, bounds, dtype)
         if seen is not None and not all(a == b for a, b in zip(key, seen[2], strict=True)):
             raise ValueError(
                 f"--models {models}: {src['file']} acts in {_space(space)}, {seen[0]} in {_space(seen[1])}: "
-                "every seed's policy must act in the same observation and action spaces"
+                "every seed's policy must act in the same observation and action spaces, with the same env options"
             )
         seen = seen or (src["file"], space, key)
         src["space"] = space

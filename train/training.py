@@ -295,8 +295,17 @@ def _train(
     cls = algo_class(s["algo"])
     off_policy = s["algo"] in OFF_POLICY_ALGOS
     if resume:
-        with (ck / "env.pkl").open("rb") as f:
-            venv = _env_restore(_make_venv(s), pickle.load(f))
+        try:
+            with (ck / "env.pkl").open("rb") as f:
+                saved_env = pickle.load(f)
+        except Exception as exc:  # (missing, truncated, foreign: pickle raises many kinds)
+            raise ValueError(
+                f"{ck / 'env.pkl'}: the checkpoint's training env cannot be read ({type(exc).__name__}: {exc}); "
+                "the checkpoint is incomplete: pass --overwrite (without --resume) to train afresh"
+            ) from None
+        if not (isinstance(saved_env, dict) and {"wrappers", "base"} <= set(saved_env)):
+            raise ValueError(f"{ck / 'env.pkl'} is not a brake-train checkpoint's env: --overwrite trains afresh")
+        venv = _env_restore(_make_venv(s), saved_env)
         model = cls.load(ck / "model.zip", env=venv, device="cpu")
         if tracker is not None:
             model.tensorboard_log = s["tensorboard"]  # (a checkpoint trained without TensorBoard)
@@ -347,7 +356,7 @@ def _train(
             "normalize": s["normalize"],
             "health_obs": bool(s.get("health_obs")),
             "brake_age": s.get("brake_age"),
-            "current_rise_rate": s.get("current_rise_rate"),  # (part of the plant: evaluation applies it)
+            "current_rise_rate": s.get("current_rise_rate"),  # (the agent's output path: evaluation applies it)
             "status": status,
             "num_timesteps": int(model.num_timesteps),
             "train_seconds": wall,

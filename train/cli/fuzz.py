@@ -17,7 +17,9 @@ def build_parser(prog: str = "brake fuzz") -> argparse.ArgumentParser:
     ap = cli.parser(prog, __doc__)
     ap.add_argument("--steps", type=cli.positive_int, default=1_000_000, help="env steps (all sub-envs together)")
     cli.add_seed(ap, help="seed of every random choice")
-    ap.add_argument("--max-time", type=float, default=60.0, help="landing time limit, s (short: more landings)")
+    ap.add_argument(
+        "--max-time", type=cli.positive_float, default=60.0, help="landing time limit, s (short: more landings)"
+    )
     ap.add_argument("--progress", action="store_true", help="print progress to stderr")
     ap.add_argument("--version", type=int, choices=[0, 1], default=0, help="env version (1: the v1 task)")
     ap.add_argument(
