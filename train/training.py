@@ -230,9 +230,6 @@ def _train(
     """
     import pickle
 
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-
     ck = out / CHECKPOINT_DIR
     if resume:
         meta_ck = read_model_meta(ck / "model.zip")
@@ -291,6 +288,9 @@ def _train(
         if s["algo"] not in LAGRANGIAN_ALGOS:
             raise ValueError(f"cost_limit (PPO-Lagrangian) needs an on-policy algorithm {LAGRANGIAN_ALGOS}, "
                              f"got {s['algo']}")  # fmt: skip
+    import torch  # (after the checks: a bad setting is refused before PyTorch and SB3 load)
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
     torch.set_num_threads(torch_threads)
     cls = algo_class(s["algo"])
     off_policy = s["algo"] in OFF_POLICY_ALGOS
