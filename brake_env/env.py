@@ -205,7 +205,7 @@ class AircraftBrakeEnv(gym.Env):
     * `version`: 1 (the learning task, `AircraftBrake-v1`) or 0 (default of the class, v0).
     * `history`: BCU samples per observation, 1 to 64 (default 4 in v1, 1 in v0).
     * `split`: training scenarios of a `reset` that does not fix one: a split name
-      (`"paper32"`, `"v1"`, `"v1-unseen-runways"`, `"v1-unseen-heavy"`) or a
+      (`"paper32"`, `"v1"`, `"v1-unseen-runways"`, `"v1-unseen-heavy"`, `"v1-mass-ends"`) or a
       `brake_env.splits.ScenarioSplit` (default `"v1"` in v1, the 32-scenario pool in v0).
     * `scenario`: fix the scenario of every landing (default: drawn).
     * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.

@@ -9,6 +9,8 @@ The paper's 32 fixed scenarios (4 configurations x 8 runways) are the **test set
   below, every family in it;
 * ``"v1-unseen-runways"``: the same with the wet-cobblestone and snow families held out;
 * ``"v1-unseen-heavy"``: the same with the heavy configuration held out;
+* ``"v1-mass-ends"``: ``"v1"`` with the mass drawn towards both ends of its range
+  (``mass_shape="ends"``, below), for agents that fail at the heaviest or lightest aircraft;
 * any ``ScenarioSplit(name, holdout=(...))`` of your own: runway families and/or
   configuration names kept out of training.
 
@@ -26,7 +28,9 @@ The randomized distribution (drawn from the env's ``np_random`` in this order):
 3. **aircraft mass** m ~ U over the Table 1 range [2800, 4450] kg without the held-out
    configurations' bands (bands split at the midpoints between the Table 1 masses); the
    touchdown speed follows the mass (piecewise linear through Table 1) and the payload class
-   (the mu_b speed shape) is that of the band.
+   (the mu_b speed shape) is that of the band. ``mass_shape="ends"`` maps the same uniform draw
+   q to (1 - cos(pi q)) / 2 along the range (the arcsine law: the lightest and the heaviest 10 %
+   of the range each get 20.5 % of the landings instead of 10 %).
 
 A drawn scenario is named ``"m3412/snow~0.231ice"``: mass 3412 kg on a runway 0.231 of the way
 from snow to ice. Its ``runway.name`` before ``~`` is its family.
@@ -55,6 +59,8 @@ FRICTION_ORDER = (
 
 FAMILY_NAMES = tuple(r.name for r in RUNWAYS)
 CONFIG_NAMES = tuple(c.name for c in CONFIGS)
+MASS_SHAPES = ("uniform", "ends")
+"""How :class:`ScenarioDistribution` spreads the aircraft mass over its range."""
 INTERPOLATION_MAX = 0.5
 """Upper end of u: a training runway is at most half-way from its family's set to the neighbour's."""
 
@@ -77,12 +83,14 @@ class ScenarioDistribution:
         configs: configurations whose mass bands are drawn.
         weighting: ``"time"`` (equal share of control steps per family) or ``"episode"``.
         time_share: optional relative share per family (default equal), of steps or episodes.
+        mass_shape: ``"uniform"`` (default) or ``"ends"`` (the arcsine law along the mass range).
     """
 
     families: tuple[str, ...] = FAMILY_NAMES
     configs: tuple[str, ...] = CONFIG_NAMES
     weighting: str = "time"
     time_share: tuple[tuple[str, float], ...] = ()
+    mass_shape: str = "uniform"
     _probs: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
@@ -96,6 +104,8 @@ class ScenarioDistribution:
                 raise ValueError(f"unknown configuration {c!r}; expected one of {CONFIG_NAMES}")
         if self.weighting not in ("time", "episode"):
             raise ValueError(f"weighting must be 'time' or 'episode', got {self.weighting!r}")
+        if self.mass_shape not in MASS_SHAPES:
+            raise ValueError(f"mass_shape must be one of {MASS_SHAPES}, got {self.mass_shape!r}")
         share = dict(self.time_share)
         for f, w in share.items():
             if f not in self.families:
@@ -148,6 +158,8 @@ class ScenarioDistribution:
             raise ValueError(f"family {family!r} is not in this distribution's {self.families}")
         u = INTERPOLATION_MAX * float(rng.random())
         mass_u = float(rng.random())
+        if self.mass_shape == "ends":
+            mass_u = 0.5 * (1.0 - math.cos(math.pi * mass_u))
         base = _runway(fam)
         nb = self.neighbour(fam)
         if nb is None:
@@ -184,12 +196,14 @@ class ScenarioSplit:
         randomized: train on the randomized :class:`ScenarioDistribution` (True) or on the
             32 fixed scenarios themselves (False, ``"paper32"``, what v0 does).
         weighting: the distribution's family weighting (``"time"`` or ``"episode"``).
+        mass_shape: the distribution's mass law (``"uniform"`` or ``"ends"``).
     """
 
     name: str
     holdout: tuple[str, ...] = ()
     randomized: bool = True
     weighting: str = "time"
+    mass_shape: str = "uniform"
     _dist: ScenarioDistribution | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
@@ -214,7 +228,7 @@ class ScenarioSplit:
             raise ValueError(f"split {self.name!r} holds out every runway family or every configuration")
         if not self.randomized:
             return None
-        return ScenarioDistribution(fams, cfgs, self.weighting)
+        return ScenarioDistribution(fams, cfgs, self.weighting, mass_shape=self.mass_shape)
 
     def train_pool(self) -> tuple[Scenario, ...]:
         """The fixed scenarios a non-randomized split trains on (the test scenarios not held out)."""
@@ -246,6 +260,7 @@ SPLITS: dict[str, ScenarioSplit] = {
         ScenarioSplit("v1"),
         ScenarioSplit("v1-unseen-runways", holdout=("wet_cobblestone", "snow")),
         ScenarioSplit("v1-unseen-heavy", holdout=("heavy",)),
+        ScenarioSplit("v1-mass-ends", mass_shape="ends"),
     )
 }
 """The named splits (see the module docstring)."""

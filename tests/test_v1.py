@@ -355,7 +355,27 @@ def test_split_errors_are_clear():
         AircraftBrakeEnv(version=1, split="nope")
     with pytest.raises(ValueError):
         ScenarioDistribution(time_share=(("ice", -1.0),))
-    assert set(SPLITS) >= {"paper32", "v1", "v1-unseen-runways", "v1-unseen-heavy"}
+    assert set(SPLITS) >= {"paper32", "v1", "v1-unseen-runways", "v1-unseen-heavy", "v1-mass-ends"}
+
+
+def test_mass_ends_split_draws_the_ends_of_the_mass_range_twice_as_often():
+    """v1-mass-ends: the same draws as v1 (family, runway, one uniform number for the mass), the mass
+    through the arcsine law: each tenth of the range at either end gets 20.5 % of the landings."""
+    from brake_env.params import SCENARIO_NAMES
+
+    out = {}
+    for name in ("v1", "v1-mass-ends"):
+        rng = np.random.default_rng(3)
+        draws = [get_split(name).draw(rng) for _ in range(20000)]
+        m = np.array([d.config.mass for d in draws])
+        out[name] = (np.mean(m > 4450 - 165), np.mean(m < 2800 + 165), [d.runway.name for d in draws[:50]])
+        assert m.min() >= 2800 and m.max() <= 4450 and not {d.name for d in draws} & set(SCENARIO_NAMES)
+    assert out["v1"][0] == pytest.approx(0.10, abs=0.01) and out["v1"][1] == pytest.approx(0.10, abs=0.01)
+    assert out["v1-mass-ends"][0] == pytest.approx(0.205, abs=0.01)
+    assert out["v1-mass-ends"][1] == pytest.approx(0.205, abs=0.01)
+    assert out["v1"][2] == out["v1-mass-ends"][2]  # (the runways drawn are the same)
+    with pytest.raises(ValueError, match="mass_shape"):
+        ScenarioDistribution(mass_shape="heavy")
 
 
 def test_paper32_split_on_v1_trains_on_the_fixed_pool():
