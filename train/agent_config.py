@@ -51,10 +51,9 @@ from typing import Any
 import numpy as np
 
 from brake_env import ENV_IDS
-from brake_env.env import MAX_HISTORY
 from brake_env.params import WEAR_PRICINGS, check_sim_option
 
-from .common import SB3_ALGOS, SBX_ALGOS, policy_name
+from .common import SB3_ALGOS, SBX_ALGOS, check_history, policy_name
 
 CONFIG_ENV_KWARGS = ("history", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed")
 """The env arguments a configuration's ``env_kwargs`` may set."""
@@ -184,9 +183,7 @@ def load_config(spec: str | Path) -> AgentConfig:
     if pricing is not None and pricing not in WEAR_PRICINGS:
         raise ValueError(f"{path}: env_kwargs wear_pricing must be one of {WEAR_PRICINGS}, got {pricing!r}")
     env_kwargs = dict(env_kwargs)
-    hist = env_kwargs.get("history")
-    if hist is not None and (isinstance(hist, bool) or not isinstance(hist, int) or not 1 <= hist <= MAX_HISTORY):
-        raise ValueError(f"{path}: env_kwargs history must be an integer in [1, {MAX_HISTORY}], got {hist!r}")
+    check_history(env_kwargs.get("history"), f"{path}: env_kwargs")
     for key in ("current_rise_rate", "lock_penalty_per_speed"):
         value = env_kwargs.get(key)
         if isinstance(value, str):  # (YAML 1.1 reads 1e-2, without a dot, as a string)

@@ -471,8 +471,20 @@ PLANT_OPTIONS = ("current_rise_rate",)
 ``model.json`` by ``brake train`` and applied wherever the model is evaluated."""
 
 
-def _plant_options(meta: dict, where: Path) -> dict[str, Any]:
-    """The :data:`PLANT_OPTIONS` a model's metadata sets, checked."""
+def check_history(value: Any, where: str) -> int | None:
+    """A model's or a configuration's observation ``history``: None (unset) or an integer in [1,
+    :data:`brake_env.env.MAX_HISTORY`]; ``ValueError`` starting with ``where`` (``"x.json:"``)
+    otherwise."""
+    from brake_env.env import MAX_HISTORY
+
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_HISTORY):
+        raise ValueError(f"{where} history must be an integer in [1, {MAX_HISTORY}], got {value!r}")
+    return value
+
+
+def _plant_options(meta: dict, where: str) -> dict[str, Any]:
+    """The :data:`PLANT_OPTIONS` a model's metadata (or a config's ``env_kwargs``) sets, checked
+    (an error message starts with ``where``)."""
     from brake_env.params import check_sim_option
 
     out = {}
@@ -480,7 +492,7 @@ def _plant_options(meta: dict, where: Path) -> dict[str, Any]:
         try:
             value = check_sim_option(key, meta.get(key))
         except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
+            raise ValueError(f"{where} {exc}") from None
         if value is not None:
             out[key] = value
     return out
@@ -498,7 +510,7 @@ def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy
     if not isinstance(meta, dict):
         raise ValueError(f"policy metadata {side} is not a JSON object")
     env_kwargs = {k: meta[k] for k in ("history", "health_obs") if meta.get(k)}
-    env_kwargs.update(_plant_options(meta, side))
+    env_kwargs.update(_plant_options(meta, f"{side}:"))
     declared = SimpleNamespace(**{k: meta[k] for k in ("action_mode", "env") if k in meta})
     mode = external.option(str(path), declared, None, "action_mode", action_mode, ACTION_MODES, "direct")
     e = external.option(str(path), declared, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
@@ -554,8 +566,6 @@ def _zoo_env_kwargs(config: Path) -> dict[str, Any]:
     Python tags in it (an activation function, ...) are read as None."""
     import yaml
 
-    from brake_env.params import check_sim_option
-
     if not config.is_file():
         return {}
 
@@ -576,20 +586,8 @@ def _zoo_env_kwargs(config: Path) -> dict[str, Any]:
     given = doc.get("env_kwargs") if isinstance(doc, dict) else None
     if not isinstance(given, dict):
         return {}
-    out: dict[str, Any] = {}
-    hist = given.get("history")
-    if hist is not None:
-        if isinstance(hist, bool) or not isinstance(hist, int) or hist < 1:
-            raise ValueError(f"{config}: env_kwargs history must be an integer >= 1, got {hist!r}")
-        out["history"] = hist
-    for key in PLANT_OPTIONS:
-        try:
-            value = check_sim_option(key, given.get(key))
-        except ValueError as exc:
-            raise ValueError(f"{config}: env_kwargs {exc}") from None
-        if value is not None:
-            out[key] = value
-    return out
+    hist = check_history(given.get("history"), f"{config}: env_kwargs")
+    return {**({} if hist is None else {"history": hist}), **_plant_options(given, f"{config}: env_kwargs")}
 
 
 def _zoo_action_mode(config: Path) -> str | None:
@@ -636,17 +634,15 @@ def _load_sb3(
         if env is not None and env != m_env:
             raise ValueError(f"--env {env} contradicts the model's metadata (trained on {m_env})")
         env = m_env
-        hist = meta.get("history")
+        hist = check_history(meta.get("history"), f"{path.with_suffix('.json')}:")
         if hist is not None:
-            if isinstance(hist, bool) or not isinstance(hist, int) or hist < 1:
-                raise ValueError(f"{path.with_suffix('.json')}: 'history' must be an integer >= 1, got {hist!r}")
             env_kwargs["history"] = hist
         health = meta.get("health_obs", False)
         if not isinstance(health, bool):
             raise ValueError(f"{path.with_suffix('.json')}: 'health_obs' must be true or false, got {health!r}")
         if health:
             env_kwargs["health_obs"] = True
-        env_kwargs.update(_plant_options(meta, path.with_suffix(".json")))
+        env_kwargs.update(_plant_options(meta, f"{path.with_suffix('.json')}:"))
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
         if not isinstance(m_algo, str) or canonical_algo(m_algo) not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")

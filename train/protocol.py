@@ -293,13 +293,8 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
         from .common import PLANT_OPTIONS
 
         plant = tuple(pol.env_kwargs.get(k) for k in PLANT_OPTIONS)
-        key = (
-            pol.env,
-            pol.action_mode,
-            env.observation_space,
-            env.action_space,
-            plant,
-        )  # (Box ==: shape, bounds, dtype)
+        # (Box ==: shape, bounds, dtype)
+        key = (pol.env, pol.action_mode, env.observation_space, env.action_space, plant)
         if seen is not None and not all(a == b for a, b in zip(key, seen[2], strict=True)):
             raise ValueError(
                 f"--models {models}: {src['file']} acts in {_space(space)}, {seen[0]} in {_space(seen[1])}: "
