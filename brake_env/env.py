@@ -26,7 +26,8 @@ HISTORY_V1 = 4
 v0 (29/32 landings stopped with 4 stacked frames against 0/32 without, same settings)."""
 MAX_HISTORY = 64
 SIM_KEYWORDS = (
-    "control_period", "substeps", "wear_weight", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed"
+    "control_period", "substeps", "wear_weight", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed",
+    "lock_min_speed", "lock_slip",
 )  # fmt: skip
 """The constructor keywords that override a field of ``sim`` (:class:`SimulationParams`; None: keep it)."""
 
@@ -163,7 +164,7 @@ class AircraftBrakeEnv(gym.Env):
     ## Episode End
 
     * terminated, `end_reason="stopped"`: v_a <= 1 m/s (`stop_speed`);
-    * terminated, `"locked"`: true slip >= 0.9 while v_a > 3 m/s;
+    * terminated, `"locked"`: true slip >= 0.9 (`lock_slip`) while v_a > 3 m/s (`lock_min_speed`);
     * v0 only: terminated, `"end_of_life"`: the brake's gamma reached gamma_f, mid-roll. In
       v1 the landing in which the brake passes its wear limit completes (stopped, locked or
       time limit) and `info["landing"]["end_of_life"]` is True; the brake is replaced at the
@@ -211,8 +212,8 @@ class AircraftBrakeEnv(gym.Env):
     * `profile`: degradation profile `"nominal"` (default) or `"faulty"`.
     * `sim`: `SimulationParams` (control period 0.01 s, `substeps` 10, reward
       weights, time limit, ...; default `SIM_V1` in v1); `control_period` and `substeps`
-      are also accepted as keywords, as are `wear_weight`, `wear_pricing`, `current_rise_rate`
-      and `lock_penalty_per_speed`.
+      are also accepted as keywords, as are `wear_weight`, `wear_pricing`, `current_rise_rate`,
+      `lock_penalty_per_speed`, `lock_min_speed` and `lock_slip`.
     * `wear_pricing`: `"fixed"` (default, v0 and v1: the wear cost per nominal landing of wear
       is the same at every age) or `"remaining"` (priced by the remaining life: the landing's
       wear cost times gamma_f / (gamma_f - gamma_0) at touchdown, at most 20; see Rewards).
@@ -222,6 +223,10 @@ class AircraftBrakeEnv(gym.Env):
       the clipped action the agent asked for is in no observation. The PID rises at most 0.038 A/s.
     * `lock_penalty_per_speed`: a lock costs `lock_penalty + lock_penalty_per_speed * v_a` at the
       aircraft speed v_a (m/s) of the lock (default 0: the same at every speed).
+    * `lock_min_speed`, `lock_slip`: the lock criterion, a true slip of at least `lock_slip`
+      (default 0.9, in (0, 1]) while v_a > `lock_min_speed` (m/s, default 3). A stricter criterion
+      in training (`brake train --lock-min-speed`, `--lock-slip`) ends and charges landings that
+      the task would not count as locked; the task, its validation and its test keep the defaults.
     * `model`: `ModelParams` (aircraft, tire, aero, actuator, brake, sensors).
     * `render_mode`: `"rgb_array"` (matplotlib figure of speeds, slip, pressure: `render()` returns
       it as an (H, W, 3) uint8 array) or `"human"` (the same figure in a live matplotlib window,
@@ -247,7 +252,8 @@ class AircraftBrakeEnv(gym.Env):
       `brake_replaced`, `tire_replaced`, `end_reason` (v0's reset info gains `tire_replaced`,
       steps the landing's keys) and the safety `cost` (the landing summary `cost`, `cost_terms`);
       `fixed_info`; `render_mode="human"` (a live window); the `wear_pricing` option (default
-      `"fixed"`); the `current_rise_rate` and `lock_penalty_per_speed` options (default: off).
+      `"fixed"`); the `current_rise_rate` and `lock_penalty_per_speed` options (default: off);
+      the `lock_min_speed` and `lock_slip` keywords (default: the task's 3 m/s and 0.9).
       Trajectories and rewards unchanged.
     * 0.4 (both versions): faults and brake states are checked whole at construction and
       reset, before anything changes; a simulated sensor fault never stops the monitor.
@@ -287,6 +293,8 @@ class AircraftBrakeEnv(gym.Env):
         wear_pricing: str | None = None,
         current_rise_rate: float | None = None,
         lock_penalty_per_speed: float | None = None,
+        lock_min_speed: float | None = None,
+        lock_slip: float | None = None,
     ):
         if isinstance(version, bool) or version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {version!r}")

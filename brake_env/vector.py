@@ -222,8 +222,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
             sub-envs, or a ``list`` of ``num_envs`` values (one per sub-env; a tuple is a
             single ``(config, runway)`` scenario).
         sim, model, true_state_info, control_period, substeps, wear_weight, wear_pricing,
-            current_rise_rate, lock_penalty_per_speed, version, history, split: as for the single
-            env (shared by all sub-envs).
+            current_rise_rate, lock_penalty_per_speed, lock_min_speed, lock_slip, version, history,
+            split: as for the single env (shared by all sub-envs).
         faults: as for the single env (:mod:`brake_env.faults`), shared, or a ``list`` of
             ``num_envs`` specs (one per sub-env; share a list of fault dicts as a ``FaultSet``,
             its ``spec`` string or a tuple). :meth:`reset`'s options follow the same convention.
@@ -267,6 +267,8 @@ class AircraftBrakeVectorEnv(VectorEnv):
         wear_pricing: str | None = None,
         current_rise_rate: float | None = None,
         lock_penalty_per_speed: float | None = None,
+        lock_min_speed: float | None = None,
+        lock_slip: float | None = None,
     ):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")

@@ -26,8 +26,9 @@ the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a 
   (``brake train --health-obs``).
 
 ``env_kwargs`` may set the env arguments of :data:`CONFIG_ENV_KWARGS`: ``history``, ``wear_pricing``,
-``current_rise_rate`` (A/s, the servo current's apply-rate limit, which the evaluation applies too)
-and ``lock_penalty_per_speed`` (a training reward option, as ``wear_pricing``).
+``current_rise_rate`` (A/s, the servo current's apply-rate limit, which the evaluation applies too),
+``lock_penalty_per_speed`` (a training reward option, as ``wear_pricing``), ``lock_min_speed`` and
+``lock_slip`` (the lock criterion of the training envs only, :data:`train.common.TRAINING_LOCK_OPTIONS`).
 
 Values are checked when the file is read (a one-line ``ValueError`` naming the key): counts
 (``n_envs``, ``n_timesteps``, ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``, ...) are
@@ -53,9 +54,9 @@ import numpy as np
 from brake_env import ENV_IDS
 from brake_env.params import WEAR_PRICINGS, check_sim_option
 
-from .common import SB3_ALGOS, SBX_ALGOS, check_history, policy_name
+from .common import SB3_ALGOS, SBX_ALGOS, SIM_OPTIONS, check_history, policy_name
 
-CONFIG_ENV_KWARGS = ("history", "wear_pricing", "current_rise_rate", "lock_penalty_per_speed")
+CONFIG_ENV_KWARGS = ("history", "wear_pricing", *SIM_OPTIONS)
 """The env arguments a configuration's ``env_kwargs`` may set."""
 
 WRAPPER_MODES = {
@@ -137,6 +138,8 @@ class AgentConfig:
     wear_pricing: str | None = None
     current_rise_rate: float | None = None
     lock_penalty_per_speed: float | None = None
+    lock_min_speed: float | None = None
+    lock_slip: float | None = None
     health_obs: bool = False
     brake_age: dict[str, Any] | None = None
     hyperparams: dict[str, Any] = field(default_factory=dict)
@@ -184,7 +187,7 @@ def load_config(spec: str | Path) -> AgentConfig:
         raise ValueError(f"{path}: env_kwargs wear_pricing must be one of {WEAR_PRICINGS}, got {pricing!r}")
     env_kwargs = dict(env_kwargs)
     check_history(env_kwargs.get("history"), f"{path}: env_kwargs")
-    for key in ("current_rise_rate", "lock_penalty_per_speed"):
+    for key in SIM_OPTIONS:
         value = env_kwargs.get(key)
         if isinstance(value, str):  # (YAML 1.1 reads 1e-2, without a dot, as a string)
             try:
@@ -215,6 +218,8 @@ def load_config(spec: str | Path) -> AgentConfig:
         wear_pricing=pricing,
         current_rise_rate=env_kwargs.get("current_rise_rate"),
         lock_penalty_per_speed=env_kwargs.get("lock_penalty_per_speed"),
+        lock_min_speed=env_kwargs.get("lock_min_speed"),
+        lock_slip=env_kwargs.get("lock_slip"),
         health_obs=health_obs,
         brake_age=brake_age,
         hyperparams={k: v for k, v in hp.items() if k not in KIT_KEYS},

@@ -466,6 +466,14 @@ def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Pol
     return _batch_policy(spec, fn, mode, e, reset, masked)
 
 
+TRAINING_LOCK_OPTIONS = ("lock_min_speed", "lock_slip")
+"""Env arguments of the lock criterion that only the training envs take (``brake train --lock-min-speed``,
+``--lock-slip``): the validation, the edge set and every evaluation keep the task's criterion."""
+
+SIM_OPTIONS = ("current_rise_rate", "lock_penalty_per_speed", *TRAINING_LOCK_OPTIONS)
+"""The numeric :class:`~brake_env.params.SimulationParams` fields a training run (flag, config ``env_kwargs``,
+settings) may set."""
+
 PLANT_OPTIONS = ("current_rise_rate",)
 """Env arguments that change what a model's actions do (its output path, not only its reward): recorded in
 ``model.json`` by ``brake train`` and applied wherever the model is evaluated."""

@@ -61,7 +61,7 @@ from brake_env.files import Field, JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
-from .common import markdown_table, read_model_meta, write_csv, write_figures
+from .common import SIM_OPTIONS, markdown_table, read_model_meta, write_csv, write_figures
 from .training import CHECKPOINT_DIR, train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
@@ -449,7 +449,7 @@ def _complete(model_dir: Path, cfg, timesteps: int | None) -> bool:
     have = {k: meta.get(k) for k in want if k != "hyperparams"}
     have["health_obs"] = bool(meta.get("health_obs", False))  # models from before these settings: off
     have["hyperparams"] = (meta.get("settings") or {}).get("hyperparams", {})
-    for key in ("wear_pricing", "current_rise_rate", "lock_penalty_per_speed"):  # (None: the env's default)
+    for key in ("wear_pricing", *SIM_OPTIONS):  # (None: the env's default)
         want[key] = getattr(cfg, key)
         have[key] = (meta.get("settings") or {}).get(key)
     if have != want:

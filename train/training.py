@@ -34,6 +34,7 @@ from .common import (
     OFF_POLICY_ALGOS,
     ROLLOUT_ALGOS,
     SB3_ALGOS,
+    TRAINING_LOCK_OPTIONS,
     algo_class,
     canonical_algo,
     check_env_version,
@@ -91,6 +92,9 @@ def _make_venv(settings: dict):
     from .validation import env_kwargs as _env_kwargs
 
     env_kwargs = _env_kwargs(settings)
+    for key in TRAINING_LOCK_OPTIONS:  # (the training envs only: validation keeps the task's criterion)
+        if settings.get(key) is not None:
+            env_kwargs[key] = settings[key]
     env = settings.get("env", "v0")  # checkpoints from before v1 trained v0
     n, seed, mode = settings["n_envs"], settings["seed"], settings["action_mode"]
     wrap = {"health_obs": bool(settings.get("health_obs")), "brake_age": settings.get("brake_age")}
@@ -194,6 +198,8 @@ def _train(
     wear_pricing: str | None = None,
     current_rise_rate: float | None = None,
     lock_penalty_per_speed: float | None = None,
+    lock_min_speed: float | None = None,
+    lock_slip: float | None = None,
     health_obs: bool = False,
     brake_age: dict | None = None,
     val_landings: int = 32,
@@ -218,6 +224,10 @@ def _train(
     ``edge_check``: every validation pass with all validation landings usable also flies the edge
     set (:func:`train.validation.edge_check`), and ``best/`` is chosen by
     :func:`train.validation.selection_key`; needs ``eval_every``.
+
+    ``lock_min_speed``, ``lock_slip``: a lock criterion of the training envs only (a stricter one
+    trains a margin against locks); the validation passes, the edge set and every evaluation keep
+    the task's (3 m/s, 0.9).
 
     ``tracker``: a :class:`train.tracking.WandbRun` (``brake train --wandb``), started when training
     starts, syncing the TensorBoard log (``out/tensorboard`` unless the settings name one).
@@ -251,6 +261,8 @@ def _train(
             "wear_pricing": wear_pricing,
             "current_rise_rate": check_sim_option("current_rise_rate", current_rise_rate),
             "lock_penalty_per_speed": check_sim_option("lock_penalty_per_speed", lock_penalty_per_speed),
+            "lock_min_speed": check_sim_option("lock_min_speed", lock_min_speed),
+            "lock_slip": check_sim_option("lock_slip", lock_slip),
             "vec_env": vec,
             "gamma": gamma,
             "normalize": normalize,
@@ -552,6 +564,8 @@ def train_config(
         wear_pricing=cfg.wear_pricing,
         current_rise_rate=cfg.current_rise_rate,
         lock_penalty_per_speed=cfg.lock_penalty_per_speed,
+        lock_min_speed=cfg.lock_min_speed,
+        lock_slip=cfg.lock_slip,
         hyperparams={k: v for k, v in hp.items() if k != "gamma"},
         eval_every=eval_every,
         val_landings=val_landings,
@@ -574,6 +588,8 @@ RESUME_FLAGS = {
     "wear_pricing": "wear_pricing",
     "current_rise_rate": "current_rise_rate",
     "lock_penalty_per_speed": "lock_penalty_per_speed",
+    "lock_min_speed": "lock_min_speed",
+    "lock_slip": "lock_slip",
     "normalize": "normalize",
     "history": "history",
     "split": "split",

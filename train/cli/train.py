@@ -21,6 +21,7 @@ from ..common import (
     ACTION_MODES,
     ENV_VERSIONS,
     SB3_ALGOS,
+    SIM_OPTIONS,
     canonical_algo,
     markdown_table,
     read_model_meta,
@@ -109,6 +110,22 @@ def build_parser(prog: str = "brake train") -> argparse.ArgumentParser:
         default=None,
         metavar="C",
         help="reward: a lock costs the env's lock penalty + C x the aircraft speed at the lock, m/s (default 0)",
+    )
+    ap.add_argument(
+        "--lock-min-speed",
+        type=float,
+        default=None,
+        metavar="M_PER_S",
+        help="training envs only: a lock counts (ends the landing, costs its penalty) above this aircraft speed, "
+        "m/s, instead of the task's 3; validation and evaluation keep the task's criterion",
+    )
+    ap.add_argument(
+        "--lock-slip",
+        type=float,
+        default=None,
+        metavar="SLIP",
+        help="training envs only: a lock counts from this true slip, in (0, 1], instead of the task's 0.9; "
+        "validation and evaluation keep the task's criterion",
     )
     ap.add_argument("--out", type=cli.output_dir, default=Path("results/agent"), help="output folder")
     ap.add_argument("--scenarios", type=cli.scenario_list, default="all", help="evaluation scenarios after training")
@@ -290,6 +307,8 @@ def _apply_config(args) -> dict:
         "wear_pricing": None,
         "current_rise_rate": None,
         "lock_penalty_per_speed": None,
+        "lock_min_speed": None,
+        "lock_slip": None,
         "health_obs": False,
         "brake_age": None,
     }
@@ -304,8 +323,8 @@ def _apply_config(args) -> dict:
             raise cli.UsageError(str(exc)) from None
         from_cfg = {"algo": cfg.algo, "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs}
         from_cfg["history"], from_cfg["wear_pricing"] = cfg.history, cfg.wear_pricing
-        from_cfg["current_rise_rate"] = cfg.current_rise_rate
-        from_cfg["lock_penalty_per_speed"] = cfg.lock_penalty_per_speed
+        for key in SIM_OPTIONS:
+            from_cfg[key] = getattr(cfg, key)
         from_cfg["health_obs"], from_cfg["brake_age"] = cfg.health_obs, cfg.brake_age
         for k, v in from_cfg.items():
             mine = getattr(args, k)
@@ -334,6 +353,9 @@ def _apply_config(args) -> dict:
         g = float(hyper.pop("gamma", 0.99))
         args.gamma = g if args.gamma is None else args.gamma
         args.n_envs = recipe.n_envs if n_envs_flag is None else n_envs_flag
+        for key in SIM_OPTIONS:  # (its env options too: the recipe trains with them)
+            if getattr(args, key) is None:
+                setattr(args, key, getattr(recipe, key))
         if args.n_envs != recipe.n_envs:  # its rollout is sized for its envs: the kit's rule sizes another
             hyper.pop("n_steps", None)
             hyper.pop("batch_size", None)
@@ -388,9 +410,8 @@ def _check_resume(args) -> None:
         want = {"algo": canonical_algo(cfg.algo), "action_mode": cfg.action_mode, "env": cfg.env, "n_envs": cfg.n_envs,
                 "normalize": cfg.normalize, "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
                 "hyperparams": {k: v for k, v in cfg.hyperparams.items() if k != "gamma"}, "history": cfg.history,
-                "wear_pricing": cfg.wear_pricing, "current_rise_rate": cfg.current_rise_rate,
-                "lock_penalty_per_speed": cfg.lock_penalty_per_speed, "health_obs": bool(cfg.health_obs),
-                "brake_age": cfg.brake_age}  # fmt: skip
+                "wear_pricing": cfg.wear_pricing, **{k: getattr(cfg, k) for k in SIM_OPTIONS},
+                "health_obs": bool(cfg.health_obs), "brake_age": cfg.brake_age}  # fmt: skip
         want = json.loads(json.dumps(want))
         diff = [f"{k} {show(s.get(k))} there, {show(v)} in it" for k, v in want.items() if s.get(k) != v]
         if diff:
@@ -416,7 +437,7 @@ def _run(args, tracker) -> int:
     hyper = _apply_config(args)
     from brake_env.params import check_sim_option
 
-    for key in ("current_rise_rate", "lock_penalty_per_speed"):
+    for key in SIM_OPTIONS:
         try:
             check_sim_option(key, getattr(args, key))
         except ValueError as exc:
@@ -460,6 +481,8 @@ def _run(args, tracker) -> int:
             wear_pricing=args.wear_pricing,
             current_rise_rate=args.current_rise_rate,
             lock_penalty_per_speed=args.lock_penalty_per_speed,
+            lock_min_speed=args.lock_min_speed,
+            lock_slip=args.lock_slip,
             split=args.split,
             hyperparams=hyper,
             eval_every=args.eval_every,
