@@ -168,6 +168,7 @@ def test_shipped_configs_load():
     for arm in arms:
         assert cfgs[arm].hyperparams == {**d.hyperparams, "policy_kwargs": {"log_std_init": -1.0}}
         assert cfgs[arm].timesteps == d.timesteps
+    assert d.lock_min_speed == 1.5 and all(cfgs[a].lock_min_speed is None for a in arms)  # (e21's margin: ppo_direct)
     assert cfgs["ppo_direct_health_remaining"].wear_pricing == "remaining"
     assert cfgs["ppo_direct_health"].wear_pricing is None
 

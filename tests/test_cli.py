@@ -81,12 +81,15 @@ def test_brake_train_direct_defaults_are_the_recipe_and_flags_override_it():
     args, hyper = settle("--action-mode", "direct")
     assert default_timesteps(args) == recipe.timesteps and args.gamma == recipe.hyperparams["gamma"]
     assert hyper == {k: v for k, v in recipe.hyperparams.items() if k != "gamma"} and args.n_envs == recipe.n_envs
-    args, hyper = settle("--action-mode", "direct", "--gamma", "0.98", "--n-envs", "8")
+    assert recipe.lock_min_speed == 1.5 and args.lock_min_speed == 1.5  # (its training lock criterion too)
+    args, hyper = settle("--action-mode", "direct", "--gamma", "0.98", "--n-envs", "8", "--lock-min-speed", "3")
     assert args.gamma == 0.98 and args.n_envs == 8 and hyper["learning_rate"] == "lin_1e-4"
+    assert args.lock_min_speed == 3.0
     assert "n_steps" not in hyper and "batch_size" not in hyper  # (sized for 64 envs: train's rule for 8)
     for argv in (("--action-mode", "direct", "--algo", "SAC"), ("--action-mode", "direct", "--env", "v0"), ()):
         args, hyper = settle(*argv)
         assert hyper == {} and args.gamma == 0.99 and default_timesteps(args) == 1_000_000
+        assert args.lock_min_speed is None
 
 
 def test_brake_train_rejects_an_unknown_vec(tmp_path, capsys):

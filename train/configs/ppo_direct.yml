@@ -11,6 +11,10 @@
 # study's ice check, never a test landing) from 25 of 480 landings to 4 over five seeds' best/.
 # 2M steps: a policy can still drift between passes, and a longer run gives the validation
 # (every 100k steps in the benchmark) more checkpoints to choose from; the benchmark judges best/.
+# Trial e21 (benchmarks/tuning/ppo_direct/e21_study.txt) then gave the training envs a stricter
+# lock criterion than the task's, a lock above 1.5 m/s instead of 3 (validation and test keep 3):
+# on fresh seeds 5-9 and 864 judge landings each, none of them validation or test landings,
+# 5 of 5 seeds clean against e13's 4 of 5 (the late locks of heavy aircraft at 3-4 m/s gone).
 brake_env/AircraftBrake-v1:
   n_envs: 64
   n_timesteps: !!float 2e6
@@ -21,3 +25,5 @@ brake_env/AircraftBrake-v1:
   gamma: 0.995
   learning_rate: lin_1e-4
   policy_kwargs: "dict(log_std_init=-1.5)"
+  env_kwargs:
+    lock_min_speed: 1.5
