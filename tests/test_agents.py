@@ -152,6 +152,17 @@ def test_shipped_models_are_the_benchmark_seed0_models_and_load():
     for z in zips:
         meta = json.loads(z.with_suffix(".json").read_text())
         assert meta["benchmark_seed"] == 0 and meta["status"] == "complete"
-        pol = load_policy(str(z))
-        assert pol.normalization_file == z.with_suffix(".vecnormalize.pkl")
-        assert pol.action_mode == meta["action_mode"] and pol.env == meta["env"]
+        if meta["algo"].startswith("SBX"):  # (jax in a child: it must not meet a Ray instance of this worker)
+            code = (
+                "import sys; from train.common import load_policy; pol = load_policy(sys.argv[1]); "
+                "print(pol.normalization_file, pol.action_mode, pol.env)"
+            )
+            p = subprocess.run([sys.executable, "-c", code, str(z)], cwd=ROOT, capture_output=True, text=True,
+                               env=child_env())  # fmt: skip
+            assert p.returncode == 0, p.stderr[-2000:]
+            norm, mode, env = p.stdout.split()
+        else:
+            pol = load_policy(str(z))
+            norm, mode, env = str(pol.normalization_file), pol.action_mode, pol.env
+        assert norm == str(z.with_suffix(".vecnormalize.pkl"))
+        assert mode == meta["action_mode"] and env == meta["env"]

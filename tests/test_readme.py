@@ -16,7 +16,8 @@ DIRECTIVE = re.compile(r"<!--\s*table(?:\(slow\))?:\s*(.*?)\s*-->")
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 HEADLINE = (
     "brake report benchmark benchmarks/pid benchmarks/pid-adaptive benchmarks/ppo_slip "
-    "benchmarks/ppo_residual benchmarks/ppo_direct benchmarks/sac_direct benchmarks/ppo_lstm_direct "
+    "benchmarks/ppo_residual benchmarks/ppo_direct benchmarks/sac_direct benchmarks/sbx_sac_direct "
+    "benchmarks/ppo_lstm_direct "
     "--columns agent,stop,lock,clean,dist,brake,tire,pi,life"
 )
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[1]
+
 TINY = """brake_env/AircraftBrake-v1:
   n_envs: 4
   n_timesteps: 192
@@ -114,8 +116,14 @@ def test_algo_names_any_case_and_separator_in_cli_configs_and_registry():
     shipped = {n: load_config(n).algo for n in ("sbx_sac_direct", "sbx_tqc_direct", "sbx_crossq_direct")}
     assert shipped == {"sbx_sac_direct": "SBX-SAC", "sbx_tqc_direct": "SBX-TQC", "sbx_crossq_direct": "SBX-CROSSQ"}
     assert "tau" not in load_config("sbx_crossq_direct").hyperparams  # (CrossQ has no target network)
-    sac, sbx_sac = load_config("sac_direct"), load_config("sbx_sac_direct")
-    assert (sac.n_envs, sac.timesteps, sac.hyperparams) == (sbx_sac.n_envs, sbx_sac.timesteps, sbx_sac.hyperparams)
+    sac, tqc = load_config("sac_direct"), load_config("sbx_tqc_direct")
+    assert (sac.n_envs, sac.timesteps, sac.hyperparams) == (tqc.n_envs, tqc.timesteps, tqc.hyperparams)
+    # the off-policy recipe (trial o1, benchmarks/tuning/sbx_sac_direct): the tuning's config, at 64 envs
+    o1 = load_config(ROOT / "benchmarks" / "tuning" / "sbx_sac_direct" / "configs" / "sbx_sac_o1.yml")
+    sbx_sac = load_config("sbx_sac_direct")
+    assert (o1.n_envs, o1.timesteps, o1.hyperparams) == (sbx_sac.n_envs, sbx_sac.timesteps, sbx_sac.hyperparams)
+    assert sbx_sac.n_envs == 64 and sbx_sac.hyperparams["gamma"] == 0.995
+    assert sbx_sac.hyperparams["target_entropy"] == -2
 
 
 def test_missing_sbx_is_a_one_line_error_naming_the_extra(tmp_path, monkeypatch, capsys):
