@@ -131,6 +131,11 @@ def test_batched_adapter_slip_mode_equals_the_wrapper_with_the_rise_limit():
         ("current_rise_rate", "fast"),
         ("lock_penalty_per_speed", -0.1),
         ("lock_penalty_per_speed", float("nan")),
+        ("lock_min_speed", -1.0),
+        ("lock_min_speed", float("nan")),
+        ("lock_slip", 0.0),
+        ("lock_slip", 1.5),
+        ("lock_slip", float("inf")),
     ],
 )
 def test_bad_option_values_are_refused_with_the_field_named(key, bad):

@@ -12,7 +12,7 @@ import pytest
 
 import brake_env  # noqa: F401  (registers the envs)
 from brake_env import kernels as K
-from brake_env.params import SIM_V1, check_sim_option
+from brake_env.params import SIM_V1
 from brake_env.vector import AircraftBrakeVectorEnv
 
 
@@ -65,18 +65,6 @@ def test_the_vector_env_takes_the_criterion_for_every_sub_env():
     venv = AircraftBrakeVectorEnv(2, version=1, lock_min_speed=1.5, lock_slip=0.5)
     assert all(e.sim.lock_min_speed == 1.5 and e.sim.lock_slip == 0.5 for e in venv.envs)
     assert all(e.sim.wear_weight == SIM_V1.wear_weight for e in venv.envs)  # (the rest of v1's settings kept)
-
-
-@pytest.mark.parametrize(
-    ("key", "bad"),
-    [("lock_min_speed", -1.0), ("lock_min_speed", float("nan")), ("lock_slip", 0.0), ("lock_slip", 1.5),
-     ("lock_slip", float("inf"))],
-)  # fmt: skip
-def test_bad_criteria_are_refused_with_the_field_named(key, bad):
-    with pytest.raises(ValueError, match=key):
-        gym.make("brake_env/AircraftBrake-v1", **{key: bad})
-    with pytest.raises(ValueError, match=key):
-        check_sim_option(key, bad)
 
 
 def test_a_configuration_sets_the_training_criterion(tmp_path):
