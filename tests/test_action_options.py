@@ -152,12 +152,17 @@ def test_a_configuration_sets_the_options_and_a_bad_one_is_refused(tmp_path):
     good.write_text(
         "brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
         "  env_kwargs:\n    current_rise_rate: 0.05\n    lock_penalty_per_speed: 0.1\n"
+        "    lock_min_speed: 1.5\n    lock_slip: 5e-1\n"
     )
     cfg = load_config(good)
     assert cfg.current_rise_rate == 0.05 and cfg.lock_penalty_per_speed == 0.1
+    assert cfg.lock_min_speed == 1.5 and cfg.lock_slip == 0.5  # (the training lock criterion)
     bad = tmp_path / "ppo_bad.yml"
     bad.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    current_rise_rate: -2\n")
     with pytest.raises(ValueError, match="current_rise_rate"):
+        load_config(bad)
+    bad.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    lock_slip: 2\n")
+    with pytest.raises(ValueError, match="lock_slip"):
         load_config(bad)
     unknown = tmp_path / "ppo_unknown.yml"
     unknown.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    rise: 1\n")

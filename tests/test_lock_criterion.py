@@ -67,21 +67,6 @@ def test_the_vector_env_takes_the_criterion_for_every_sub_env():
     assert all(e.sim.wear_weight == SIM_V1.wear_weight for e in venv.envs)  # (the rest of v1's settings kept)
 
 
-def test_a_configuration_sets_the_training_criterion(tmp_path):
-    from train.agent_config import load_config
-
-    cfg = tmp_path / "ppo_margin.yml"
-    cfg.write_text(
-        "brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
-        "  env_kwargs:\n    lock_min_speed: 1.5\n    lock_slip: 5e-1\n"
-    )
-    c = load_config(cfg)
-    assert c.lock_min_speed == 1.5 and c.lock_slip == 0.5
-    cfg.write_text("brake_env/AircraftBrake-v1:\n  n_timesteps: 1000\n  env_kwargs:\n    lock_slip: 2\n")
-    with pytest.raises(ValueError, match="lock_slip"):
-        load_config(cfg)
-
-
 def test_brake_train_trains_on_its_criterion_and_validates_and_evaluates_on_the_task(tmp_path, capsys):
     from train.cli.train import main
     from train.common import load_policy
