@@ -115,8 +115,9 @@ _TRUE_STATE_KEYS = (
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _compact_active(active, reward, status, idx):
-    """Indices of the active sub-envs into idx (returns how many); inactive ones get reward 0."""
+def _compact_active(active, reward, status, cost, flags, idx):
+    """Indices of the active sub-envs into idx (returns how many); inactive ones get reward and
+    cost 0, status running (not terminated, not truncated)."""
     m = 0
     for i in range(active.shape[0]):
         if active[i]:
@@ -125,25 +126,35 @@ def _compact_active(active, reward, status, idx):
         else:
             reward[i] = 0.0
             status[i] = K.RUNNING
+            cost[i] = 0.0
+            flags[0, i] = False
+            flags[1, i] = False
     return m
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd, vb, gb, W):
+def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, meas, cost, flags, cw, pcmd, vb, gb, W):
     """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W; ``meas[i]``
-    the BCU's measurements of the step (v_meas, omega_meas, P_meas in SI)."""
+    the BCU's measurements of the step (v_meas, omega_meas, P_meas in SI), ``cost[i]`` its safety
+    cost (:meth:`brake_env.cost.CostSpec.step_cost` with the weights ``cw``, the same operations),
+    ``flags[0, i]``, ``flags[1, i]`` whether it terminated, truncated the landing."""
     for j in range(b0, b0 + n):
         i = idx[j]
         pcmd[j], vb[j], gb[j], _ = K.control_begin(S[i], P[i], A[i])
     advance_block_own(S, P, idx, b0, n, pcmd, W)
     for j in range(b0, b0 + n):
         i = idx[j]
+        ov, hs = S[i, K.S_OVERRUN], S[i, K.S_HIGH_SLIP_T]  # (not touched by the physics)
         r, st, meas[i, 0], meas[i, 1], meas[i, 2] = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j],
                                                                   int(P[i, K.P_NSUB]))  # fmt: skip
         row[i] += 1
         reward[i] = r
         status[i] = st
         rsum[i] += r
+        high = P[i, K.P_NSUB] * P[i, K.P_DT] if S[i, K.S_HIGH_SLIP_T] > hs else 0.0
+        cost[i] = (cw[0] if st == K.LOCKED else 0.0) + cw[1] * (S[i, K.S_OVERRUN] - ov) + cw[2] * high
+        flags[0, i] = st == K.STOPPED or st == K.LOCKED or st == K.END_OF_LIFE
+        flags[1, i] = st == K.TIME_LIMIT
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -161,37 +172,44 @@ def _collect_events(row, status, active, events, n_rows):
 # source, not by the ``parallel`` flag, so one body compiled both ways would share a cache entry.
 # ``events`` doubles as the list of active sub-envs before it receives the events.
 @nb.njit(cache=True, error_model="numpy")
-def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W):
-    m = _compact_active(active, reward, status, events)
+def batch_step_serial(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, cost, flags, cw, pcmd,
+                      vb, gb, W):  # fmt: skip
+    m = _compact_active(active, reward, status, cost, flags, events)
     for b0 in range(0, m, LANE_BLOCK):
-        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd,
-                    vb, gb, W[0])  # fmt: skip
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, cost,
+                    flags, cw, pcmd, vb, gb, W[0])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W):
-    m = _compact_active(active, reward, status, events)
+def batch_step_parallel(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, cost, flags, cw, pcmd,
+                        vb, gb, W):  # fmt: skip
+    m = _compact_active(active, reward, status, cost, flags, events)
     nblocks = (m + LANE_BLOCK - 1) // LANE_BLOCK
     for q in nb.prange(nblocks):
         b0 = q * LANE_BLOCK
-        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, pcmd,
-                    vb, gb, W[q])  # fmt: skip
+        _step_block(b0, min(LANE_BLOCK, m - b0), events, S, P, A, noise, row, obs, reward, status, rsum, meas, cost,
+                    flags, cw, pcmd, vb, gb, W[q])  # fmt: skip
     return _collect_events(row, status, active, events, noise.shape[1])
 
 
 def batch_step(parallel: bool, *args) -> int:
     """One control step of every active sub-env; returns how many entries of ``events`` it wrote.
 
-    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, pcmd, vb, gb, W)``:
-    ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running returns,
-    ``meas`` (K, 3) the step's measurements (v_meas, omega_meas, P_meas; the single env's
-    ``campaign.last_measurement``);
+    Arguments ``(S, P, A, noise, row, obs, reward, status, rsum, active, events, meas, cost, flags, cw, pcmd, vb,
+    gb, W)``: ``A`` float64 actions (K,), ``row`` int64 next noise row per sub-env, ``rsum`` running
+    returns, ``meas`` (K, 3) the step's measurements (v_meas, omega_meas, P_meas; the single env's
+    ``campaign.last_measurement``), ``cost`` (K,) the step's safety costs with the weights ``cw``
+    (lock, overrun, high slip per s: :data:`brake_env.cost.COST`), ``flags`` (2, K) bool the
+    step's terminated and truncated;
     ``pcmd``, ``vb``, ``gb`` (K,) float64 scratch, ``W`` the lane-block scratch
     (:func:`brake_env.lanes.scratch`, one block per ``LANE_BLOCK`` sub-envs for the parallel kernel).
     """
     return (batch_step_parallel if parallel else batch_step_serial)(*args)
 
+
+_COST_WEIGHTS = np.array([COST.lock, COST.overrun, COST.high_slip_per_s])
+"""The weights of :data:`brake_env.cost.COST` as the kernel reads them."""
 
 _BRAKE_FIELDS = tuple(f.name for f in dataclasses.fields(BrakeState))
 
@@ -333,6 +351,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
         self.status = np.zeros(n, dtype=np.int64)
         self.cost = np.zeros(n)
         """Every sub-env's safety cost of the last step (``info["cost"]``, :mod:`brake_env.cost`)."""
+        self._flags = np.zeros((2, n), dtype=np.bool_)  # the last step's terminated, truncated (the kernel's)
         self.active = np.ones(n, dtype=np.bool_)
         self._events = np.zeros(n, dtype=np.int64)
         self.measurements = np.zeros((n, 3))
@@ -371,6 +390,9 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.ended_landings = {}
         if "cost" not in state:  # (pickled before the cost channel)
             self.cost = np.zeros(self.num_envs)
+        if "_flags" not in state:  # (pickled before the kernel wrote the flags: they follow the status)
+            st = self.status
+            self._flags = np.stack([(st == K.STOPPED) | (st == K.LOCKED) | (st == K.END_OF_LIFE), st == K.TIME_LIMIT])
         if "_ages" not in state:  # (pickled before brake_age)
             self.brake_age, self._ages = None, None
         self._bind_rows()
@@ -571,8 +593,6 @@ class AircraftBrakeVectorEnv(VectorEnv):
                 reset_infos.append(self._reset_sub(i, None, None))
             self.active[pending] = False
             self._pending = []
-        S = self.S
-        overrun_before, high_slip_before = S[:, K.S_OVERRUN].copy(), S[:, K.S_HIGH_SLIP_T].copy()
         m = batch_step(
             self.parallel,
             self.S,
@@ -587,14 +607,10 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.active,
             self._events,
             self.measurements,
+            self.cost,  # (the single env's step cost, brake_env.cost, element by element; not stepped: 0)
+            self._flags,
+            _COST_WEIGHTS,
             *self._scratch,
-        )
-        # the single env's step cost (brake_env.cost), element by element; sub-envs not stepped: 0
-        P = self.P
-        self.cost = COST.step_costs(
-            self.status == K.LOCKED,
-            S[:, K.S_OVERRUN] - overrun_before,
-            np.where(S[:, K.S_HIGH_SLIP_T] > high_slip_before, P[:, K.P_NSUB] * P[:, K.P_DT], 0.0),
         )
         if self.render_mode is not None and self.active[0]:
             self.envs[0]._record()  # (before an autoreset of this step clears its drawing)
@@ -643,9 +659,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         ended, end_infos, resets, reset_infos, final_obs = self.step_core(actions)
-        st = self.status
-        terminated = (st == K.STOPPED) | (st == K.LOCKED) | (st == K.END_OF_LIFE)
-        truncated = st == K.TIME_LIMIT
+        terminated, truncated = self._flags[0].copy(), self._flags[1].copy()
         infos: dict[str, Any] = {}
         if ended:
             if self.autoreset_mode is AutoresetMode.SAME_STEP:

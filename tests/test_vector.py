@@ -332,3 +332,25 @@ def test_parked_sub_env_waits_and_measurements_are_the_single_envs():
     assert not np.array_equal(v.S[0], state0) and v.active.all()
     with pytest.raises(ValueError):
         v.park(2)
+
+
+def test_pickle_restores_the_last_steps_flags_also_from_an_older_pickle():
+    """The kernel writes terminated/truncated; a vector env pickled before it kept them gets them
+    back from the status (the same as the step returned)."""
+    import pickle
+
+    venv = make_vec(4, sim=SHORT)
+    venv.reset(seed=5)
+    for a in actions_for(600, 4):
+        _, _, te, tr, _ = venv.step(a)
+        if te.any():
+            break
+    assert te.any()
+    u = venv.unwrapped
+    fresh = pickle.loads(pickle.dumps(u))
+    np.testing.assert_array_equal(fresh._flags, np.stack([te, tr]))
+    old = AircraftBrakeVectorEnv.__new__(AircraftBrakeVectorEnv)
+    state = dict(u.__dict__)
+    del state["_flags"]
+    old.__setstate__(state)
+    np.testing.assert_array_equal(old._flags, np.stack([te, tr]))
