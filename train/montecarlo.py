@@ -290,7 +290,8 @@ def monte_carlo(
     CPUs when ``address`` is None). Both give the same lives.
 
     ``lanes``: lives each worker flies at once in lockstep (:mod:`baselines.lockstep`; default
-    :data:`baselines.lockstep.DEFAULT_LANES`); every chunk of lives is saved to the log when it ends,
+    :data:`baselines.lockstep.DEFAULT_LANES`, with a ``policy``
+    :data:`train.policy_lifetime.MIN_ROWS`); every chunk of lives is saved to the log when it ends,
     and (local backend or local Ray) each of its lives to the chunk's spool file beside the log
     (``LOG.spool/``) as it ends, so that Ctrl-C or a killed run loses no finished life: the next
     ``resume`` takes them from there. ``lanes=1`` flies them one by one. The lives are the same
@@ -357,12 +358,12 @@ def _monte_carlo(k, processes, progress, detector_params, log, resume, faults, b
     from baselines.lockstep import DEFAULT_LANES
 
     chunk = _mc_chunk if spool is None else functools.partial(_mc_chunk, spool=str(spool))
-    if policy is not None and lanes is not None:
+    if policy is not None:  # (a policy predicts for MIN_ROWS rows at a time: as many lanes by default)
         from baselines.lockstep import check_count
 
         from .policy_lifetime import MIN_ROWS
 
-        lanes = min(check_count("lanes", lanes), MIN_ROWS)  # (one prediction row count: the same lives)
+        lanes = MIN_ROWS if lanes is None else min(check_count("lanes", lanes), MIN_ROWS)  # (the same lives)
     lives_iter = imap_lives(_mc_task, chunk, todo, lanes, backend, processes, address)
     try:
         for batch in lives_iter:

@@ -37,7 +37,7 @@ def build_parser(prog: str = "brake faults") -> argparse.ArgumentParser:
         "--lanes",
         type=cli.positive_int,
         default=None,
-        help="lives each worker flies at once in lockstep (default 64; 1: one by one; the same lives)",
+        help="lives each worker flies at once in lockstep (default 16; 1: one by one; the same lives)",
     )
     ap.add_argument(
         "--overwrite",
