@@ -80,8 +80,8 @@ def _add_mc(ap: argparse.ArgumentParser) -> None:
         "--lanes",
         type=cli.positive_int,
         default=None,
-        help="Monte Carlo: lives each worker flies at once in lockstep (default 16, with --policy 64; 1: one by one; same "
-        "lives); with --policy an SB3 model predicts for them in one batch",
+        help="Monte Carlo: lives each worker flies at once in lockstep (default 16, with --policy 64; 1: one by "
+        "one; same lives); with --policy an SB3 model predicts for them in one batch",
     )
 
 
