@@ -36,6 +36,8 @@ def test_bench_quick_writes_table_and_json(tmp_path):
         "PPO v1 slip, adapter 64 envs",
         "PID landing, compiled fast path",
         "import + first step, warm cache",
+        "vector env K=64, 5 physics sub-steps",
+        "4 nominal PID lives recording their traces, 16 lanes (the default, 1 core)",
     ):
         assert expected in names
     for f in doc["results"]:

@@ -562,6 +562,29 @@ def bench_lockstep(quick: bool) -> list[Figure]:
             f"ratio = speed-up; one by one timed on {n_one} of the lives",
         )
     ]
+    n_rec, cap = (4, 2) if quick else (64, 8)
+    rec = [Life("nominal", s, max_landings=cap) for s in range(n_rec)]
+
+    def recording(lanes):
+        def run(m):
+            for _ in range(m):
+                for _ in iter_lives(rec, lanes=lanes):
+                    pass
+
+        return run
+
+    t16, t64 = _best_times([(recording(DEFAULT_LANES), 1), (recording(64), 1)], 2 if quick else 5)
+    out.append(
+        Figure(
+            f"{n_rec} nominal PID lives recording their traces, {DEFAULT_LANES} lanes (the default, 1 core)",
+            n_rec * cap / t16,
+            "landings/s",
+            "the same, 64 lanes (one lane block)",
+            n_rec * cap / t64,
+            t64 / t16,
+            f"ratio = speed-up; the first {cap} landings of each life; the same landings (see baselines.lockstep)",
+        )
+    )
     cpus = os.cpu_count() or 1
     n = 2 if quick else 256
     tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
@@ -591,6 +614,77 @@ def bench_lockstep(quick: bool) -> list[Figure]:
         )
     )
     out += _bench_policy_lives(quick)
+    return out
+
+
+def bench_substeps(quick: bool) -> list[Figure]:
+    """What fewer physics sub-steps would buy (the physics-contract candidates of issue 26), in one
+    run: the vector env at K = 1024 and PID lives that record their traces, at 5 sub-steps per
+    control period (a 2 ms physics step) against the default 10. Speed only: a 5-sub-step landing
+    is another trajectory (its stopping distance is within the 0.5 % of the Radau reference, see
+    docs/model.md), and the shipped calibrations are fitted at 10."""
+    import gymnasium as gym
+
+    import brake_env
+    from baselines.lockstep import DEFAULT_LANES, Life, iter_lives
+    from brake_env.params import SimulationParams
+
+    k = 64 if quick else 1024
+    rep = 2 if quick else 5
+    n = 20 if quick else 150
+    runs, sims = [], {sub: SimulationParams(substeps=sub) for sub in (10, 5)}
+    for sim in sims.values():
+        venv = gym.make_vec(brake_env.ENV_ID, num_envs=k, vectorization_mode="vector_entry_point", sim=sim)
+        venv.reset(seed=0)
+        a = np.full((k, 1), STEP_ACTION, np.float32)
+
+        def run(m, venv=venv, a=a):
+            for _ in range(m):
+                venv.step(a)
+
+        run(10)
+        runs.append((run, n))
+    t10, t5 = _best_times(runs, rep)
+    out = [
+        Figure(
+            f"vector env K={k}, 5 physics sub-steps",
+            k / t5,
+            "env-steps/s",
+            "the same, 10 sub-steps (the default)",
+            k / t10,
+            t10 / t5,
+            "ratio = speed-up; the kernel's default threading at this K",
+        )
+    ]
+    n_lives, cap = (2, 2) if quick else (16, 12)
+    steps = {}
+
+    def lives_run(sub):
+        def run(m):
+            for _ in range(m):
+                c = 0
+                lives = [Life("nominal", s, sim=sims[sub], max_landings=cap) for s in range(n_lives)]
+                for _, summ, _ in iter_lives(lives, lanes=DEFAULT_LANES):
+                    if summ is not None:  # (its control steps)
+                        c += round(summ["stopping_time_s"] / sims[sub].control_period)
+                steps[sub] = c
+
+        return run
+
+    for sub in sims:
+        lives_run(sub)(1)  # (JIT, and the count of control steps)
+    t10, t5 = _best_times([(lives_run(10), 1), (lives_run(5), 1)], rep)
+    out.append(
+        Figure(
+            f"{n_lives} nominal PID lives recording their traces, 5 physics sub-steps ({DEFAULT_LANES} lanes, 1 core)",
+            t5 / steps[5] * 1e9,
+            "ns/control step",
+            "the same, 10 sub-steps (the default)",
+            t10 / steps[10] * 1e9,
+            t10 / steps[10] / (t5 / steps[5]),
+            f"ratio = speed-up per control step; the first {cap} landings of each life, the HUMS not included",
+        )
+    )
     return out
 
 
@@ -990,6 +1084,7 @@ SECTIONS = {
     "ppo": bench_ppo,
     "fastpath": bench_fastpath,
     "lockstep": bench_lockstep,
+    "substeps": bench_substeps,
     "import": bench_import,
     "ray": bench_ray,
     "validation": bench_validation,
