@@ -14,6 +14,7 @@ are integrated in the tests and compared with the file too. Rerun it from the re
 
     python tests/reference_model.py --check   # recompute every case and compare (about 2 min)
     python tests/reference_model.py --write   # after a change of the PID's currents
+    python tests/reference_model.py --steps   # the distance error at other physics steps (seconds)
 """
 
 from __future__ import annotations
@@ -216,11 +217,56 @@ def stored(name: str) -> dict:
     return json.loads(REFERENCE_FILE.read_text())["cases"][name]
 
 
+STEP_CANDIDATES = (20, 10, 5, 4)
+"""Physics sub-steps per control period that ``--steps`` compares (10, a 1 ms step, is the default)."""
+
+
+def step_errors(substeps=STEP_CANDIDATES) -> list[dict]:
+    """The kernel's stopping-distance error against the stored reference of each case when it replays
+    the reference's currents at each number of sub-steps (``test_references.replay``), percent."""
+    from test_references import pid_currents
+
+    from brake_env import kernels as K
+    from brake_env.landing import BrakeCampaign
+    from brake_env.params import SimulationParams, get_scenario
+
+    def replay(name, currents, mu, n):  # (test_references.replay, holding the last current to the stop)
+        camp = BrakeCampaign(sim=SimulationParams(substeps=n))
+        camp.begin_landing(np.random.default_rng(0), get_scenario(name))
+        camp.params[K.P_MUB] = mu
+        imax = camp.model.actuator.max_current
+        for k in range(10 * len(currents)):
+            camp.step(2.0 * currents[min(k, len(currents) - 1)] / imax - 1.0)
+            if camp.status != K.RUNNING:
+                break
+        if camp.status != K.STOPPED:
+            raise RuntimeError(f"{name} at {n} sub-steps: the replay ended {K.STATUS_NAMES[camp.status]}")
+        return float(camp.state[K.S_X])
+
+    rows = []
+    for name in CASES:
+        currents, _, mu = pid_currents(name)
+        ref = stored(name)
+        if not matches(currents_summary(currents), ref):
+            raise RuntimeError(f"{name}: the PID's currents are not the stored reference's (rerun --write)")
+        row = {"case": name}
+        for n in substeps:
+            row[n] = 100.0 * (replay(name, currents, mu, n) / ref["distance_m"] - 1.0)
+        rows.append(row)
+    return rows
+
+
 def main(argv: list[str]) -> int:
     import scipy
 
+    if argv == ["--steps"]:
+        print("| case | " + " | ".join(f"{n} sub-steps ({10 / n:g} ms)" for n in STEP_CANDIDATES) + " |")
+        print("|---|" + "---:|" * len(STEP_CANDIDATES))
+        for row in step_errors():
+            print(f"| {row['case']} | " + " | ".join(f"{row[n]:+.3f} %" for n in STEP_CANDIDATES) + " |")
+        return 0
     if argv not in (["--write"], ["--check"]):
-        print("usage: python tests/reference_model.py --write | --check", file=sys.stderr)
+        print("usage: python tests/reference_model.py --write | --check | --steps", file=sys.stderr)
         return 2
     cases = {}
     for name in CASES:

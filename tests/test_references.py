@@ -259,3 +259,15 @@ def test_burckhardt_peak_against_the_closed_form(runway):
         h = 1e-7
         num = (K.burckhardt(x + h, th1, th2, th3)[0] - K.burckhardt(x - h, th1, th2, th3)[0]) / (2 * h)
         assert K.burckhardt(x, th1, th2, th3)[1] == pytest.approx(num, rel=1e-5)
+
+
+def test_step_candidates_of_the_physics_contract():
+    """``python tests/reference_model.py --steps`` (docs/model.md's table): against the stored Radau
+    references, 5 sub-steps (a 2 ms step) keep every case within the 0.5 % distance tolerance
+    (measured at most +0.355 %, light/dry asphalt), first order (the error doubles from 10)."""
+    from reference_model import step_errors
+
+    for row in step_errors((10, 5)):
+        assert abs(row[5]) < 0.5, row
+        if abs(row[10]) > 0.01:  # (the dry cases; ice is converged to 0.01 % at both)
+            assert 1.8 < row[5] / row[10] < 2.2, row
