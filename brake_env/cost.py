@@ -73,5 +73,8 @@ class CostSpec:
 
 COST = CostSpec()
 """The cost weights of the env (``info["cost"]``): 1 per lock, 1 per overrun, 1 per second above slip 0.3."""
+COST_WEIGHTS = np.array([COST.lock, COST.overrun, COST.high_slip_per_s])
+COST_WEIGHTS.setflags(write=False)
+"""The weights of :data:`COST` as the compiled step reads them (:func:`brake_env.kernels.step_cost`)."""
 
-__all__ = ["COST", "CostSpec"]
+__all__ = ["COST", "COST_WEIGHTS", "CostSpec"]

@@ -11,7 +11,6 @@ import numpy as np
 from gymnasium import spaces
 
 from . import kernels as K
-from .cost import COST
 from .faults import parse_faults
 from .landing import BrakeCampaign, check_can_fly
 from .params import CONFIGS, SIM_V1, ModelParams, Scenario, SimulationParams, check_number, get_scenario
@@ -471,8 +470,6 @@ class AircraftBrakeEnv(gym.Env):
             raise RuntimeError("call reset() before step(): the landing has ended")
         a = _action_value(action)
         camp = self.campaign
-        s, p = camp.state, camp.params
-        overrun_before, high_slip_before = s[K.S_OVERRUN], s[K.S_HIGH_SLIP_T]
         reward, status = camp.step(a)
         terminated = status == K.STOPPED or status == K.LOCKED or status == K.END_OF_LIFE
         truncated = status == K.TIME_LIMIT
@@ -481,13 +478,7 @@ class AircraftBrakeEnv(gym.Env):
             "brake_replaced": False,
             "tire_replaced": False,
             "end_reason": K.STATUS_NAMES[status],
-            "cost": float(
-                COST.step_cost(
-                    status == K.LOCKED,
-                    s[K.S_OVERRUN] - overrun_before,
-                    p[K.P_NSUB] * p[K.P_DT] if s[K.S_HIGH_SLIP_T] > high_slip_before else 0.0,
-                )
-            ),
+            "cost": camp.last_cost,  # (COST.step_cost's operations, in the compiled step)
         }
         if self.true_state_info or self.fixed_info or status != K.RUNNING:
             info["true_state"] = camp.true_state()

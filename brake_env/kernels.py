@@ -630,6 +630,22 @@ def control_end(s, p, noise, obs, v_before, g_before, nsub):
     return reward, status, v_m, w_m, p_m
 
 
+@nb.njit(**_JIT, inline="always")
+def step_cost(cw, status, overran, high_slip_s):
+    """The safety cost of a step (:meth:`brake_env.cost.CostSpec.step_cost`, the same operations):
+    weights ``cw`` (lock, overrun, per second of high slip), the step's status, 1.0 if it passed
+    the runway end (else 0.0), its seconds above high slip (dt_ctrl or 0.0)."""
+    return (cw[0] if status == LOCKED else 0.0) + cw[1] * overran + cw[2] * high_slip_s
+
+
+@nb.njit(**_JIT, inline="always")
+def cost_of_step(s, p, cw, status, overrun_before, high_slip_before):
+    """:func:`step_cost` of the step just taken, from the kernel's overrun flag and high-slip clock
+    before (the arguments) and after it (``s``)."""
+    high = p[P_NSUB] * p[P_DT] if s[S_HIGH_SLIP_T] > high_slip_before else 0.0
+    return step_cost(cw, status, s[S_OVERRUN] - overrun_before, high)
+
+
 @nb.njit(**_JIT)
 def control_step(s, p, a, noise, obs):
     """One control period: hold action ``a`` (clipped to [-1, 1]) for ``substeps`` physics steps.
@@ -641,3 +657,13 @@ def control_step(s, p, a, noise, obs):
     p_cmd, v_before, g_before, nsub = control_begin(s, p, a)
     advance(s, p, p_cmd, nsub)
     return control_end(s, p, noise, obs, v_before, g_before, nsub)
+
+
+@nb.njit(**_JIT)
+def control_step_noise(s, p, a, noise, row, obs, cw):
+    """:func:`control_step` with noise row ``noise[row]``, also returning the step's safety cost
+    (:func:`cost_of_step`): the single env's step in one compiled call. Returns (reward, status,
+    measured speed, measured wheel speed, measured pressure, cost)."""
+    ov, hs = s[S_OVERRUN], s[S_HIGH_SLIP_T]
+    r, status, vm, wm, pm = control_step(s, p, a, noise[row], obs)
+    return r, status, vm, wm, pm, cost_of_step(s, p, cw, status, ov, hs)

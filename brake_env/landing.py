@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import kernels as K
-from .cost import COST
+from .cost import COST, COST_WEIGHTS
 from .faults import NO_FAULTS, FaultSet
 from .model import pack_params, validate_sim
 from .params import SCENARIOS, ModelParams, Scenario, SimulationParams
@@ -107,6 +107,8 @@ class BrakeCampaign:
         self.reward_sum = 0.0
         self.gamma_ref = nominal_gamma_per_landing()
         self.last_measurement = (0.0, 0.0, 0.0)
+        self.last_cost = 0.0
+        """The safety cost of the last :meth:`step` (:data:`brake_env.cost.COST`'s weights)."""
         self.in_landing = False
         self.tire_replaced = False
         # pack once now, so that settings the kernels cannot honour fail at construction
@@ -214,8 +216,13 @@ class BrakeCampaign:
         return row
 
     def step(self, a: float) -> tuple[float, int]:
-        """One control period with action ``a`` (finite float); returns (reward, status)."""
-        r, status, vm, wm, pm = K.control_step(self.state, self.params, a, self.next_noise(), self.obs)
+        """One control period with action ``a`` (finite float); returns (reward, status). The step's
+        safety cost (:mod:`brake_env.cost`) is then ``last_cost``."""
+        self.refill_noise()
+        row = self.row
+        self.row = row + 1
+        r, status, vm, wm, pm, self.last_cost = K.control_step_noise(self.state, self.params, a, self.noise, row,
+                                                                      self.obs, COST_WEIGHTS)  # fmt: skip
         self.last_measurement = (vm, wm, pm)
         self.reward_sum += r
         self.status = status

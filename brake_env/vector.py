@@ -54,7 +54,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import kernels as K
-from .cost import COST
+from .cost import COST_WEIGHTS
 from .env import SIM_KEYWORDS, AircraftBrakeEnv, _flag, _seed_value, numeric_action_array
 from .landing import NOISE_BLOCK
 from .lanes import LANE_BLOCK, advance_block_own, scratch
@@ -136,7 +136,7 @@ def _compact_active(active, reward, status, cost, flags, idx):
 def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, meas, cost, flags, cw, pcmd, vb, gb, W):
     """kernels.control_step of the sub-envs idx[b0:b0+n] (one lane block), scratch W; ``meas[i]``
     the BCU's measurements of the step (v_meas, omega_meas, P_meas in SI), ``cost[i]`` its safety
-    cost (:meth:`brake_env.cost.CostSpec.step_cost` with the weights ``cw``, the same operations),
+    cost (:func:`brake_env.kernels.cost_of_step` with the weights ``cw``, the single env's),
     ``flags[0, i]``, ``flags[1, i]`` whether it terminated, truncated the landing."""
     for j in range(b0, b0 + n):
         i = idx[j]
@@ -144,15 +144,14 @@ def _step_block(b0, n, idx, S, P, A, noise, row, obs, reward, status, rsum, meas
     advance_block_own(S, P, idx, b0, n, pcmd, W)
     for j in range(b0, b0 + n):
         i = idx[j]
-        ov, hs = S[i, K.S_OVERRUN], S[i, K.S_HIGH_SLIP_T]  # (not touched by the physics)
+        ov, hs = S[i, K.S_OVERRUN], S[i, K.S_HIGH_SLIP_T]  # (not touched by the physics: before the step)
         r, st, meas[i, 0], meas[i, 1], meas[i, 2] = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j],
                                                                   int(P[i, K.P_NSUB]))  # fmt: skip
         row[i] += 1
         reward[i] = r
         status[i] = st
         rsum[i] += r
-        high = P[i, K.P_NSUB] * P[i, K.P_DT] if S[i, K.S_HIGH_SLIP_T] > hs else 0.0
-        cost[i] = (cw[0] if st == K.LOCKED else 0.0) + cw[1] * (S[i, K.S_OVERRUN] - ov) + cw[2] * high
+        cost[i] = K.cost_of_step(S[i], P[i], cw, st, ov, hs)
         flags[0, i] = st == K.STOPPED or st == K.LOCKED or st == K.END_OF_LIFE
         flags[1, i] = st == K.TIME_LIMIT
 
@@ -207,9 +206,6 @@ def batch_step(parallel: bool, *args) -> int:
     """
     return (batch_step_parallel if parallel else batch_step_serial)(*args)
 
-
-_COST_WEIGHTS = np.array([COST.lock, COST.overrun, COST.high_slip_per_s])
-"""The weights of :data:`brake_env.cost.COST` as the kernel reads them."""
 
 _BRAKE_FIELDS = tuple(f.name for f in dataclasses.fields(BrakeState))
 
@@ -609,7 +605,7 @@ class AircraftBrakeVectorEnv(VectorEnv):
             self.measurements,
             self.cost,  # (the single env's step cost, brake_env.cost, element by element; not stepped: 0)
             self._flags,
-            _COST_WEIGHTS,
+            COST_WEIGHTS,
             *self._scratch,
         )
         if self.render_mode is not None and self.active[0]:
