@@ -34,12 +34,10 @@ from brake_env.numba_cache import drop_stale_cache, kernel_sources
 drop_stale_cache(__file__, (*kernel_sources("kernels", "lanes", "fastexp"), _pid_module.__file__))
 
 DEFAULT_LANES = 16
-"""Lives flown at once by default. Fewer lanes than a lane block (64) on purpose: every control
-step of a recording life writes a trace row (96 bytes) to its own stream, and 64 streams at once,
-with the lanes' states, parameters and noise rows, overflow the L1 cache. Measured on 2 cores
-(best of 6, 64 nominal lives): 368 ns per lane and control step at 16 lanes against 538 at 64
-while recording, 331 at both without; the Monte Carlo with the HUMS runs 1.15x faster at 16.
-The lives are the same at any number of lanes."""
+"""Lives flown at once by default. Fewer than a lane block (64) on purpose: every control step of
+a recording life writes a trace row to its own stream, and 64 such streams with the lanes' states,
+parameters and noise rows overflow the L1 cache (measured in docs/fleet.md and docs/speed.md). The
+lives are the same at any number of lanes."""
 
 
 @dataclass(frozen=True)

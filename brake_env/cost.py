@@ -57,10 +57,6 @@ class CostSpec:
         end, else 0.0), ``high_slip_s`` (its seconds above high slip: dt_ctrl or 0.0)."""
         return (self.lock if locked else 0.0) + self.overrun * overran + self.high_slip_per_s * high_slip_s
 
-    def step_costs(self, locked: np.ndarray, overran: np.ndarray, high_slip_s: np.ndarray) -> np.ndarray:
-        """:meth:`step_cost` of many sub-envs (arrays), with the same operations element by element."""
-        return np.where(locked, self.lock, 0.0) + self.overrun * overran + self.high_slip_per_s * high_slip_s
-
     def landing_terms(self, locked: bool, overrun: bool, time_above_high_slip_s: float) -> dict[str, float]:
         """The cost of a landing split into its parts (their sum is the landing's cost, the sum of its
         step costs up to rounding)."""

@@ -224,24 +224,7 @@ STEP_CANDIDATES = (20, 10, 5, 4)
 def step_errors(substeps=STEP_CANDIDATES) -> list[dict]:
     """The kernel's stopping-distance error against the stored reference of each case when it replays
     the reference's currents at each number of sub-steps (``test_references.replay``), percent."""
-    from test_references import pid_currents
-
-    from brake_env import kernels as K
-    from brake_env.landing import BrakeCampaign
-    from brake_env.params import SimulationParams, get_scenario
-
-    def replay(name, currents, mu, n):  # (test_references.replay, holding the last current to the stop)
-        camp = BrakeCampaign(sim=SimulationParams(substeps=n))
-        camp.begin_landing(np.random.default_rng(0), get_scenario(name))
-        camp.params[K.P_MUB] = mu
-        imax = camp.model.actuator.max_current
-        for k in range(10 * len(currents)):
-            camp.step(2.0 * currents[min(k, len(currents) - 1)] / imax - 1.0)
-            if camp.status != K.RUNNING:
-                break
-        if camp.status != K.STOPPED:
-            raise RuntimeError(f"{name} at {n} sub-steps: the replay ended {K.STATUS_NAMES[camp.status]}")
-        return float(camp.state[K.S_X])
+    from test_references import pid_currents, replay
 
     rows = []
     for name in CASES:

@@ -97,6 +97,22 @@ def test_overrun_and_lock_costs_equal_in_single_vector_and_adapter():
     np.testing.assert_array_equal(got, want)
 
 
+def test_compiled_step_cost_is_the_cost_specs():
+    """The env's compiled cost (brake_env.kernels.step_cost, COST_WEIGHTS) has CostSpec.step_cost's
+    operations: the same float for locks, overruns and high-slip time, alone and together."""
+    from brake_env import kernels as K
+    from brake_env.cost import COST_WEIGHTS
+
+    assert COST_WEIGHTS.tolist() == [COST.lock, COST.overrun, COST.high_slip_per_s]
+    spec = CostSpec(lock=0.7, overrun=1.3, high_slip_per_s=2.9)
+    w = np.array([spec.lock, spec.overrun, spec.high_slip_per_s])
+    for status in (K.RUNNING, K.LOCKED, K.STOPPED):
+        for overran in (0.0, 1.0):
+            for high in (0.0, 0.01, 0.1 / 3):
+                got = K.step_cost(w, status, overran, high)
+                assert got == spec.step_cost(status == K.LOCKED, overran, high)
+
+
 def test_cost_spec_checks_its_weights():
     assert COST == CostSpec(1.0, 1.0, 1.0) and COST.high_slip == 0.3
     for bad in (-1.0, float("nan"), float("inf"), True, "1"):

@@ -43,16 +43,17 @@ def pid_currents(name: str, seed: int = 0):
 
 
 def replay(name: str, currents, mu_level: float, substeps: int) -> float:
-    """Stopping distance of the kernel replaying the recorded currents at another physics step."""
+    """Stopping distance of the kernel replaying the recorded currents at another physics step
+    (holding the last current if a coarser step stops later than the recording)."""
     camp = BrakeCampaign(sim=SimulationParams(substeps=substeps))
     camp.begin_landing(np.random.default_rng(0), get_scenario(name))
     camp.params[K.P_MUB] = mu_level
     imax = camp.model.actuator.max_current
-    for i in currents:
-        camp.step(2.0 * i / imax - 1.0)
+    for k in range(10 * len(currents)):
+        camp.step(2.0 * currents[min(k, len(currents) - 1)] / imax - 1.0)
         if camp.status != K.RUNNING:
             break
-    assert camp.status == K.STOPPED
+    assert camp.status == K.STOPPED, f"{name} at {substeps} sub-steps: {K.STATUS_NAMES[camp.status]}"
     return float(camp.state[K.S_X])
 
 
