@@ -88,6 +88,10 @@ class LandingResult:
 
     summary: dict[str, Any]
     trace: np.ndarray | None
+    actuator: np.ndarray | None = None
+    """The landing's kernel parameters at :data:`brake_env.kernels.REPLAY_SLOTS`: where they equal
+    those of the monitor's actuator replay, the trace's true pressure is that replay, and the HUMS
+    pipeline's sensor checks take it instead of running the replay again (the same bits)."""
 
     def column(self, name: str) -> np.ndarray:
         if self.trace is None:
@@ -132,4 +136,4 @@ def simulate_landing(
         k += wrote
     campaign.status = status
     campaign.finish_landing()
-    return LandingResult(campaign.summary(), trace[:k].copy() if record else None)
+    return LandingResult(campaign.summary(), trace[:k].copy() if record else None, p[K.REPLAY_SLOTS])

@@ -318,6 +318,13 @@ def _actuator_step(P, Pd, p_in, dt, wn, zeta, pmax):
     return P, Pd
 
 
+REPLAY_SLOTS = np.array([P_DT, P_NSUB, P_NDELAY, P_WN, P_ZETA, P_PMAX, P_IDEAD, P_ISAT, P_BETA, P_AF_FLAG])
+"""The parameters :func:`replay_pressure` reads, and the actuator-fault flag (its replay has none).
+A landing simulated with parameters equal to the replay's at these slots had the replay's actuator:
+its true pressure at the control instants is the replay of its currents, bit for bit (the same
+operations from the same released state; ``tests/test_sensor_checks.py`` holds it)."""
+
+
 @nb.njit(**_JIT)
 def replay_pressure(p, currents, out):
     """The brake pressure the healthy actuator model gives for the servo currents of a landing.

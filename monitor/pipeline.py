@@ -371,6 +371,7 @@ class HUMSPipeline:
     """
 
     strict: bool = False
+    _takes_replay: bool = False
     sample_period: float | None = BCU_SAMPLE_PERIOD
     sequential: SequentialDetector | None = None
     _warned_current: bool = False  # (class defaults: a pipeline pickled before these existed loads)
@@ -426,6 +427,13 @@ class HUMSPipeline:
             and type(sensor_validator).statistics is SensorValidator.statistics
             and self.observer.params == ObserverParams()
             and sensor_validator.model == self.model
+        )
+        # a simulated landing's true pressure is its actuator replay when the actuator had the replay's
+        # parameters (sensor_statistics' ``simulated``): the shipped validator's check takes it
+        self._takes_replay = (
+            sensor_validator is not None
+            and type(sensor_validator).check is SensorValidator.check
+            and type(sensor_validator).statistics is SensorValidator.statistics
         )
         if isinstance(prognostics, str) and prognostics == "default":
             from .prognostics import HealthEstimator
@@ -486,8 +494,11 @@ class HUMSPipeline:
         gives an invalid report, never an exception (the env, the lifetime runners and the
         :class:`~monitor.wrappers.HUMSWrapper` keep going through every simulated fault).
         """
+        replayed = None  # (the simulator's actuator parameters and true pressure: the replay's, see below)
         if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
             simulated = True if simulated is None else simulated
+            if getattr(trace, "actuator", None) is not None:
+                replayed = (trace.actuator, trace.column("pressure"))
             try:
                 trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
             except ValueError as exc:  # (non-finite samples: nothing to estimate from)
@@ -519,11 +530,12 @@ class HUMSPipeline:
         if problem is None and self.sensor_validator is not None:
             if self._shares_observer:  # the validator's observer is this one: run it once for both
                 est = self.observer.estimate(trace.v_meas, trace.omega_meas, trace.p_meas, trace.dt, cfg)
-            check = (
-                self.sensor_validator.check(trace, cfg, est)
-                if est is not None
-                else self.sensor_validator.check(trace, cfg)
-            )
+            if replayed is not None and self._takes_replay:  # (its actuator replay from the simulator's bits)
+                check = self.sensor_validator.check(trace, cfg, est, replayed)
+            elif est is not None:
+                check = self.sensor_validator.check(trace, cfg, est)
+            else:
+                check = self.sensor_validator.check(trace, cfg)
             stuck_all = all(any(r.startswith(f"{s}_repeats=") for r in check.reasons) for s in SENSOR_NAMES)
             if stuck_all:  # every channel repeating samples at once: the recorder, not a sensor
                 problem = f"every sensor repeats samples at once (a corrupt recording): {', '.join(check.reasons)}"

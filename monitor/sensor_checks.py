@@ -144,6 +144,7 @@ def sensor_statistics(
     model: ModelParams | None = None,
     sim: SimulationParams | None = None,
     innovation: np.ndarray | None = None,
+    simulated: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, float]:
     """The statistics of the module docstring for one landing (SI columns; NaN where undefined).
 
@@ -153,6 +154,12 @@ def sensor_statistics(
     compiled kernel (:func:`_statistics`) that rounds as NumPy does (its pairwise sums and
     medians, :mod:`monitor.robust`): the values are bit for bit those of the NumPy formulation
     the shipped thresholds were fitted with (``tests/test_sensor_checks.py`` compares them).
+
+    ``simulated``: ``(parameters, pressure)`` of a landing of the kit's simulator, its kernel
+    parameters at :data:`~brake_env.kernels.REPLAY_SLOTS` and its true pressure at each sample
+    (the fast path's ``LandingResult.actuator`` and ``pressure`` column). Where those parameters
+    are the replay's, the true pressure is the actuator replay bit for bit and is taken as it
+    (the replay is the largest compiled part of the HUMS per landing); else the replay runs.
     """
     model = model or ModelParams()
     v, w, p = (np.ascontiguousarray(x, dtype=np.float64) for x in (v, w, p))
@@ -163,8 +170,12 @@ def sensor_statistics(
     if current is not None and len(current) == n and sim is None:
         sim = SimulationParams(control_period=dt) if abs(dt - _DEFAULT_SIM.control_period) > 1e-9 else None
     if current is not None and len(current) == n:
-        p_model = np.zeros(n)
-        K.replay_pressure(_config_params(cfg, model, sim or _DEFAULT_SIM), np.asarray(current, float), p_model)
+        params = _packed_config(cfg, model, sim or _DEFAULT_SIM)
+        if simulated is not None and np.array_equal(simulated[0], params[K.REPLAY_SLOTS]) and len(simulated[1]) == n:
+            p_model = np.ascontiguousarray(simulated[1], dtype=np.float64)  # (the replay's own bits)
+        else:
+            p_model = np.zeros(n)
+            K.replay_pressure(params, np.asarray(current, float), p_model)
     # the wheel's own dynamics (which any controller excites) removed: the observer's innovation,
     # once the observer settled, on landings long enough to judge (else those statistics are NaN)
     from .observer import TorqueObserver
@@ -361,12 +372,13 @@ class SensorValidator:
         v.nominal_landing_ = {c: (float(x["gamma"]), float(x["energy"])) for c, x in nominal.items()}
         return v
 
-    def statistics(self, trace, config, estimate=None) -> dict[str, float]:
+    def statistics(self, trace, config, estimate=None, simulated=None) -> dict[str, float]:
         """:func:`sensor_statistics` of a trace; ``estimate``: the default torque observer's
-        :class:`~monitor.observer.TorqueEstimate` of it, if already computed."""
+        :class:`~monitor.observer.TorqueEstimate` of it, if already computed; ``simulated`` as
+        :func:`sensor_statistics`'s."""
         return sensor_statistics(
             trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, config, getattr(trace, "current", None), self.model,
-            innovation=None if estimate is None else estimate.wheel_innovation,
+            innovation=None if estimate is None else estimate.wheel_innovation, simulated=simulated,
         )  # fmt: skip
 
     def fit(self, traces, configs) -> SensorValidator:
@@ -384,11 +396,16 @@ class SensorValidator:
         self.n_fitted_ = len(stats)
         return self
 
-    def check(self, trace, config, estimate=None) -> SensorCheck:
-        """The verdict on one landing (a fitted or loaded validator); ``estimate`` as :meth:`statistics`."""
+    def check(self, trace, config, estimate=None, simulated=None) -> SensorCheck:
+        """The verdict on one landing (a fitted or loaded validator); ``estimate`` and ``simulated``
+        as :meth:`statistics`."""
         if not hasattr(self, "thresholds_"):
             raise RuntimeError("SensorValidator: fit() or load() first")
-        st = self.statistics(trace, config, estimate)
+        st = (
+            self.statistics(trace, config, estimate)
+            if simulated is None
+            else self.statistics(trace, config, estimate, simulated)
+        )
         reasons, votes = [], {}
         for name in STATISTICS:
             x = st[name]

@@ -267,3 +267,31 @@ def test_pipeline_runs_the_observer_once_with_the_same_reports():
         a, b = once.process(res, cfg), twice.process(res, cfg)
         assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
     assert once.sensor_validator.check(SensorTrace.from_array(landings[-1][1].trace), "heavy").statistics
+
+
+@pytest.mark.parametrize("faults", [None, "pressure_bias", "slow_valve", "pressure_loss", "extra_delay:delay=0.02"])
+def test_a_simulated_healthy_actuator_is_its_own_replay(faults):
+    """The true pressure of a landing whose actuator had the replay's parameters is the replay, bit
+    for bit, and the pipeline's reports are the same whether it replays or takes it; a valve or
+    delay fault changes the parameters, so its landings are replayed."""
+    from brake_env import kernels as K
+    from brake_env.params import ModelParams, get_scenario
+    from monitor.sensor_checks import _DEFAULT_SIM, _config_params
+
+    model = ModelParams()
+    taking, replaying = HUMSPipeline(), HUMSPipeline()
+    assert taking._takes_replay
+    replaying._takes_replay = False
+    healthy = []
+    for seed in (3, 4):
+        res = _landing(faults if faults is None or "=" in faults else f"{faults}:onset_time=1", seed)
+        params = _config_params(get_scenario(res.summary["scenario"]).config, model, _DEFAULT_SIM)
+        healthy.append(np.array_equal(res.actuator, params[K.REPLAY_SLOTS]))
+        replay = np.zeros(len(res.trace))
+        K.replay_pressure(params, res.column("current").copy(), replay)
+        same = np.array_equal(replay.view(np.uint64), res.column("pressure").view(np.uint64))
+        assert same or not healthy[-1], (faults, seed)  # (a healthy actuator: the replay itself)
+        cfg = get_scenario(res.summary["scenario"])
+        a, b = taking.process(res, cfg), replaying.process(res, cfg)
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
+    assert all(healthy) == (faults in (None, "pressure_bias")), (faults, healthy)
