@@ -84,7 +84,9 @@ def run_pid_block(s, p, c, g, noise, row0, obs, trace, k0, record, rsum):
 
 @dataclass
 class LandingResult:
-    """Outcome of :func:`simulate_landing`: the landing summary and the sensor trace."""
+    """Outcome of :func:`simulate_landing`: the landing summary and the sensor trace (``trace``:
+    one row per control instant, columns :data:`TRACE_COLUMNS`; stored column by column, Fortran
+    order, so that each channel the monitor reads is contiguous)."""
 
     summary: dict[str, Any]
     trace: np.ndarray | None
@@ -136,4 +138,4 @@ def simulate_landing(
         k += wrote
     campaign.status = status
     campaign.finish_landing()
-    return LandingResult(campaign.summary(), trace[:k].copy() if record else None, p[K.REPLAY_SLOTS])
+    return LandingResult(campaign.summary(), np.asfortranarray(trace[:k]) if record else None, p[K.REPLAY_SLOTS])

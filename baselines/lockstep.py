@@ -222,7 +222,7 @@ def iter_lives(
             c.row, c.status, c.reward_sum = int(row[i]), st, float(rsum[i])
             c.finish_landing()
             summ = c.summary()
-            res = LandingResult(summ, trace[i, : tk[i]].copy() if record else None, P[i, K.REPLAY_SLOTS])
+            res = LandingResult(summ, np.asfortranarray(trace[i, : tk[i]]) if record else None, P[i, K.REPLAY_SLOTS])
             active[i] = False
             yield lane.index, summ, res
             cap = cap_of(lane.life)

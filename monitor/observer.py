@@ -50,6 +50,8 @@ import numpy as np
 
 from brake_env.params import GRAVITY, AircraftConfig, ModelParams, SensorParams, get_config
 
+from .robust import not_finite
+
 
 @dataclass(frozen=True)
 class ObserverParams:
@@ -362,7 +364,7 @@ class TorqueObserver:
             raise ValueError("v_meas, omega_meas and p_meas must be 1-D arrays of the same length")
         if n < 2:
             raise ValueError(f"a landing trace needs at least 2 samples, got {n}")
-        if not (np.all(np.isfinite(v_meas)) and np.all(np.isfinite(omega_meas)) and np.all(np.isfinite(p_meas))):
+        if not_finite(v_meas) or not_finite(omega_meas) or not_finite(p_meas):
             raise ValueError("the measured signals contain NaN or infinite values")
         veh = self.vehicle(config)
         L = design_gain(veh, dt, self.params, self.model.sensors)
@@ -391,10 +393,20 @@ def bench_mu_b_mean(
     pr = params or ObserverParams()
     torque = np.ascontiguousarray(torque, dtype=np.float64)
     p_meas = np.ascontiguousarray(p_meas, dtype=np.float64)
-    p_s = _centred_mean(p_meas, pr.pressure_window) if pr.pressure_window else p_meas
-    t_mid = np.empty_like(torque)
+    if torque.ndim != 1 or p_meas.shape != torque.shape or torque.size < 1:
+        raise ValueError("torque and p_meas must be 1-D arrays of the same length >= 1")
+    return float(_bench_mean(torque, p_meas, float(torque_gain), pr.pressure_window, pr.pressure_guard))
+
+
+@nb.njit(cache=True)
+def _bench_mean(torque, p_meas, kb, window, guard):
+    """:func:`bench_mu_b_mean`'s statistic, in one compiled call (the interval torque at the
+    midpoints, the smoothed pressure, :func:`_landing_estimates`' weighted mean)."""
+    p_s = _centred_mean(p_meas, window) if window else p_meas
+    n = torque.shape[0]
+    t_mid = np.empty(n)
     t_mid[0] = torque[0]
-    t_mid[1:] = 0.5 * (torque[1:] + torque[:-1])
-    mu = np.empty_like(torque)
-    _, wmean, _, _ = _landing_estimates(t_mid, np.zeros_like(torque), p_s, torque_gain, 0.01, pr.pressure_guard, 1, mu)
-    return float(wmean)
+    for k in range(1, n):
+        t_mid[k] = 0.5 * (torque[k] + torque[k - 1])
+    mu = np.empty(n)
+    return _landing_estimates(t_mid, np.zeros(n), p_s, kb, 0.01, guard, 1, mu)[1]

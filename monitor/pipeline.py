@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 
 from brake_env.files import atomic_open
+from brake_env.numba_cache import drop_stale_cache
 from brake_env.params import (
     GRAVITY,
     AircraftConfig,
@@ -32,6 +33,7 @@ from brake_env.wear import MAX_LANDINGS
 from .detector import AnomalyDetector, DetectorParams, SequentialDetector
 from .gmm import NominalWearModel
 from .observer import ObserverParams, TorqueObserver
+from .robust import not_finite
 from .rul import archard_increment, default_gamma_f, rul_from_gamma
 from .sensor_checks import SENSOR_NAMES, SensorCheck
 from .trace_checks import (
@@ -42,6 +44,9 @@ from .trace_checks import (
     sample_problem,
     time_problem,
 )
+
+# the column check compiles robust.not_finite into it: drop its cache when that module changes
+drop_stale_cache(__file__, (str(Path(__file__).with_name("robust.py")),))
 
 TRACE_FIELDS = ("t", "v_meas", "omega_meas", "p_meas")
 """The BCU signals of a trace (and, optionally, ``current``: the commanded servo current, A)."""
@@ -72,8 +77,8 @@ class SensorTrace:
         if self.landing is not None:
             check_number(self, "landing", 1, MAX_LANDINGS, integer=True)
         if self.current is not None:
-            c = np.ascontiguousarray(self.current, dtype=np.float64)
-            if c.shape != np.shape(self.t) or not np.all(np.isfinite(c)):
+            c = np.array(self.current, dtype=np.float64)  # (an own copy, as the columns below)
+            if c.shape != np.shape(self.t) or c.ndim != 1 or not_finite(c):
                 raise ValueError("the trace's current column must be finite and as long as its time column")
             c.setflags(write=False)
             object.__setattr__(self, "current", c)
@@ -173,9 +178,8 @@ def _column_problem(t, v, w, p):
     """0 for plausible columns of a trace, 1 if any value is NaN or infinite, 2 if the time steps
     are not all positive and equal (to 1e-6 of their mean, or 1e-9 s)."""
     for col in (t, v, w, p):
-        for x in col:
-            if not np.isfinite(x):
-                return 1
+        if not_finite(col):
+            return 1
     n = t.shape[0]
     lo, hi, total = np.inf, -np.inf, 0.0
     for i in range(n - 1):

@@ -1,4 +1,5 @@
-"""Compiled order statistics of the sensor checks (the same values as NumPy's and SciPy's).
+"""Compiled order statistics of the sensor checks (the same values as NumPy's and SciPy's), and
+the monitor's compiled finite check (:func:`not_finite`).
 
 A median is an order statistic: the compiled versions pick the very same samples (and, for an
 even count, average the same two the same way), so they return bit for bit what
@@ -192,3 +193,17 @@ def mean(x: np.ndarray, n: int) -> float:
     if n == 0:
         return np.nan
     return (0.0 + pairwise_sum(x, 0, n)) / n
+
+
+_EXP = np.uint64(0x7FF0000000000000)
+
+
+@nb.njit(cache=True)
+def not_finite(x: np.ndarray) -> bool:
+    """Whether a contiguous float64 array holds a NaN or an infinity (``not np.all(np.isfinite(x))``):
+    a value whose exponent bits are all set, in one branch-free pass that the compiler vectorizes."""
+    bits = x.view(np.uint64)
+    bad = 0
+    for i in range(bits.shape[0]):
+        bad += (bits[i] & _EXP) == _EXP
+    return bad != 0

@@ -66,6 +66,7 @@ from brake_env.model import pack_params
 from brake_env.numba_cache import drop_stale_cache
 from brake_env.params import AircraftConfig, ModelParams, SimulationParams, get_config
 
+from .observer import ObserverParams, TorqueObserver
 from .robust import mean, median, median5_residual
 
 # the statistics kernel compiles the robust module's kernels into it: drop its cache when that changes
@@ -178,20 +179,19 @@ def sensor_statistics(
             K.replay_pressure(params, np.asarray(current, float), p_model)
     # the wheel's own dynamics (which any controller excites) removed: the observer's innovation,
     # once the observer settled, on landings long enough to judge (else those statistics are NaN)
-    from .observer import TorqueObserver
-
-    obs = TorqueObserver(model=model)
-    k0 = int(round(obs.params.settle_time / dt)) + 1
+    k0 = int(round(_SETTLE_TIME / dt)) + 1
     innov = _EMPTY
     if n - k0 >= MIN_SETTLED:
         if innovation is None:
-            innovation = obs.estimate(v, w, p, dt, cfg).wheel_innovation
+            innovation = TorqueObserver(model=model).estimate(v, w, p, dt, cfg).wheel_innovation
         innov = np.ascontiguousarray(innovation[k0:], dtype=np.float64)
     out = _statistics(v, w, p, p_model, p_model.size == n, innov, innov.size > 0, _constants(cfg, model, dt))
     return dict(zip(STATISTICS, out.tolist(), strict=True))
 
 
 _EMPTY = np.zeros(0)
+_SETTLE_TIME = ObserverParams().settle_time
+"""The default torque observer's settling time, s (the wheel statistics start after it)."""
 
 
 def _constants(cfg: AircraftConfig, model: ModelParams, dt: float) -> np.ndarray:

@@ -295,3 +295,17 @@ def test_a_simulated_healthy_actuator_is_its_own_replay(faults):
         a, b = taking.process(res, cfg), replaying.process(res, cfg)
         assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
     assert all(healthy) == (faults in (None, "pressure_bias")), (faults, healthy)
+
+
+def test_not_finite_is_numpys_finite_check():
+    from monitor.robust import not_finite
+
+    rng = np.random.default_rng(0)
+    for n in (0, 1, 7, 64, 1001):
+        x = rng.standard_normal(n) * 1e300
+        assert not_finite(x) == (not np.all(np.isfinite(x)))
+        for bad in (np.nan, np.inf, -np.inf, 1.7976931348623157e308, -0.0, 5e-324):
+            if n:
+                y = x.copy()
+                y[rng.integers(n)] = bad
+                assert not_finite(y) == (not np.all(np.isfinite(y))), (n, bad)
