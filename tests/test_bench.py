@@ -38,6 +38,7 @@ def test_bench_quick_writes_table_and_json(tmp_path):
         "import + first step, warm cache",
         "vector env K=64, 5 physics sub-steps",
         "4 nominal PID lives recording their traces, 16 lanes (the default, 1 core)",
+        "HUMS per Monte Carlo landing (8 recorded landings, 1 core)",
     ):
         assert expected in names
     for f in doc["results"]:

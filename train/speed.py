@@ -585,6 +585,7 @@ def bench_lockstep(quick: bool) -> list[Figure]:
             f"ratio = speed-up; the first {cap} landings of each life; the same landings (see baselines.lockstep)",
         )
     )
+    out.append(_hums_per_landing(rec, t16 / (n_rec * cap), 2 if quick else 5))
     cpus = os.cpu_count() or 1
     n = 2 if quick else 256
     tasks = [("nominal", "nominal", "", s, DetectorParams(), None) for s in range(n)]
@@ -615,6 +616,43 @@ def bench_lockstep(quick: bool) -> list[Figure]:
     )
     out += _bench_policy_lives(quick)
     return out
+
+
+def _hums_per_landing(lives: list, flight_s: float, repeats: int) -> Figure:
+    """The HUMS pipeline on each recorded landing of ``lives`` (one core; what a Monte Carlo life
+    runs after each landing), taking the simulator's true pressure as the actuator replay where it
+    is (the default) against running the replay; ``flight_s``: a landing's flight, for scale."""
+    from baselines.lockstep import iter_lives
+    from monitor import HUMSPipeline
+    from train.lives import HumsLife
+
+    landings = [(j, summ, res) for j, summ, res in iter_lives(lives) if summ is not None]
+
+    def hums(take: bool):
+        def run(m):
+            for _ in range(m):
+                pipes: dict[int, HumsLife] = {}
+                for j, summ, res in landings:
+                    if j not in pipes:
+                        pipe = HUMSPipeline()
+                        pipe._takes_replay = take
+                        pipes[j] = HumsLife("nominal", j, pipeline=pipe)
+                    pipes[j].add(summ, res)
+
+        return run
+
+    t_take, t_replay = _best_times([(hums(True), 1), (hums(False), 1)], repeats)
+    n = len(landings)
+    return Figure(
+        f"HUMS per Monte Carlo landing ({n} recorded landings, 1 core)",
+        1e3 * t_take / n,
+        "ms/landing",
+        "the same, the actuator replay run again",
+        1e3 * t_replay / n,
+        t_replay / t_take,
+        f"ratio = speed-up; healthy actuators: the true pressure is the replay, bit for bit; "
+        f"the landing's flight: {1e3 * flight_s:.2f} ms",
+    )
 
 
 def bench_substeps(quick: bool) -> list[Figure]:
