@@ -38,6 +38,7 @@ filter's over m times it), its interval from samples of the posterior.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import warnings
@@ -46,6 +47,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from brake_env.params import ModelParams
@@ -60,13 +62,41 @@ Z90 = 1.6448536269514722
 """Half-width of a two-sided 90 % normal interval, in standard deviations."""
 
 
+@functools.lru_cache(maxsize=1)
 def _progpy():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import progpy
         from progpy.state_estimators import UnscentedKalmanFilter
         from progpy.uncertain_data import MultivariateNormalDist
-    return progpy, UnscentedKalmanFilter, MultivariateNormalDist
+
+    class BrakeUKF(UnscentedKalmanFilter):
+        """ProgPy's unscented Kalman filter on :func:`brake_wear_model`, its sigma points moved
+        through the model's own arithmetic (:func:`_wear_step`, :func:`_friction_out`) on
+        their arrays: ProgPy's generic path wraps each sigma point in state containers and
+        rewrites the model's noise parameters around every call (about 0.1 ms per point here).
+        The same operations on the same values: the estimates are bit for bit ProgPy's
+        (``tests/test_prognostics.py`` compares them)."""
+
+        def _state_transition(self, x, dt):
+            u = self._UnscentedKalmanFilter__input["u"]
+            return np.array([_wear_step(x[0], x[1], u, dt), x[1], x[2]])
+
+        def _measure(self, x):
+            p = self.model.parameters
+            return np.array([_friction_out(p["c0"], p["c1"], self.model.brake, x[0], x[2])])
+
+    return progpy, BrakeUKF, MultivariateNormalDist
+
+
+def _wear_step(w, m, u, dt):
+    """The wear state after a landing: w + m u dt (the model's next state of w)."""
+    return w + m * u * dt
+
+
+def _friction_out(c0, c1, brake, w, b):
+    """The model's output: the landing mean mu_b_hat of a brake of wear w and friction offset b."""
+    return c0 + c1 * brake.mu_level(float(w)) + b
 
 
 def brake_wear_model(params: dict[str, float], model: ModelParams | None = None):
@@ -90,10 +120,10 @@ def brake_wear_model(params: dict[str, float], model: ModelParams | None = None)
         }
 
         def next_state(self, x, u, dt):
-            return self.StateContainer({"w": x["w"] + x["m"] * u["u"] * dt, "m": x["m"], "b": x["b"]})
+            return self.StateContainer({"w": _wear_step(x["w"], x["m"], u["u"], dt), "m": x["m"], "b": x["b"]})
 
         def output(self, x):
-            mu = self.parameters["c0"] + self.parameters["c1"] * brake.mu_level(float(x["w"])) + x["b"]
+            mu = _friction_out(self.parameters["c0"], self.parameters["c1"], brake, x["w"], x["b"])
             return self.OutputContainer({"mu": mu})
 
         def event_state(self, x):
@@ -102,7 +132,9 @@ def brake_wear_model(params: dict[str, float], model: ModelParams | None = None)
         def threshold_met(self, x):
             return {"EOL": float(x["w"]) >= 1.0}
 
-    return BrakeWearModel(process_noise=0.0, measurement_noise=0.0)
+    m = BrakeWearModel(process_noise=0.0, measurement_noise=0.0)
+    m.brake = brake  # (the output's friction law, for the filter's array path)
+    return m
 
 
 @dataclass(frozen=True)
@@ -393,12 +425,27 @@ class HealthEstimator:
 
 def _mixture_quantile(comps: list[tuple[float, float, float]], q: float) -> float:
     """The q-quantile of a mixture of normals ((weight, mean, std), ...) by bisection of its CDF."""
-    comps = [c for c in comps if c[0] > 0]
-    lo = min(m - 10 * s for _, m, s in comps)
-    hi = max(m + 10 * s for _, m, s in comps)
+    c = np.array([x for x in comps if x[0] > 0], dtype=np.float64).reshape(-1, 3)
+    if c.shape[0] == 0:
+        raise ValueError("a mixture needs a component of positive weight")
+    return float(_bisect_mixture(c, float(q)))
+
+
+@nb.njit(cache=True)
+def _bisect_mixture(c, q):
+    """:func:`_mixture_quantile` on the rows (weight, mean, std) of ``c``: 60 bisections of the
+    mixture's CDF between the components' 10-sigma bounds (compiled: the C library's erfc, as
+    Python's ``math.erfc``)."""
+    lo, hi = np.inf, -np.inf
+    for k in range(c.shape[0]):
+        lo = min(lo, c[k, 1] - 10.0 * c[k, 2])
+        hi = max(hi, c[k, 1] + 10.0 * c[k, 2])
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if sum(w * 0.5 * math.erfc((m - mid) / (s * math.sqrt(2.0))) for w, m, s in comps) < q:
+        cdf = 0.0
+        for k in range(c.shape[0]):
+            cdf += c[k, 0] * 0.5 * math.erfc((c[k, 1] - mid) / (c[k, 2] * math.sqrt(2.0)))
+        if cdf < q:
             lo = mid
         else:
             hi = mid

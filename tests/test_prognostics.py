@@ -184,3 +184,66 @@ def test_runway_patches_raise_no_brake_flag():
     runway = [k + 1 for k, h in enumerate(r["hypothesis"]) if h == "runway"]
     assert set(runway) <= set(range(41, 51)) and len(runway) >= 8
     assert not any(r["tested"][k - 1] for k in runway) and all(np.isfinite(r["mu_x"][k - 1]) for k in runway)
+
+
+def test_the_filter_is_progpys_ukf_bit_for_bit():
+    """The estimator's UKF moves its sigma points through the model's arithmetic on arrays; ProgPy's
+    own UKF (containers around every point) gives the very same estimates."""
+    import warnings
+
+    from progpy.state_estimators import UnscentedKalmanFilter
+    from progpy.uncertain_data import MultivariateNormalDist
+
+    from monitor.prognostics import _progpy
+
+    est = HealthEstimator.load()
+    p = est.params_
+    rng = np.random.default_rng(3)
+    model = brake_wear_model(p)
+    filters = []
+    for cls in (_progpy()[1], UnscentedKalmanFilter):
+        x0 = MultivariateNormalDist(["w", "m", "b"], np.array([0.4, 1.8, -0.01]), np.diag([1e-4, 0.09, 1e-4]))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            f = cls(model, x0, t0=0.0, dt=1.0, Q=np.diag([1e-8, 1e-6, 1e-6]))
+        f.filter.R = np.array([[p["sigma_mu"] ** 2]])
+        filters.append(f)
+    for t in range(1, 40):
+        u, mu = 0.0033 * (1 + 0.2 * rng.standard_normal()), 0.35 + 0.02 * rng.standard_normal()
+        for f in filters:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                f.estimate(float(t), {"u": u}, {"mu": mu})
+        a, b = (f.filter for f in filters)
+        assert np.array_equal(a.x.view(np.uint64), b.x.view(np.uint64)), t
+        assert np.array_equal(a.P.view(np.uint64), b.P.view(np.uint64)), t
+
+
+def test_the_compiled_mixture_quantile_is_the_bisection():
+    import math
+
+    from monitor.prognostics import _mixture_quantile
+
+    def reference(comps, q):  # (the Python bisection it replaced)
+        comps = [c for c in comps if c[0] > 0]
+        lo = min(m - 10 * s for _, m, s in comps)
+        hi = max(m + 10 * s for _, m, s in comps)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if sum(w * 0.5 * math.erfc((m - mid) / (s * math.sqrt(2.0))) for w, m, s in comps) < q:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        pw = float(rng.choice([0.0, 1.0, rng.uniform()]))
+        comps = [
+            (pw, rng.uniform(-0.2, 1.0), rng.uniform(1e-9, 0.3)),
+            (1.0 - pw, rng.uniform(0, 1), rng.uniform(1e-9, 0.2)),
+        ]
+        for q in (0.05, 0.5, 0.95):
+            assert _mixture_quantile(comps, q) == reference(comps, q)
+    with pytest.raises(ValueError, match="positive weight"):
+        _mixture_quantile([(0.0, 0.5, 0.1)], 0.5)
