@@ -27,7 +27,7 @@ from baselines.fastpath import N_TRACE, LandingResult, _record
 from baselines.pid import N_CSTATE, PIDParams, pid_update
 from brake_env import kernels as K
 from brake_env.landing import NOISE_BLOCK
-from brake_env.lanes import LANE_BLOCK, advance_block_own, scratch
+from brake_env.lanes import LANE_BLOCK, advance_block_own, advance_resident, fast_block, gather_params, scratch
 from brake_env.numba_cache import drop_stale_cache, kernel_sources
 
 # the step inlines the kernels, the lane kernel and the PID: drop its cache when they change
@@ -65,22 +65,34 @@ def lockstep_pid(S, P, C, G, noise, row, obs, rsum, trace, tk, status, active, r
     ``trace[i]`` with ``tk[i]`` rows written (``record``). Returns how many lanes it wrote to
     ``events``: those whose landing ended (``status[i]`` != RUNNING) or whose noise block is used up.
     """
-    n_lanes = S.shape[0]
+    m = 0
+    for i in range(S.shape[0]):
+        if active[i]:
+            idx[m] = i
+            m += 1
+    if m == 0:
+        return 0
+    # the lanes stay the same until this call returns: one block keeps its parameters in W, unless
+    # a lane has an actuator fault (its valve's bandwidth, a step parameter, changes at the onset)
+    resident = m <= LANE_BLOCK
+    nsub = int(P[idx[0], K.P_NSUB])
+    for j in range(m):
+        resident = resident and int(P[idx[j], K.P_NSUB]) == nsub and P[idx[j], K.P_AF_FLAG] == 0.0
+    fast = False
+    if resident:
+        gather_params(P, idx, 0, m, W)
+        fast = fast_block(W, m)
     while True:
-        m = 0
-        for i in range(n_lanes):
-            if active[i]:
-                idx[m] = i
-                m += 1
-        if m == 0:
-            return 0
         for b0 in range(0, m, LANE_BLOCK):
             n = min(LANE_BLOCK, m - b0)
             for j in range(b0, b0 + n):
                 i = idx[j]
                 a = np.float32(pid_update(C[i], G[i], obs[i], G[i, 0]))
                 pcmd[j], vb[j], gb[j], _ = K.control_begin(S[i], P[i], np.float64(a))
-            advance_block_own(S, P, idx, b0, n, pcmd, W)
+            if resident:
+                advance_resident(S, idx, 0, m, pcmd, nsub, fast, W)
+            else:
+                advance_block_own(S, P, idx, b0, n, pcmd, W)
             for j in range(b0, b0 + n):
                 i = idx[j]
                 r, st, vm, wm, pm = K.control_end(S[i], P[i], noise[i, row[i]], obs[i], vb[j], gb[j],

@@ -19,7 +19,9 @@ block is then two loops over its lanes:
    plain arithmetic), which the compiler vectorizes across lanes (AVX2: 4 landings per
    instruction).
 
-The state leaves the block at the end of the control period. Measured on this 2-core machine
+The state leaves the block at the end of the control period; the parameters stay there for a
+caller that advances the same block over many control periods (the lockstep lives:
+:func:`gather_params` once, then :func:`advance_resident`). Measured on this 2-core machine
 (docs/speed.md): 13-18 ns per landing physics step against 39-41 ns one landing at a time; the
 seven divisions of a step, each rounded as the single env rounds it, are now the limit.
 """
@@ -67,16 +69,24 @@ B = LANE_BLOCK
 
 
 @nb.njit(**_JIT)
-def _gather(S, P, idx, b0, n, W):
-    """Copy the states and step parameters of landings idx[b0:b0+n] into the block scratch W."""
+def _gather_state(S, idx, b0, n, W):
+    """Copy the states of landings idx[b0:b0+n] (and their delay lines' indices) into W."""
     for lane in range(n):
         i = idx[b0 + lane]
         for r in range(NS):
             W[r * B + lane] = S[i, STATE_IDX[r]]
+        W[R_K * B + lane] = S[i, K.S_DIDX]
+
+
+@nb.njit(**_JIT)
+def gather_params(P, idx, b0, n, W):
+    """Copy the step parameters of landings idx[b0:b0+n] into the block scratch W: what
+    :func:`advance_resident` expects there (no pass writes these rows)."""
+    for lane in range(n):
+        i = idx[b0 + lane]
         for r in range(NQ):
             W[(R_Q + r) * B + lane] = P[i, PARAM_IDX[r]]
         W[R_ND * B + lane] = P[i, K.P_NDELAY]
-        W[R_K * B + lane] = S[i, K.S_DIDX]
         W[R_RWN * B + lane] = P[i, K.P_RW_N]
         for r in range(4 * K.RW_MAX):
             W[(R_RW + r) * B + lane] = P[i, K.P_RW_BASE + r]
@@ -181,7 +191,7 @@ def _vector_pass(W, n, fast):
 
 
 @nb.njit(**_JIT)
-def _fast_block(W, n):
+def fast_block(W, n):
     """Whether every lane's friction argument -theta2 |lambda| stays in exp_fast's range (|lambda| <= 1)."""
     for lane in range(n):
         top = W[(R_Q + 5) * B + lane]
@@ -196,8 +206,16 @@ def _fast_block(W, n):
 def advance_block(S, P, idx, b0, n, pcmd, nsub, W):
     """:func:`brake_env.kernels.advance` of landings idx[b0:b0+n] (n <= LANE_BLOCK), each with its
     commanded pressure pcmd[b0 + lane] (Pa) for ``nsub`` physics steps; ``W`` a block scratch."""
-    _gather(S, P, idx, b0, n, W)
-    fast = _fast_block(W, n)
+    gather_params(P, idx, b0, n, W)
+    advance_resident(S, idx, b0, n, pcmd, nsub, fast_block(W, n), W)
+
+
+@nb.njit(**_JIT)
+def advance_resident(S, idx, b0, n, pcmd, nsub, fast, W):
+    """:func:`advance_block` of a block whose parameters are already in W (:func:`gather_params`
+    of the same landings, and ``fast`` = :func:`fast_block` of them): a caller that advances the
+    same block over many control steps gathers them once."""
+    _gather_state(S, idx, b0, n, W)
     for _ in range(nsub):
         _scalar_pass(S, idx, b0, n, W, pcmd, not fast)
         _vector_pass(W, n, fast)
@@ -233,4 +251,7 @@ def scratch(blocks: int = 1) -> np.ndarray:
     return np.zeros((blocks, BLOCK_SIZE))
 
 
-__all__ = ["BLOCK_SIZE", "LANE_BLOCK", "advance_block", "advance_block_own", "advance_lanes", "scratch"]
+__all__ = [
+    "BLOCK_SIZE", "LANE_BLOCK", "advance_block", "advance_block_own", "advance_lanes", "advance_resident",
+    "fast_block", "gather_params", "scratch",
+]  # fmt: skip
