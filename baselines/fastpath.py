@@ -86,19 +86,29 @@ def run_pid_block(s, p, c, g, noise, row0, obs, trace, k0, record, rsum):
 class LandingResult:
     """Outcome of :func:`simulate_landing`: the landing summary and the sensor trace (``trace``:
     one row per control instant, columns :data:`TRACE_COLUMNS`; stored column by column, Fortran
-    order, so that each channel the monitor reads is contiguous)."""
+    order, so that each channel the monitor reads is contiguous; read-only: edit a copy)."""
 
     summary: dict[str, Any]
     trace: np.ndarray | None
     actuator: np.ndarray | None = None
     """The landing's kernel parameters at :data:`brake_env.kernels.REPLAY_SLOTS`: where they equal
     those of the monitor's actuator replay, the trace's true pressure is that replay, and the HUMS
-    pipeline's sensor checks take it instead of running the replay again (the same bits)."""
+    pipeline's sensor checks take it instead of running the replay again (the same bits; only
+    while ``trace`` is the simulator's read-only array: a writable trace is replayed)."""
 
     def column(self, name: str) -> np.ndarray:
         if self.trace is None:
             raise ValueError("the landing was simulated with record=False")
         return self.trace[:, TRACE_COLUMNS.index(name)]
+
+
+def recorded(rows: np.ndarray) -> np.ndarray:
+    """A landing's trace as a :class:`LandingResult` holds it: a read-only Fortran-ordered copy."""
+    out = np.asfortranarray(rows)
+    if out is rows or out.base is rows:  # (a recording buffer already in that order: still a copy)
+        out = out.copy(order="F")
+    out.setflags(write=False)
+    return out
 
 
 def simulate_landing(
@@ -138,4 +148,4 @@ def simulate_landing(
         k += wrote
     campaign.status = status
     campaign.finish_landing()
-    return LandingResult(campaign.summary(), np.asfortranarray(trace[:k]) if record else None, p[K.REPLAY_SLOTS])
+    return LandingResult(campaign.summary(), recorded(trace[:k]) if record else None, p[K.REPLAY_SLOTS])

@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 import baselines.pid as _pid_module
-from baselines.fastpath import N_TRACE, LandingResult, _record
+from baselines.fastpath import N_TRACE, LandingResult, _record, recorded
 from baselines.pid import N_CSTATE, PIDParams, pid_update
 from brake_env import kernels as K
 from brake_env.landing import NOISE_BLOCK
@@ -234,7 +234,7 @@ def iter_lives(
             c.row, c.status, c.reward_sum = int(row[i]), st, float(rsum[i])
             c.finish_landing()
             summ = c.summary()
-            res = LandingResult(summ, np.asfortranarray(trace[i, : tk[i]]) if record else None, P[i, K.REPLAY_SLOTS])
+            res = LandingResult(summ, recorded(trace[i, : tk[i]]) if record else None, P[i, K.REPLAY_SLOTS])
             active[i] = False
             yield lane.index, summ, res
             cap = cap_of(lane.life)

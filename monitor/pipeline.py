@@ -501,8 +501,8 @@ class HUMSPipeline:
         replayed = None  # (the simulator's actuator parameters and true pressure: the replay's, see below)
         if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
             simulated = True if simulated is None else simulated
-            if getattr(trace, "actuator", None) is not None:
-                replayed = (trace.actuator, trace.column("pressure"))
+            if getattr(trace, "actuator", None) is not None and not trace.trace.flags.writeable:
+                replayed = (trace.actuator, trace.column("pressure"))  # (the simulator's own, unedited)
             try:
                 trace = SensorTrace(*(trace.column(c) for c in TRACE_FIELDS), current=trace.column("current"))
             except ValueError as exc:  # (non-finite samples: nothing to estimate from)

@@ -295,6 +295,22 @@ def test_a_simulated_healthy_actuator_is_its_own_replay(faults):
         a, b = taking.process(res, cfg), replaying.process(res, cfg)
         assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
     assert all(healthy) == (faults in (None, "pressure_bias")), (faults, healthy)
+    assert not res.trace.flags.writeable  # (the simulator's trace: edit a copy)
+    with pytest.raises(ValueError, match="read-only"):
+        res.trace[0, 0] = 1.0
+    if faults is None:  # an edited copy of the trace (its currents scaled) is replayed, not taken
+        from baselines.fastpath import T_I, LandingResult
+
+        edited = res.trace.copy()
+        edited[:, T_I] *= 0.9
+        fresh = HUMSPipeline()
+        fresh._takes_replay = False
+        want = json.dumps(fresh.process(LandingResult(res.summary, edited, res.actuator), cfg).to_dict())
+        got = HUMSPipeline().process(LandingResult(res.summary, edited, res.actuator), cfg)
+        assert got.sensor_fault and json.dumps(got.to_dict()) == want
+        edited.setflags(write=False)  # (read-only, as the simulator's: taken as it is, so this edit shows)
+        taken = HUMSPipeline().process(LandingResult(res.summary, edited, res.actuator), cfg)
+        assert json.dumps(taken.to_dict()) != want
 
 
 def test_not_finite_is_numpys_finite_check():
