@@ -104,9 +104,7 @@ class LandingResult:
 
 def recorded(rows: np.ndarray) -> np.ndarray:
     """A landing's trace as a :class:`LandingResult` holds it: a read-only Fortran-ordered copy."""
-    out = np.asfortranarray(rows)
-    if out is rows or out.base is rows:  # (a recording buffer already in that order: still a copy)
-        out = out.copy(order="F")
+    out = np.array(rows, order="F")
     out.setflags(write=False)
     return out
 

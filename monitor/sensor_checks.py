@@ -120,19 +120,17 @@ SIGNED = ("slip_touchdown", "slip_released")
 """Statistics with a sign: > 0 suspects v_ref first (it reads high), < 0 the wheel speed."""
 
 
-def _config_params(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
-    """The kernel parameters of a configuration's actuator replay (a fresh copy of the cached vector)."""
-    return _packed_config(config, model, sim).copy()
-
-
 @functools.lru_cache(maxsize=64)
 def _packed_config(config: AircraftConfig, model: ModelParams, sim: SimulationParams) -> np.ndarray:
+    """The kernel parameters of a configuration's actuator replay (cached, so read-only)."""
     from brake_env.params import RUNWAYS, Scenario
 
-    return pack_params(
+    p = pack_params(
         Scenario(0, config, RUNWAYS[0]), model, sim, mu_level=0.4, wear_multiplier=1.0, gamma0=0.0, gamma_f=1.0,
         gamma_ref=1.0,
     )  # fmt: skip
+    p.setflags(write=False)
+    return p
 
 
 def sensor_statistics(

@@ -223,7 +223,7 @@ def test_compiled_statistics_equal_the_numpy_formulation(faults):
     from brake_env import kernels as K
     from brake_env.params import ModelParams, get_config
     from monitor.observer import ObserverParams, TorqueObserver
-    from monitor.sensor_checks import _DEFAULT_SIM, _config_params, _constants, sensor_statistics
+    from monitor.sensor_checks import _DEFAULT_SIM, _constants, _packed_config, sensor_statistics
 
     model = ModelParams()
     for seed in (1, 2):
@@ -242,7 +242,7 @@ def test_compiled_statistics_equal_the_numpy_formulation(faults):
                 p_model = None
                 if current is not None:
                     p_model = np.zeros(len(t))
-                    K.replay_pressure(_config_params(cfg, model, _DEFAULT_SIM), current, p_model)
+                    K.replay_pressure(_packed_config(cfg, model, _DEFAULT_SIM), current, p_model)
                 want = _numpy_statistics(v, w, p, p_model, innov, _constants(cfg, model, dt))
                 for k in STATISTICS:
                     assert np.array_equal(got[k], want[k], equal_nan=True), (faults, seed, cut, k, got[k], want[k])
@@ -276,7 +276,7 @@ def test_a_simulated_healthy_actuator_is_its_own_replay(faults):
     delay fault changes the parameters, so its landings are replayed."""
     from brake_env import kernels as K
     from brake_env.params import ModelParams, get_scenario
-    from monitor.sensor_checks import _DEFAULT_SIM, _config_params
+    from monitor.sensor_checks import _DEFAULT_SIM, _packed_config
 
     model = ModelParams()
     taking, replaying = HUMSPipeline(), HUMSPipeline()
@@ -285,7 +285,7 @@ def test_a_simulated_healthy_actuator_is_its_own_replay(faults):
     healthy = []
     for seed in (3, 4):
         res = _landing(faults if faults is None or "=" in faults else f"{faults}:onset_time=1", seed)
-        params = _config_params(get_scenario(res.summary["scenario"]).config, model, _DEFAULT_SIM)
+        params = _packed_config(get_scenario(res.summary["scenario"]).config, model, _DEFAULT_SIM)
         healthy.append(np.array_equal(res.actuator, params[K.REPLAY_SLOTS]))
         replay = np.zeros(len(res.trace))
         K.replay_pressure(params, res.column("current").copy(), replay)
