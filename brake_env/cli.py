@@ -112,7 +112,21 @@ class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line on stderr (exit code 2)."""
 
     def error(self, message: str):
+        import re
+
+        message = re.sub(r"^argument ([^:\s]+): \1: ", r"argument \1: ", message)  # (a type's message naming it too)
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's help with every default shown once: not added where the help text already says
+    its default, nor for a flag (``store_true``) or an unset (None) option."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text.lower() or any(action.default is v for v in (None, False, True, argparse.SUPPRESS)):
+            return text
+        return super()._get_help_string(action)
 
 
 def scenario_name(text: str) -> str:
@@ -134,7 +148,7 @@ def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
     return OneLineParser(
         prog=prog,
         description=(doc or "").split("\n\n")[0].replace("``", ""),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
 
 
@@ -168,9 +182,52 @@ def add_backend(ap: argparse.ArgumentParser) -> None:
 
 
 def check_backend_args(args) -> None:
-    """``UsageError`` for ``--address`` without ``--backend ray``."""
+    """``UsageError`` for ``--address`` without ``--backend ray``, or ``--backend ray`` without Ray."""
     if getattr(args, "address", None) is not None and args.backend != "ray":
         raise UsageError("--address needs --backend ray")
+    if getattr(args, "backend", None) == "ray":
+        require_extra("ray", "--backend ray")
+
+
+EXTRAS: dict[str, tuple[str, ...]] = {
+    "benchmark": ("rliable", "arch", "pandas"),
+    "dataset": ("minari", "pyarrow"),
+    "tune": ("optuna",),
+    "ray": ("ray", "ray.tune"),
+    "onnx": ("onnxruntime",),
+    "sbx": ("sbx",),
+    "video": ("imageio_ffmpeg",),
+    "tensorboard": ("tensorboard",),
+    "wandb": ("wandb",),
+    "progress": ("tqdm", "rich"),
+    "contrib": ("sb3_contrib",),
+}
+"""What each optional feature imports (:func:`require_extra`), and the extra of ``pyproject.toml``
+that installs it (:data:`EXTRA_OF`)."""
+
+EXTRA_OF = {"video": "train", "tensorboard": "train", "wandb": "train", "progress": "train", "contrib": "train"}
+"""The ``pip install 'aircraft-brake-gym[EXTRA]'`` extra of a feature of :data:`EXTRAS` (default: its own name)."""
+
+
+def missing_extra(feature: str) -> str | None:
+    """The first module of ``feature`` (:data:`EXTRAS`) that does not import here, else None."""
+    import importlib
+
+    for mod in EXTRAS[feature]:
+        try:
+            importlib.import_module(mod)
+        except Exception:  # (ImportError, or a package that is there but broken: rliable under pandas 3)
+            return mod
+    return None
+
+
+def require_extra(feature: str, what: str) -> None:
+    """:class:`UsageError` naming the extra to install unless ``feature``'s modules import: every
+    command calls it for what it is about to use, before any work."""
+    mod = missing_extra(feature)
+    if mod is not None:
+        extra = EXTRA_OF.get(feature, feature)
+        raise UsageError(f"{what} needs {mod} (the {extra} extra): pip install 'aircraft-brake-gym[{extra}]'")
 
 
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, Any]]) -> str:
@@ -258,12 +315,19 @@ def command(args: argparse.Namespace, add: Sequence[str] = (), drop: Sequence[st
     return " ".join([*prog.split(), shlex.join(argv)]).strip()
 
 
-def _kept() -> str:
+def _kept(what: str = "the interrupt") -> str:
     files = written()
+    head = "interrupted" if what == "the interrupt" else "the work stopped"
     if not files:
-        return "interrupted (nothing was written)"
+        return f"{head} (nothing was written)"
     shown = ", ".join(files[:6]) + (f" and {len(files) - 6} more" if len(files) > 6 else "")
-    return f"interrupted; written before the interrupt: {shown} (nothing else)"
+    return f"{head}; written before {what}: {shown} (nothing else)"
+
+
+def _os_error(exc: OSError) -> str:
+    """One line for an ``OSError``: what failed and on which path."""
+    text = str(exc) if exc.filename is None else f"{exc.strerror or exc}: {exc.filename}"
+    return " ".join(text.split())
 
 
 def distinct_outputs(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -297,6 +361,9 @@ def run(ap: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int], 
         return body(args)
     except UsageError as exc:
         ap.error(str(exc))
+    except OSError as exc:  # an output that failed after the checks (a full disk, a folder gone read-only)
+        print(f"{ap.prog}: error: {_os_error(exc)}; {_kept('the error')}", file=sys.stderr)
+        return 2
     except Interrupted as exc:
         print(f"{ap.prog}: interrupted: {exc}", file=sys.stderr)
         return 130

@@ -172,11 +172,25 @@ def read_json_file(path: str | Path, what: str, object_pairs_hook: Any = None) -
         raise ValueError(f"corrupt {what} file {p}: JSON nested too deeply") from None
 
 
+def _probe_folder(folder: Path, name: str, what: str, p: Path) -> None:
+    """Create and remove a temporary file in ``folder`` (as :func:`atomic_open` will): a folder
+    that exists but cannot hold files (``/proc``, a read-only mount, no inode left) fails now with
+    ``ValueError``, not after the work. Permission bits alone do not tell (root passes them)."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise ValueError(f"{what} {p}: cannot create a file in {folder}: {exc.strerror or exc}") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+
+
 def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     """Raise ``ValueError`` unless a file can be written at ``path`` (checked before long work).
 
-    The path must not be a folder, and its nearest existing parent must be a writable folder.
-    Nothing is created.
+    The path must not be a folder, and its nearest existing parent must be a folder in which a
+    file can be created: a temporary sibling is created there and removed (the file itself and
+    missing folders are not created).
     """
     p = Path(path)
     if p.is_dir():
@@ -192,6 +206,7 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
         raise ValueError(f"{what} {p}: {parent} is not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ValueError(f"{what} {p}: folder {parent} is not writable")
+    _probe_folder(parent, p.name or "output", what, p)
     return p
 
 
@@ -207,6 +222,7 @@ def check_writable_dir(path: str | os.PathLike, what: str = "output folder") -> 
         probe = probe.parent
     if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
         raise ValueError(f"{what} {p}: {probe} is not a writable folder")
+    _probe_folder(probe, p.name or "output", what, p)
     return p
 
 

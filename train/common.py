@@ -387,6 +387,10 @@ def load_policy(
         path, algo, action_mode, env, zoo_kwargs = _model_in_folder(path, algo, action_mode, env)
         if path.suffix == ".zip" and path.is_file():
             return _load_sb3(path, algo, action_mode, vecnormalize, env, zoo_kwargs)
+    if not path.exists() and (path.suffix == ".zip" or len(path.parts) > 1):
+        raise ValueError(f"policy {spec!r}: no such file or folder")
+    if path.suffix == ".zip" and not path.is_file():
+        raise ValueError(f"policy {spec!r}: not a file")
     if path.suffix != ".zip" or not path.is_file():
         raise ValueError(
             f"unknown policy {spec!r}: use {', '.join(BUILTIN_POLICIES)}, an SB3 model .zip or its folder, "
@@ -506,6 +510,22 @@ def _plant_options(meta: dict, where: str) -> dict[str, Any]:
     return out
 
 
+def _meta_env_kwargs(meta: dict, where: str) -> dict[str, Any]:
+    """The env arguments a policy's metadata (an SB3 model's ``model.json``, a TorchScript/ONNX
+    file's ``<file>.json``) sets, each checked: ``history``, ``health_obs``, the :data:`PLANT_OPTIONS`."""
+    out: dict[str, Any] = {}
+    hist = check_history(meta.get("history"), where)
+    if hist is not None:
+        out["history"] = hist
+    health = meta.get("health_obs", False)
+    if not isinstance(health, bool):
+        raise ValueError(f"{where} 'health_obs' must be true or false, got {health!r}")
+    if health:
+        out["health_obs"] = True
+    out.update(_plant_options(meta, where))
+    return out
+
+
 def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy:
     """A TorchScript or ONNX policy file, its settings from ``<file>.json`` beside it if there is one."""
     from brake_env.files import read_json_file
@@ -517,8 +537,7 @@ def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy
     meta = read_json_file(side, "policy metadata") if side.is_file() else {}
     if not isinstance(meta, dict):
         raise ValueError(f"policy metadata {side} is not a JSON object")
-    env_kwargs = {k: meta[k] for k in ("history", "health_obs") if meta.get(k)}
-    env_kwargs.update(_plant_options(meta, f"{side}:"))
+    env_kwargs = _meta_env_kwargs(meta, f"{side}:")
     declared = SimpleNamespace(**{k: meta[k] for k in ("action_mode", "env") if k in meta})
     mode = external.option(str(path), declared, None, "action_mode", action_mode, ACTION_MODES, "direct")
     e = external.option(str(path), declared, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
@@ -642,15 +661,7 @@ def _load_sb3(
         if env is not None and env != m_env:
             raise ValueError(f"--env {env} contradicts the model's metadata (trained on {m_env})")
         env = m_env
-        hist = check_history(meta.get("history"), f"{path.with_suffix('.json')}:")
-        if hist is not None:
-            env_kwargs["history"] = hist
-        health = meta.get("health_obs", False)
-        if not isinstance(health, bool):
-            raise ValueError(f"{path.with_suffix('.json')}: 'health_obs' must be true or false, got {health!r}")
-        if health:
-            env_kwargs["health_obs"] = True
-        env_kwargs.update(_plant_options(meta, f"{path.with_suffix('.json')}:"))
+        env_kwargs.update(_meta_env_kwargs(meta, f"{path.with_suffix('.json')}:"))
         m_algo, m_mode, m_norm = meta.get("algo"), meta.get("action_mode"), meta.get("normalize")
         if not isinstance(m_algo, str) or canonical_algo(m_algo) not in SB3_ALGOS:
             raise ValueError(f"{path.with_suffix('.json')}: unknown algorithm {m_algo!r}; expected one of {SB3_ALGOS}")

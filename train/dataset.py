@@ -23,7 +23,10 @@ kit version, the policy, seed, split, the env's id, keyword arguments and the po
 (Minari's ``env_spec``: ``dataset.recover_environment()`` builds the env back). The dataset is
 built in a temporary folder beside its target and moved into place at the end: an interrupted run
 leaves no partial dataset, and ``overwrite`` replaces an existing one only once the new one is
-complete.
+complete. A run holds the dataset's write lock (``.NAME.lock`` beside it) from before the first
+landing to the move, so that a second run writing the same name fails at once, and checks again at
+the move that no dataset appeared meanwhile; a run killed outright (``SIGKILL``) leaves its work
+folder (``.NAME.XXXX.tmp``), which the next run in that folder removes.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import contextlib
 import dataclasses
 import math
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -43,7 +47,7 @@ import numpy as np
 
 from brake_env import ENV_IDS, __version__
 from brake_env import kernels as K
-from brake_env.files import jsonable
+from brake_env.files import LogBusyError, check_lock_free, jsonable, log_lock
 from brake_env.params import SCENARIOS
 from brake_env.splits import SPLITS, get_split
 
@@ -524,10 +528,6 @@ def write_dataset(
     under ``root`` (default: ``MINARI_DATASETS_PATH``, else ``~/.minari/datasets``); returns a
     summary (path, episodes, steps, size in MB, mean return). ``ValueError`` for bad input, an
     existing dataset without ``overwrite``, or a path that is not a dataset, before anything is flown."""
-    from minari.dataset.minari_dataset import parse_dataset_id
-    from minari.dataset.minari_storage import MinariStorage
-    from minari.namespace import create_namespace, list_local_namespaces
-
     target = check_target(dataset_id, root, overwrite)
     landings = check_count("landings", landings)
     n_envs = check_count("n_envs", n_envs)
@@ -540,6 +540,65 @@ def write_dataset(
     base = datasets_root(root)
     base.mkdir(parents=True, exist_ok=True)
     target.parent.mkdir(parents=True, exist_ok=True)
+    with _writing(dataset_id, target):
+        return _write_locked(
+            dataset_id, target, base, policy, pol, spec_str, split_name, landings, seed, n_envs, split,
+            include_test, env, overwrite, progress, description, obs_space, act_space, env_spec,
+        )  # fmt: skip
+
+
+_STALE = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]+\.(tmp|old)$")
+"""A dataset's hidden work folders: ``.NAME.XXXX.tmp`` (being built) and ``.NAME.XXXX.old`` (the
+dataset it replaces, during the swap)."""
+
+
+@contextlib.contextmanager
+def _writing(dataset_id: str, target: Path) -> Iterator[None]:
+    """Hold the write lock of dataset ``target`` (``.NAME.lock`` beside it, :func:`log_lock`) for
+    the block: a second run writing the same dataset fails at once with one line. Under the lock,
+    the work folders that killed runs left beside it (``.NAME.*.tmp``, ``.NAME.*.old``, for any
+    dataset whose lock nobody holds) are removed; an ``.old`` one is the previous dataset, put back
+    if the dataset itself is missing."""
+    try:
+        with log_lock(target.parent / f".{target.name}"):
+            _clean_stale(target.parent)
+            yield
+    except LogBusyError as exc:
+        pid = str(exc).rpartition("(pid ")[2].rstrip(")")
+        raise ValueError(
+            f"dataset {dataset_id!r} is being written by another run (pid {pid}): wait for it, or give another --out"
+        ) from None
+
+
+def _clean_stale(folder: Path) -> None:
+    """Remove the work folders of killed ``write_dataset`` runs in ``folder`` (see :func:`_writing`)."""
+    for p in sorted(folder.iterdir()):
+        m = _STALE.match(p.name)
+        if m is None or not p.is_dir() or p.is_symlink():
+            continue
+        name = m.group("name")
+        try:
+            check_lock_free(folder / f".{name}")
+        except LogBusyError:  # (a live run's)
+            continue
+        if p.name.endswith(".old") and not ((folder / name).exists() or (folder / name).is_symlink()):
+            with contextlib.suppress(OSError):  # (killed inside the swap: the old dataset goes back)
+                os.rename(p, folder / name)
+            continue  # (never removed unless the swap finished)
+        shutil.rmtree(p, ignore_errors=True)
+
+
+def _write_locked(
+    dataset_id, target, base, policy, pol, spec_str, split_name, landings, seed, n_envs, split, include_test, env,
+    overwrite, progress, description, obs_space, act_space, env_spec,
+) -> dict[str, Any]:  # fmt: skip
+    """:func:`write_dataset`'s work, under the dataset's write lock."""
+    if not overwrite and (target.exists() or target.is_symlink()):  # (a run that finished while this one started)
+        raise ValueError(f"dataset {dataset_id!r} already exists in {target.parent}: pass --overwrite to replace it")
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.dataset.minari_storage import MinariStorage
+    from minari.namespace import create_namespace, list_local_namespaces
+
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
     try:
         data = tmp / "data"
@@ -600,11 +659,16 @@ def write_dataset(
                 if ns not in list_local_namespaces():
                     create_namespace(ns)
         old = None
-        if target.exists():
+        if target.exists() or target.is_symlink():  # (checked again at the move, under the lock)
+            if not overwrite:
+                raise ValueError(
+                    f"dataset {dataset_id!r} appeared in {target.parent} while this run flew (written by another "
+                    "program): not replacing it without --overwrite; this run's landings were discarded"
+                )
             old = target.with_name(f".{target.name}.{os.getpid()}.old")
             os.replace(target, old)
         try:
-            os.replace(tmp, target)
+            os.rename(tmp, target)  # (a folder never replaces a non-empty folder)
         except BaseException:
             if old is not None:  # (the dataset that was there goes back: nothing the user had is lost)
                 os.replace(old, target)

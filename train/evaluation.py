@@ -220,7 +220,7 @@ def evaluate(
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(it, desc=f"brake-eval {pol.name}", unit="landing", file=sys.stderr)
+        it = tqdm(it, desc=f"brake eval {pol.name}", unit="landing", file=sys.stderr)
     for w, sc in it:
         obs, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(w) or {})})
         pol.reset()

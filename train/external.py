@@ -3,8 +3,9 @@
 All follow one batch contract: observations ``float32 [n, obs_dim]`` in, actions ``[n, 1]`` (or
 ``[n]``) out, finite. :func:`train.common.load_policy` turns them into a :class:`train.common.Policy`.
 
-A ``module:attr`` spec names an importable module (``pkg.mod:policy``) or a Python file
-(``path/to/file.py:policy``) and an attribute of it, resolved by one rule:
+A ``module:attr`` spec names an importable module (``pkg.mod:policy``; a module of the current
+folder is found as ``python -m`` finds it) or a Python file (``path/to/file.py:policy``) and an
+attribute of it, resolved by one rule:
 
 * a class is instantiated with no arguments; a function with no parameters is a factory and is
   called; what either returns (or the attribute itself otherwise) is the policy;
@@ -27,6 +28,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
+import os
 import sys
 import warnings
 from collections.abc import Callable
@@ -61,7 +63,16 @@ def _import(spec: str, mod: str):
             raise ValueError(f"policy {spec!r}: cannot import {mod}: {type(exc).__name__}: {exc}") from None
         return module
     try:
-        return importlib.import_module(mod)
+        try:
+            return importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            # a console script (``brake``) has no current folder on sys.path, ``python -m`` has: a module of
+            # the folder the command runs in (examples.callable_policy from the repository) is found as there
+            cwd = os.getcwd()
+            if exc.name != mod.partition(".")[0] or cwd in sys.path or "" in sys.path:
+                raise
+            sys.path.append(cwd)
+            return importlib.import_module(mod)
     except Exception as exc:
         raise ValueError(f"policy {spec!r}: cannot import {mod}: {type(exc).__name__}: {exc}") from None
 
@@ -114,9 +125,14 @@ def checked_batch(name: str, fn: Callable[[np.ndarray], Any]) -> Callable[[np.nd
         if isinstance(out, tuple) and out:
             out = out[0]
         try:
-            a = np.asarray(out, dtype=np.float32)
+            raw = np.asarray(out)
         except (TypeError, ValueError):
             raise ValueError(f"policy {name!r}: returned {type(out).__name__}, not an array of actions") from None
+        if raw.dtype.kind not in "iuf":  # (complex: its imaginary part would be dropped; str: parsed; bool, object)
+            raise ValueError(
+                f"policy {name!r}: returned actions of dtype {raw.dtype} ({type(out).__name__}); want real numbers"
+            )
+        a = raw.astype(np.float32, copy=False)
         if a.shape == (n,):
             a = a.reshape(n, 1)
         if a.shape != (n, 1):
@@ -155,7 +171,20 @@ def hooks(spec: str, obj: Any) -> tuple[Callable[[np.ndarray], Any], Callable | 
     n = _n_required(reset)
     if n not in (0, 1):
         raise ValueError(f"policy {spec!r}: reset must take no argument or one (the mask of lanes that start)")
-    return fn, reset, n == 1
+    return fn, checked_reset(spec, reset), n == 1
+
+
+def checked_reset(name: str, reset: Callable) -> Callable:
+    """``reset`` whose failure is a ``ValueError`` naming the policy (what every tool reports in one
+    line, as it does a bad action)."""
+
+    def call(*args):
+        try:
+            return reset(*args)
+        except Exception as exc:
+            raise ValueError(f"policy {name!r}: its reset hook failed: {type(exc).__name__}: {exc}") from None
+
+    return call
 
 
 def file_function(path: Path) -> Callable[[np.ndarray], np.ndarray]:

@@ -453,7 +453,7 @@ def _run(names, seeds, out, processes, window_end, progress, backend, address, l
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake-faults", unit="life")
+        bar = tqdm(total=len(names) * seeds, initial=len(names) * seeds - len(tasks), desc="brake faults", unit="life")
     from .montecarlo import imap_lives
 
     lives_iter = imap_lives(_life, _lives, tasks, lanes, backend, processes, address)

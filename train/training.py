@@ -51,7 +51,10 @@ def _progress_callback(total: int):
 
     class TqdmCallback(BaseCallback):
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, unit="step", desc="brake-train", file=sys.stderr)
+            self.bar = tqdm(
+                total=trained_steps(self.model, total), initial=self.num_timesteps, unit="step", desc="brake train",
+                file=sys.stderr,
+            )  # fmt: skip
 
         def _on_step(self) -> bool:
             self.bar.n = self.num_timesteps
@@ -63,6 +66,21 @@ def _progress_callback(total: int):
             self.bar.close()
 
     return TqdmCallback()
+
+
+def trained_steps(model, total: int) -> int:
+    """The env steps ``model.learn(total)`` takes: SB3 stops at the first whole collection that
+    reaches ``total`` (a PPO rollout of ``n_steps`` x ``n_envs``; an off-policy algorithm's
+    ``train_freq`` steps of every env), so the progress bar ends where the training does."""
+    n = int(getattr(getattr(model, "env", None), "num_envs", 1) or 1)
+    unit = n
+    if hasattr(model, "n_steps") and not hasattr(model, "train_freq"):
+        unit = int(model.n_steps) * n
+    else:
+        freq = getattr(model, "train_freq", None)
+        if freq is not None and getattr(getattr(freq, "unit", None), "value", "step") == "step":
+            unit = int(freq.frequency) * n
+    return -(-int(total) // unit) * unit
 
 
 CHECKPOINT_DIR = "checkpoint"

@@ -57,7 +57,7 @@ COMMANDS: dict[str, Command | dict[str, Command]] = {
     "life": Command("train.cli.life", "brake lives with the HUMS: `life one` (one life), `life monte-carlo K`"),
     "benchmark": Command("train.cli.benchmark", "the RL benchmark protocol: seeds, test split, IQM CIs, lives"),
     "faults": Command("train.cli.faults", "every fault of the fault library over K lives, the monitor judged"),
-    "sweep": Command("train.cli.sweep", "hyperparameter sweeps of brake train on Ray Tune"),
+    "sweep": Command("train.cli.sweep", "hyperparameter studies of an agent (Optuna TPE; --search random: Ray Tune)"),
     "speed": Command("train.cli.speed", "speed of the env, the vector env, the SB3 adapter and the fast paths"),
     "render": Command("train.cli.render", "one landing under a controller rendered to a PNG"),
     "dataset": Command("train.cli.dataset", "an offline-RL dataset (Minari) of a controller's landings"),

@@ -36,7 +36,12 @@ def build_parser(prog: str = "brake benchmark") -> argparse.ArgumentParser:
     ap.add_argument("--timesteps", type=cli.positive_int, default=None, help="override the configuration's steps")
     ap.add_argument("--lifetime-landings", type=cli.positive_int, default=None, help="cap the RUL-impact lives")
     ap.add_argument("--no-lifetime", action="store_true", help="skip the RUL-impact lives")
-    ap.add_argument("--quick", action="store_true", help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke version: 2 seeds, 2048 steps, 1 episode, new brake, 3-landing lives, fewer bootstrap "
+        "samples; a flag given beside it (--seeds, --timesteps, --episodes, --wear, --lifetime-landings) wins",
+    )
     ap.add_argument("--out", type=cli.output_dir, required=True, help="output folder (resumes what is in it)")
     ap.add_argument("--overwrite", action="store_true", help="replace another agent's or configuration's run in --out")
     ap.add_argument(
@@ -61,6 +66,7 @@ def _main(args) -> int:
     from ..evaluation import parse_wear
 
     cli.check_backend_args(args)
+    cli.require_extra("benchmark", "brake benchmark")  # (its statistics: before any seed is trained)
     if args.storage is not None and args.backend != "ray":
         raise cli.UsageError("--storage needs --backend ray")
     if args.models is not None:
@@ -94,9 +100,18 @@ def _main(args) -> int:
         "select": args.select,
     }
     seeds = 5 if args.seeds is None else args.seeds
-    if args.quick:
-        seeds = min(seeds, 2)  # (with --models: every seed in it)
-        kw.update(episodes=1, wear=(0.0,), timesteps=2048, lifetime_landings=3, reps=200, pi_reps=50)
+    if args.quick:  # its smoke settings for what the command line leaves unset: an explicit flag wins
+        given = args._given
+        quick = {"seeds": ("seeds", 2), "episodes": ("episodes", 1), "wear": ("wear", (0.0,)),
+                 "timesteps": ("timesteps", 2048), "lifetime_landings": ("lifetime_landings", 3)}  # fmt: skip
+        for dest, (key, value) in quick.items():
+            if dest in given:
+                continue
+            if key == "seeds":
+                seeds = value  # (with --models: every seed in it)
+            else:
+                kw[key] = value
+        kw.update(reps=200, pi_reps=50)
 
     def log(msg: str) -> None:
         print(msg, file=sys.stderr)

@@ -74,10 +74,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
-    try:
-        from ..dataset import write_dataset
-    except ImportError as exc:  # minari or pyarrow missing
-        raise cli.UsageError(f"{exc}: install the dataset extra, pip install 'aircraft-brake-gym[dataset]'") from None
+    cli.require_extra("dataset", "brake dataset")
+    from ..dataset import write_dataset
+
     try:
         res = write_dataset(
             args.out,

@@ -58,6 +58,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    if args.search == "tpe":
+        cli.require_extra("tune", "brake sweep --search tpe")
+    else:
+        cli.require_extra("ray", "brake sweep --search random (Ray Tune)")
     try:
         space = dict(parse_param(p) for p in args.param)
         if args.search == "tpe":

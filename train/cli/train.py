@@ -263,6 +263,7 @@ def _wandb_options(args):
         return None
     from ..tracking import WandbOptions, require_wandb
 
+    cli.require_extra("tensorboard", "--wandb (it syncs the TensorBoard log)")
     try:
         require_wandb()
         return WandbOptions(
@@ -428,6 +429,8 @@ def _main(args) -> int:
 def _run(args, tracker) -> int:
     if args.resume and args.overwrite:
         raise cli.UsageError("--resume and --overwrite exclude each other")
+    if args.tensorboard is not None:
+        cli.require_extra("tensorboard", "--tensorboard")
     try:
         check_lock_free(args.out / CHECKPOINT_DIR)  # (a training running there: say so first)
     except ValueError as exc:
@@ -506,13 +509,18 @@ def _run(args, tracker) -> int:
     if edge:
         print(f"edge check: best/ ({best_meta.get('num_timesteps')} steps) usable on {edge['usable_rate']:.3f} of "
               f"{edge['landings']} edge landings", file=sys.stderr)  # fmt: skip
+    # the model to use: best/, the checkpoint the validation landings chose (what brake benchmark judges),
+    # else the final model (a training without a validation pass)
+    judged = args.out / "best" / "model.zip" if best_meta is not None else args.out / "model.zip"
+    print(f"the model to use: {judged}" + (" (chosen on the validation landings)" if best_meta else ""),
+          file=sys.stderr)  # fmt: skip
     try:
-        agent, agent_sum = evaluate(str(args.out / "model.zip"), args.scenarios, args.seed, split=meta["split"])
+        agent, agent_sum = evaluate(str(judged), args.scenarios, args.seed, split=meta["split"])
         pid, pid_sum = evaluate("pid", args.scenarios, args.seed, env=meta["env"])
     except KeyboardInterrupt:
         raise Interrupted(
-            f"training complete, the model is saved in {args.out / 'model.zip'}; its evaluation against the PID "
-            f"was not written (brake-eval --policy {shlex.quote(str(args.out / 'model.zip'))} evaluates it)"
+            f"training complete, the model to use is {judged}; its evaluation against the PID "
+            f"was not written (brake eval --policy {shlex.quote(str(judged))} evaluates it)"
         ) from None
     rows = []
     for name, sm in (("PID (reference)", pid_sum), (f"{meta['algo']} ({meta['action_mode']})", agent_sum)):
@@ -535,7 +543,12 @@ def _run(args, tracker) -> int:
         tracker.summary({k: meta[k] for k in ("num_timesteps", "train_seconds", "steps_per_second")})
     write_json(
         args.out / "evaluation.json",
-        {"meta": meta, "agent": {"records": agent, "summary": agent_sum}, "pid": {"records": pid, "summary": pid_sum}},
+        {
+            "meta": meta,
+            "model": str(judged),
+            "agent": {"records": agent, "summary": agent_sum},
+            "pid": {"records": pid, "summary": pid_sum},
+        },  # fmt: skip
     )
     return 0
 
