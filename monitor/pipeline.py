@@ -496,7 +496,10 @@ class HUMSPipeline:
         by construction: a channel outside the unit guards is then a faulty sensor (a
         ``sensor_fault`` report naming it), not a unit error, and any other implausible trace
         gives an invalid report, never an exception (the env, the lifetime runners and the
-        :class:`~monitor.wrappers.HUMSWrapper` keep going through every simulated fault).
+        :class:`~monitor.wrappers.HUMSWrapper` keep going through every simulated fault). A recorded
+        trace's units are judged on the bulk of its samples (:data:`~monitor.trace_checks.OUTLIER_FRACTION`):
+        a few samples still out of range (a spiking pressure sensor) are a faulty sensor too, a
+        ``sensor_fault`` report suspecting it, whose ``sensor_reasons`` count them.
         """
         replayed = None  # (the simulator's actuator parameters and true pressure: the replay's, see below)
         if hasattr(trace, "column") and hasattr(trace, "summary"):  # the fast path's LandingResult
@@ -516,9 +519,9 @@ class HUMSPipeline:
         problem, counts = self._problem(trace, landing, simulated)
         check = None
         est = None
-        if problem is None and simulated:
+        if problem is None:  # (a recorded trace's units passed format_problem, judged on the bulk of its samples)
             out_of_range = range_problems(trace.t, trace.v_meas, trace.omega_meas, trace.p_meas, self.model)
-            if out_of_range:  # the kit's BCU is in SI: a faulty sensor (nothing is estimated from it)
+            if out_of_range:  # in SI, yet out of range: a faulty sensor, e.g. pressure spikes (nothing estimated)
                 suspects = tuple(dict.fromkeys(sensor for sensor, _ in out_of_range))
                 check = SensorCheck(True, suspects, tuple(f"{sensor}: {what}" for sensor, what in out_of_range))
                 return self._sensor_fault(trace, check, cfg, pressure_checked=False)

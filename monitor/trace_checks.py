@@ -10,6 +10,13 @@ landing. :func:`trace_problem` returns what is wrong with a trace, or ``None``;
 The bounds are wide physical limits of the BCU's signals (SI: s, m/s, rad/s,
 Pa), not tuned to the simulator: a trace of a real aircraft of the paper's
 class passes them with a large margin.
+
+The pressure's units are judged on the bulk of the signal, not on its extremes
+(:data:`OUTLIER_FRACTION`): a trace in bar, psi or MPa is wrong in every sample,
+while a pressure sensor that spikes (a few samples to 500 bar, or negative) is a
+faulty sensor, not a unit error: :func:`range_problems` reports its samples
+beyond the physical range as a ``pressure`` finding, which
+:class:`monitor.HUMSPipeline` reports as a pressure-sensor fault.
 """
 
 from __future__ import annotations
@@ -34,8 +41,17 @@ MAX_WHEEL_ACCEL = 2.0e4
 """Largest plausible wheel deceleration, rad/s^2 (a wheel locking under full torque: about 6e3)."""
 
 PRESSURE_UNIT_FLOOR = 2.0e4
-"""A trace whose largest |P_meas| is above 0 but below this (0.2 bar) is in another unit
-(bar, psi, MPa): the pressure sensor's noise alone exceeds it in pascals."""
+"""A trace whose |P_meas| stays below this (0.2 bar) in the bulk of its samples (:data:`OUTLIER_FRACTION`),
+and is not 0 there, is in another unit (bar, psi, MPa): the pressure sensor's noise alone exceeds it in
+pascals. (:func:`range_problems`: a trace of the kit's BCU whose largest |P_meas| is below it.)"""
+
+OUTLIER_FRACTION = 0.05
+"""The pressure's unit checks judge the bulk of the signal: its 5th and 95th percentiles (and the 95th
+of |P_meas|), the levels that all but this fraction of the samples stay within, against the physical
+bounds. A unit error (bar, psi, MPa, a flipped sign) scales every sample, and a landing brakes over most
+of them, so it moves these percentiles; spikes in up to 5 % of the samples (a faulty pressure sensor,
+its samples reported by :func:`range_problems`) do not. (Percentiles rather than the median of the
+braked samples: they need no braking threshold, which would depend on the very units being checked.)"""
 
 PERIOD_JITTER = 0.01
 """Largest relative difference between a trace's measured sample period (the median of its time
@@ -78,16 +94,23 @@ def format_problem(t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, m
             f"{vmax:.3g} m/s: the wheel speed must be in rad/s"
         )
     p_max = model.actuator.max_pressure
-    peak = float(np.abs(p).max())
-    if 0.0 < peak < PRESSURE_UNIT_FLOOR and float(np.ptp(p)) > 0.0:  # (a constant channel: a stuck sensor)
+    low, high, level = pressure_bulk(p)  # (the bulk of the samples: a few spikes are a sensor fault)
+    pct = f"{100 * (1 - OUTLIER_FRACTION):g}th percentile"
+    if 0.0 < level < PRESSURE_UNIT_FLOOR and float(np.ptp(p)) > 0.0:  # (a constant channel: a stuck sensor)
         return (
-            f"|p_meas| never exceeds {peak:.3g}: the brake pressure must be in Pa (bar, psi or MPa given?); "
+            f"the {pct} of |p_meas| is {level:.3g}: the brake pressure must be in Pa (bar, psi or MPa given?); "
             "the pressure sensor's noise alone is larger in pascals"
         )
-    if float(p.max()) > 2.0 * p_max:
-        return f"p_meas reaches {p.max():.3g} Pa, above twice P_max = {p_max:.3g} Pa: the pressure must be in Pa"
-    if float(p.min()) < -0.1 * p_max:
-        return f"p_meas falls to {p.min():.3g} Pa: the pressure is negative (sign flipped?)"
+    if high > 2.0 * p_max:
+        return (
+            f"the {pct} of p_meas is {high:.3g} Pa, above twice P_max (P_max = {p_max:.3g} Pa) in the bulk of the "
+            "signal, not in a few spikes: the pressure must be in Pa"
+        )
+    if low < -0.1 * p_max:
+        return (
+            f"the {100 * OUTLIER_FRACTION:g}th percentile of p_meas is {low:.3g} Pa: the pressure is negative in the "
+            "bulk of the signal (sign flipped?)"
+        )
     return None
 
 
@@ -104,13 +127,44 @@ def period_problem(t: np.ndarray, period: float, jitter: float = PERIOD_JITTER) 
     return None
 
 
+def pressure_bulk(p: np.ndarray) -> tuple[float, float, float]:
+    """The levels the bulk of the pressure samples stay within (:data:`OUTLIER_FRACTION`): the 5th and
+    95th percentiles of ``p`` and the 95th percentile of ``|p|``."""
+    low, high = np.quantile(p, [OUTLIER_FRACTION, 1.0 - OUTLIER_FRACTION])
+    return float(low), float(high), float(np.quantile(np.abs(p), 1.0 - OUTLIER_FRACTION))
+
+
+def pressure_outliers(p: np.ndarray, model: ModelParams) -> list[str]:
+    """The pressure samples beyond the physical range (above twice P_max, below -0.1 P_max), counted:
+    what :func:`range_problems` reports of them (empty: none)."""
+    p_max = model.actuator.max_pressure
+    out = []
+    high, low = int(np.count_nonzero(p > 2.0 * p_max)), int(np.count_nonzero(p < -0.1 * p_max))
+    if high:
+        out.append(
+            f"p_meas reaches {p.max():.3g} Pa, above twice P_max (P_max = {p_max:.3g} Pa), in {_share(high, p.size)}"
+        )
+    if low:
+        out.append(
+            f"p_meas falls to {p.min():.3g} Pa, below -0.1 P_max (P_max = {p_max:.3g} Pa), in {_share(low, p.size)}"
+        )
+    return out
+
+
+def _share(n: int, size: int) -> str:
+    return f"{n} of {size} samples ({100 * n / size:.2g} %)"
+
+
 def range_problems(
     t: np.ndarray, v: np.ndarray, w: np.ndarray, p: np.ndarray, model: ModelParams
 ) -> list[tuple[str, str]]:
-    """The channels of a trace from the kit's own BCU (SI by construction) that read outside any
-    plausible range, as (sensor, what) pairs (sensor ``speed``, ``wheel`` or ``pressure``): such a
-    reading is a faulty sensor, not a unit error. The bounds are :func:`format_problem`'s, the
-    wheel's taken at the highest plausible ground speed (the measured one may be the faulty one)."""
+    """The channels of a trace that read outside any plausible range, as (sensor, what) pairs (sensor
+    ``speed``, ``wheel`` or ``pressure``): such a reading is a faulty sensor, not a unit error, in a
+    trace from the kit's own BCU (SI by construction) or in a recorded one whose units passed
+    :func:`format_problem` (judged on the bulk of the samples: what is left out of range are a
+    sensor's outliers, pressure spikes). The bounds are :func:`format_problem`'s, the wheel's taken
+    at the highest plausible ground speed (the measured one may be the faulty one); the pressure's
+    outliers are counted (:func:`pressure_outliers`)."""
     out = []
     vmax = float(v.max())
     if vmax > SPEED_RANGE[1]:
@@ -119,14 +173,11 @@ def range_problems(
     w_max = 1.5 * SPEED_RANGE[1] / (0.7 * r) + 30.0
     if float(w.max()) > w_max:
         out.append(("wheel", f"omega_meas reaches {w.max():.3g} rad/s, above {w_max:.4g} rad/s for a {r} m wheel"))
-    p_max = model.actuator.max_pressure
     peak = float(np.abs(p).max())
     if 0.0 < peak < PRESSURE_UNIT_FLOOR and float(np.ptp(p)) > 0.0:
         out.append(("pressure", f"|p_meas| never exceeds {peak:.3g} Pa, below the pressure sensor's own noise"))
-    elif float(p.max()) > 2.0 * p_max:
-        out.append(("pressure", f"p_meas reaches {p.max():.3g} Pa, above twice P_max = {p_max:.3g} Pa"))
-    elif float(p.min()) < -0.1 * p_max:
-        out.append(("pressure", f"p_meas falls to {p.min():.3g} Pa, below -0.1 P_max"))
+    else:
+        out += [("pressure", what) for what in pressure_outliers(p, model)]
     return out
 
 
