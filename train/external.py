@@ -132,7 +132,10 @@ def checked_batch(name: str, fn: Callable[[np.ndarray], Any]) -> Callable[[np.nd
             raise ValueError(
                 f"policy {name!r}: returned actions of dtype {raw.dtype} ({type(out).__name__}); want real numbers"
             )
-        a = raw.astype(np.float32, copy=False)
+        with np.errstate(over="ignore"):
+            a = raw.astype(np.float32, copy=False)
+        if raw.dtype.kind == "f" and not np.isfinite(a).all() and np.isfinite(raw).all():
+            a = np.clip(raw, -1e30, 1e30).astype(np.float32)  # (finite beyond float32: the env clips it to [-1, 1])
         if a.shape == (n,):
             a = a.reshape(n, 1)
         if a.shape != (n, 1):

@@ -512,7 +512,15 @@ def plot(doc: dict, out: Path) -> None:
 
 
 def _figures(doc: dict) -> dict[str, bytes]:
-    """The PNG files of :func:`plot` (by name)."""
+    """The PNG files of :func:`plot` (by name), drawn with matplotlib's own settings
+    (:func:`train.lives.rc_file_style`: not the larger fonts ProgPy sets on import)."""
+    from .lives import rc_file_style
+
+    with rc_file_style():
+        return _draw_figures(doc)
+
+
+def _draw_figures(doc: dict) -> dict[str, bytes]:
     import io
 
     import matplotlib

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -162,14 +163,46 @@ def write_csv(r: dict[str, Any], path: Path) -> None:
             w.writerow([i + 1, *(cli.csv_value(r[c][i]) for c in cols)])
 
 
-def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None = None) -> None:
-    """Fig. 6 / Fig. 7 style: top true vs estimated RUL (nominal overlaid), bottom Z with threshold."""
+PLOT_DPI = 90
+"""The resolution of :func:`plot_lifetime`'s PNG, dots per inch."""
+
+
+@contextmanager
+def rc_file_style() -> Iterator[None]:
+    """Within the block, matplotlib's settings as its rc file (``matplotlibrc``) gives them, not as
+    an imported library changed them at run time: ProgPy (:mod:`monitor.prognostics`) sets
+    ``font.size`` 14, ``axes.labelsize`` x-large, ... on import, which pushes the titles of the
+    kit's figures, laid out for matplotlib's sizes, past the figure's edge."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    with matplotlib.rc_context():
+        matplotlib.rc_file_defaults()
+        yield
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+
+def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None = None) -> None:
+    """Fig. 6 / Fig. 7 style (:func:`lifetime_figure`) as a PNG at ``path``, written atomically."""
+    with rc_file_style():
+        fig = lifetime_figure(r, nominal)
+        with atomic_open(path, "wb") as f:
+            fig.savefig(f, dpi=PLOT_DPI, format="png")
+
+
+def lifetime_figure(r: dict[str, Any], nominal: dict[str, Any] | None = None):
+    """The :class:`matplotlib.figure.Figure` of :func:`plot_lifetime`: top true vs estimated RUL (nominal
+    overlaid), bottom Z with threshold; its title on two lines, laid out to stay inside the figure
+    (drawn with the settings of :func:`rc_file_style`)."""
+    with rc_file_style():
+        return _lifetime_figure(r, nominal)
+
+
+def _lifetime_figure(r: dict[str, Any], nominal: dict[str, Any] | None):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 6), dpi=PLOT_DPI)
+    FigureCanvasAgg(fig)  # (its own Agg canvas: pyplot's backend is left as it is, nothing to close)
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     n = len(r["flag"])
     x = np.arange(1, n + 1)
     if nominal is not None and nominal is not r:
@@ -189,7 +222,7 @@ def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None 
     a1.set_ylim(-2, 102)
     a1.legend(loc="upper right", fontsize=8)
     life = f"{n} landings" if r["life_landings"] is not None else f"{n} landings, not worn out"
-    a1.set_title(f"{r['profile']} brake, seed {r['seed']}: {life}, window N = {r['window_n']}, alpha = {r['alpha']:g}")
+    a1.set_title(f"{r['profile']} brake, seed {r['seed']}: {life}\nwindow N = {r['window_n']}, alpha = {r['alpha']:g}")
     z = np.array([np.nan if v is None else v for v in r["z"]], float)
     flag = np.asarray(r["flag"], bool)
     a2.plot(x, z, color="C0", lw=0.8, marker=".", ms=3, label="Z-score")
@@ -208,6 +241,4 @@ def plot_lifetime(r: dict[str, Any], path: Path, nominal: dict[str, Any] | None 
     a2.set_ylabel("Z")
     a2.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    with atomic_open(path, "wb") as f:
-        fig.savefig(f, dpi=90, format="png")
-    plt.close(fig)
+    return fig

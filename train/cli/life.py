@@ -197,6 +197,11 @@ def _main(args) -> int:
         from brake_env.faults import parse_faults
         from brake_env.landing import BrakeCampaign
 
+        if any(not f.strip() or not all(x.strip() for x in f.split("+")) for f in args.fault):
+            raise cli.UsageError(
+                f"--fault {'+'.join(args.fault)!r}: an empty fault spec; give NAME[:key=value,...] (brake faults "
+                "--help lists the names), or leave --fault out for a nominal life"
+            )
         try:
             faults = (
                 parse_faults("+".join(args.fault))
@@ -209,6 +214,13 @@ def _main(args) -> int:
         if args.profile != "nominal" and any(f.name == "accelerated_wear" for f in faults.faults):
             raise cli.UsageError("--fault accelerated_wear is the faulty profile's fault: use --profile nominal")
     cli.check_backend_args(args)
+    if faults is not None and args.policy != "pid":
+        late = [f for f in faults.faults if f.onset_landing > args.max_landings]
+        if late:
+            raise cli.UsageError(
+                f"--fault {late[0].label}: onset_landing {late[0].onset_landing} is after the lives' last landing "
+                f"(--max-landings {args.max_landings}): the fault would never act"
+            )
     given = getattr(args, "_given", set())
     flags = lambda names: [f"--{n.replace('_', '-')}" for n in names if n in given]  # noqa: E731
     if args.monte_carlo is not None and flags(("profile", "seed", "plot", "csv")):
@@ -267,6 +279,7 @@ def _main(args) -> int:
             outs = "".join(f"; {f} not written" for f in (args.json, args.markdown) if f)
             raise cli.Interrupted(f"{exc}{outs}; continue with: {again}") from None
         cli.publish(markdown_table(mc), mc, args.json, args.markdown)
+        _warn_idle_faults(faults, [x for x in mc["lives"] if x.get("group", x.get("profile")) != "nominal"])
         return 0
     if args.policy != "pid":
         try:
@@ -291,6 +304,7 @@ def _main(args) -> int:
             )
         except ValueError as exc:
             raise cli.UsageError(str(exc)) from None
+    _warn_idle_faults(faults, [r])
     if args.json:
         write_json(args.json, r, indent=1)
     if args.csv:
@@ -336,6 +350,30 @@ def _main(args) -> int:
     extra = ("policy", "landings_locked", "landings_time_limit", "mean_stopping_distance_m")
     print(json.dumps(jsonable({k: r[k] for k in (*keys, *extra) if k in r})), file=sys.stdout)
     return 0
+
+
+def _landings(record: dict) -> int | None:
+    """The landings a life record flew (to its end of life, or to its cap)."""
+    n = record.get("landings_flown") or record.get("life_landings")
+    return int(n) if isinstance(n, (int, float)) else None
+
+
+def _warn_idle_faults(faults, records: list[dict]) -> None:
+    """One line on stderr for each ``--fault`` whose onset came after the end of every life flown:
+    the lives ran without it (nominal), which the record alone would not say."""
+    if faults is None:
+        return
+    flown = [n for n in map(_landings, records) if n is not None]
+    if not flown:
+        return
+    for f in faults.faults:
+        if f.onset_landing > max(flown):
+            life = f"landing {flown[0]}" if len(flown) == 1 else f"at most {max(flown)} landings"
+            print(
+                f"warning: --fault {f.label}: onset_landing {f.onset_landing} is after the end of the life "
+                f"({life}): the fault never acted",
+                file=sys.stderr,
+            )
 
 
 if __name__ == "__main__":

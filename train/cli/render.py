@@ -21,7 +21,12 @@ def build_parser(prog: str = "brake render") -> argparse.ArgumentParser:
     """The command line of ``brake render``."""
     ap = cli.parser(prog, __doc__)
     ap.add_argument("--scenario", type=cli.scenario_name, default="heavy/wet_asphalt", help="scenario config/runway")
-    ap.add_argument("--policy", default="pid", help="pid, pid-adaptive, zero, full, random or an SB3 model .zip")
+    ap.add_argument(
+        "--policy",
+        default="pid",
+        help="pid, pid-adaptive, zero, full, random, an SB3 model .zip or its folder, a TorchScript/ONNX file "
+        "(.pt, .ts, .onnx), or module:callable (what brake eval --policy takes)",
+    )
     cli.add_seed(ap)
     ap.add_argument(
         "--out", type=cli.output_file, default=None, help="PNG file (default landing.png, none with --video alone)"
@@ -47,18 +52,22 @@ def _main(args) -> int:
         raise cli.UsageError(str(exc)) from None
     env = pol.make_env(render_mode="rgb_array")  # (its version and observation settings)
     reset = {"seed": args.seed, "options": {"scenario": args.scenario}}
+    try:  # (a policy's bad action or failing reset(): one line, as brake eval; no video file is written)
+        if args.video is not None:
+            with video_writer(args.video, video_fps(env)) as add:
+                s, frames = fly_filmed(env, pol, add, **reset)
+        else:
+            obs, _ = env.reset(**reset)
+            pol.reset()
+            while True:
+                obs, _, te, tr, info = env.step(pol(obs))
+                if te or tr:
+                    break
+            s = info["landing"]
+    except ValueError as exc:
+        raise cli.UsageError(str(exc)) from None
     if args.video is not None:
-        with video_writer(args.video, video_fps(env)) as add:
-            s, frames = fly_filmed(env, pol, add, **reset)
         print(f"{args.video}: {frames} frames, {frames * 1.0 / video_fps(env):.2f} s of video")
-    else:
-        obs, _ = env.reset(**reset)
-        pol.reset()
-        while True:
-            obs, _, te, tr, info = env.step(pol(obs))
-            if te or tr:
-                break
-        s = info["landing"]
     if args.out is not None:
         with atomic_open(args.out, "wb") as f:
             matplotlib.image.imsave(f, env.render(), format="png")
