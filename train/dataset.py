@@ -576,6 +576,8 @@ def _clean_stale(folder: Path) -> None:
         m = _STALE.match(p.name)
         if m is None or not p.is_dir() or p.is_symlink():
             continue
+        if not ((p / "data").is_dir() or not any(p.iterdir())):  # (only what a dataset run makes: data/, or empty)
+            continue
         name = m.group("name")
         try:
             check_lock_free(folder / f".{name}")

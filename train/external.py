@@ -130,7 +130,8 @@ def checked_batch(name: str, fn: Callable[[np.ndarray], Any]) -> Callable[[np.nd
             raise ValueError(f"policy {name!r}: returned {type(out).__name__}, not an array of actions") from None
         if raw.dtype.kind not in "iuf":  # (complex: its imaginary part would be dropped; str: parsed; bool, object)
             raise ValueError(
-                f"policy {name!r}: returned actions of dtype {raw.dtype} ({type(out).__name__}); want real numbers"
+                f"policy {name!r}: returned {type(out).__name__} of dtype {raw.dtype}, not an array of actions: "
+                "want real numbers"
             )
         with np.errstate(over="ignore"):
             a = raw.astype(np.float32, copy=False)
