@@ -221,6 +221,16 @@ def missing_extra(feature: str) -> str | None:
     return None
 
 
+def exit_unless_extra(feature: str, prog: str) -> None:
+    """For a script (``examples/*.py``): one line on stderr and exit code 2 unless ``feature``'s
+    modules import (:func:`require_extra`'s check, before any work)."""
+    try:
+        require_extra(feature, prog)
+    except UsageError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def require_extra(feature: str, what: str) -> None:
     """:class:`UsageError` naming the extra to install unless ``feature``'s modules import: every
     command calls it for what it is about to use, before any work."""

@@ -23,6 +23,7 @@ What the tools wrote is noted (:func:`written`), so that Ctrl-C can say what was
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
@@ -61,8 +62,12 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes whole files: mode must be 'w' or 'wb', got {mode!r}")
     target = Path(path)
+    if target.is_symlink():  # (the file a link names is written, the link kept)
+        target = Path(os.path.realpath(target))
     if target.is_dir():
         raise IsADirectoryError(f"cannot write {target}: it is a folder")
+    if target.exists() and not target.is_file():  # (/dev/null, /dev/full, a FIFO: never replaced by a file)
+        raise OSError(errno.EINVAL, f"cannot write {target}: not a regular file (a device, a pipe or a socket)")
     folder = target.parent
     folder.mkdir(parents=True, exist_ok=True)
     if mode == "w":
@@ -195,9 +200,11 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{what} {p} is a folder; give a file name")
+    if p.exists() and not p.is_file():
+        raise ValueError(f"{what} {p} is not a regular file (a device, a pipe or a socket): give a file name")
     if p.exists() and not os.access(p, os.W_OK):
         raise ValueError(f"{what} {p} is not writable")
-    parent = p.parent
+    parent = Path(os.path.realpath(p)).parent if p.is_symlink() else p.parent
     while not parent.exists():
         if parent.parent == parent:
             break

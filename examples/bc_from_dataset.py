@@ -106,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.steps < 1:
         ap.error("--seeds and --steps must be >= 1")
+    from brake_env.cli import exit_unless_extra
+
+    exit_unless_extra("dataset", "examples/bc_from_dataset.py")
     import torch as th
 
     th.set_num_threads(1)

@@ -403,4 +403,10 @@ def policy() -> CleanRLPolicy:
 
 
 if __name__ == "__main__":
-    train(parse_args())
+    _args = parse_args()
+    from brake_env.cli import exit_unless_extra
+
+    exit_unless_extra("tensorboard", "examples/cleanrl_ppo.py")  # (its SummaryWriter: the [train] extra)
+    if _args.track:
+        exit_unless_extra("wandb", "examples/cleanrl_ppo.py --track")
+    train(_args)

@@ -48,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--address", default=None, help="Ray cluster address (default: a local instance)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    from brake_env.cli import exit_unless_extra
+
+    exit_unless_extra("ray", "examples/rllib_ppo.py")
     if args.iterations < 1 or args.batch < 1 or args.num_env_runners < 0:
         ap.error("--iterations and --batch must be >= 1, --num-env-runners >= 0")
     import ray

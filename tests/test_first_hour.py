@@ -388,3 +388,67 @@ def test_brake_train_judges_the_model_to_use(tmp_path, capsys):
     assert "brake eval --policy results/ppo_direct/best/model.zip" in readme
     assert "--policy results/ppo_direct/model.zip" not in readme
     assert os.path.exists(out / "best" / "model.zip")
+
+
+@pytest.mark.parametrize("special", ["/dev/full", "/dev/null", "fifo"])
+def test_a_special_file_is_never_replaced_by_an_output(special, tmp_path, capsys):
+    """``--json /dev/full`` (the classic full disk): refused before the work; an atomic write would
+    otherwise rename a regular file over the device node."""
+    import stat
+
+    from brake_env.files import atomic_write_text
+
+    path = Path(special)
+    if special == "fifo":
+        path = tmp_path / "fifo"
+        os.mkfifo(path)
+    if not path.exists():
+        pytest.skip(f"no {special}")
+    mode = path.stat().st_mode
+    rc, err, _ = _brake(["eval", "--policy", "pid", *ONE, "--json", str(path)], capsys)
+    _one_line(rc, err, str(path), "not a regular file")
+    with pytest.raises(OSError, match="not a regular file"):
+        atomic_write_text(path, "x")
+    assert path.stat().st_mode == mode and not stat.S_ISREG(mode)
+
+
+def test_an_output_through_a_link_writes_the_linked_file(tmp_path):
+    from brake_env.files import atomic_write_text
+
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"
+
+
+@pytest.mark.parametrize("script,module", [("cleanrl_ppo.py", "tensorboard"), ("rllib_ppo.py", "ray"),
+                                           ("bc_from_dataset.py", "minari")])  # fmt: skip
+def test_the_examples_name_their_missing_extra(script, module, tmp_path):
+    import subprocess
+
+    blocker = tmp_path / "block"
+    blocker.mkdir()
+    (blocker / "sitecustomize.py").write_text(
+        "import sys\n"
+        f"class _B:\n    def find_spec(self, name, path=None, target=None):\n"
+        f"        if name.split('.')[0] == {module!r}:\n            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, _B())\n"
+    )  # (a machine without the extra)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(blocker), str(ROOT)])}
+    p = subprocess.run([sys.executable, str(ROOT / "examples" / script)], env=env, cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1, p.stderr
+    assert module in lines[0] and "pip install 'aircraft-brake-gym[" in lines[0]
+
+
+def test_a_tensor_that_requires_grad_is_one_line():
+    import torch
+
+    from train.external import checked_batch
+
+    w = torch.ones(1, requires_grad=True)
+    with pytest.raises(ValueError, match="not an array of actions"):
+        checked_batch("p", lambda o: torch.zeros(len(o), 1) * w)(np.zeros((2, 8), np.float32))

@@ -524,7 +524,7 @@ def test_ctrl_c_in_brake_benchmark_says_what_was_kept(tmp_path, monkeypatch, cap
     monkeypatch.setattr(bm, "evaluate_seed", evaluate_seed)
     out = tmp_path / "q"
     code, err = _run(bench_main, ["--agent", "pid", "--quick", "--out", str(out)], capsys)
-    err = [e for e in err if "brake-benchmark: evaluating" not in e]  # (the progress lines)
+    err = [e for e in err if "brake benchmark: evaluating" not in e]  # (the progress lines)
     assert code == 130 and len(err) == 1 and "nothing was written" not in err[0], err
     assert "1 seeds evaluated" in err[0] and "continue with: brake benchmark --agent pid --quick" in err[0]
     assert len(JsonLinesLog(out / "records.jsonl").read()[1]) == 1

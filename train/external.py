@@ -126,7 +126,7 @@ def checked_batch(name: str, fn: Callable[[np.ndarray], Any]) -> Callable[[np.nd
             out = out[0]
         try:
             raw = np.asarray(out)
-        except (TypeError, ValueError):
+        except Exception:  # (TypeError, ValueError; a torch tensor that requires grad: RuntimeError)
             raise ValueError(f"policy {name!r}: returned {type(out).__name__}, not an array of actions") from None
         if raw.dtype.kind not in "iuf":  # (complex: its imaginary part would be dropped; str: parsed; bool, object)
             raise ValueError(

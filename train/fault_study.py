@@ -116,7 +116,7 @@ def fault_spec(name: str) -> str:
                     same = False
                 if not same:  # (the standard value itself, as a profile file may give it, is accepted)
                     raise ValueError(
-                        "brake-faults sets onset_landing and end_landing (the standard scenario: "
+                        "brake faults sets onset_landing and end_landing (the standard scenario: "
                         f"{', '.join(f'{k}={v}' for k, v in standard.items())}): give {base} its magnitudes only"
                     )
                 continue
@@ -405,7 +405,7 @@ def _open_log(out: Path, header: dict[str, Any], overwrite: bool) -> tuple[JsonL
         stale = [n for n in OUTPUTS if (out / n).exists()]
         if stale and _results_of(out) != {k: header[k] for k in ("specs", "window_end")}:
             raise ValueError(
-                f"{out} holds brake-faults results ({', '.join(stale)}) of another run, without their lives.jsonl: "
+                f"{out} holds brake faults results ({', '.join(stale)}) of another run, without their lives.jsonl: "
                 "pass --overwrite to replace them, or give another --out"
             )
     _remove_outputs(out)  # (before the new log: no output of the run before stays beside it)

@@ -327,7 +327,7 @@ def _monte_carlo(k, processes, progress, detector_params, log, resume, faults, b
         if resume:
             old, lives = read_lives(jl, groups, policy is not None)
             if old is None and lives:
-                raise ValueError(f"{log} has no header: not a Monte Carlo log of brake-lifetime")
+                raise ValueError(f"{log} has no header: not a Monte Carlo log of brake life monte-carlo")
             if old is not None and old != header:
                 raise ValueError(
                     f"{log} was written with other settings (detector, groups or policy: {old}); "

@@ -503,10 +503,10 @@ def policies(
     if todo and backend == "ray":
         from .sweeps import train_seeds
 
-        log(f"brake-benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
+        log(f"brake benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
         train_seeds(cfg.path, todo, out, timesteps, workers, address, storage, every)
     elif todo:
-        log(f"brake-benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
+        log(f"brake benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
         from multiprocessing import get_context
 
         from .backends import pool_context
@@ -699,7 +699,7 @@ def lifetime_rows(
     if jl is not None:
         done = _open_log(jl, key, LIFE_SCHEMA)
     todo = [(s, spec, max_landings) for s, spec in specs.items() if s not in done]
-    msg = "brake-benchmark: brake life of seed {} with the HUMS (" + f"{max_landings or 'all'} landings)"
+    msg = "brake benchmark: brake life of seed {} with the HUMS (" + f"{max_landings or 'all'} landings)"
     for row in _map(_life_row, _announce(todo, 0, msg, log), backend, workers, address):
         done[int(row["seed"])] = row
         if jl is not None:
@@ -793,7 +793,7 @@ def _run_benchmark(agent, seeds, out, episodes, wear, workers, timesteps, lifeti
     else:
         specs = {s: src["spec"] for s, src in sources.items()}
         ids = _model_ids(sources)
-        log(f"brake-benchmark: {agent}: the policies of seeds {sorted(specs)} from {_models_dir(sources)}")
+        log(f"brake benchmark: {agent}: the policies of seeds {sorted(specs)} from {_models_dir(sources)}")
     records = _evaluated(agent, specs, episodes, wear, scenarios, out, log, ids=ids, **where)
     pid_specs = dict.fromkeys(specs, "pid")
     pid_records = (
@@ -913,7 +913,7 @@ def _evaluated(
     rows = list(kept.values())
     done = set(kept)
     todo = [(spec, s, episodes, tuple(wear), scenarios) for s, spec in specs.items() if s not in done]
-    msg = f"brake-benchmark: evaluating {agent} seed {{}} ({episodes} episode(s) x {len(wear)} wear(s))"
+    msg = f"brake benchmark: evaluating {agent} seed {{}} ({episodes} episode(s) x {len(wear)} wear(s))"
     for rec in _map(_eval_task, _announce(todo, 1, msg, log), backend, workers, address):
         jl.append(rec)
         rows.append(rec)

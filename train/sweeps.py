@@ -307,7 +307,7 @@ def _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, land
     todo = [i for i in range(samples) if i not in done]
     t0 = time.perf_counter()
     if todo:
-        log(f"brake-sweep: {len(todo)} trial(s) of {cfg.name} on Ray ({address or 'local'}, {workers} at a time)")
+        log(f"brake sweep: {len(todo)} trial(s) of {cfg.name} on Ray ({address or 'local'}, {workers} at a time)")
         ray_init(address, workers if address is None else None)
         from ray import tune
 

@@ -334,7 +334,7 @@ def _train(
                 "the checkpoint is incomplete: pass --overwrite (without --resume) to train afresh"
             ) from None
         if not (isinstance(saved_env, dict) and {"wrappers", "base"} <= set(saved_env)):
-            raise ValueError(f"{ck / 'env.pkl'} is not a brake-train checkpoint's env: --overwrite trains afresh")
+            raise ValueError(f"{ck / 'env.pkl'} is not a brake train checkpoint's env: --overwrite trains afresh")
         venv = _env_restore(_make_venv(s), saved_env)
         model = cls.load(ck / "model.zip", env=venv, device="cpu")
         if tracker is not None:
