@@ -216,7 +216,7 @@ def _lifetime_figure(r: dict[str, Any], nominal: dict[str, Any] | None):
         color="C1",
         lw=1.2,
         ls="--",
-        label=f"{r['profile']}: estimated (Archard, measured)",
+        label=f"{r['profile']}: estimated by the monitor",
     )
     a1.set_ylabel("RUL [%]")
     a1.set_ylim(-2, 102)
