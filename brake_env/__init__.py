@@ -11,7 +11,7 @@ from .landing import BrakeCampaign
 from .params import CONFIGS, RUNWAYS, SCENARIO_NAMES, SCENARIOS, ModelParams, SimulationParams, get_scenario
 from .wear import BrakeState, DegradationProfile, profile
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 ENV_ID = "brake_env/AircraftBrake-v0"
 ENV_ID_V1 = "brake_env/AircraftBrake-v1"
 ENV_IDS = {"v0": ENV_ID, "v1": ENV_ID_V1}

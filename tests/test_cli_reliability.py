@@ -12,10 +12,10 @@ import time
 import zipfile
 
 import pytest
+from life_cli import life_main as lifetime_main
 from subproc import child_env
 
 from train.cli.eval import main as eval_main
-from train.cli.life import legacy_main as lifetime_main
 from train.cli.train import main as train_main
 from train.montecarlo import monte_carlo
 

@@ -411,7 +411,7 @@ def test_fuzz_cli_runs_the_fault_spec_fuzzing(capsys):
 
 
 def test_brake_lifetime_cli_goes_through_a_huge_sensor_fault(tmp_path, capsys):
-    from train.cli.life import legacy_main as main
+    from life_cli import life_main as main
 
     out = tmp_path / "life.json"
     main(["--fault", "speed_gain:gain=3,onset_landing=2,end_landing=3", "--no-progress", "--json", str(out)])

@@ -17,28 +17,10 @@ ALLOWED = {
     "monitor": {"brake_env", "monitor"},
     "train": set(PACKAGES),
 }
-DEPRECATED_ALIASES = {"brake_env.sb3_vec": "train.sb3_vec"}
-"""Modules kept for one release that re-export a module moved up a layer (they warn on import)."""
-MOVED = {
-    "train.lifetime": "train.lives",
-    "train.train_agent": "train.training",
-    "train.evaluate": "train.evaluation",
-    "train.render": "train.cli.render",
-    "train.benchmark_table": "train.reports.benchmark",
-    "train.seeds_report": "train.reports.seeds",
-    "train.reward_table": "train.reports.rewards",
-    "train.quality": "train.reports.quality",
-    "train.sensor_fit": "train.fit.sensors",
-    "train.prognostics_fit": "train.fit.prognostics",
-    "train.adaptive_tune": "train.fit.adaptive",
-    "train.export_models": "train.fit.models",
-}
-"""The modules of ``train/`` before it was sorted by role, kept for one release (``train._moved``):
-each warns on import and takes its names from where they moved."""
 PROGRAM_PACKAGES = ("train.cli", "train.fit", "train.reports")
 """Where the programs of ``train`` live: a module of these with a ``main`` is an entry point."""
-DISPATCHERS = {"train.cli", "train.cli.__main__", "train.cli.aliases"}
-"""``brake`` and the old names: they run the commands (by name, when one runs), and nothing imports them."""
+DISPATCHERS = {"train.cli", "train.cli.__main__"}
+"""``brake``: it runs the commands (by name, when one runs), and nothing imports them."""
 
 
 def _module_name(path: Path) -> str:
@@ -85,15 +67,9 @@ def test_layers_only_point_down():
     for mod, deps in _graph().items():
         pkg = mod.split(".")[0]
         for d in deps:
-            if d.split(".")[0] not in ALLOWED[pkg] and DEPRECATED_ALIASES.get(mod) != d:
+            if d.split(".")[0] not in ALLOWED[pkg]:
                 bad.append(f"{mod} imports {d}")
     assert bad == []
-
-
-def test_nothing_imports_a_deprecated_alias():
-    # an alias may point up a layer only because nothing of the kit imports it
-    users = [f"{m} imports {d}" for m, deps in _graph().items() for d in deps if d in DEPRECATED_ALIASES]
-    assert users == []
 
 
 def _run_isolated(code: str) -> str:
@@ -105,7 +81,7 @@ def _run_isolated(code: str) -> str:
 
 
 def test_brake_env_imports_no_sb3_nor_torch():
-    mods = sorted(m for m in _modules() if m.split(".")[0] == "brake_env" and m not in DEPRECATED_ALIASES)
+    mods = sorted(m for m in _modules() if m.split(".")[0] == "brake_env")
     assert "brake_env.vector" in mods and "brake_env.env" in mods
     code = (
         "import importlib, sys\n"
@@ -120,18 +96,6 @@ def test_importing_brake_env_sets_no_thread_settings():
     # importing the physics package changes nothing process-wide: OMP_WAIT_POLICY stays unset
     code = "import os, brake_env, brake_env.vector; print(os.environ.get('OMP_WAIT_POLICY'))"
     assert _run_isolated(code) == "None"
-
-
-def test_the_deprecated_sb3_alias_warns_and_re_exports():
-    code = (
-        "import warnings\n"
-        "with warnings.catch_warnings(record=True) as w:\n"
-        "    warnings.simplefilter('always')\n"
-        "    from brake_env.sb3_vec import BrakeSB3VecEnv\n"
-        "import train.sb3_vec\n"
-        "print(BrakeSB3VecEnv is train.sb3_vec.BrakeSB3VecEnv, [x.category.__name__ for x in w])"
-    )
-    assert _run_isolated(code) == "True ['DeprecationWarning']"
 
 
 def test_no_import_cycles():
@@ -184,7 +148,7 @@ def test_every_program_applies_the_thread_settings_first():
     # brake_env sets nothing at import (above); each program's main sets OMP_WAIT_POLICY before its work
     progs = _programs()
     assert {"train.cli:main", "train.cli.train:main", "baselines.calibrate:main", "train.cli.fuzz:main",
-            "train.fit.sensors:main", "train.cli.aliases:train"} <= set(progs)  # fmt: skip
+            "train.fit.sensors:main"} <= set(progs)  # fmt: skip
     code = (
         "import contextlib, importlib, io, os, warnings\n"
         "warnings.simplefilter('ignore', DeprecationWarning)\n"
@@ -231,7 +195,7 @@ def _defines_main(path: Path) -> bool:
 def test_the_programs_live_in_the_program_packages():
     # a module of the library with a main would be a program the layout hides
     mods = _modules()
-    library = [m for m in mods if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED]
+    library = [m for m in mods if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES)]
     with_main = [m for m in library if _defines_main(mods[m])]
     assert with_main == []
     assert {"train.cli.train", "train.cli.life", "train.fit.sensors", "train.reports.quality"} <= _entry_points()
@@ -251,15 +215,13 @@ def test_no_program_is_imported_by_the_library_or_by_another_program():
 
 
 def test_the_library_imports_nothing_of_the_program_packages():
-    library = [m for m in _graph() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED]
+    library = [m for m in _graph() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES)]
     g = _graph()
     assert [f"{m} imports {d}" for m in library for d in g[m] if d.startswith(PROGRAM_PACKAGES)] == []
 
 
 def test_the_library_is_importable_without_any_program():
-    library = sorted(
-        m for m in _modules() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES) and m not in MOVED
-    )
+    library = sorted(m for m in _modules() if m.startswith("train") and not m.startswith(PROGRAM_PACKAGES))
     assert {"train.training", "train.evaluation", "train.lives", "train.montecarlo", "train.protocol"} <= set(library)
     code = (
         "import importlib, sys\n"
@@ -268,28 +230,6 @@ def test_the_library_is_importable_without_any_program():
         "print(sorted(n for n in sys.modules if n.startswith(('train.cli', 'train.fit', 'train.reports'))))"
     )
     assert _run_isolated(code) == "[]"
-
-
-def test_nothing_imports_a_moved_module():
-    # the old paths are for users, one release; the kit itself uses the new ones
-    users = [f"{m} imports {d}" for m, deps in _graph().items() for d in deps if d in MOVED]
-    assert users == []
-
-
-def test_each_moved_module_warns_and_gives_the_names_of_its_new_home():
-    code = (
-        "import importlib, warnings\n"
-        f"for old, new in {sorted(MOVED.items())!r}:\n"
-        "    with warnings.catch_warnings(record=True) as w:\n"
-        "        warnings.simplefilter('always')\n"
-        "        mod = importlib.import_module(old)\n"
-        "    home = importlib.import_module(new)\n"
-        "    name = next(n for n in vars(home) if not n.startswith('_') and callable(getattr(home, n)))\n"
-        "    same = getattr(mod, name) is getattr(home, name)\n"
-        "    print(old, [x.category.__name__ for x in w], same, callable(mod.main))"
-    )
-    got = _run_isolated(code).splitlines()
-    assert got == [f"{old} ['DeprecationWarning'] True True" for old in sorted(MOVED)]
 
 
 def _brake(*args: str, **kw) -> subprocess.CompletedProcess:
@@ -354,34 +294,17 @@ def test_a_command_names_itself_as_a_brake_command():
     assert p.returncode == 0 and p.stdout.startswith("usage: brake fit sensors ")
 
 
-def test_every_old_program_is_an_alias_that_says_so_and_works():
-    from train.cli.aliases import ALIASES
+def test_brake_is_the_one_program_and_the_old_modules_are_gone():
+    # 0.5.0 removed the brake-* programs and the old module paths (CHANGELOG.md says where each went)
+    assert _scripts() == {"brake": ("train.cli", "main")}
+    import importlib.util
 
-    scripts = _scripts()
-    assert scripts["brake"] == ("train.cli", "main")
-    olds = {k for k in scripts if k != "brake"}
-    assert olds == set(ALIASES)
-    for old in sorted(olds):
-        mod, func = scripts[old]
-        p = _brake("-c", f"import sys; from {mod} import {func}; sys.exit({func}())", "--help")
-        assert p.returncode == 0, (old, p.stderr)
-        assert p.stdout.startswith("usage: "), old
-        notice = p.stderr.strip().splitlines()
-        assert len(notice) == 1 and notice[0].startswith(f"{old} is deprecated and will be removed in 0.5: use `brake ")
+    for old in ("train.lifetime", "train.evaluate", "train.train_agent", "train.quality", "train._moved",
+                "train.cli.aliases", "brake_env.sb3_vec"):  # fmt: skip
+        assert importlib.util.find_spec(old) is None, old
 
 
-def test_the_old_lifetime_flags_map_to_the_modes():
-    # brake-lifetime's one command line still runs: --monte-carlo K is `brake life monte-carlo K`
-    old = _brake(
-        "-c",
-        "import sys; from train.cli.aliases import lifetime; sys.exit(lifetime())",
-        "--monte-carlo",
-        "1",
-        "--profile",
-        "faulty",
-    )
-    assert old.returncode == 2 and "--profile: one life's options" in old.stderr.splitlines()[-1]
-    assert "use `brake life one` or `brake life monte-carlo K`" in old.stderr.splitlines()[0]
+def test_the_modes_of_brake_life_take_their_own_options():
     new = _brake("-m", "train.cli", "life", "monte-carlo", "1", "--profile", "faulty")
     assert new.returncode == 2 and "unrecognized arguments: --profile faulty" in new.stderr
     one = _brake("-m", "train.cli", "life", "one", "--resume")

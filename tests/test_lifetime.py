@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 import pytest
+from life_cli import life_main as main
 
 from train.cli.life import DEFAULT_SEED
-from train.cli.life import legacy_main as main
 from train.lives import run_lifetime_with_hums
 from train.montecarlo import markdown_table, monte_carlo
 

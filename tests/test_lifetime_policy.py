@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 import pytest
+from life_cli import life_main as lifetime_main
 
-from train.cli.life import legacy_main as lifetime_main
 from train.lives import run_lifetime_with_hums
 from train.policy_lifetime import run_policy_lifetime
 

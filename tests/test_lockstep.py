@@ -96,13 +96,13 @@ def test_lockstep_lives_with_other_simulation_settings():
 
 
 def test_cli_lanes(tmp_path, capsys):
-    from train.cli.life import legacy_main as main
+    from life_cli import life_main as main
 
     for bad in (["--lanes", "4"], ["--monte-carlo", "1", "--lanes", "0"]):  # (a single life: --lanes is for K lives)
         with pytest.raises(SystemExit) as e:
             main(bad)
         assert e.value.code == 2
-    assert "--monte-carlo" in capsys.readouterr().err
+    assert "unrecognized arguments: --lanes" in capsys.readouterr().err  # (brake life one has no --lanes)
     out = tmp_path / "mc.json"
     assert main(["--monte-carlo", "1", "--lanes", "2", "--json", str(out), "--no-progress", "--processes", "1"]) == 0
     assert json.loads(out.read_text())["lanes"] == 2

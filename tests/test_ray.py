@@ -114,13 +114,14 @@ def test_bad_sweep_parameters_are_clear_errors(text):
 
 
 def test_backend_options_are_checked_before_any_work(tmp_path, capsys):
+    from life_cli import life_main as life_main
+
     from train.cli.benchmark import main as bench_main
     from train.cli.faults import main as faults_main
-    from train.cli.life import legacy_main as life_main
 
     for main, argv, msg in (
         (life_main, ["--address", "auto", "--monte-carlo", "1"], "--address needs --backend ray"),
-        (life_main, ["--backend", "ray"], "--monte-carlo"),
+        (life_main, ["--backend", "ray"], "unrecognized arguments: --backend"),  # (brake life one: one life here)
         (bench_main, ["--agent", "pid", "--storage", "/x", "--out", str(tmp_path / "b")], "--storage needs"),
         (faults_main, ["--address", "auto", "--seeds", "1", "--out", str(tmp_path / "f")], "--address needs"),
     ):

@@ -11,13 +11,13 @@ import subprocess
 import sys
 
 import pytest
+from life_cli import life_main as lifetime_main
 
 from brake_env import files
 from brake_env.files import Field, JsonLinesLog, LogBusyError, log_lock
 from train import fault_study as fault_table
 from train.cli.benchmark import main as bench_main
 from train.cli.faults import main as faults_main
-from train.cli.life import legacy_main as lifetime_main
 from train.cli.train import main as train_main
 
 
@@ -499,7 +499,7 @@ def test_ctrl_c_before_any_write_says_nothing_was_written(tmp_path, monkeypatch,
     monkeypatch.setattr(lt, "run_policy_lifetime", ctrl_c)
     code, err = _run(lifetime_main, ["--policy", "pid-env", "--json", str(tmp_path / "l.json"), "--no-progress"],
                      capsys)  # fmt: skip
-    assert code == 130 and err == ["brake-lifetime: interrupted (nothing was written)"]
+    assert code == 130 and err == ["brake life one: interrupted (nothing was written)"]
 
 
 def test_ctrl_c_in_brake_faults_says_what_the_log_keeps(tmp_path, capsys, fake_flights):
@@ -553,5 +553,8 @@ def test_ctrl_c_in_a_monte_carlo_names_the_resume_command(tmp_path, monkeypatch,
     cmd = shlex.split(err[0].split("continue with: ")[1])
     assert "--resume" in cmd and "--overwrite" not in cmd
     monkeypatch.undo()
-    assert _run(lifetime_main, cmd[1:], capsys)[0] == 0
+    from train.cli import main as brake
+
+    assert cmd[:3] == ["brake", "life", "monte-carlo"]
+    assert _run(brake, cmd[1:], capsys)[0] == 0
     assert len(json.loads((tmp_path / "mc.json").read_text())["lives"]) == 4

@@ -293,7 +293,7 @@ def summarize(records: list[dict]) -> dict[str, Any]:
 
 
 def summary_line(summary: dict[str, Any]) -> str:
-    """The one-line summary brake-eval prints under its table."""
+    """The one-line summary brake eval prints under its table."""
     per_brake = summary["landings_per_brake_equivalent"]
     dist = summary["mean_stopping_distance_m"]
     return (

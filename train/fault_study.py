@@ -32,7 +32,7 @@ levels alpha and windows N: the detection rate within 7 landings of the onset ag
 alarms per nominal life (``roc.png``).
 
 A fault may be a combination ``A+B`` of faults of one class (or sensor with actuator faults):
-each of them acts in the standard scenario (the onsets are brake-faults', not the name's).
+each of them acts in the standard scenario (the onsets are brake faults', not the name's).
 
 Outputs in ``--out``: ``faults.json``, ``faults.csv``, ``faults.md``, ``roc.csv``, ``faults.png``,
 ``roc.png`` (all of one run: a run removes the previous outputs before it writes its own,

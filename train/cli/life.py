@@ -134,19 +134,6 @@ def build_parser(mode: str = "one", prog: str | None = None) -> argparse.Argumen
     return ap
 
 
-def legacy_parser(prog: str = "brake-lifetime") -> argparse.ArgumentParser:
-    """The one command line of ``brake-lifetime`` (both modes; ``--monte-carlo K`` picks the second)."""
-    ap = cli.parser(prog, __doc__)
-    _add_one(ap)
-    _add_life(ap)
-    _add_one_files(ap)
-    ap.add_argument("--monte-carlo", type=cli.positive_int, default=None, metavar="K", help="K seeds of both profiles")
-    _add_fault(ap)
-    _add_mc(ap)
-    _add_detector_and_policy(ap)
-    return ap
-
-
 def _with_defaults(args, defaults: dict):
     for k, v in defaults.items():
         if not hasattr(args, k):
@@ -178,11 +165,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     defaults = _ONE_ONLY if mode == "monte-carlo" else _MC_ONLY
     return cli.run(build_parser(mode), lambda args: _with_defaults(args, defaults), rest)
-
-
-def legacy_main(argv: list[str] | None = None) -> int:
-    """``brake life``'s command line (deprecated): ``--monte-carlo K`` is ``brake life monte-carlo K``."""
-    return cli.run(legacy_parser(), _main, argv)
 
 
 def _main(args) -> int:
@@ -222,20 +204,8 @@ def _main(args) -> int:
                 f"(--max-landings {args.max_landings}): the fault would never act"
             )
     given = getattr(args, "_given", set())
-    flags = lambda names: [f"--{n.replace('_', '-')}" for n in names if n in given]  # noqa: E731
-    if args.monte_carlo is not None and flags(("profile", "seed", "plot", "csv")):
-        raise cli.UsageError(
-            f"{', '.join(flags(('profile', 'seed', 'plot', 'csv')))}: one life's options; --monte-carlo K flies "
-            "seeds 0..K-1 of the nominal and the faulty (or --fault) lives"
-        )
-    if args.monte_carlo is None and flags(("resume", "overwrite", "lives", "markdown")):
-        raise cli.UsageError(f"{', '.join(flags(('resume', 'overwrite', 'lives', 'markdown')))} need --monte-carlo K")
     if args.policy == "pid" and "max_landings" in given:
         raise cli.UsageError("--max-landings caps the lives of a --policy; the compiled PID flies to the end of life")
-    if args.backend == "ray" and args.monte_carlo is None:
-        raise cli.UsageError("--backend ray spreads the lives of --monte-carlo K; one life runs here")
-    if args.lanes is not None and args.monte_carlo is None:
-        raise cli.UsageError("--lanes sets how many lives of --monte-carlo K fly at once; one life runs here")
     if args.policy == "pid" and (args.action_mode not in (None, "direct") or args.algo or args.vecnormalize):
         raise cli.UsageError("--action-mode, --algo and --vecnormalize apply to --policy models only")
     if args.monte_carlo is not None:

@@ -375,7 +375,7 @@ def _check_resume(args) -> None:
     except ValueError as exc:
         raise cli.UsageError(f"--resume: {exc}") from None
     if not meta or not isinstance(meta.get("settings"), dict):
-        raise cli.UsageError(f"--resume: {ck}/model.json is not a brake-train checkpoint (no settings)")
+        raise cli.UsageError(f"--resume: {ck}/model.json is not a brake train checkpoint (no settings)")
     s = dict(meta["settings"])
     s.setdefault("env", "v0")  # (checkpoints from before v1 trained v0)
     given = getattr(args, "_given", set())
