@@ -7,7 +7,7 @@ A small MLP (two hidden layers of 64, tanh output) regresses the dataset's actio
 observations (mean squared error, Adam, a few seconds on a CPU). Training seed k is saved as the
 TorchScript file ``OUT/seed<k>.pt`` (the observation batch ``float32 [n, obs_dim]`` in, actions
 ``[n, 1]`` out) with ``OUT/seed<k>.pt.json`` beside it (action mode, env version, observation
-history: what :func:`train.common.load_policy` reads), so ``brake eval --policy OUT/seed0.pt``
+history: what :func:`train.policies.load_policy` reads), so ``brake eval --policy OUT/seed0.pt``
 and ``brake benchmark --models OUT`` judge it. Each seed is then evaluated here on the 32 test
 scenarios with :func:`train.evaluation.evaluate` (one landing each, a new brake).
 """

@@ -1,5 +1,5 @@
 """Policies written as plain Python for ``brake eval --policy examples.callable_policy:PID`` and
-``train.evaluation.evaluate`` (the contract: :mod:`train.external`)."""
+``train.evaluation.evaluate`` (the contract: :mod:`train.policies.external`)."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ if os.environ.get("BRAKE_MUTATION"):
 def sb3_log_folder(tmp_path_factory):
     """The tests' own SB3 models learn without a logger of their own: SB3 then makes a folder per
     ``learn`` (``/tmp/SB3-<date>``, empty), here one folder under pytest's temporary root instead.
-    (The kit's trainings give their models a logger without outputs: ``train.common.no_log_folder``.)"""
+    (The kit's trainings give their models a logger without outputs: ``train.algos.no_log_folder``.)"""
     os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
     yield
 

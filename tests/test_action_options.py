@@ -17,7 +17,7 @@ from brake_env import kernels as K
 from brake_env.env import AircraftBrakeEnv
 from brake_env.params import SIM_V1, SimulationParams, check_sim_option
 from brake_env.vector import AircraftBrakeVectorEnv
-from train.common import make_env
+from train.envs import make_env
 from train.sb3_vec import BrakeSB3VecEnv
 
 RATE = 0.05  # A/s: 0.5 mA per 10 ms control period
@@ -176,7 +176,7 @@ def test_a_trained_model_is_evaluated_with_its_rise_limit(tmp_path):
     import json
 
     from train.cli.train import main
-    from train.common import load_policy
+    from train.policies import load_policy
 
     out = tmp_path / "m"
     rc = main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "4", "--current-rise-rate", "0.05",

@@ -13,7 +13,7 @@ import pytest
 from subproc import child_env
 
 from brake_env.wrappers import RandomBrakeAge
-from train.common import make_env
+from train.envs import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,8 +94,8 @@ def test_rl_zoo_wrapper_lists_and_policy_kwargs(tmp_path):
 def test_recurrent_policy_carries_and_resets_its_lstm_state(tmp_path):
     """A tiny RecurrentPPO: brake-eval's batched path and the single-env path give the same landing
     (the LSTM state is carried step to step and cleared at every landing start)."""
-    from train.common import load_policy
     from train.evaluation import evaluate
+    from train.policies import load_policy
     from train.training import train
 
     meta = train("RECURRENTPPO", 512, 4, 0, tmp_path / "m", "direct", None, progress=False, history=1,
@@ -126,8 +126,8 @@ def test_recurrent_policy_carries_and_resets_its_lstm_state(tmp_path):
 
 @pytest.mark.sb3
 def test_health_aware_model_is_evaluated_with_its_monitor(tmp_path):
-    from train.common import load_policy
     from train.evaluation import evaluate
+    from train.policies import load_policy
     from train.training import train
 
     meta = train("PPO", 256, 2, 0, tmp_path / "h", "direct", None, progress=False, normalize=True, vec="dummy",
@@ -142,7 +142,7 @@ def test_health_aware_model_is_evaluated_with_its_monitor(tmp_path):
 def test_shipped_models_are_the_benchmark_seed0_models_and_load():
     """models/NAME.zip is benchmarks/NAME/seed0 (brake fit models --check), and each runs on the env
     and normalization its metadata records."""
-    from train.common import load_policy
+    from train.policies import load_policy
 
     p = subprocess.run([sys.executable, "-m", "train.fit.models", "--check"], cwd=ROOT, capture_output=True,
                        text=True, env=child_env())  # fmt: skip
@@ -154,7 +154,7 @@ def test_shipped_models_are_the_benchmark_seed0_models_and_load():
         assert meta["benchmark_seed"] == 0 and meta["status"] == "complete"
         if meta["algo"].startswith("SBX"):  # (jax in a child: it must not meet a Ray instance of this worker)
             code = (
-                "import sys; from train.common import load_policy; pol = load_policy(sys.argv[1]); "
+                "import sys; from train.policies import load_policy; pol = load_policy(sys.argv[1]); "
                 "print(pol.normalization_file, pol.action_mode, pol.env)"
             )
             p = subprocess.run([sys.executable, "-c", code, str(z)], cwd=ROOT, capture_output=True, text=True,

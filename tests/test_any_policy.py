@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from train.common import Policy, load_policy
 from train.evaluation import evaluate
+from train.policies import Policy, load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "ppo_direct.zip"
@@ -126,7 +126,7 @@ def test_cli_reports_a_bad_module_in_one_line(capsys):
 def test_callable_wrapping_the_sb3_model_gives_its_records(tmp_path):
     path = _module(
         tmp_path,
-        "import numpy as np\nfrom train.common import load_policy\n"
+        "import numpy as np\nfrom train.policies import load_policy\n"
         f"_P = load_policy({str(MODEL)!r})\n"
         "def policy(obs):\n    return _P.act_batch(obs, np.zeros(len(obs), bool))\n",
     )
@@ -295,7 +295,7 @@ def test_brake_eval_module_callable_writes_the_sb3_models_records(tmp_path):
 
     path = _module(
         tmp_path,
-        "import numpy as np\nfrom train.common import load_policy\n"
+        "import numpy as np\nfrom train.policies import load_policy\n"
         f"_P = load_policy({str(MODEL)!r})\n"
         "def policy(obs):\n    return _P.act_batch(obs, np.zeros(len(obs), bool))\n",
     )

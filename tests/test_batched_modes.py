@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from stable_baselines3.common.env_util import make_vec_env
 
-from train.common import make_env
+from train.envs import make_env
 from train.sb3_vec import BrakeSB3VecEnv
 
 AGE = {"low": 0.1, "high": 0.8, "every": 1}

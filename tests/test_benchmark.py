@@ -91,7 +91,7 @@ def test_training_logs_landing_metrics_and_validation_evaluations(tmp_path, mode
     """Both training paths (batched adapter, DummyVecEnv of wrapped envs) log per-landing metrics;
     the periodic validation evaluation logs val/ and saves the best model, loadable as any model."""
     from train.cli.train import main as train_main
-    from train.common import load_policy
+    from train.policies import load_policy
 
     out, tb = tmp_path / "m", tmp_path / "tb"
     steps = 4096 if mode == "direct" else 12288  # the PID under the agent: landings end after ~7-30 s

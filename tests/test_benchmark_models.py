@@ -143,7 +143,7 @@ def test_brake_life_flies_a_policy_in_the_env_brake_eval_gives_it(tmp_path):
     callable flew v0 while brake eval (and brake benchmark --models) evaluate it on v1."""
     import sys
 
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.policy_lifetime import run_policy_lifetime
 
     p = tmp_path / "lifepol.py"

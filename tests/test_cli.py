@@ -100,7 +100,7 @@ def test_brake_train_rejects_an_unknown_vec(tmp_path, capsys):
 
 @pytest.mark.sb3
 def test_brake_train_normalize_saves_and_applies_obs_statistics(tmp_path):
-    from train.common import load_policy
+    from train.policies import load_policy
 
     out = tmp_path / "agent"
     args = ["--timesteps", "256", "--n-envs", "2", "--out", str(out), "--normalize", "--scenarios", "light/dry_asphalt"]

@@ -44,7 +44,7 @@ def slip_model(tmp_path_factory):
 
 
 def test_eval_runs_a_slip_model_in_slip_mode_with_its_normalization(slip_model, tmp_path):
-    from train.common import load_policy
+    from train.policies import load_policy
 
     pol = load_policy(str(slip_model / "model.zip"))
     assert pol.action_mode == "slip" and pol.normalization_file == slip_model / "vecnormalize.pkl"
@@ -72,7 +72,7 @@ def test_missing_normalization_file_is_an_error_not_a_silent_identity(slip_model
     # RL Zoo keeps it in a sub-folder named after the env
     (d / "brake_env-AircraftBrake-v0").mkdir()
     shutil.copy(slip_model / "vecnormalize.pkl", d / "brake_env-AircraftBrake-v0" / "vecnormalize.pkl")
-    from train.common import load_policy
+    from train.policies import load_policy
 
     assert load_policy(str(d / "model.zip")).normalization_file.parent.name == "brake_env-AircraftBrake-v0"
 

@@ -49,7 +49,7 @@ def test_full_brake_lock_costs_one_on_the_lock_step(scenario):
 
 def test_pid_landing_costs_its_seconds_above_high_slip():
     """The PID never locks: its landing's cost is its time above slip 0.3 (8.5 s on light/ice, v1)."""
-    from train.common import load_policy
+    from train.policies import load_policy
 
     pol = load_policy("pid")
     env = pol.make_env()

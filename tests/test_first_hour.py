@@ -84,7 +84,7 @@ def test_non_real_actions_are_refused(pols, attr, words, capsys):
 
 
 def test_batch_contract_refuses_complex_and_strings_directly():
-    from train.external import checked_batch
+    from train.policies.external import checked_batch
 
     obs = np.zeros((3, 8), np.float32)
     for out in (np.zeros((3, 1), complex), np.array([["1"]] * 3), [[object()]] * 3):
@@ -274,7 +274,7 @@ def test_quick_keeps_the_flags_given_beside_it(extra, want, tmp_path, monkeypatc
 
 
 def test_a_module_of_the_current_folder_is_a_policy(monkeypatch):
-    from train.common import load_policy
+    from train.policies import load_policy
 
     monkeypatch.chdir(ROOT)
     monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", ".", str(ROOT))])
@@ -447,7 +447,7 @@ def test_the_examples_name_their_missing_extra(script, module, tmp_path):
 def test_a_tensor_that_requires_grad_is_one_line():
     import torch
 
-    from train.external import checked_batch
+    from train.policies.external import checked_batch
 
     w = torch.ones(1, requires_grad=True)
     with pytest.raises(ValueError, match="not an array of actions"):

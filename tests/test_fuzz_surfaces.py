@@ -123,8 +123,8 @@ def _make(out: str, reset):
 def test_any_policy_flies_or_fails_in_one_value_error(out, reset):
     """``as_policy`` and the evaluation on any hostile policy: a landing, or one ``ValueError``
     naming the policy (what every command prints in one line)."""
-    from train.common import as_policy
     from train.evaluation import evaluate
+    from train.policies import as_policy
 
     good = out in ("ok", "tuple", "list", "int", "huge") and reset not in ("raise", "mask-raise", "two-args",
                                                                           "not-callable")  # fmt: skip

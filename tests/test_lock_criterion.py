@@ -69,7 +69,7 @@ def test_the_vector_env_takes_the_criterion_for_every_sub_env():
 
 def test_brake_train_trains_on_its_criterion_and_validates_and_evaluates_on_the_task(tmp_path, capsys):
     from train.cli.train import main
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.training import _make_venv
     from train.validation import validation_vec_env
 

@@ -91,7 +91,7 @@ def _mp4(path: Path) -> tuple[float, int]:
 
 def test_eval_video_lasts_the_landing_and_is_written_atomically(tmp_path, capsys):
     from train.cli.eval import main
-    from train.common import Policy
+    from train.policies import Policy
     from train.video import record_landings
 
     video, js = tmp_path / "landing.mp4", tmp_path / "eval.json"

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from brake_env.reproduce import FIT_RTOL, ITERATIVE_RTOL, compare, relative_difference
-from train.common import write_or_check_fit
+from train.outputs import write_or_check_fit
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted([*(ROOT / "monitor" / "data").glob("*.json"), *(ROOT / "brake_env" / "data").glob("*.json")])

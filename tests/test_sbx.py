@@ -29,7 +29,7 @@ CHILD = """
 import json, sys
 from pathlib import Path
 import numpy as np
-from train.common import load_policy
+from train.policies import load_policy
 from train.evaluation import evaluate
 from train.export import export_policy
 from train.training import train_config
@@ -102,8 +102,8 @@ def test_sbx_sac_tqc_crossq_train_save_load_and_fly_deterministically(tmp_path):
 
 def test_algo_names_any_case_and_separator_in_cli_configs_and_registry():
     from train.agent_config import load_config
+    from train.algos import OFF_POLICY_ALGOS, SB3_ALGOS, canonical_algo, policy_name
     from train.cli.train import build_parser
-    from train.common import OFF_POLICY_ALGOS, SB3_ALGOS, canonical_algo, policy_name
 
     ap = build_parser()
     for spelled, name in (("sbx-sac", "SBX-SAC"), ("sbx_tqc", "SBX-TQC"), ("SBX_CrossQ", "SBX-CROSSQ"),
@@ -127,8 +127,8 @@ def test_algo_names_any_case_and_separator_in_cli_configs_and_registry():
 
 
 def test_missing_sbx_is_a_one_line_error_naming_the_extra(tmp_path, monkeypatch, capsys):
+    from train.algos import algo_class
     from train.cli.train import main
-    from train.common import algo_class
 
     monkeypatch.setitem(sys.modules, "sbx", None)  # (import sbx raises ImportError)
     for name in ("sbx-sac", "SBX_TQC", "sbx-crossq", "sbx_ppo"):
@@ -148,7 +148,7 @@ def test_sbx_model_metadata_is_read_in_any_spelling(tmp_path, monkeypatch):
     contradicts it."""
     import types
 
-    from train.common import load_policy
+    from train.policies import load_policy
 
     monkeypatch.setitem(sys.modules, "sbx", types.SimpleNamespace(SAC=None))  # (no jax in this process)
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from brake_env import cli
-from train.common import write_csv
+from train.outputs import write_csv
 from train.protocol import METRICS, format_ci, summary_markdown
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -440,7 +440,7 @@ def test_brake_eval_wear_and_split(tmp_path, capsys):
 def test_a_model_runs_on_the_env_it_was_trained_on(tmp_path, capsys):
     from train.cli.eval import main as eval_main
     from train.cli.train import main as train_main
-    from train.common import load_policy
+    from train.policies import load_policy
 
     out = tmp_path / "m"
     assert train_main(["--action-mode", "direct", "--timesteps", "256", "--n-envs", "2", "--out", str(out),

@@ -31,7 +31,7 @@ def test_validation_set_is_seeds_200000_on_three_wears():
 def test_batched_validation_equals_the_single_env(flown):
     """The batched validation pass flies exactly the landings the single env resets to (seeds,
     scenarios, wear), and none of them is a test scenario."""
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.validation import validate_policy
 
     pid = load_policy("pid")
@@ -231,7 +231,7 @@ def test_parked_pass_with_the_mean_action_is_the_pass_before(name):
     bit for bit, as ``model.predict`` with every sub-env stepped to the end (the loop before)."""
     from stable_baselines3 import PPO
 
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.validation import _fly_reset, model_predictor, reset_validation, validation_vec_env
 
     path = f"{ROOT}/models/{name}.zip"
@@ -254,7 +254,7 @@ def test_checked_mean_is_trusted_only_after_it_gave_predicts_actions(monkeypatch
     actions on the first batch is used from then on; one that differs is never used."""
     from stable_baselines3 import PPO
 
-    import train.common as common
+    import train.policies.sb3 as common
     from train.sb3_vec import BrakeSB3VecEnv
 
     model = PPO("MlpPolicy", BrakeSB3VecEnv(4, seed=0, version=1), n_steps=8, batch_size=32, seed=0, device="cpu")

@@ -28,7 +28,7 @@ the env id. ``env_wrapper`` is one wrapper or RL Zoo's list of wrappers (each a 
 ``env_kwargs`` may set the env arguments of :data:`CONFIG_ENV_KWARGS`: ``history``, ``wear_pricing``,
 ``current_rise_rate`` (A/s, the servo current's apply-rate limit, which the evaluation applies too),
 ``lock_penalty_per_speed`` (a training reward option, as ``wear_pricing``), ``lock_min_speed`` and
-``lock_slip`` (the lock criterion of the training envs only, :data:`train.common.TRAINING_LOCK_OPTIONS`).
+``lock_slip`` (the lock criterion of the training envs only, :data:`train.envs.TRAINING_LOCK_OPTIONS`).
 
 Values are checked when the file is read (a one-line ``ValueError`` naming the key): counts
 (``n_envs``, ``n_timesteps``, ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``, ...) are
@@ -54,7 +54,8 @@ import numpy as np
 from brake_env import ENV_IDS
 from brake_env.params import WEAR_PRICINGS, check_sim_option
 
-from .common import SB3_ALGOS, SBX_ALGOS, SIM_OPTIONS, check_history, policy_name
+from .algos import SB3_ALGOS, SBX_ALGOS, policy_name
+from .envs import SIM_OPTIONS, check_history
 
 CONFIG_ENV_KWARGS = ("history", "wear_pricing", *SIM_OPTIONS)
 """The env arguments a configuration's ``env_kwargs`` may set."""

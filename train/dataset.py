@@ -51,7 +51,7 @@ from brake_env.files import LogBusyError, check_lock_free, jsonable, log_lock
 from brake_env.params import SCENARIOS
 from brake_env.splits import SPLITS, get_split
 
-from .common import Policy, as_policy, load_policy
+from .policies import Policy, as_policy, load_policy
 
 DATA_FORMAT = "arrow"
 """Minari storage format of the datasets (pyarrow; Minari's default, HDF5, needs h5py)."""
@@ -163,7 +163,7 @@ def resolve_split(split: str | None, version: int, include_test: bool) -> str:
 
 
 def resolve_policy(policy: str | Policy | Any, env: str | None = None) -> Policy:
-    """The :class:`train.common.Policy` of a spec (:func:`train.common.load_policy`), a Policy or a callable."""
+    """The :class:`train.policies.Policy` of a spec (:func:`train.policies.load_policy`), a Policy or a callable."""
     if isinstance(policy, str):
         return load_policy(policy, env=env)
     return as_policy(policy, env=env)
@@ -305,7 +305,7 @@ def _flags(scenario: str, split_name: str) -> tuple[bool, bool]:
 
 def _env_kwargs(pol: Policy, split_name: str) -> dict[str, Any]:
     """The env's keyword arguments: the policy's observation settings, its plant options and the split."""
-    from .common import PLANT_OPTIONS
+    from .envs import PLANT_OPTIONS
 
     kw: dict[str, Any] = {"split": split_name}
     if pol.env_kwargs.get("history") is not None:
@@ -745,7 +745,7 @@ class _ArrowWriter:
 # ---- replay -------------------------------------------------------------------------------------
 def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, Any]:
     """Fly episode ``episode_id`` of a ``brake dataset`` dataset again in a single env (the
-    dataset's, :func:`train.common.make_env` of its metadata): its campaign
+    dataset's, :func:`train.envs.make_env` of its metadata): its campaign
     (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or the
     recorded policy's with ``actions=False``) up to that landing; returns its return, actions
     and observations. With the dataset's actions they equal the dataset's bit for bit; with the
@@ -754,7 +754,7 @@ def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, 
     meta = dataset.storage.metadata["brake"]
     em = next(iter(dataset.storage.get_episode_metadata([episode_id])))
     n = int(meta["n_envs"])
-    from .common import make_env
+    from .envs import make_env
 
     # the recorded env: Minari's env_spec, under the policy's action-mode and health wrappers if any
     env = make_env(meta["action_mode"], meta["env"], health_obs=bool(meta["health_obs"]), **meta["env_kwargs"])

@@ -24,7 +24,7 @@ from brake_env.params import select_scenarios
 from brake_env.splits import family_of, get_split
 from brake_env.wear import calibration
 
-from .common import Policy, as_policy, load_policy
+from .policies import Policy, as_policy, load_policy
 
 COLUMNS = [
     ("scenario", "scenario", ""),
@@ -181,17 +181,17 @@ def evaluate(
     """One landing per scenario and wear fraction, each on a brake reset with ``seed`` and
     installed at that point of its life (0: new); returns (records, summary).
 
-    ``policy`` is a spec string (loaded with :func:`train.common.load_policy`: ``pid``, an SB3 model,
-    ``module:callable``, a TorchScript/ONNX file), a :class:`train.common.Policy`, or a Python
-    callable or object mapping an observation batch to actions (:func:`train.common.as_policy`, the
-    rule of :mod:`train.external`); the records are those ``brake eval`` writes. An SB3 model runs
+    ``policy`` is a spec string (loaded with :func:`train.policies.load_policy`: ``pid``, an SB3 model,
+    ``module:callable``, a TorchScript/ONNX file), a :class:`train.policies.Policy`, or a Python
+    callable or object mapping an observation batch to actions (:func:`train.policies.as_policy`, the
+    rule of :mod:`train.policies.external`); the records are those ``brake eval`` writes. An SB3 model runs
     in the action mode and with the normalization its metadata records
     (``algo``/``action_mode``/``vecnormalize`` only confirm it, or give it for a model without
     metadata). Batched policies (SB3 models, callables without a no-argument ``reset``) in the
     direct action mode run all scenarios in the batched vector env (one ``predict`` call per step for all of
     them) unless they observe the HUMS health (that needs the monitor on every landing); everything
     else runs the single env. ``env``: the env version (see
-    :func:`train.common.load_policy`); ``split``: a split name whose held-out scenarios the
+    :func:`train.policies.load_policy`); ``split``: a split name whose held-out scenarios the
     records flag (``held_out``).
     """
     scs = select_scenarios(scenarios)
@@ -236,7 +236,7 @@ def evaluate(
 def _summary(records: list[dict], wear: tuple[float, ...], pol: Policy) -> dict[str, Any]:
     """:func:`summarize`, per wear too, and the env options of the policy's plant it was flown with
     (``plant_options``, where the model sets any: ``current_rise_rate``)."""
-    from .common import PLANT_OPTIONS
+    from .envs import PLANT_OPTIONS
 
     out = summarize(records)
     if len(wear) > 1:

@@ -36,7 +36,9 @@ def _parts(model_zip: str | Path, vecnormalize: str | Path | None):
     """(policy, layers, (mean, std, clip) or None, (low, high))."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .common import _gaussian_mean, _plain_layers, is_sbx_model, load_policy
+    from .algos import is_sbx_model
+    from .policies import load_policy
+    from .policies.sb3 import _gaussian_mean, _plain_layers
 
     pol = load_policy(str(model_zip), vecnormalize=vecnormalize)
     if is_sbx_model(pol.model):

@@ -53,7 +53,7 @@ import numpy as np
 from brake_env.faults import fault_class
 from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, write_json
 
-from .common import markdown_table, write_csv, write_figures
+from .outputs import markdown_table, write_csv, write_figures
 
 WINDOW = (41, 50)
 """Landings the sensor, actuator and runway faults act on."""

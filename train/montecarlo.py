@@ -195,7 +195,7 @@ def policy_args(
     policy: str, action_mode=None, algo=None, vecnormalize=None, env=None, max_landings: int = 1000
 ) -> dict[str, Any]:
     """The Monte Carlo's controller other than the compiled PID (:func:`monte_carlo`'s ``policy``):
-    a :func:`train.common.load_policy` spec and its options, JSON-ready (the log's header names it)."""
+    a :func:`train.policies.load_policy` spec and its options, JSON-ready (the log's header names it)."""
     return {"policy": str(policy), "action_mode": action_mode, "algo": algo,
             "vecnormalize": None if vecnormalize is None else str(vecnormalize), "env": env,
             "max_landings": int(max_landings)}  # fmt: skip

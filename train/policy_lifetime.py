@@ -44,7 +44,7 @@ def run_policy_lifetime(
     env: str | None = None,
     faults=None,
 ) -> dict[str, Any]:
-    """One brake life under ``policy`` (see :func:`train.common.load_policy`: a model runs in the
+    """One brake life under ``policy`` (see :func:`train.policies.load_policy`: a model runs in the
     mode and normalization of its metadata; ``pid-env`` = the PID through the env); stops at end of
     life or after ``max_landings`` (``life_landings`` is then None). The life of
     :func:`run_policy_lives` with one lane.
@@ -94,8 +94,8 @@ def run_policy_lives(
     from baselines.lockstep import check_count
     from brake_env.faults import parse_faults
 
-    from .common import BUILTIN_POLICIES, load_policy
     from .lifetime_record import PROFILES
+    from .policies import BUILTIN_POLICIES, load_policy
 
     lanes = check_count("lanes", lanes)
     max_landings = check_count("max_landings", max_landings)
@@ -178,7 +178,7 @@ def run_policy_lives(
 def _vector_ready(pol) -> bool:
     """Whether ``pol``'s env is the plain env in the direct mode (a history and plant options at most):
     then its lanes can be the sub-envs of the compiled vector env, bit for bit the single envs."""
-    from .common import PLANT_OPTIONS
+    from .envs import PLANT_OPTIONS
 
     return pol.action_mode == "direct" and set(pol.env_kwargs) <= {"history", *PLANT_OPTIONS}
 

@@ -61,7 +61,9 @@ from brake_env.files import Field, JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
-from .common import SIM_OPTIONS, markdown_table, read_model_meta, write_csv, write_figures
+from .envs import SIM_OPTIONS
+from .outputs import markdown_table, write_csv, write_figures
+from .policies.sb3 import read_model_meta
 from .training import CHECKPOINT_DIR, train_config
 
 CLASSICAL = ("pid", "pid-adaptive")
@@ -262,7 +264,7 @@ def model_sources(models: Path) -> dict[int, dict[str, Any]]:
 def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
     """Load every seed's policy, act once in its env, and check that all act in one env (version,
     action mode, observation settings); fills each source's ``sha256`` and ``files``."""
-    from .common import load_policy
+    from .policies import load_policy
 
     seen = None
     for src in sources.values():
@@ -290,7 +292,7 @@ def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
             )
         space = {"env": pol.env, "action_mode": pol.action_mode, "observation": list(env.observation_space.shape),
                  **pol.env_kwargs}  # fmt: skip
-        from .common import PLANT_OPTIONS
+        from .envs import PLANT_OPTIONS
 
         plant = tuple(pol.env_kwargs.get(k) for k in PLANT_OPTIONS)
         # (Box ==: shape, bounds, dtype)

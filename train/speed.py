@@ -30,7 +30,7 @@ import numpy as np
 
 from brake_env import cli
 
-from .common import no_log_folder
+from .algos import no_log_folder
 
 VECTOR_SIZES = (16, 256, 1024, 4096)
 STEP_ACTION = -1.0
@@ -329,7 +329,7 @@ def bench_ppo(quick: bool) -> list[Figure]:
     # the PID under the agent and the drawn brake ages inside the batched adapter
     from stable_baselines3.common.env_util import make_vec_env
 
-    from train.common import make_env
+    from train.envs import make_env
 
     age = {"low": 0.0, "high": 0.9, "every": 5}
     direct = steps_per_s(BrakeSB3VecEnv(64, seed=0, version=1))
@@ -829,7 +829,7 @@ def bench_validation(quick: bool) -> list[Figure]:
     import torch
     from stable_baselines3 import PPO
 
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.validation import _fly_reset, model_predictor, reset_validation, score, validation_vec_env
 
     out: list[Figure] = []

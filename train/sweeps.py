@@ -335,7 +335,7 @@ def _sweep(jl, header, cfg, sampled, samples, out, timesteps, seed, metric, land
     doc = {**header, "metric": metric, "samples": samples, "trials": ranked, "wall_s": time.perf_counter() - t0}
     write_json(out / "sweep.json", doc)
     flat = [{"trial": r["trial"], **r["params"], **{m: r[m] for m in METRICS}} for r in ranked]
-    from .common import write_csv
+    from .outputs import write_csv
 
     write_csv(out / "sweep.csv", flat)
     atomic_write_text(out / "sweep.md", sweep_markdown(doc) + "\n")

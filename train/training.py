@@ -29,20 +29,9 @@ from brake_env.files import atomic_open, log_lock, write_json
 from brake_env.params import check_sim_option
 
 from .agent_config import MAX_N_ENVS
-from .common import (
-    ACTION_MODES,
-    OFF_POLICY_ALGOS,
-    ROLLOUT_ALGOS,
-    SB3_ALGOS,
-    TRAINING_LOCK_OPTIONS,
-    algo_class,
-    canonical_algo,
-    check_env_version,
-    make_env,
-    no_log_folder,
-    policy_name,
-    read_model_meta,
-)
+from .algos import OFF_POLICY_ALGOS, ROLLOUT_ALGOS, SB3_ALGOS, algo_class, canonical_algo, no_log_folder, policy_name
+from .envs import ACTION_MODES, TRAINING_LOCK_OPTIONS, check_env_version, make_env
+from .policies.sb3 import read_model_meta
 
 
 def _progress_callback(total: int):

@@ -189,7 +189,7 @@ def study(
         raise cli.Interrupted(f"{done}/{samples} trials saved in {db}; sweep.json not written") from None
     doc = {**header, "samples": samples, "trials": _trials(st, optuna, metric), "wall_s": time.perf_counter() - t0}
     write_json(out / "sweep.json", doc)
-    from .common import write_csv
+    from .outputs import write_csv
     from .sweeps import sweep_markdown
 
     flat = [{"trial": r["trial"], "state": r["state"], **r["params"], **{m: r.get(m) for m in METRICS}}

@@ -151,9 +151,9 @@ def model_predictor(model) -> Callable:
     """An SB3 model's deterministic ``predict(obs, state, start)`` for a validation pass (the
     observations already normalized): ``model.predict``, or for a Gaussian MLP actor-critic
     (PPO, A2C) its mean action by the same ATen operations without ``predict``'s module walk and
-    distribution objects (:func:`train.common.checked_mean`), used once it gave ``predict``'s
+    distribution objects (:func:`train.policies.sb3.checked_mean`), used once it gave ``predict``'s
     actions, bit for bit, on the pass's first batch (else ``predict`` for the whole pass)."""
-    from .common import checked_mean
+    from .policies.sb3 import checked_mean
 
     mean = checked_mean(model)
 
@@ -168,7 +168,7 @@ def model_predictor(model) -> Callable:
 
 def batch_predict(pol) -> Callable:
     """The validation flights' ``predict(obs, state, start)`` of a loaded batched
-    :class:`train.common.Policy`."""
+    :class:`train.policies.Policy`."""
 
     def predict(o, st, start):
         return pol.act_batch(o, start), None
@@ -240,10 +240,10 @@ def rank(res: dict[str, Any]) -> tuple[float, float]:
 def validate_policy(
     spec, landings: int = VALIDATION_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR
 ) -> dict[str, Any]:
-    """The validation score of a policy (a spec string :func:`train.common.load_policy` takes, or a
-    loaded :class:`train.common.Policy`): batched where the policy predicts in batches, one landing
+    """The validation score of a policy (a spec string :func:`train.policies.load_policy` takes, or a
+    loaded :class:`train.policies.Policy`): batched where the policy predicts in batches, one landing
     at a time otherwise."""
-    from .common import Policy, load_policy
+    from .policies import Policy, load_policy
 
     pol = spec if isinstance(spec, Policy) else load_policy(spec)
     vset = validation_set(landings, wear)
@@ -362,7 +362,7 @@ def edge_summary(lands: list[dict], wear: Sequence[float] = VALIDATION_WEAR) -> 
 
 def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALIDATION_WEAR) -> dict[str, Any] | None:
     """The edge set's :func:`edge_summary` for a batched policy (an SB3 model path, or a loaded
-    :class:`train.common.Policy`); None for a split without a training distribution.
+    :class:`train.policies.Policy`); None for a split without a training distribution.
 
     The validation set holds 4 landings of each family per wear, at random positions of its
     friction range: too few near the ends to see a lock rate of a few per cent there, which is
@@ -372,7 +372,8 @@ def edge_check(spec, landings: int = EDGE_LANDINGS, wear: Sequence[float] = VALI
     by it (:func:`selection_key`)."""
     from pathlib import Path
 
-    from .common import Policy, load_policy, read_model_meta
+    from .policies import Policy, load_policy
+    from .policies.sb3 import read_model_meta
 
     pol = spec if isinstance(spec, Policy) else load_policy(str(spec))
     if pol.act_batch is None:

@@ -89,7 +89,7 @@ def video_writer(path: str | os.PathLike, fps: float) -> Iterator[Callable[[np.n
 
 
 def fly_filmed(env, policy, add: Callable[[np.ndarray], None], **reset_kwargs: Any) -> tuple[dict, int]:
-    """One landing of ``policy`` (a :class:`train.common.Policy`) in ``env`` (``render_mode="rgb_array"``),
+    """One landing of ``policy`` (a :class:`train.policies.Policy`) in ``env`` (``render_mode="rgb_array"``),
     each drawing passed to ``add``; returns (the landing summary, the number of frames)."""
     every = env.unwrapped.render_every
     obs, _ = env.reset(**reset_kwargs)
@@ -121,7 +121,7 @@ def record_landings(
     """An MP4 at ``path`` of ``policy``'s landings ``(scenario, wear fraction)``, one after the other,
     each reset with ``seed`` as ``brake eval`` resets it; returns each landing's summary with its
     ``frames`` and ``video_s`` (the frames' duration)."""
-    from .common import load_policy
+    from .policies import load_policy
 
     pol = load_policy(policy, seed=seed) if isinstance(policy, str) else policy
     env = pol.make_env(render_mode="rgb_array")

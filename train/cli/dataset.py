@@ -17,7 +17,7 @@ from pathlib import Path
 from brake_env import cli
 from brake_env.splits import SPLITS
 
-from ..common import ENV_VERSIONS
+from ..envs import ENV_VERSIONS
 
 
 def build_parser(prog: str = "brake dataset") -> argparse.ArgumentParser:

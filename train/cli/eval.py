@@ -11,8 +11,9 @@ from pathlib import Path
 from brake_env import cli
 from brake_env.splits import SPLITS
 
-from ..common import ACTION_MODES, ENV_VERSIONS, markdown_table, write_outputs
+from ..envs import ACTION_MODES, ENV_VERSIONS
 from ..evaluation import COLUMNS, evaluate, parse_wear, summary_line
+from ..outputs import markdown_table, write_outputs
 
 
 def build_parser(prog: str = "brake eval") -> argparse.ArgumentParser:
@@ -141,7 +142,7 @@ def _video_landings(args) -> list[tuple[str, float]]:
 
 
 def _film(args, landings: list[tuple[str, float]]) -> None:
-    from ..common import load_policy
+    from ..policies import load_policy
     from ..video import record_landings
 
     try:

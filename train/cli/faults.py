@@ -10,8 +10,8 @@ from pathlib import Path
 from brake_env import cli
 from brake_env.faults import FAULT_NAMES
 
-from ..common import markdown_table
 from ..fault_study import COLUMNS, WINDOW, _base, _parts, fault_spec, run
+from ..outputs import markdown_table
 
 
 def build_parser(prog: str = "brake faults") -> argparse.ArgumentParser:

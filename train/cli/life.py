@@ -17,7 +17,7 @@ from brake_env import cli
 from brake_env.files import check_lock_free, jsonable, write_json
 from brake_env.threads import configure_threads
 
-from ..common import ACTION_MODES
+from ..envs import ACTION_MODES
 from ..lifetime_record import PROFILES
 from ..lives import plot_lifetime, run_lifetime_with_hums, write_csv
 from ..montecarlo import markdown_table, monte_carlo, policy_args

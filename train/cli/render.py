@@ -14,7 +14,7 @@ import matplotlib.image
 from brake_env import cli
 from brake_env.files import atomic_open
 
-from ..common import load_policy
+from ..policies import load_policy
 
 
 def build_parser(prog: str = "brake render") -> argparse.ArgumentParser:

@@ -17,16 +17,11 @@ from brake_env.files import check_lock_free, write_json
 from brake_env.params import WEAR_PRICINGS
 from brake_env.splits import SPLITS
 
-from ..common import (
-    ACTION_MODES,
-    ENV_VERSIONS,
-    SB3_ALGOS,
-    SIM_OPTIONS,
-    canonical_algo,
-    markdown_table,
-    read_model_meta,
-)
+from ..algos import SB3_ALGOS, canonical_algo
+from ..envs import ACTION_MODES, ENV_VERSIONS, SIM_OPTIONS
 from ..evaluation import evaluate
+from ..outputs import markdown_table
+from ..policies.sb3 import read_model_meta
 from ..training import CHECKPOINT_DIR, RESUME_FLAGS, train
 
 DEFAULT_RECIPES = {"direct": "ppo_direct"}

@@ -15,7 +15,7 @@ from pathlib import Path
 from brake_env.threads import configure_threads
 from monitor.sensor_checks import SensorValidator
 
-from ..common import fit_parser, write_or_check_fit
+from ..outputs import fit_parser, write_or_check_fit
 from . import FIT_SEEDS  # noqa: E402  (the fit seeds of every monitor fit)
 
 """The healthy PID lives the shipped thresholds are fitted on (disjoint from every evaluation seed)."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from brake_env.threads import configure_threads
 
-from ..common import fit_parser, write_or_check_fit
+from ..outputs import fit_parser, write_or_check_fit
 from . import FIT_SEEDS
 
 DRIFT = 1.0

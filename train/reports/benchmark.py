@@ -28,7 +28,7 @@ import numpy as np
 from brake_env import cli
 from brake_env.files import Field, read_json_file
 
-from ..common import markdown_table
+from ..outputs import markdown_table
 from ..protocol import LIFE_SCHEMA, METRICS, RELATIVE, SELECT, STOPPED_ONLY, WEAR_METRICS, format_ci, wear_table
 
 # ---- what a benchmark.json must be (train.protocol._run_benchmark writes it) -------------------

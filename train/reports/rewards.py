@@ -12,8 +12,9 @@ import numpy as np
 from brake_env import cli
 from brake_env.splits import FRICTION_ORDER
 
-from ..common import ENV_VERSIONS, markdown_table
+from ..envs import ENV_VERSIONS
 from ..evaluation import evaluate
+from ..outputs import markdown_table
 
 TERMS = ("progress", "time", "brake_wear", "tire_wear", "lock", "overrun")
 

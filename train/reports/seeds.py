@@ -14,8 +14,8 @@ from pathlib import Path
 
 from brake_env import cli
 
-from ..common import markdown_table
 from ..evaluation import evaluate, parse_wear
+from ..outputs import markdown_table
 
 COLUMNS = [
     ("policy", "policy", ""),

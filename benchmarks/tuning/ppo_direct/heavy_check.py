@@ -69,7 +69,7 @@ def fly(model: str, per_family: int = 12, **band) -> tuple[float, list[str]]:
     """(usable rate, failed scenarios) of ``model`` on the check's landings."""
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from train.common import load_policy
+    from train.policies import load_policy
     from train.validation import VALIDATION_WEAR, _fly_reset, score, validation_vec_env
 
     pol = load_policy(model)

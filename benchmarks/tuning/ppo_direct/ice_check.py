@@ -44,7 +44,8 @@ def fly(model: str, n: int, edge: bool) -> tuple[int, int, int]:
     """(locked, stopped, landings) of ``model`` on the check's landings."""
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from train.common import load_policy, read_model_meta
+    from train.policies import load_policy
+    from train.policies.sb3 import read_model_meta
     from train.validation import VALIDATION_WEAR, validation_vec_env
 
     pol = load_policy(model)

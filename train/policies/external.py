@@ -1,7 +1,7 @@
 """Policies from outside the kit: a Python callable (``module:attr``), a TorchScript or an ONNX file.
 
 All follow one batch contract: observations ``float32 [n, obs_dim]`` in, actions ``[n, 1]`` (or
-``[n]``) out, finite. :func:`train.common.load_policy` turns them into a :class:`train.common.Policy`.
+``[n]``) out, finite. :func:`train.policies.load_policy` turns them into a :class:`train.policies.Policy`.
 
 A ``module:attr`` spec names an importable module (``pkg.mod:policy``; a module of the current
 folder is found as ``python -m`` finds it) or a Python file (``path/to/file.py:policy``) and an
@@ -33,12 +33,17 @@ import sys
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
+from ..envs import ACTION_MODES, DEFAULT_ENV, ENV_VERSIONS
+from .base import Policy
+from .sb3 import _meta_env_kwargs
+
 FILE_SUFFIXES = (".pt", ".ts", ".onnx")
-"""The policy files :func:`train.common.load_policy` loads besides SB3 ``.zip`` models."""
+"""The policy files :func:`train.policies.load_policy` loads besides SB3 ``.zip`` models."""
 
 
 def is_callable_spec(spec: str) -> bool:
@@ -223,7 +228,7 @@ def file_function(path: Path) -> Callable[[np.ndarray], np.ndarray]:
     mod.eval()
 
     def run_ts(x: np.ndarray) -> np.ndarray:
-        before = th.get_num_threads()  # one thread, as the SB3 models run (train.common.sb3_actor)
+        before = th.get_num_threads()  # one thread, as the SB3 models run (train.policies.sb3.sb3_actor)
         th.set_num_threads(1)
         try:
             with th.no_grad():
@@ -232,3 +237,77 @@ def file_function(path: Path) -> Callable[[np.ndarray], np.ndarray]:
             th.set_num_threads(before)
 
     return run_ts
+
+
+def _batch_policy(
+    name: str,
+    fn: Callable[[np.ndarray], Any],
+    action_mode: str,
+    env: str,
+    reset: Callable | None = None,
+    masked: bool = False,
+    env_kwargs: dict | None = None,
+) -> Policy:
+    """A Policy of a batch function (:mod:`train.policies.external`'s contract): ``act`` on one observation,
+    ``act_batch`` on K lanes unless ``reset`` takes no mask (then one landing at a time)."""
+
+    batch = checked_batch(name, fn)
+
+    def act(o):
+        return batch(o)[0]
+
+    if reset is None:
+        return Policy(name, action_mode, act, env=env, env_kwargs=env_kwargs, act_batch=lambda o, start: batch(o))
+    if not masked:
+        return Policy(name, action_mode, act, reset, env=env, env_kwargs=env_kwargs)
+
+    def act_batch(o, start):
+        start = np.asarray(start, bool)
+        if start.any():
+            reset(start)
+        return batch(o)
+
+    return Policy(
+        name, action_mode, act, lambda: reset(np.ones(1, bool)), env=env, env_kwargs=env_kwargs, act_batch=act_batch
+    )
+
+
+def as_policy(obj: Any, action_mode: str | None = None, env: str | None = None, name: str | None = None) -> Policy:
+    """A Python callable or object (:mod:`train.policies.external`'s rule, without the import) as a Policy;
+    a :class:`Policy` is returned as it is."""
+
+    if isinstance(obj, Policy):
+        return obj
+    label = name or getattr(obj, "__name__", type(obj).__name__)
+    if not (callable(getattr(obj, "predict", None)) or callable(obj)):
+        raise ValueError(f"policy {label!r}: neither callable nor has a predict(obs) method")
+    mode = option(label, obj, None, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = option(label, obj, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    fn, reset, masked = hooks(label, obj)
+    return _batch_policy(label, fn, mode, e, reset, masked)
+
+
+def _callable_policy(spec: str, action_mode: str | None, env: str | None) -> Policy:
+    """A ``module:attr`` policy (see :mod:`train.policies.external` for the rule)."""
+
+    obj, module = resolve(spec)
+    mode = option(spec, obj, module, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = option(spec, obj, module, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    fn, reset, masked = hooks(spec, obj)
+    return _batch_policy(spec, fn, mode, e, reset, masked)
+
+
+def _file_policy(path: Path, action_mode: str | None, env: str | None) -> Policy:
+    """A TorchScript or ONNX policy file, its settings from ``<file>.json`` beside it if there is one."""
+    from brake_env.files import read_json_file
+
+    fn = file_function(path)
+    side = path.with_name(path.name + ".json")
+    meta = read_json_file(side, "policy metadata") if side.is_file() else {}
+    if not isinstance(meta, dict):
+        raise ValueError(f"policy metadata {side} is not a JSON object")
+    env_kwargs = _meta_env_kwargs(meta, f"{side}:")
+    declared = SimpleNamespace(**{k: meta[k] for k in ("action_mode", "env") if k in meta})
+    mode = option(str(path), declared, None, "action_mode", action_mode, ACTION_MODES, "direct")
+    e = option(str(path), declared, None, "env", env, ENV_VERSIONS, DEFAULT_ENV)
+    return _batch_policy(str(path), fn, mode, e, env_kwargs=env_kwargs)
