@@ -307,6 +307,9 @@ def _non_finite(x: Any, where: str = "") -> str | None:
     return None
 
 
+non_finite = _non_finite
+
+
 def check_record(record: Mapping[str, Any], schema: Mapping[str, Field]) -> str | None:
     """Why ``record`` does not fit ``schema`` (a missing field, a wrong type, a value out of its
     range), or None if it fits. Fields the schema does not name are allowed."""

@@ -452,3 +452,24 @@ def test_a_tensor_that_requires_grad_is_one_line():
     w = torch.ones(1, requires_grad=True)
     with pytest.raises(ValueError, match="not an array of actions"):
         checked_batch("p", lambda o: torch.zeros(len(o), 1) * w)(np.zeros((2, 8), np.float32))
+
+
+@pytest.mark.parametrize(
+    "doc,field",
+    [("[1]", "JSON object"), ("null", "JSON object"), ('{"faults": []}', "seeds"),
+     ('{"seeds": 2, "faults": []}', "empty"),
+     ('{"seeds": 2, "faults": [{"fault": "x", "class": "sensor", "lives": 2, "detection_rate": -1}]}',
+      "detection_rate"),
+     ('{"seeds": 2, "faults": [{"fault": "x", "class": "sensor", "lives": 2, "rul_err_max": NaN}]}', "rul_err_max"),
+     ('{"seeds": 2, "faults": [{"fault": 3, "class": "sensor", "lives": 2}]}', "'fault'"),
+     ('{"seeds": 2, "faults": [1]}', "faults[0]")],
+)  # fmt: skip
+def test_faults_show_validates_its_results_file(doc, field, tmp_path, capsys):
+    (tmp_path / "faults.json").write_text(doc)
+    rc, err, _ = _brake(["faults", "--show", str(tmp_path)], capsys)
+    _one_line(rc, err, str(tmp_path / "faults.json"), field)
+
+
+def test_faults_show_prints_the_committed_study(capsys):
+    rc, err, out = _brake(["faults", "--show", str(ROOT / "benchmarks" / "faults")], capsys)
+    assert rc == 0 and "| accelerated_wear | brake |" in out, err

@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from brake_env.faults import fault_class
-from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, write_json
+from brake_env.files import Field, JsonLinesLog, atomic_open, atomic_write_text, check_record, non_finite, write_json
 
 from .outputs import markdown_table, write_csv, write_figures
 
@@ -502,6 +502,36 @@ COLUMNS = [
     ("prognostic_horizon", "prognostic horizon [landings]", ".0f"),
     ("relative_accuracy", "relative accuracy", ".2f"),
 ]
+
+
+_RATES = ("detection_rate", "detected_within_7", "false_alarm_rate", "classification_accuracy", "suspect_accuracy",
+          "rul_coverage", "isolation_accuracy", "alpha_lambda")  # fmt: skip
+_ROW_SCHEMA = {
+    "fault": Field("str"),
+    "class": Field("str"),
+    "lives": Field("int", low=0),
+    **{k: Field("number", required=False, nullable=True, low=0, high=1) for k in _RATES},
+    **{
+        k: Field("number", required=False, nullable=True, low=0)
+        for k, _, _ in COLUMNS
+        if k not in (*_RATES, "fault", "class", "relative_accuracy")
+    },  # fmt: skip
+    "relative_accuracy": Field("number", required=False, nullable=True, high=1),
+}
+"""A row of ``faults.json``'s ``faults`` table: what :data:`COLUMNS` prints, each in its range."""
+
+
+def check_results(doc: Any) -> str | None:
+    """Why ``doc`` (a parsed ``faults.json``) is not what :func:`run` writes, naming the field, or None."""
+    if not isinstance(doc, dict):
+        return f"the document must be a JSON object, got {json.dumps(doc)[:40]}"
+    bad = non_finite(doc)
+    if bad is not None:
+        return f"{bad} is not a finite number (NaN or infinity)"
+    why = check_record(doc, {"seeds": Field("int", low=1), "faults": Field("list", items=_ROW_SCHEMA)})
+    if why is None and not doc["faults"]:
+        why = "'faults' is empty"
+    return why
 
 
 def plot(doc: dict, out: Path) -> None:

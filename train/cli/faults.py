@@ -58,11 +58,17 @@ def _main(args) -> int:
     if args.show is not None:
         from brake_env.files import read_json_file
 
+        from ..fault_study import check_results
+
+        path = args.show / "faults.json"
         try:
-            doc = read_json_file(args.show / "faults.json", "brake-faults results")
-            print(markdown_table(doc["faults"], COLUMNS))
-        except (ValueError, KeyError, TypeError) as exc:
-            raise cli.UsageError(f"--show {args.show}: {exc}") from None
+            doc = read_json_file(path, "brake faults results")
+        except ValueError as exc:
+            raise cli.UsageError(f"--show: {exc}") from None
+        why = check_results(doc)
+        if why is not None:
+            raise cli.UsageError(f"--show: {path}: {why}")
+        print(markdown_table(doc["faults"], COLUMNS))
         return 0
     names = list(FAULT_NAMES) if args.faults == "all" else [f.strip() for f in args.faults.split(",") if f.strip()]
     if args.fault and args.faults == "all":
