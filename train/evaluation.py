@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from brake_env import ENV_IDS
 from brake_env.params import select_scenarios
 from brake_env.splits import family_of, get_split
 from brake_env.wear import calibration
 
+from .flights import Flight, fly
 from .policies import Policy, as_policy, load_policy
 
 COLUMNS = [
@@ -72,71 +72,6 @@ def _record(sc, s: dict[str, Any], gamma_f: float, wear: float = 0.0, held_out: 
         "cost": float(s["cost"]),  # the safety cost (brake_env.cost): locks + overruns + s above slip 0.3
         **{f"cost_{k}": float(v) for k, v in s["cost_terms"].items()},
     }
-
-
-def _evaluate_batched(pol, scs, seed: int, profile: str, wear: float, split) -> list[dict[str, Any]]:
-    """All scenarios at once in the batched vector env, the model predicting for all in one call.
-
-    Sub-env i is bit for bit the single env reset with ``seed`` on scenario i; after its first
-    landing ends, its later (autoreset) landings are ignored.
-    """
-    import gymnasium as gym
-
-    gamma_f = float(calibration()["gamma_f"])
-    n = len(scs)
-    venv = gym.make_vec(
-        ENV_IDS[pol.env],
-        num_envs=n,
-        vectorization_mode="vector_entry_point",
-        scenario=[s.name for s in scs],
-        profile=profile,
-        **pol.env_kwargs,
-    )
-    obs, _ = venv.reset(seed=[seed] * n, options=_options(wear))
-    records: list[dict[str, Any] | None] = [None] * n
-    start = np.ones(n, dtype=bool)
-    while any(r is None for r in records):
-        obs, _, te, tr, info = venv.step(pol.act_batch(obs, start))
-        start = te | tr
-        for i in np.flatnonzero(te | tr):
-            if records[i] is None:
-                land = _row(info["landing"], i)
-                records[i] = _record(scs[i], land, gamma_f, wear, _held(split, scs[i]))
-    venv.close()
-    return records  # type: ignore[return-value]
-
-
-def _evaluate_lockstep(pol, scs, seed: int, profile: str, wear: float, split) -> list[dict[str, Any]]:
-    """One single env per scenario (the policy's env: action-mode wrappers, the HUMS), stepped in
-    lockstep so that the model predicts for all of them in one call; each env is exactly the one
-    the sequential loop would reset with ``seed`` on that scenario."""
-    gamma_f = float(calibration()["gamma_f"])
-    envs = [pol.make_env() for _ in scs]
-    obs = []
-    for e, sc in zip(envs, scs, strict=True):
-        o, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(wear) or {})})
-        obs.append(o)
-    live = list(range(len(scs)))
-    records: list[dict[str, Any] | None] = [None] * len(scs)
-    start = np.ones(len(scs), dtype=bool)
-    o = np.stack(obs)
-    while live:
-        act = pol.act_batch(o, start)
-        start = np.zeros(len(scs), dtype=bool)
-        for i in list(live):
-            o_i, _, te, tr, info = envs[i].step(act[i])
-            o[i] = o_i
-            if te or tr:
-                records[i] = _record(scs[i], info["landing"], gamma_f, wear, _held(split, scs[i]))
-                live.remove(i)
-    for e in envs:
-        e.close()
-    return records  # type: ignore[return-value]
-
-
-def _row(d: dict[str, Any], i: int) -> dict[str, Any]:
-    """Sub-env i's entry of a vector env's info dict (nested dicts included, ``_key`` masks dropped)."""
-    return {k: _row(v, i) if isinstance(v, dict) else v[i] for k, v in d.items() if not k.startswith("_")}
 
 
 def _options(wear: float) -> dict[str, Any] | None:
@@ -205,31 +140,19 @@ def evaluate(
         if algo is not None or vecnormalize is not None:
             raise ValueError("algo and vecnormalize apply to a policy given by name (an SB3 model path)")
         pol = as_policy(policy, action_mode, env)
-    records: list[dict[str, Any]] = []
-    if pol.act_batch is not None and pol.action_mode == "direct" and not pol.env_kwargs.get("health_obs"):
-        for w in wear:
-            records += _evaluate_batched(pol, scs, seed, profile, w, sp)
-        return records, _summary(records, wear, pol)
-    if pol.act_batch is not None:  # single envs (wrappers, the monitor) in lockstep: one predict for all
-        for w in wear:
-            records += _evaluate_lockstep(pol, scs, seed, profile, w, sp)
-        return records, _summary(records, wear, pol)
-    e = pol.make_env()
     gamma_f = float(calibration()["gamma_f"])
-    it = [(w, sc) for w in wear for sc in scs]
-    if progress:
+    progress_bar = None
+    if progress and pol.act_batch is None:
         from tqdm import tqdm
 
-        it = tqdm(it, desc=f"brake eval {pol.name}", unit="landing", file=sys.stderr)
-    for w, sc in it:
-        obs, _ = e.reset(seed=seed, options={"scenario": sc.name, "profile": profile, **(_options(w) or {})})
-        pol.reset()
-        while True:
-            obs, _, te, tr, info = e.step(pol(obs))
-            if te or tr:
-                break
-        records.append(_record(sc, info["landing"], gamma_f, w, _held(sp, sc)))
-    e.close()
+        progress_bar = lambda it: tqdm(it, desc=f"brake eval {pol.name}", unit="landing", file=sys.stderr)  # noqa: E731
+    records: list[dict[str, Any]] = []
+    plan = [(w, sc) for w in wear for sc in scs]
+    groups = [[(w, sc) for sc in scs] for w in wear] if pol.act_batch is not None else [plan]
+    for group in groups:  # (a batched policy: one batch per wear, as the vector env takes one option set)
+        flights = [Flight(seed, {"scenario": sc.name, "profile": profile, **(_options(w) or {})}) for w, sc in group]
+        for (w, sc), land in zip(group, fly(pol, flights, progress_bar), strict=True):
+            records.append(_record(sc, land, gamma_f, w, _held(sp, sc)))
     return records, _summary(records, wear, pol)
 
 

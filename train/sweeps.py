@@ -50,14 +50,10 @@ TUNABLE_FIELDS = ("n_envs", "gamma")
 def validation_landings(policy, env, seeds) -> Iterator[tuple[int, dict]]:
     """Fly ``policy`` (``obs -> action`` with ``reset()``) one landing per reset seed of ``seeds`` on
     ``env`` (a new brake each); yields ``(seed, the landing's summary)``."""
-    for s in seeds:
-        obs, _ = env.reset(seed=s)
-        policy.reset()
-        while True:
-            obs, _, te, tr, info = env.step(policy(obs))
-            if te or tr:
-                break
-        yield s, info["landing"]
+    from .flights import Flight, fly_each
+
+    for f, land in fly_each(env, policy, (Flight(s) for s in seeds)):
+        yield f.seed, land
 
 
 def validate(spec: str, landings: int = 32) -> dict[str, float]:

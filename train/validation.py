@@ -255,17 +255,13 @@ def validate_policy(
         finally:
             venv.close()
         return score(lands, wear)
+    from .flights import Flight, fly_each
+
     env = pol.make_env()
-    lands = []
     try:
-        for (seed, _), opt in zip(vset, _options(env.unwrapped.split, landings, wear), strict=True):
-            obs, _ = env.reset(seed=seed, options=opt)
-            pol.reset()
-            while True:
-                obs, _, te, tr, info = env.step(pol(obs))
-                if te or tr:
-                    break
-            lands.append(info["landing"])
+        plan = [Flight(seed, opt) for (seed, _), opt in zip(vset, _options(env.unwrapped.split, landings, wear),
+                                                            strict=True)]  # fmt: skip
+        lands = [land for _, land in fly_each(env, pol, plan)]
     finally:
         env.close()
     return score(lands, wear)

@@ -91,18 +91,19 @@ def video_writer(path: str | os.PathLike, fps: float) -> Iterator[Callable[[np.n
 def fly_filmed(env, policy, add: Callable[[np.ndarray], None], **reset_kwargs: Any) -> tuple[dict, int]:
     """One landing of ``policy`` (a :class:`train.policies.Policy`) in ``env`` (``render_mode="rgb_array"``),
     each drawing passed to ``add``; returns (the landing summary, the number of frames)."""
+    from .flights import Flight, fly_one
+
     every = env.unwrapped.render_every
-    obs, _ = env.reset(**reset_kwargs)
-    policy.reset()
-    steps = frames = 0
-    while True:
-        obs, _, te, tr, info = env.step(policy(obs))
-        steps += 1
-        if te or tr or steps % every == 0:
-            add(env.render())
-            frames += 1
-        if te or tr:
-            return info["landing"], frames
+    count = {"steps": 0, "frames": 0}
+
+    def film(e, ended: bool) -> None:
+        count["steps"] += 1
+        if ended or count["steps"] % every == 0:
+            add(e.render())
+            count["frames"] += 1
+
+    flight = Flight(reset_kwargs.get("seed"), dict(reset_kwargs.get("options") or {}))
+    return fly_one(env, policy, flight, film), count["frames"]
 
 
 def video_fps(env) -> float:

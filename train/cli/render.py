@@ -14,6 +14,7 @@ import matplotlib.image
 from brake_env import cli
 from brake_env.files import atomic_open
 
+from ..flights import Flight, fly_one
 from ..policies import load_policy
 
 
@@ -57,13 +58,7 @@ def _main(args) -> int:
             with video_writer(args.video, video_fps(env)) as add:
                 s, frames = fly_filmed(env, pol, add, **reset)
         else:
-            obs, _ = env.reset(**reset)
-            pol.reset()
-            while True:
-                obs, _, te, tr, info = env.step(pol(obs))
-                if te or tr:
-                    break
-            s = info["landing"]
+            s = fly_one(env, pol, Flight(args.seed, reset["options"]))
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
     if args.video is not None:
