@@ -37,11 +37,7 @@ models) is refused unless ``--overwrite``, which replaces it. The outputs are wr
 work, all of one run (``benchmark.json`` last), and one benchmark at a time writes into DIR
 (``records.jsonl.lock``).
 
-Why rliable and not ``scipy.stats.bootstrap``: the IQM, the stratified (per-task) bootstrap,
-the probability of improvement and performance profiles are rliable's reference
-implementations (Agarwal et al., NeurIPS 2021), which RL papers cite; scipy's bootstrap has
-no stratified-over-tasks resampling. rliable 1.2 imports ``arch``, which breaks under
-pandas 3, hence the ``pandas<3`` pin of the ``[benchmark]`` extra.
+The statistics and why they are rliable's: :mod:`train.protocol.stats`.
 """
 
 from __future__ import annotations
@@ -54,34 +50,40 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from brake_env import cli
 from brake_env.files import Field, JsonLinesLog, read_json_file, write_json
 from brake_env.params import SCENARIO_NAMES
 from brake_env.splits import FRICTION_ORDER
 
-from .envs import SIM_OPTIONS
-from .outputs import markdown_table, write_csv, write_figures
-from .policies.sb3 import read_model_meta
-from .training import CHECKPOINT_DIR, train_config
+from ..envs import SIM_OPTIONS
+from ..outputs import write_csv, write_figures
+from ..policies.sb3 import read_model_meta
+from ..training import CHECKPOINT_DIR, train_config
+from .models import MODEL_SUFFIXES, SIDECAR_SUFFIXES, _model_ids, _models_dir, check_spaces, model_sources, sha256_file
+from .report import (
+    RETURN_MAX,
+    WEAR_COLUMNS,
+    _figures,
+    format_ci,
+    plot_benchmark,
+    summary_markdown,
+    wear_rows,
+    wear_table,
+)
+from .stats import (
+    METRICS,
+    RELATIVE,
+    STOPPED_ONLY,
+    WEAR_METRICS,
+    _metric,
+    family_rows,
+    iqm_ci,
+    probability_of_improvement,
+    relative_to,
+    score_matrix,
+)
 
 CLASSICAL = ("pid", "pid-adaptive")
 EVAL_SEED_BASE = 100_000
-METRICS = {
-    # name: (record key or callable, higher is better)
-    "stop_rate": ("stopped", True),
-    "lock_rate": ("locked", False),
-    "stopping_distance_m": ("stopping_distance_m", False),
-    "stopping_time_s": ("stopping_time_s", False),
-    "time_above_high_slip_s": ("time_above_high_slip_s", False),
-    "brake_life_used_pct": ("life_used_pct", False),
-    "tire_life_used_pct": ("tire_life_used_pct", False),
-    "return": ("return", True),
-}
-STOPPED_ONLY = ("stopping_distance_m", "stopping_time_s")
-WEAR_METRICS = ("stop_rate", "lock_rate", "stopping_distance_m", "brake_life_used_pct", "tire_life_used_pct", "return")
-RELATIVE = ("stopping_distance_m", "stopping_time_s", "brake_life_used_pct", "tire_life_used_pct")
 
 
 def eval_seeds(seed: int, episodes: int) -> list[int]:
@@ -194,152 +196,6 @@ def _planned(agent: str, seeds: int, out: Path, select: str = "best", validated:
     return {s: seed_model(out, s, select, validated) for s in range(seeds)}
 
 
-MODEL_SUFFIXES = (".zip", ".pt", ".ts", ".onnx", ".py")
-"""The policy files ``--models DIR`` takes as ``seed<k><suffix>`` (besides ``seed<k>/`` folders)."""
-SIDECAR_SUFFIXES = (".json", ".pkl")
-"""Files beside a policy that it reads (``seed<k>.json``, ``seed<k>.pt.json``, ``seed<k>.vecnormalize.pkl``)."""
-_SEED_NAME = re.compile(r"seed(\d+)")
-
-
-def sha256_file(path: Path) -> str:
-    """The SHA-256 of a file's bytes (hex)."""
-    import hashlib
-
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def model_sources(models: Path) -> dict[int, dict[str, Any]]:
-    """The policy of every training seed in ``models`` (``brake benchmark --models DIR``), by seed:
-    ``{"spec": what load_policy loads, "path": the policy's file or folder, "file": its name in
-    DIR, "sha256": ..., "files": {name: sha256} of every file it reads (the model, its metadata and
-    normalization)}``, the seeds read from the names ``seed<k>.zip|.pt|.ts|.onnx|.py`` (a
-    ``.py`` file's ``policy`` attribute) or ``seed<k>/`` (a model folder: the kit's, RL Zoo's,
-    huggingface_sb3's). ``ValueError`` for a missing or empty DIR, a name that is not ``seed<k>``,
-    two policies of one seed, or policies of different observation or action spaces
-    (:func:`check_spaces`). Other files (a README, records) are ignored."""
-    if not models.is_dir():
-        raise ValueError(f"--models {models}: no such folder")
-    found: dict[int, Path] = {}
-    for p in sorted(models.iterdir()):
-        if p.name.startswith("."):
-            continue
-        if p.is_dir():
-            stem = p.name
-        elif p.suffix in MODEL_SUFFIXES:
-            stem = p.name[: -len(p.suffix)]
-        elif re.match(r"seed\d+\.", p.name) and p.suffix not in SIDECAR_SUFFIXES:
-            raise ValueError(
-                f"--models {models}: {p.name} is not a policy file (seed<k> with one of {', '.join(MODEL_SUFFIXES)})"
-            )
-        else:
-            continue  # a sidecar (seed<k>.json, seed<k>.vecnormalize.pkl, ...) or another file
-        m = _SEED_NAME.fullmatch(stem)
-        if m is None:
-            if p.is_dir() and not any(p.glob("*.zip")) and not stem.startswith("seed"):
-                continue  # (a folder without a model: not a seed's)
-            raise ValueError(
-                f"--models {models}: cannot read the seed from {p.name!r}: name each policy seed<k> "
-                f"(seed<k>{'/' if p.is_dir() else p.suffix}, k = 0, 1, ...)"
-            )
-        seed = int(m.group(1))
-        if seed in found:
-            raise ValueError(f"--models {models}: two policies of seed {seed}: {found[seed].name} and {p.name}")
-        found[seed] = p
-    if not found:
-        raise ValueError(
-            f"--models {models}: no policies in it (seed<k>{'|'.join(MODEL_SUFFIXES)} files or seed<k>/ folders)"
-        )
-    out = {}
-    for seed, p in sorted(found.items()):
-        spec = f"{p}:policy" if p.suffix == ".py" and p.is_file() else str(p)
-        out[seed] = {"spec": spec, "path": str(p), "file": p.name}
-    check_spaces(models, out)
-    return out
-
-
-def check_spaces(models: Path, sources: dict[int, dict[str, Any]]) -> None:
-    """Load every seed's policy, act once in its env, and check that all act in one env (version,
-    action mode, observation settings); fills each source's ``sha256`` and ``files``."""
-    from .policies import load_policy
-
-    seen = None
-    for src in sources.values():
-        pol = None
-        try:
-            pol = load_policy(src["spec"])
-            env = pol.make_env()
-            obs, _ = env.reset(seed=0)
-            if pol.act_batch is not None:
-                a = np.asarray(pol.act_batch(np.asarray(obs, np.float32)[None], np.ones(1, bool)))[0]
-            else:
-                pol.reset()
-                a = np.asarray(pol.act(obs))
-            env.close()
-        except Exception as exc:  # (an SB3 model of another observation shape, a broken callable, ...)
-            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            where = ""
-            if pol is not None:  # (a .pt/.onnx file's settings come from <file>.json: missing, or another history?)
-                where = f" (in {_space({'env': pol.env, 'action_mode': pol.action_mode, **pol.env_kwargs})})"
-            raise ValueError(f"--models {models}: {src['file']}{where}: {msg}") from None
-        if np.shape(a) != env.action_space.shape:
-            raise ValueError(
-                f"--models {models}: {src['file']} gives actions of shape {np.shape(a)}, "
-                f"its env wants {env.action_space.shape}"
-            )
-        space = {"env": pol.env, "action_mode": pol.action_mode, "observation": list(env.observation_space.shape),
-                 **pol.env_kwargs}  # fmt: skip
-        from .envs import PLANT_OPTIONS
-
-        plant = tuple(pol.env_kwargs.get(k) for k in PLANT_OPTIONS)
-        # (Box ==: shape, bounds, dtype)
-        key = (pol.env, pol.action_mode, env.observation_space, env.action_space, plant)
-        if seen is not None and not all(a == b for a, b in zip(key, seen[2], strict=True)):
-            raise ValueError(
-                f"--models {models}: {src['file']} acts in {_space(space)}, {seen[0]} in {_space(seen[1])}: "
-                "every seed's policy must act in the same observation and action spaces, with the same env options"
-            )
-        seen = seen or (src["file"], space, key)
-        src["space"] = space
-        read = [Path(src["path"])] if Path(src["path"]).is_file() else []
-        name = Path(str(pol.name).rpartition(":")[0] if src["spec"].endswith(":policy") else pol.name)
-        if name.is_file() and name not in read:
-            read.append(name)  # (a folder's model)
-        for side in (name.with_suffix(".json"), name.with_name(name.name + ".json"), pol.normalization_file):
-            if side is not None and Path(side).is_file() and Path(side) not in read:
-                read.append(Path(side))
-        src["files"] = {(str(f.relative_to(models)) if f.is_relative_to(models) else str(f)): sha256_file(f)
-                        for f in read}  # fmt: skip
-        src["sha256"] = src["files"][next(iter(src["files"]))] if Path(src["path"]).is_file() else _tree_sha(src)
-
-
-def _tree_sha(src: dict) -> str:
-    """One SHA-256 of a folder policy: of the sorted ``sha256  name`` lines of the files it reads."""
-    import hashlib
-
-    return hashlib.sha256("".join(f"{h}  {n}\n" for n, h in sorted(src["files"].items())).encode()).hexdigest()
-
-
-def _models_dir(sources: dict[int, dict[str, Any]]) -> str:
-    """The ``--models`` folder the sources were read from."""
-    return str(Path(next(iter(sources.values()))["path"]).parent)
-
-
-def _space(space: dict) -> str:
-    """``env v1 direct mode (observation [20], history 4)``."""
-    rest = ", ".join(f"{k} {v}" for k, v in space.items() if k not in ("env", "action_mode"))
-    return f"env {space['env']} {space['action_mode']} mode" + (f" ({rest})" if rest else "")
-
-
-def _model_ids(sources: dict[int, dict[str, Any]]) -> dict[int, dict[str, Any]]:
-    """What a run's log headers record of each external seed's policy: its name in DIR and the
-    hashes of the files it reads (the same files moved elsewhere are the same run)."""
-    return {s: {"file": v["file"], "sha256": v["sha256"], "files": v["files"]} for s, v in sources.items()}
-
-
 def _eval_key(agent: str, specs: dict, episodes: int, wear, scenarios: str) -> dict[str, Any]:
     return {"agent": agent, "episodes": episodes, "wear": list(wear), "scenarios": scenarios, "policies": specs}
 
@@ -369,7 +225,7 @@ def check_out(
     run's :func:`_model_ids`."""
     cfg = None
     if agent not in CLASSICAL and models is None:
-        from .agent_config import load_config
+        from ..agent_config import load_config
 
         cfg = load_config(agent)
     validated = cfg is not None and usable_eval_every(timesteps or cfg.timesteps) > 0
@@ -475,7 +331,7 @@ def _map(fn, items, backend: str, workers: int, address: str | None):
     yielded as each finishes (``ray``, :mod:`train.backends`)."""
     if backend == "local":
         return (fn(x) for x in items)
-    from .backends import imap_unordered
+    from ..backends import imap_unordered
 
     return imap_unordered(fn, items, "ray", processes=workers, address=address, chunk=1)
 
@@ -497,13 +353,13 @@ def policies(
     trials, :func:`train.tuning.train_seeds`)."""
     if agent in CLASSICAL:
         return {s: agent for s in range(seeds)}
-    from .agent_config import load_config
+    from ..agent_config import load_config
 
     cfg = load_config(agent)
     todo = [s for s in range(seeds) if not _complete(out / f"seed{s}", cfg, timesteps)]
     every = usable_eval_every(timesteps or cfg.timesteps)
     if todo and backend == "ray":
-        from .sweeps import train_seeds
+        from ..sweeps import train_seeds
 
         log(f"brake benchmark: training {cfg.name} seeds {todo} as Ray Tune trials ({address or 'local Ray'})")
         train_seeds(cfg.path, todo, out, timesteps, workers, address, storage, every)
@@ -511,7 +367,7 @@ def policies(
         log(f"brake benchmark: training {cfg.name} seeds {todo} on {workers} worker(s)")
         from multiprocessing import get_context
 
-        from .backends import pool_context
+        from ..backends import pool_context
 
         ctx = get_context(pool_context())  # (fork, but not once Ray runs in this process)
         with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo))), mp_context=ctx) as pool:
@@ -550,7 +406,7 @@ def time_to_usable(spec: str) -> dict | None:
 
 def evaluate_seed(spec: str, seed: int, episodes: int, wear: tuple[float, ...], scenarios: str = "all") -> list[dict]:
     """Every test landing of one seed's policy (records of :func:`train.evaluate.evaluate`)."""
-    from .evaluation import evaluate
+    from ..evaluation import evaluate
 
     out = []
     for e, es in enumerate(eval_seeds(seed, episodes)):
@@ -559,115 +415,9 @@ def evaluate_seed(spec: str, seed: int, episodes: int, wear: tuple[float, ...], 
     return out
 
 
-def _metric(records: list[dict], name: str) -> float:
-    key, _ = METRICS[name]
-    rs = [r for r in records if r["stopped"]] if name in STOPPED_ONLY else records
-    if not rs:
-        return float("nan")
-    return float(np.mean([float(r[key]) for r in rs]))
-
-
-def score_matrix(records: list[dict], seeds: list[int], name: str, scenarios: list[str]) -> np.ndarray:
-    """(seeds x scenarios) of a metric (mean over episodes and wears; NaN where undefined)."""
-    m = np.full((len(seeds), len(scenarios)), np.nan)
-    for i, s in enumerate(seeds):
-        for j, sc in enumerate(scenarios):
-            m[i, j] = _metric([r for r in records if r["seed"] == s and r["scenario"] == sc], name)
-    return m
-
-
-def _rliable():
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # rliable's imports (arch, seaborn) warn about their own deps
-        from rliable import library as rly
-        from rliable import metrics
-    return rly, metrics
-
-
-def _quiet_estimates(rly, score_dict: dict, func, reps: int, random_state=None):
-    """``rliable.library.get_interval_estimates`` (percentile, 95 %), reproducible: rliable 1.2's
-    stratified bootstraps draw their indices from NumPy's *global* generator (``np.random.choice``),
-    whatever ``random_state`` says, so it is seeded with 0 here and restored afterwards."""
-    import warnings
-
-    state = np.random.get_state()
-    np.random.seed(0)
-    try:
-        with warnings.catch_warnings():  # arch: "random_state is deprecated"
-            warnings.simplefilter("ignore", FutureWarning)
-            return rly.get_interval_estimates(score_dict, func, reps=reps, random_state=random_state)
-    finally:
-        np.random.set_state(state)
-
-
-def relative_to(matrix: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per-scenario ratio to the reference's mean over its runs (1 = as the reference)."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return matrix / np.nanmean(reference, axis=0, keepdims=True)
-
-
-def iqm_ci(matrix: np.ndarray, reps: int = 2000) -> dict[str, float]:
-    """IQM and mean over all (run, task) scores, each with a 95 % stratified bootstrap CI (rliable).
-
-    Both, because the IQM drops the best and worst quarter of the scores: for a rate that is 1 in
-    most scenarios (stops) it is 1 even when some landings fail; the mean shows them."""
-    rly, metrics = _rliable()
-
-    cols = ~np.isnan(matrix).any(axis=0)  # scenarios where the metric is defined for every run
-    nan = float("nan")
-    if not cols.any():
-        return {"iqm": nan, "ci_low": nan, "ci_high": nan, "mean": nan, "mean_ci_low": nan, "mean_ci_high": nan,
-                "n_tasks": 0}  # fmt: skip
-    x = matrix[:, cols]
-
-    def both(s):
-        return np.array([metrics.aggregate_iqm(s), metrics.aggregate_mean(s)])
-
-    point, interval = _quiet_estimates(rly, {"a": x}, both, reps=reps, random_state=np.random.RandomState(0))
-    return {
-        "iqm": float(point["a"][0]),
-        "ci_low": float(interval["a"][0, 0]),
-        "ci_high": float(interval["a"][1, 0]),
-        "mean": float(point["a"][1]),
-        "mean_ci_low": float(interval["a"][0, 1]),
-        "mean_ci_high": float(interval["a"][1, 1]),
-        "n_tasks": int(cols.sum()),
-    }
-
-
-def probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 2000) -> dict[str, float]:
-    """P(agent > PID) over scenarios (rliable), with its 95 % stratified bootstrap CI."""
-    rly, metrics = _rliable()
-
-    cols = ~(np.isnan(x).any(axis=0) | np.isnan(y).any(axis=0))
-    if not cols.any():
-        return {"p": float("nan"), "ci_low": float("nan"), "ci_high": float("nan")}
-    pair = {"a,b": (x[:, cols], y[:, cols])}
-    point, interval = _quiet_estimates(
-        rly, pair, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(0)
-    )
-    lo, hi = np.ravel(interval["a,b"])[:2]
-    return {"p": float(point["a,b"]), "ci_low": float(lo), "ci_high": float(hi)}
-
-
-def family_rows(records: list[dict], seeds: list[int]) -> list[dict]:
-    """Per runway family: each metric's mean over seeds of the per-seed family means."""
-    rows = []
-    for fam in FRICTION_ORDER:
-        row: dict[str, Any] = {"family": fam}
-        for name in METRICS:
-            vals = [_metric([r for r in records if r["seed"] == s and r["family"] == fam], name) for s in seeds]
-            vals = [v for v in vals if np.isfinite(v)]
-            row[name] = float(np.mean(vals)) if vals else float("nan")
-        rows.append(row)
-    return rows
-
-
 def _life_row(task: tuple) -> dict:
     s, spec, max_landings = task
-    from .policy_lifetime import run_policy_lifetime
+    from ..policy_lifetime import run_policy_lifetime
 
     pol = "pid-env" if spec == "pid" else spec  # (pid-adaptive and models fly the env)
     r = run_policy_lifetime(pol, "nominal", EVAL_SEED_BASE + 100 * s, max_landings=max_landings or 1000)
@@ -743,7 +493,7 @@ def run_benchmark(
     DIR holding another run raises ``ValueError`` before any work, unless ``overwrite``
     (:func:`check_out`); another benchmark writing into DIR raises ``ValueError`` at once. Ctrl-C
     raises :class:`brake_env.cli.Interrupted` saying what DIR keeps."""
-    from .backends import check_backend
+    from ..backends import check_backend
 
     check_backend(backend)
     sources = None
@@ -940,260 +690,10 @@ def _open_log(jl: JsonLinesLog, key: dict, schema: dict) -> dict[int, dict]:
     return {int(r["seed"]): r for r in rows}
 
 
-def _selected_note(doc: dict) -> str:
-    """The summary's words on which model of each seed was judged."""
-    sel = doc.get("selected")
-    if sel is None:
-        return ""
-    best = sum("/best/" in str(p["policy"]).replace("\\", "/") for p in doc["per_seed"])
-    if sel == "best":
-        return f"; judged: each seed's validation-selected checkpoint (best/; {best} of {len(doc['per_seed'])} seeds)"
-    return "; judged: each seed's final model"
-
-
-def summary_markdown(doc: dict) -> str:
-    """The aggregate, improvement, family and lifetime tables as markdown."""
-    same = {"iqm": 1.0, "ci_low": 1.0, "ci_high": 1.0, "mean": 1.0, "mean_ci_low": 1.0, "mean_ci_high": 1.0}
-    agg = []
-    for n, v in doc["aggregate"].items():
-        p = doc["pid_aggregate"].get(n, same)
-        agg.append(
-            {
-                "metric": n,
-                "agent": format_ci(v),
-                "agent_mean": format_ci(v, "mean"),
-                "pid": format_ci(p),
-                "pid_mean": format_ci(p, "mean"),
-            }
-        )
-    parts = [
-        f"**{doc['agent']}**: {len(doc['seeds'])} seeds x {doc['episodes']} episode(s) x {len(doc['scenarios'])} "
-        f"test scenarios x brake wear {doc['wear']}; IQM and mean over (seed, scenario) [95 % stratified "
-        "bootstrap CI]" + _selected_note(doc),
-        "",
-        markdown_table(
-            agg,
-            [
-                ("metric", "metric", ""),
-                ("agent", "agent IQM", ""),
-                ("agent_mean", "agent mean", ""),
-                ("pid", "PID IQM", ""),
-                ("pid_mean", "PID mean", ""),
-            ],
-        ),  # fmt: skip
-    ]
-    if doc["probability_of_improvement_over_pid"]:
-        rows = [
-            {"metric": k, "p": format_ci({"iqm": v["p"], **v})}
-            for k, v in doc["probability_of_improvement_over_pid"].items()
-        ]
-        parts += ["", markdown_table(rows, [("metric", "P(agent better than PID)", ""), ("p", "P [95 % CI]", "")])]
-    if doc.get("by_wear"):
-        parts += ["", wear_table(doc)]
-    if "seeds_all_stopped_no_lock" in doc:
-        clean = doc["seeds_all_stopped_no_lock"]
-        parts += ["", f"Seeds with every test landing stopped and no lock: {len(clean)} of {len(doc['seeds'])} {clean}"]
-    fam_cols = [("family", "runway family", "")] + [(n, n.replace("_", " "), ".3f") for n in METRICS]
-    fams = [{**r, **{n: float("nan") if r.get(n) is None else r[n] for n in METRICS}} for r in doc["families"]]
-    parts += ["", markdown_table(fams, fam_cols)]  # (undefined: NaN here, null in a reread benchmark.json)
-    if doc["lifetimes"]:
-        cols = [(k, k.replace("_", " "), "") for k in doc["lifetimes"][0]]
-        parts += ["", markdown_table(doc["lifetimes"], cols)]
-    return "\n".join(parts)
-
-
-WEAR_COLUMNS = [
-    ("agent", "agent", ""),
-    ("wear", "brake wear", ""),
-    ("stop", "stop rate (mean)", ""),
-    ("lock", "lock rate (mean)", ""),
-    ("dist", "distance / PID (IQM)", ""),
-    ("brake", "brake wear / PID (IQM)", ""),
-    ("tire", "tire wear / PID (IQM)", ""),
-    ("ret", "return (mean)", ""),
-]
-
-
-def wear_rows(doc: dict) -> list[dict]:
-    """One row per evaluation brake wear (new, mid-life, worn) of a benchmark document."""
-    rows = []
-    for w, a in doc.get("by_wear", {}).items():
-        rows.append(
-            {
-                "agent": doc["agent"],
-                "wear": w,
-                "stop": format_ci(a["stop_rate"], "mean", ".3f"),
-                "lock": format_ci(a["lock_rate"], "mean", ".3f"),
-                "dist": format_ci(a["stopping_distance_m_vs_pid"], "iqm", ".3f"),
-                "brake": format_ci(a["brake_life_used_pct_vs_pid"], "iqm", ".3f"),
-                "tire": format_ci(a["tire_life_used_pct_vs_pid"], "iqm", ".3f"),
-                "ret": format_ci(a["return"], "mean", ".3f"),
-            }
-        )
-    return rows
-
-
-def wear_table(*docs: dict) -> str:
-    """The per-wear rows of one or more benchmark documents as one markdown table."""
-    return markdown_table([r for d in docs for r in wear_rows(d)], WEAR_COLUMNS)
-
-
-def format_ci(v: dict | None, which: str = "iqm", fmt: str = ".4g") -> str:
-    """``"point [low, high]"`` of an aggregate (``which``: ``"iqm"`` or ``"mean"``); ``-`` if undefined."""
-    lo, hi = ("ci_low", "ci_high") if which == "iqm" else (f"{which}_ci_low", f"{which}_ci_high")
-    if v is None or v.get(which) is None or cli.undefined(v[which]):  # (JSON null: NaN written out)
-        return cli.UNDEFINED
-
-    def num(x) -> str:
-        return cli.UNDEFINED if x is None else cli.format_number(x, fmt)
-
-    return f"{num(v[which])} [{num(v.get(lo))}, {num(v.get(hi))}]"
-
-
-def plot_benchmark(doc: dict, records: list[dict], pid_records: list[dict], out: Path, reps: int = 2000) -> None:
-    """The figures of the module docstring (``pareto.png``, ``families.png``, ``aggregates.png``,
-    ``profile.png``, ``improvement.png``), each written atomically."""
-    write_figures(out, _figures(doc, records, pid_records, reps))
-
-
-RETURN_MAX = 1.0
-"""The most a landing's return can be (the progress term sums to ~1; every other term is <= 0):
-the target of the optimality gap in ``aggregates.png``."""
-
-
-_PI_LABELS = {
-    "return": "higher return",
-    "brake_life_used_pct": "less brake wear",
-    "tire_life_used_pct": "less tire wear",
-    "brake_plus_tire_life_used_pct": "less brake + tire wear",
-}
-
-
-def _seeded(fn, *args, **kwargs):
-    """``fn(...)`` with NumPy's global generator seeded with 0, and restored after: rliable 1.2's
-    bootstraps draw from it whatever ``random_state`` says (see :func:`_quiet_estimates`)."""
-    import warnings
-
-    state = np.random.get_state()
-    np.random.seed(0)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FutureWarning)
-            return fn(*args, **kwargs)
-    finally:
-        np.random.set_state(state)
-
-
-def _rliable_figures(doc: dict, records: list[dict], pid_records: list[dict], reps: int) -> dict[str, Any]:
-    """rliable's figures of the per-(seed, scenario) return, the agent beside the reference PID, each
-    with 95 % stratified bootstrap CIs: ``aggregates.png`` (IQM, mean, median, optimality gap to
-    :data:`RETURN_MAX`; ``plot_utils.plot_interval_estimates``), ``profile.png`` (performance
-    profiles with CI bands; ``library.create_performance_profile`` +
-    ``plot_utils.plot_performance_profiles``) and, for an agent other than the PID,
-    ``improvement.png`` (the probability of improvement over the PID of the return and of the
-    brake and tire life used, from ``benchmark.json``; ``plot_utils.plot_probability_of_improvement``)."""
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # rliable's imports (arch, seaborn) warn about their own deps
-        from rliable import plot_utils
-
-    rly, metrics = _rliable()
-    seeds, scs = doc["seeds"], doc["scenarios"]
-    agent, pid = str(doc["agent"]), "reference PID"
-    if agent == "pid":
-        scores = {pid: score_matrix(pid_records, seeds, "return", scs)}
-    else:
-        scores = {
-            agent: score_matrix(records, seeds, "return", scs),
-            pid: score_matrix(pid_records, seeds, "return", scs),
-        }
-    figs: dict[str, Any] = {}
-
-    def four(x):
-        return np.array([
-            metrics.aggregate_iqm(x), metrics.aggregate_mean(x), metrics.aggregate_median(x),
-            metrics.aggregate_optimality_gap(x, RETURN_MAX),
-        ])  # fmt: skip
-
-    point, interval = _seeded(rly.get_interval_estimates, scores, four, reps=reps)
-    fig, _ = plot_utils.plot_interval_estimates(
-        point, interval, ["IQM", "Mean", "Median", "Optimality gap"], algorithms=list(scores),
-        xlabel="return of a landing (mean over episodes and wears)", subfigure_width=3.6, row_height=0.9,
-        xlabel_y_coordinate=-0.45, max_ticks=3,
-    )  # fmt: skip
-    fig.suptitle(f"{len(seeds)} seeds x {len(scs)} scenarios, 95 % stratified bootstrap CIs", y=1.12)
-    figs["aggregates.png"] = fig
-
-    lo, hi = min(float(np.min(m)) for m in scores.values()), max(float(np.max(m)) for m in scores.values())
-    taus = np.linspace(lo - 0.05 * (hi - lo + 1e-9), hi + 0.05 * (hi - lo + 1e-9), 101)
-    profiles, cis = _seeded(rly.create_performance_profile, scores, taus, reps=reps)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    plot_utils.plot_performance_profiles(
-        profiles, taus, performance_profile_cis=cis, ax=ax, xlabel=r"return of a landing ($\tau$)",
-        ylabel=r"fraction of (seed, scenario) with return $> \tau$", labelsize="large", ticklabelsize="large",
-    )  # fmt: skip
-    ax.legend(ax.get_lines()[: len(scores)], list(scores), loc="lower left")
-    figs["profile.png"] = fig
-
-    improvement = doc.get("probability_of_improvement_over_pid") or {}
-    shown = {k: v for k, v in improvement.items() if np.isfinite(v["p"])}
-    if shown:
-        sep = "\x1f"  # (a separator no agent name holds)
-        label = {k: f"{agent}: {_PI_LABELS.get(k, k)}{sep}{pid}" for k in shown}
-        probs = {label[k]: v["p"] for k, v in shown.items()}
-        ivals = {label[k]: np.array([v["ci_low"], v["ci_high"]]) for k, v in shown.items()}
-        fig, ax = plt.subplots(figsize=(7, 0.8 + 0.7 * len(probs)))
-        plot_utils.plot_probability_of_improvement(
-            probs, ivals, pair_separator=sep, ax=ax, xlabel="P(agent better than the PID)", left_ylabel="",
-            right_ylabel="", ticklabelsize="medium",
-        )  # fmt: skip
-        figs["improvement.png"] = fig
-    return figs
-
-
-def _figures(doc: dict, records: list[dict], pid_records: list[dict], reps: int = 2000) -> dict[str, bytes]:
-    """The PNG files of :func:`plot_benchmark` (by name), drawn headless (Agg)."""
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    pngs: dict[str, bytes] = {}
-
-    def save(fig, name, **kw):
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110, **kw)
-        plt.close(fig)
-        pngs[name] = buf.getvalue()
-
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    for label, rs, marker in ((doc["agent"], records, "o"), ("reference PID", pid_records, "s")):
-        for s in doc["seeds"]:
-            sr = [r for r in rs if r["seed"] == s]
-            x = _metric(sr, "brake_life_used_pct") + _metric(sr, "tire_life_used_pct")
-            ax.scatter(
-                x, _metric(sr, "stopping_distance_m"), marker=marker, label=label if s == doc["seeds"][0] else None
-            )
-    ax.set_xlabel("brake + tire life used per landing [%]")
-    ax.set_ylabel("mean stopping distance of stopped landings [m]")
-    ax.set_title("one point per seed")
-    ax.legend()
-    save(fig, "pareto.png")
-
-    fams = [r["family"] for r in doc["families"]]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    for a, name in zip(axes, ("stop_rate", "stopping_distance_m", "tire_life_used_pct"), strict=True):
-        a.bar(range(len(fams)), [r[name] for r in doc["families"]])
-        a.set_xticks(range(len(fams)), fams, rotation=60, ha="right", fontsize=7)
-        a.set_title(name)
-    fig.tight_layout()
-    save(fig, "families.png")
-
-    for name, fig in _rliable_figures(doc, records, pid_records, reps).items():
-        save(fig, name, bbox_inches="tight")  # (rliable's layouts place labels outside the axes)
-    return pngs
+__all__ = [
+    "METRICS", "MODEL_SUFFIXES", "RELATIVE", "RETURN_MAX", "SIDECAR_SUFFIXES", "STOPPED_ONLY", "WEAR_COLUMNS",
+    "WEAR_METRICS", "check_spaces", "family_rows", "format_ci", "iqm_ci", "model_sources", "plot_benchmark",
+    "probability_of_improvement", "relative_to", "score_matrix", "sha256_file", "summary_markdown",
+    "wear_rows", "wear_table",
+]  # fmt: skip
+"""The submodules' names re-exported here (``from train.protocol import iqm_ci``)."""
