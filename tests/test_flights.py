@@ -93,8 +93,11 @@ def test_fly_each_sees_every_step():
 # the loops not yet moved into the engine: campaigns of landings on wearing brakes (datasets, lives),
 # the SB3 VecEnv validation passes, the fuzzer's hostile actions, the timing loops of the speed benchmark
 # and the sensor fit's excitation; a new loop anywhere else fails here
-NOT_YET = {"train/dataset.py", "train/policy_lifetime.py", "train/validation.py", "train/fuzzing.py",
-           "train/speed/envs.py", "train/speed/learning.py", "train/speed/lives.py", "train/fit/sensors.py", "train/lagrangian.py", "train/sb3_vec.py"}  # fmt: skip
+NOT_YET = {
+    "train/dataset.py", "train/policy_lifetime.py", "train/validation.py", "train/fuzzing.py", "train/speed/envs.py",
+    "train/speed/learning.py", "train/speed/lives.py", "train/fit/sensors.py", "train/lagrangian.py",
+    "train/sb3_vec.py",
+}  # fmt: skip
 
 
 def _loop_steps(tree) -> bool:
