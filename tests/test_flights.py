@@ -94,9 +94,9 @@ def test_fly_each_sees_every_step():
 # the SB3 VecEnv validation passes, the fuzzer's hostile actions, the timing loops of the speed benchmark
 # and the sensor fit's excitation; a new loop anywhere else fails here
 NOT_YET = {
-    "train/dataset.py", "train/policy_lifetime.py", "train/validation.py", "train/fuzzing.py", "train/speed/envs.py",
-    "train/speed/learning.py", "train/speed/lives.py", "train/fit/sensors.py", "train/lagrangian.py",
-    "train/sb3_vec.py",
+    "train/dataset/landings.py", "train/policy_lifetime.py", "train/validation.py", "train/fuzzing.py",
+    "train/speed/envs.py", "train/speed/learning.py", "train/speed/lives.py", "train/fit/sensors.py",
+    "train/lagrangian.py", "train/sb3_vec.py",
 }  # fmt: skip
 
 
