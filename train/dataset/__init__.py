@@ -55,6 +55,7 @@ from .landings import (
     _env_kwargs,
     check_count,
     fly_landings,
+    replay_landing,
     resolve_policy,
     resolve_split,
 )
@@ -354,50 +355,6 @@ class _ArrowWriter:
     def finish(self, episodes: int, steps: int) -> None:
         self._flush()
         self.storage.update_metadata({"total_episodes": int(episodes), "total_steps": int(steps)})
-
-
-# ---- replay -------------------------------------------------------------------------------------
-def replay_landing(dataset, episode_id: int, actions: bool = True) -> dict[str, Any]:
-    """Fly episode ``episode_id`` of a ``brake dataset`` dataset again in a single env (the
-    dataset's, :func:`train.envs.make_env` of its metadata): its campaign
-    (``reset(seed=campaign_seed)`` then ``reset()`` per landing, the dataset's actions, or the
-    recorded policy's with ``actions=False``) up to that landing; returns its return, actions
-    and observations. With the dataset's actions they equal the dataset's bit for bit; with the
-    policy too for the PID and other policies that act on each lane alone (an SB3 or TorchScript
-    network may round a batch of observations differently from one, and the landing then drifts)."""
-    meta = dataset.storage.metadata["brake"]
-    em = next(iter(dataset.storage.get_episode_metadata([episode_id])))
-    n = int(meta["n_envs"])
-    from ..envs import make_env
-
-    # the recorded env: Minari's env_spec, under the policy's action-mode and health wrappers if any
-    env = make_env(meta["action_mode"], meta["env"], health_obs=bool(meta["health_obs"]), **meta["env_kwargs"])
-    pol = None if actions else resolve_policy(meta["policy"], meta["env"])
-    try:
-        out: dict[str, Any] = {}
-        for k in range(int(em["campaign_landing"]) + 1):
-            j = k * n + int(em["sub_env"])
-            ep_meta = next(iter(dataset.storage.get_episode_metadata([j])))
-            sc = ep_meta.get("scenario_option")
-            opts = None if sc is None else {"scenario": sc}
-            o, _ = env.reset(seed=int(em["campaign_seed"]), options=opts) if k == 0 else env.reset(options=opts)
-            ep = next(iter(dataset.iterate_episodes([j]))) if actions or k == int(em["campaign_landing"]) else None
-            if pol is not None:
-                pol.reset()
-            obs, acts, ret, t = [o], [], 0.0, 0
-            while True:
-                a = ep.actions[t] if actions else np.clip(np.asarray(pol(o), np.float32).reshape(1), -1.0, 1.0)
-                o, r, te, tr, _ = env.step(a)
-                acts.append(np.asarray(a, np.float32).reshape(1))
-                obs.append(o)
-                ret += r
-                t += 1
-                if te or tr:
-                    break
-            out = {"return": ret, "actions": np.stack(acts), "observations": np.stack(obs), "steps": t}
-        return out
-    finally:
-        env.close()
 
 
 __all__ = [
