@@ -1,7 +1,7 @@
 """Child processes of the tests: the interpreter's own ``bin/`` first on ``PATH``.
 
 ``/path/to/venv/bin/python -m pytest`` without activating the venv leaves its console scripts
-(``brake-train``, ...) off ``PATH``; a child that runs one (a documented bash block, a table's
+(``brake``) off ``PATH``; a child that runs one (a documented bash block, a table's
 command) must find the scripts of the interpreter that runs the tests.
 """
 
