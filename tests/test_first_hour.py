@@ -473,3 +473,22 @@ def test_faults_show_validates_its_results_file(doc, field, tmp_path, capsys):
 def test_faults_show_prints_the_committed_study(capsys):
     rc, err, out = _brake(["faults", "--show", str(ROOT / "benchmarks" / "faults")], capsys)
     assert rc == 0 and "| accelerated_wear | brake |" in out, err
+
+
+@pytest.mark.parametrize(
+    "argv,words",
+    [(["benchmark", "--agent", "pid", "--quick", "--no-lifetime", "--lifetime-landings", "40"], "--no-lifetime"),
+     (["benchmark", "--agent", "mine", "--models", "MODELS", "--workers", "3"], "--workers"),
+     (["eval", "--policy", "pid", "--algo", "PPO", *ONE], "--algo"),
+     (["eval", "--policy", "examples/callable_policy.py:PID", "--algo", "SAC", *ONE], "--algo"),
+     (["eval", "--policy", "pid", "--video-landings", "3", *ONE], "--video-landings needs --video")],
+    ids=["no-lifetime-cap", "models-workers", "pid-algo", "callable-algo", "video-landings"],
+)  # fmt: skip
+def test_a_flag_that_would_be_ignored_is_refused(argv, words, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)
+    (tmp_path / "models").mkdir()
+    argv = [str(tmp_path / "models") if a == "MODELS" else a for a in argv]
+    out = ["--out", str(tmp_path / "b")] if argv[0] == "benchmark" else []
+    rc, err, _ = _brake([*argv, *out], capsys)
+    _one_line(rc, err, words)
+    assert not (tmp_path / "b").exists()

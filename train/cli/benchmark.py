@@ -67,6 +67,10 @@ def _main(args) -> int:
 
     cli.check_backend_args(args)
     cli.require_extra("benchmark", "brake benchmark")  # (its statistics: before any seed is trained)
+    if args.no_lifetime and args.lifetime_landings is not None:
+        raise cli.UsageError("--lifetime-landings caps the RUL-impact lives, which --no-lifetime skips: give one")
+    if args.models is not None and "workers" in args._given:
+        raise cli.UsageError("--workers: training processes, and nothing is trained with --models")
     if args.storage is not None and args.backend != "ray":
         raise cli.UsageError("--storage needs --backend ray")
     if args.models is not None:

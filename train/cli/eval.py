@@ -79,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    if args.video is None and "video_landings" in args._given:
+        raise cli.UsageError("--video-landings needs --video FILE.mp4")
     video = _video_landings(args) if args.video is not None else None
     try:
         records, summary = evaluate(

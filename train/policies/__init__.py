@@ -57,6 +57,8 @@ def load_policy(
     if spec in BUILTIN_POLICIES:
         if vecnormalize is not None:
             raise ValueError(f"--vecnormalize applies to SB3 models, not to the {spec!r} policy")
+        if algo is not None:
+            raise ValueError(f"--algo names an SB3 model's algorithm, not the {spec!r} policy's")
         if spec in ("pid", "pid-adaptive"):
             from baselines import PeakSeekingPolicy, PIDPolicy
 
@@ -78,8 +80,12 @@ def load_policy(
     if external.is_callable_spec(spec) and not path.exists():
         if vecnormalize is not None:
             raise ValueError(f"--vecnormalize applies to SB3 models, not to the policy {spec!r}")
+        if algo is not None:
+            raise ValueError(f"--algo names an SB3 model's algorithm, not the policy {spec!r}'s")
         return _callable_policy(spec, action_mode, env)
     if path.suffix in external.FILE_SUFFIXES:
+        if algo is not None:
+            raise ValueError(f"--algo names an SB3 model's algorithm, not {spec!r}'s (a TorchScript/ONNX file)")
         if vecnormalize is not None:
             raise ValueError(
                 f"--vecnormalize applies to SB3 models, not to {spec!r} (export it with the normalization)"
