@@ -492,3 +492,13 @@ def test_a_flag_that_would_be_ignored_is_refused(argv, words, tmp_path, monkeypa
     rc, err, _ = _brake([*argv, *out], capsys)
     _one_line(rc, err, words)
     assert not (tmp_path / "b").exists()
+
+
+def test_resume_without_a_log_and_speed_rows_asked_for_by_name(tmp_path, monkeypatch, capsys):
+    rc, err, _ = _brake(["life", "monte-carlo", "1", "--resume", "--lives", str(tmp_path / "none.jsonl")], capsys)
+    _one_line(rc, err, "--resume", "no Monte Carlo log")
+    rc, err, _ = _brake(["speed", "--quick", "--only", "sbx"], capsys)
+    _one_line(rc, err, "--only sbx", "drop --quick")
+    monkeypatch.setitem(sys.modules, "ray", None)
+    rc, err, _ = _brake(["speed", "--only", "ray"], capsys)
+    _one_line(rc, err, "--only ray", "aircraft-brake-gym[ray]")

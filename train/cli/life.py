@@ -228,6 +228,8 @@ def _main(args) -> int:
             raise cli.UsageError(str(exc)) from None
         if log.exists() and log.stat().st_size > 0 and not (args.resume or args.overwrite):
             raise cli.UsageError(f"{log} already holds a Monte Carlo log: --resume it, or pass --overwrite")
+        if args.resume and not (log.exists() and log.stat().st_size > 0):
+            raise cli.UsageError(f"--resume: {log} holds no Monte Carlo log to continue (drop --resume to start one)")
         try:
             mc = monte_carlo(
                 args.monte_carlo,

@@ -35,6 +35,13 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args, argv: list[str] | None) -> int:
     # (cli.parser set OMP_WAIT_POLICY, brake_env.threads.configure_threads, before any OpenMP runtime starts)
+    only = set(args.only or ())
+    if args.quick and "sbx" in only:
+        raise cli.UsageError("--only sbx: --quick measures no SBX row (compiling the JAX updates is most of a short "
+                             "run); drop --quick")  # fmt: skip
+    for name, feature in (("sbx", "sbx"), ("ray", "ray")):
+        if name in only:  # (asked for by name: a missing extra is an error, not a skipped row)
+            cli.require_extra(feature, f"--only {name}")
     figs: list[Figure] = []
     for name, fn in SECTIONS.items():
         if args.only and name not in args.only:
