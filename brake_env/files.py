@@ -258,7 +258,7 @@ _KINDS = {"int": "an integer", "number": "a number", "str": "a string", "bool": 
 
 def _field_problem(name: str, v: Any, f: Field) -> str | None:
     if v is None:
-        return None if f.nullable else f"{name!r} must be {_KINDS[f.kind]}{_bounds(f)}, got null"
+        return None if f.nullable else f"{name!r} must be {wanted(f)}, got null"
     ok = {
         "int": isinstance(v, int) and not isinstance(v, bool),
         "number": isinstance(v, (int, float)) and not isinstance(v, bool),
@@ -269,7 +269,7 @@ def _field_problem(name: str, v: Any, f: Field) -> str | None:
         "any": True,
     }[f.kind]
     if not ok or (f.low is not None and v < f.low) or (f.high is not None and v > f.high):
-        return f"{name!r} must be {_KINDS[f.kind]}{_bounds(f)}, got {json.dumps(v)[:60]}"
+        return f"{name!r} must be {wanted(f)}, got {json.dumps(v)[:60]}"
     if f.choices is not None and v not in f.choices:
         return f"{name!r} must be one of {list(f.choices)}, got {json.dumps(v)[:60]}"
     if f.items is not None:
@@ -282,6 +282,11 @@ def _field_problem(name: str, v: Any, f: Field) -> str | None:
     return None
 
 
+def wanted(f: Field) -> str:
+    """What a value of field ``f`` must be, as an error message says it (``a number in [0, 1]``)."""
+    return f"{_KINDS[f.kind]}{_bounds(f)}"
+
+
 def _bounds(f: Field) -> str:
     if f.low is not None and f.high is not None:
         return f" in [{f.low:g}, {f.high:g}]"
@@ -290,24 +295,21 @@ def _bounds(f: Field) -> str:
     return f" <= {f.high:g}" if f.high is not None else ""
 
 
-def _non_finite(x: Any, where: str = "") -> str | None:
+def non_finite(x: Any, where: str = "") -> str | None:
     """The path of the first NaN or infinity in ``x`` (JSON's ``NaN``/``Infinity``), else None."""
     if isinstance(x, float) and not math.isfinite(x):
         return where or "the record"
     if isinstance(x, dict):
         for k, v in x.items():
-            bad = _non_finite(v, f"{where}.{k}" if where else str(k))
+            bad = non_finite(v, f"{where}.{k}" if where else str(k))
             if bad is not None:
                 return bad
     elif isinstance(x, list):
         for j, v in enumerate(x):
-            bad = _non_finite(v, f"{where}[{j}]")
+            bad = non_finite(v, f"{where}[{j}]")
             if bad is not None:
                 return bad
     return None
-
-
-non_finite = _non_finite
 
 
 def check_record(record: Mapping[str, Any], schema: Mapping[str, Field]) -> str | None:
@@ -439,7 +441,7 @@ class JsonLinesLog:
                 break  # complete JSON but no newline: the write may not have finished; redo it
             if not isinstance(obj, dict):
                 raise ValueError(f"{where}: not a JSON object")
-            bad = _non_finite(obj)
+            bad = non_finite(obj)
             if bad is not None:
                 raise ValueError(f"{where}: {bad} is not a finite number (NaN or infinity)")
             if "header" in obj:

@@ -3,8 +3,6 @@ refused at once, and the work folders that killed runs leave behind are cleaned 
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import subprocess
 import sys
@@ -15,17 +13,7 @@ import pytest
 minari = pytest.importorskip("minari")
 pytest.importorskip("pyarrow")
 
-
-def _cli(*argv: str) -> tuple[int, str, str]:
-    from train.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main(["dataset", *argv])
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
+from test_dataset import _cli  # noqa: E402  (brake dataset in this process)
 
 
 def _args(root: Path, name: str, seed: int = 1, landings: int = 2) -> list[str]:

@@ -52,13 +52,13 @@ def _main(args) -> int:
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
     env = pol.make_env(render_mode="rgb_array")  # (its version and observation settings)
-    reset = {"seed": args.seed, "options": {"scenario": args.scenario}}
+    flight = Flight(args.seed, {"scenario": args.scenario})
     try:  # (a policy's bad action or failing reset(): one line, as brake eval; no video file is written)
         if args.video is not None:
             with video_writer(args.video, video_fps(env)) as add:
-                s, frames = fly_filmed(env, pol, add, **reset)
+                s, frames = fly_filmed(env, pol, add, seed=flight.seed, options=flight.options)
         else:
-            s = fly_one(env, pol, Flight(args.seed, reset["options"]))
+            s = fly_one(env, pol, flight)
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
     if args.video is not None:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from brake_env import cli
-from brake_env.files import Field, read_json_file
+from brake_env.files import Field, read_json_file, wanted
 
 from ..outputs import markdown_table
 from ..protocol import LIFE_SCHEMA, METRICS, RELATIVE, SELECT, STOPPED_ONLY, WEAR_METRICS, format_ci, wear_table
@@ -39,8 +39,6 @@ _VS_PID = tuple(f"{n}_vs_pid" for n in RELATIVE)
 _WEAR_VS_PID = tuple(f"{n}_vs_pid" for n in ("stopping_distance_m", "brake_life_used_pct", "tire_life_used_pct"))
 _UNDEFINABLE = (*STOPPED_ONLY, *_VS_PID)
 """Metrics whose statistics may be undefined (null) on their own: no landing stopped, a ratio to 0."""
-_KINDS = {"int": "an integer", "number": "a number", "str": "a string", "bool": "true or false", "list": "a list",
-          "dict": "an object"}  # fmt: skip
 
 
 def _range(metric: str) -> tuple[float | None, float | None]:
@@ -99,10 +97,7 @@ def _shown(v: Any) -> str:
 
 
 def _wanted(f: Field) -> str:
-    lo, hi = f.low, f.high
-    bounds = f" in [{lo:g}, {hi:g}]" if lo is not None and hi is not None else f" >= {lo:g}" if lo is not None else (
-        f" <= {hi:g}" if hi is not None else "")  # fmt: skip
-    return f"{_KINDS[f.kind]}{bounds}{' or null' if f.nullable else ''}"
+    return f"{wanted(f)}{' or null' if f.nullable else ''}"
 
 
 def _value_problem(where: str, v: Any, f: Field) -> str | None:
